@@ -1,0 +1,1 @@
+"""osor_cli: the ``osor`` command (``osor up``, ``osor sim``, ``osor info``)."""

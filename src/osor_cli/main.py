@@ -1,0 +1,102 @@
+"""``osor``: one command for the OSOR graph.
+
+osor up     start the graph (simulated hand by default) and run it
+osor sim    run only the simulated hand on a pseudo-terminal
+osor info   summarise an MCAP recording
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from osor_config import CONFIG_DIR_ENV, ConfigError
+
+NODE_CHOICES = ("driver", "gestures", "recorder", "demo")
+
+
+def _node_list(text: str) -> list[str]:
+    nodes = [n.strip() for n in text.split(",") if n.strip()]
+    unknown = [n for n in nodes if n not in NODE_CHOICES]
+    if unknown or not nodes:
+        raise argparse.ArgumentTypeError(f"nodes must be a comma list of {', '.join(NODE_CHOICES)}; got {text!r}")
+    return nodes
+
+
+def _positive(text: str) -> float:
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="osor", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--config-dir", type=Path, help=f"configuration folder (default: ./config or ${CONFIG_DIR_ENV})"
+    )
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    up = commands.add_parser("up", help="start the graph and run it until Ctrl-C, --duration or the end of --demo")
+    up.add_argument("--port", help="pyserial URL of a real controller; default: start the simulated hand")
+    up.add_argument(
+        "--nodes",
+        type=_node_list,
+        help=f"comma list of nodes to run here: {','.join(NODE_CHOICES)} "
+        "(default: driver,gestures, plus recorder with --record and demo with --demo)",
+    )
+    up.add_argument("--demo", action="store_true", help="count 0-9 with the number gestures, relax, then exit")
+    up.add_argument("--duration", type=_positive, metavar="SECONDS", help="exit after this many seconds")
+    up.add_argument("--record", type=Path, metavar="PATH", help="record every OSOR topic to this MCAP file")
+    up.add_argument("--params", type=Path, help="ros__parameters YAML (default: <config>/nodes.yaml)")
+    up.add_argument("--sim-link", type=Path, help="also expose the simulated hand's pty at this symlink")
+
+    sim = commands.add_parser("sim", help="run the simulated hand on a pseudo-terminal until Ctrl-C")
+    sim.add_argument("--link", type=Path, help="create a stable symlink to the pty at this path")
+    sim.add_argument("--seed", type=int, help="override the seed of config/sim.yaml")
+
+    info = commands.add_parser("info", help="summarise an MCAP recording")
+    info.add_argument("path", type=Path)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    # Keep DDS on this machine unless the user chose otherwise.
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if args.config_dir is not None:
+        os.environ[CONFIG_DIR_ENV] = str(args.config_dir.resolve())
+    try:
+        if args.command == "sim":
+            from .sim import run_sim
+
+            return run_sim(args.link, args.seed)
+        if args.command == "info":
+            from osor_record.summary import RecordingReadError, format_summary, summarize
+
+            try:
+                print(format_summary(args.path, summarize(args.path)))
+            except RecordingReadError as error:
+                print(f"osor info: {error}", file=sys.stderr)
+                return 1
+            return 0
+        from .up import UpOptions, run_up
+
+        nodes = args.nodes or ["driver", "gestures"] + (["recorder"] if args.record else []) + (
+            ["demo"] if args.demo else []
+        )
+        if "recorder" in nodes and args.record is None:
+            print("osor up: the recorder needs --record PATH", file=sys.stderr)
+            return 2
+        return run_up(UpOptions(nodes, args.port, args.demo, args.duration, args.record, args.params, args.sim_link))
+    except ConfigError as error:
+        print(f"osor: configuration error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,40 @@
+"""``osor sim``: the simulated hand on a pseudo-terminal, until SIGINT or SIGTERM."""
+
+from __future__ import annotations
+
+import dataclasses
+import signal
+import sys
+import threading
+from pathlib import Path
+
+from osor_sim.firmware import build_firmware
+from osor_sim.pty_server import PtyServer
+from osor_sim.settings import load_sim_settings
+
+#: The first line ``osor sim`` prints starts with this, followed by the device path.
+DEVICE_LINE_PREFIX = "osor-sim device: "
+
+
+def run_sim(link: Path | None, seed: int | None) -> int:
+    settings = load_sim_settings()
+    if seed is not None:
+        settings = dataclasses.replace(settings, seed=seed)
+    server = PtyServer(build_firmware(settings), link)
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    print(f"{DEVICE_LINE_PREFIX}{server.device_path}", flush=True)
+    if link is not None:
+        print(f"osor-sim link: {link} -> {server.device_path}", flush=True)
+    try:
+        server.run(stop)
+    finally:
+        server.close()
+    fw = server.firmware
+    print(
+        f"osor-sim: stopped; watchdog trips {fw.watchdog_trips}, frames dropped {fw.tx_frames_dropped}, "
+        f"overruns {server.overruns}",
+        file=sys.stderr,
+    )
+    return 0

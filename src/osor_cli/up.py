@@ -1,0 +1,190 @@
+"""``osor up``: the simulated hand (or a real port), then driver, gestures, recorder and demo on one executor.
+
+Shutdown is always the same, whatever ends the run (Ctrl-C, SIGTERM, ``--duration``, end of the
+demo): stop commanding (demo, gestures), vent every chamber and wait until the pressures read near
+zero while the recorder still records, close the port, finalise the MCAP file, shut ROS down and
+stop the simulator. Nodes run in this process on one SingleThreadedExecutor; the simulated hand
+runs as its own process so it behaves like a device (and uses the other core).
+"""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import rclpy
+import yaml
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+
+from osor_actuator import load_actuator_response
+from osor_config import ConfigError, config_dir
+from osor_driver.link import LinkError
+from osor_kinematics import load_hand_kinematics
+
+from .sim import DEVICE_LINE_PREFIX
+
+SIM_START_TIMEOUT_S = 15.0
+FLUSH_S = 0.3
+
+
+@dataclass(frozen=True)
+class UpOptions:
+    nodes: list[str]
+    port: str | None
+    demo: bool
+    duration_s: float | None
+    record: Path | None
+    params: Path | None
+    sim_link: Path | None
+
+
+class SimulatorProcess:
+    """``osor sim`` as a child process; the device path is read from its first line."""
+
+    def __init__(self, link: Path | None) -> None:
+        command = [sys.executable, "-m", "osor_cli.main", "sim"] + (["--link", str(link)] if link else [])
+        self.process = subprocess.Popen(command, stdout=subprocess.PIPE, text=True)
+        self.device_path = self._read_device_path()
+
+    def _read_device_path(self) -> str:
+        found: list[str] = []
+        reader = threading.Thread(target=lambda: found.append(self.process.stdout.readline()), daemon=True)
+        reader.start()
+        reader.join(SIM_START_TIMEOUT_S)
+        line = found[0] if found else ""
+        if not line.startswith(DEVICE_LINE_PREFIX):
+            self.stop()
+            raise LinkError(f"the simulated hand did not start (first output: {line!r})")
+        return line[len(DEVICE_LINE_PREFIX) :].strip()
+
+    def stop(self) -> None:
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGTERM)
+            try:
+                self.process.wait(timeout=5.0)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+
+
+def _check_params_file(path: Path) -> None:
+    """Reject an unreadable or malformed ros__parameters file before rcl parses it."""
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except OSError as error:
+        raise ConfigError(f"cannot read {path}: {error.strerror}") from None
+    except yaml.YAMLError as error:
+        raise ConfigError(f"{path}: not valid YAML: {error}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: must map node names to {{ros__parameters: ...}}")
+    for node_name, entry in data.items():
+        if not isinstance(entry, dict) or not isinstance(entry.get("ros__parameters"), dict):
+            raise ConfigError(f"{path}: {node_name}: expected a 'ros__parameters' mapping")
+
+
+def run_up(options: UpOptions) -> int:
+    params = options.params or config_dir() / "nodes.yaml"
+    _check_params_file(params)
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    simulator = None
+    context = Context()
+    rclpy.init(
+        args=["--ros-args", "--params-file", str(params)],
+        context=context,
+        signal_handler_options=SignalHandlerOptions.NO,
+    )
+    executor = SingleThreadedExecutor(context=context)
+    nodes: dict[str, Node] = {}
+    try:
+        port = options.port
+        if "driver" in options.nodes and port is None:
+            simulator = SimulatorProcess(options.sim_link)
+            port = simulator.device_path
+            print(f"osor up: simulated hand on {port}", flush=True)
+        nodes = _create_nodes(options, port, context)
+        for node in nodes.values():
+            executor.add_node(node)
+        _spin_until_done(executor, nodes, options, stop)
+    except (LinkError, ValueError) as error:
+        print(f"osor up: {error}", file=sys.stderr)
+        return 1
+    finally:
+        _shut_down(executor, nodes)
+        executor.shutdown()
+        for node in nodes.values():
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        if simulator is not None:
+            simulator.stop()
+    return 0
+
+
+def _create_nodes(options: UpOptions, port: str | None, context: Context) -> dict[str, Node]:
+    nodes: dict[str, Node] = {}
+    if "recorder" in options.nodes:
+        from osor_record.node import RecorderNode
+
+        assert options.record is not None
+        nodes["recorder"] = RecorderNode(
+            context=context, parameter_overrides=[Parameter("path", value=str(options.record))]
+        )
+    if "driver" in options.nodes:
+        from osor_driver.node import DriverNode
+
+        nodes["driver"] = DriverNode(
+            load_hand_kinematics(), context=context, parameter_overrides=[Parameter("port", value=port)]
+        )
+    if "gestures" in options.nodes:
+        from osor_gestures.library import load_gesture_library
+        from osor_gestures.node import GestureNode
+
+        nodes["gestures"] = GestureNode(load_gesture_library(), load_actuator_response(), context=context)
+    if "demo" in options.nodes:
+        from osor_gestures.demo import DemoNode
+
+        nodes["demo"] = DemoNode(context=context)
+    return nodes
+
+
+def _spin_until_done(
+    executor: SingleThreadedExecutor, nodes: dict[str, Node], options: UpOptions, stop: threading.Event
+) -> None:
+    start = time.monotonic()
+    demo = nodes.get("demo")
+    while not stop.is_set():
+        executor.spin_once(timeout_sec=0.05)
+        if options.duration_s is not None and time.monotonic() - start >= options.duration_s:
+            break
+        if options.demo and demo is not None and demo.finished:
+            break
+
+
+def _shut_down(executor: SingleThreadedExecutor, nodes: dict[str, Node]) -> None:
+    """Stop commanding, vent (recording it), close the port, finalise the recording."""
+    for name in ("demo", "gestures"):
+        if name in nodes:
+            executor.remove_node(nodes[name])
+    driver = nodes.get("driver")
+    if driver is not None:
+        vent_done = threading.Event()
+        venting = threading.Thread(target=lambda: (driver.shutdown(), vent_done.set()), daemon=True)
+        venting.start()
+        while not vent_done.is_set():
+            executor.spin_once(timeout_sec=0.02)
+    flush_until = time.monotonic() + FLUSH_S
+    while time.monotonic() < flush_until:
+        executor.spin_once(timeout_sec=0.02)
+    recorder = nodes.get("recorder")
+    if recorder is not None:
+        recorder.close()

@@ -1,0 +1,129 @@
+"""A protocol-v1 session with the valve controller over any pyserial URL.
+
+``serial.serial_for_url`` makes a pty path (the simulated hand), ``loop://`` and ``/dev/ttyUSB0``
+one code path; the link cannot tell which it talks to. Reads take what is waiting (never a fixed
+count, which would wait for the timeout), writes are serialised by a lock so the read thread
+(heartbeats) and ROS callbacks (setpoints) can both send.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass
+
+import serial
+
+from osor_msgs_py.layout import NUM_CHAMBERS, NUM_IMUS
+from osor_protocol.errors import MessageError
+from osor_protocol.frames import SEQ_MODULO, DecoderStats, FrameDecoder, encode_frame
+from osor_protocol.messages import PROTOCOL_VERSION, Codec, Hello, HelloAck, Message, Nack
+
+READ_TIMEOUT_S = 0.02
+
+
+class LinkError(RuntimeError):
+    """The controller cannot be reached or does not speak a compatible protocol."""
+
+
+@dataclass
+class LinkStats:
+    """Counters beyond the frame decoder's: undecodable messages, lost frames, NACKs."""
+
+    message_errors: int = 0
+    frames_lost: int = 0  # gaps in the controller's sequence numbers
+    nacks: int = 0
+    frames_sent: int = 0
+
+
+class ControllerLink:
+    """An open serial port with a completed handshake."""
+
+    def __init__(self, url: str, baudrate: int = 2_000_000) -> None:
+        self.url = url
+        self.baudrate = baudrate
+        self.codec = Codec(NUM_CHAMBERS, NUM_IMUS)
+        self.decoder = FrameDecoder()
+        self.stats = LinkStats()
+        self.last_nack: Nack | None = None
+        self._port: serial.SerialBase | None = None
+        self._write_lock = threading.Lock()
+        self._tx_seq = 0
+        self._rx_seq: int | None = None
+
+    @property
+    def decoder_stats(self) -> DecoderStats:
+        return self.decoder.stats
+
+    def open(self, handshake_timeout_s: float = 2.0) -> HelloAck:
+        """Open the port, discard stale input, say HELLO and return the controller's HELLO_ACK."""
+        try:
+            self._port = serial.serial_for_url(
+                self.url, baudrate=self.baudrate, timeout=READ_TIMEOUT_S, write_timeout=1.0
+            )
+        except (serial.SerialException, ValueError) as error:
+            raise LinkError(f"cannot open {self.url!r}: {error}") from None
+        self._port.reset_input_buffer()
+        deadline = time.monotonic() + handshake_timeout_s
+        next_hello = 0.0
+        while time.monotonic() < deadline:
+            if time.monotonic() >= next_hello:
+                self.send(Hello(PROTOCOL_VERSION))
+                next_hello = time.monotonic() + 0.25
+            for message in self.read():
+                if isinstance(message, HelloAck):
+                    self._check_identity(message)
+                    return message
+        self.close()
+        raise LinkError(f"no HELLO_ACK from {self.url!r} within {handshake_timeout_s} s")
+
+    def _check_identity(self, ack: HelloAck) -> None:
+        if ack.protocol_version != PROTOCOL_VERSION:
+            raise LinkError(f"controller speaks protocol v{ack.protocol_version}, this driver v{PROTOCOL_VERSION}")
+        if (ack.num_channels, ack.num_imus) != (NUM_CHAMBERS, NUM_IMUS):
+            raise LinkError(
+                f"controller reports {ack.num_channels} channels and {ack.num_imus} IMUs; "
+                f"the OSOR hand has {NUM_CHAMBERS} and {NUM_IMUS}"
+            )
+        if ack.quaternion_imu_mask:
+            raise LinkError("quaternion IMUs are not supported by this driver version (issue 4 adds them)")
+
+    def read(self) -> list[Message]:
+        """Messages from whatever bytes are waiting (waits up to READ_TIMEOUT_S for the first byte)."""
+        port = self._require_port()
+        data = port.read(port.in_waiting or 1)
+        messages = []
+        for frame in self.decoder.feed(data):
+            if self._rx_seq is not None:
+                self.stats.frames_lost += (frame.seq - self._rx_seq - 1) % SEQ_MODULO
+            self._rx_seq = frame.seq
+            try:
+                message = self.codec.decode(frame.msg_type, frame.payload)
+            except MessageError:
+                self.stats.message_errors += 1
+                continue
+            if isinstance(message, Nack):
+                self.stats.nacks += 1
+                self.last_nack = message
+            messages.append(message)
+        return messages
+
+    def send(self, message: Message) -> None:
+        """Encode and write one message; thread safe."""
+        port = self._require_port()
+        msg_type, payload = self.codec.encode(message)
+        with self._write_lock:
+            self._tx_seq = (self._tx_seq + 1) % SEQ_MODULO
+            port.write(encode_frame(msg_type, self._tx_seq, payload))
+            self.stats.frames_sent += 1
+
+    def close(self) -> None:
+        with self._write_lock:
+            if self._port is not None:
+                self._port.close()
+                self._port = None
+
+    def _require_port(self) -> serial.SerialBase:
+        if self._port is None:
+            raise LinkError(f"link to {self.url!r} is not open")
+        return self._port

@@ -1,0 +1,58 @@
+"""The demo client: calls gesture services in sequence, like any user of the graph would.
+
+It talks to the gesture node only through its ROS services (nothing in-process), waits for each
+service by condition, holds each gesture for ``hold_time_s`` and reports when the sequence is done.
+"""
+
+from __future__ import annotations
+
+from rclpy.client import Client
+from rclpy.node import Node
+from std_srvs.srv import Trigger
+
+from osor_msgs_py.names import DEMO_NODE, gesture_service
+from osor_ros.params import declare_float, declare_string_list
+
+DEFAULT_SEQUENCE = [f"number_{digit}" for digit in range(10)] + ["relax"]
+
+
+class DemoNode(Node):
+    def __init__(self, **node_kwargs: object) -> None:
+        super().__init__(DEMO_NODE, **node_kwargs)
+        self._sequence = declare_string_list(self, "sequence", DEFAULT_SEQUENCE, "gestures to show, in order")
+        self._hold_s = declare_float(self, "hold_time_s", 1.2, "time each gesture is held", low=0.1, high=60.0)
+        self._gesture_clients: dict[str, Client] = {
+            name: self.create_client(Trigger, gesture_service(name)) for name in self._sequence
+        }
+        self._index = 0
+        self._next_call_s = 0.0
+        self._pending = None
+        self.finished = not self._sequence
+        self._timer = self.create_timer(0.02, self._step)
+
+    def _now_s(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _step(self) -> None:
+        if self._pending is not None or self._now_s() < self._next_call_s:
+            return
+        if self._index == len(self._sequence):
+            self.finished = True  # the last gesture has been held too
+            self._timer.cancel()
+            return
+        name = self._sequence[self._index]
+        client = self._gesture_clients[name]
+        if not client.service_is_ready():
+            return  # discovery still in progress; try again on the next tick
+        self._pending = client.call_async(Trigger.Request())
+        self._pending.add_done_callback(lambda future, name=name: self._done(name, future))
+
+    def _done(self, name: str, future) -> None:
+        self._pending = None
+        result = future.result()
+        if result is None or not result.success:
+            self.get_logger().error(f"gesture {name} failed: {getattr(result, 'message', 'no response')}")
+        else:
+            self.get_logger().info(f"showing {result.message}")
+        self._index += 1
+        self._next_call_s = self._now_s() + self._hold_s

@@ -1,0 +1,26 @@
+"""QoS profiles of the OSOR topics (the one module of the contract that imports rclpy).
+
+Everything is RELIABLE and VOLATILE so that ``ros2 topic echo``, ``ros2 bag record`` and a plain
+``create_subscription(..., 10)`` all match without flags; depth bounds the queue so a slow
+subscriber never grows memory. The setpoints topic is TRANSIENT_LOCAL so a late joiner sees
+what the hand is currently commanded to do.
+"""
+
+from __future__ import annotations
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+STATE_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+COMMAND_QOS = STATE_QOS
+LATCHED_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+DIAGNOSTICS_QOS = STATE_QOS

@@ -1,0 +1,375 @@
+"""Protocol v1 messages: typed dataclasses and their payload codecs.
+
+Host -> controller types are 0x01..0x7F, controller -> host types 0x80..0xFF. Quantities on the wire
+are integers (pressures in Pa or 10 Pa, IMU samples as int16 counts of a declared full scale);
+the dataclasses carry SI floats. Telemetry is decoded with one numpy structured view, not a loop
+over fields.
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass
+from enum import IntEnum, IntFlag
+
+import numpy as np
+
+from .errors import MessageError
+
+PROTOCOL_VERSION = 1
+STANDARD_GRAVITY_M_S2 = 9.80665
+TELEMETRY_PRESSURE_LSB_PA = 10.0
+QUATERNION_LSB = 1.0 / 32767.0
+IMU_AXES = 6  # accel xyz, gyro xyz (or quaternion wxyz + 2 zero words)
+
+
+class MsgType(IntEnum):
+    """Message type byte."""
+
+    HELLO = 0x01
+    SETPOINTS = 0x10
+    VENT = 0x11
+    VALVE_OVERRIDE = 0x12
+    HEARTBEAT = 0x13
+    CLEAR_FAULTS = 0x14
+    HELLO_ACK = 0x81
+    TELEMETRY = 0x90
+    STATUS = 0x91
+    NACK = 0x92
+
+
+class StatusFlag(IntFlag):
+    """Bits of the telemetry status word."""
+
+    SESSION_ACTIVE = 1 << 0  # a host said HELLO; telemetry streams
+    WATCHDOG_VENTED = 1 << 1  # no heartbeat within the timeout: all chambers vented, latched
+    VENTING = 1 << 2  # at least one channel is venting
+    OVERPRESSURE = 1 << 3  # a chamber exceeded its maximum; its fill valve is held closed
+    IMU_FAULT = 1 << 4  # at least one IMU sample in this frame is invalid
+
+
+class ValveMode(IntEnum):
+    """Per-channel valve override; REGULATE is normal closed-loop operation."""
+
+    REGULATE = 0
+    HOLD = 1  # both valves closed
+    FILL = 2  # fill valve open (still closed at the maximum pressure)
+    EXHAUST = 3  # exhaust valve open (still closed at the minimum pressure)
+
+
+class NackReason(IntEnum):
+    """Why the controller rejected a host message."""
+
+    UNKNOWN_TYPE = 1
+    BAD_LENGTH = 2
+    OUT_OF_RANGE = 3
+    NO_SESSION = 4
+    LATCHED = 5  # a watchdog vent is latched: send CLEAR_FAULTS (or HELLO) first
+
+
+# ---- host -> controller ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Hello:
+    """Opens a session; the controller answers HELLO_ACK and starts streaming telemetry."""
+
+    protocol_version: int = PROTOCOL_VERSION
+
+
+@dataclass(frozen=True)
+class Setpoints:
+    """Pressure setpoint per channel, gauge Pa (sent as int32 Pa)."""
+
+    pressure_pa: np.ndarray
+
+
+@dataclass(frozen=True)
+class Vent:
+    """Vent the channels in ``channel_mask`` (bit i = channel i) to 0 Pa gauge."""
+
+    channel_mask: int
+
+
+@dataclass(frozen=True)
+class ValveOverride:
+    """One ValveMode per channel."""
+
+    modes: tuple[ValveMode, ...]
+
+
+@dataclass(frozen=True)
+class Heartbeat:
+    """Keeps the controller's watchdog from venting the hand."""
+
+
+@dataclass(frozen=True)
+class ClearFaults:
+    """Releases a latched watchdog vent so setpoints are obeyed again."""
+
+
+# ---- controller -> host ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class HelloAck:
+    """The controller's identity and the scales of its telemetry."""
+
+    protocol_version: int
+    firmware_version: int
+    num_channels: int
+    num_imus: int
+    quaternion_imu_mask: int  # bit i set: IMU i sends a fused quaternion instead of raw samples
+    telemetry_rate_hz: int
+    accel_range_g: int
+    gyro_range_dps: int
+    min_pressure_pa: int
+    max_pressure_pa: int
+    watchdog_timeout_ms: int
+
+    @property
+    def accel_lsb_m_s2(self) -> float:
+        return self.accel_range_g * STANDARD_GRAVITY_M_S2 / 32768.0
+
+    @property
+    def gyro_lsb_rad_s(self) -> float:
+        return np.deg2rad(self.gyro_range_dps) / 32768.0
+
+
+@dataclass(frozen=True)
+class Telemetry:
+    """One telemetry sample, SI units; arrays in contract order."""
+
+    device_time_us: int  # wraps at 2**32
+    status: StatusFlag
+    imu_valid: np.ndarray  # bool (num_imus,)
+    pressure_pa: np.ndarray  # float (num_channels,), gauge
+    fill_open: np.ndarray  # bool (num_channels,)
+    exhaust_open: np.ndarray  # bool (num_channels,)
+    imu_raw: np.ndarray  # int16 (num_imus, 6) counts, scaled by TelemetryScale
+
+
+@dataclass(frozen=True)
+class Status:
+    """Slow (10 Hz) controller health report."""
+
+    fault_flags: int
+    watchdog_trips: int
+    rx_frames_ok: int
+    rx_crc_errors: int
+    rx_framing_errors: int
+    tx_frames_dropped: int
+    uptime_ms: int
+
+
+@dataclass(frozen=True)
+class Nack:
+    """A host message the controller rejected, and why."""
+
+    rejected_seq: int
+    rejected_type: int
+    reason: NackReason
+
+
+Message = Hello | Setpoints | Vent | ValveOverride | Heartbeat | ClearFaults | HelloAck | Telemetry | Status | Nack
+
+_HELLO = struct.Struct("<B")
+_VENT = struct.Struct("<H")
+_HELLO_ACK = struct.Struct("<BHBBHHBHiiH")
+_STATUS = struct.Struct("<7I")
+_NACK = struct.Struct("<HBB")
+_TELEMETRY_HEADER = struct.Struct("<IHH")
+
+
+def telemetry_dtype(num_channels: int, num_imus: int) -> np.dtype:
+    """Structured dtype of a telemetry payload for the given counts."""
+    return np.dtype(
+        [
+            ("device_time_us", "<u4"),
+            ("status", "<u2"),
+            ("imu_valid_mask", "<u2"),
+            ("pressure_10pa", "<i2", (num_channels,)),
+            ("valve_bits", "<u4"),
+            ("imu", "<i2", (num_imus, IMU_AXES)),
+        ]
+    )
+
+
+def _expect_length(msg_type: MsgType, payload: bytes, size: int) -> None:
+    if len(payload) != size:
+        raise MessageError(f"{msg_type.name} payload is {len(payload)} bytes, expected {size}")
+
+
+class Codec:
+    """Encodes and decodes payloads for a controller with ``num_channels`` and ``num_imus``."""
+
+    def __init__(self, num_channels: int, num_imus: int) -> None:
+        if not 1 <= num_channels <= 16:
+            raise MessageError(f"num_channels {num_channels} outside 1..16 (valve bits are a 32-bit word)")
+        if not 1 <= num_imus <= 16:
+            raise MessageError(f"num_imus {num_imus} outside 1..16 (the valid mask is a 16-bit word)")
+        self.num_channels = num_channels
+        self.num_imus = num_imus
+        self._setpoints = struct.Struct(f"<{num_channels}i")
+        self._override = struct.Struct(f"<{num_channels}B")
+        self._telemetry = telemetry_dtype(num_channels, num_imus)
+        self._channel_bits = np.arange(num_channels, dtype=np.uint32)
+        self._imu_bits = np.arange(num_imus, dtype=np.uint16)
+
+    @property
+    def telemetry_payload_bytes(self) -> int:
+        return self._telemetry.itemsize
+
+    # -- encoding --
+
+    def encode(self, message: Message) -> tuple[MsgType, bytes]:
+        """Message type and payload bytes of ``message``."""
+        if isinstance(message, Hello):
+            return MsgType.HELLO, _HELLO.pack(message.protocol_version)
+        if isinstance(message, Setpoints):
+            values = np.asarray(message.pressure_pa, dtype=np.float64)
+            if values.shape != (self.num_channels,) or not np.all(np.isfinite(values)):
+                raise MessageError(f"setpoints must be {self.num_channels} finite values, got {values!r}")
+            return MsgType.SETPOINTS, self._setpoints.pack(*np.rint(values).astype(np.int64).tolist())
+        if isinstance(message, Vent):
+            return MsgType.VENT, _VENT.pack(message.channel_mask)
+        if isinstance(message, ValveOverride):
+            if len(message.modes) != self.num_channels:
+                raise MessageError(f"valve override needs {self.num_channels} modes, got {len(message.modes)}")
+            return MsgType.VALVE_OVERRIDE, self._override.pack(*(int(m) for m in message.modes))
+        if isinstance(message, Heartbeat):
+            return MsgType.HEARTBEAT, b""
+        if isinstance(message, ClearFaults):
+            return MsgType.CLEAR_FAULTS, b""
+        if isinstance(message, HelloAck):
+            return MsgType.HELLO_ACK, _HELLO_ACK.pack(
+                message.protocol_version,
+                message.firmware_version,
+                message.num_channels,
+                message.num_imus,
+                message.quaternion_imu_mask,
+                message.telemetry_rate_hz,
+                message.accel_range_g,
+                message.gyro_range_dps,
+                message.min_pressure_pa,
+                message.max_pressure_pa,
+                message.watchdog_timeout_ms,
+            )
+        if isinstance(message, Telemetry):
+            return MsgType.TELEMETRY, self._encode_telemetry(message)
+        if isinstance(message, Status):
+            return MsgType.STATUS, _STATUS.pack(
+                message.fault_flags,
+                message.watchdog_trips,
+                message.rx_frames_ok,
+                message.rx_crc_errors,
+                message.rx_framing_errors,
+                message.tx_frames_dropped,
+                message.uptime_ms,
+            )
+        if isinstance(message, Nack):
+            return MsgType.NACK, _NACK.pack(message.rejected_seq, message.rejected_type, int(message.reason))
+        raise MessageError(f"cannot encode {type(message).__name__}")
+
+    def _encode_telemetry(self, message: Telemetry) -> bytes:
+        record = np.zeros((), dtype=self._telemetry)
+        record["device_time_us"] = message.device_time_us % (1 << 32)
+        record["status"] = int(message.status)
+        record["imu_valid_mask"] = int(np.sum(np.asarray(message.imu_valid, bool) << self._imu_bits))
+        pressure = np.rint(np.asarray(message.pressure_pa) / TELEMETRY_PRESSURE_LSB_PA)
+        record["pressure_10pa"] = np.clip(pressure, -32768, 32767)
+        bits = (np.asarray(message.fill_open, np.uint32) << (2 * self._channel_bits)) | (
+            np.asarray(message.exhaust_open, np.uint32) << (2 * self._channel_bits + 1)
+        )
+        record["valve_bits"] = int(np.bitwise_or.reduce(bits))
+        record["imu"] = message.imu_raw
+        return record.tobytes()
+
+    # -- decoding --
+
+    def decode(self, msg_type: int, payload: bytes) -> Message:
+        """The message of a checked frame; raises MessageError for unknown types or bad payloads."""
+        try:
+            kind = MsgType(msg_type)
+        except ValueError:
+            raise MessageError(f"unknown message type 0x{msg_type:02x}") from None
+        if kind is MsgType.TELEMETRY:
+            return self._decode_telemetry(payload)
+        if kind is MsgType.HELLO:
+            _expect_length(kind, payload, _HELLO.size)
+            return Hello(*_HELLO.unpack(payload))
+        if kind is MsgType.SETPOINTS:
+            _expect_length(kind, payload, self._setpoints.size)
+            return Setpoints(np.array(self._setpoints.unpack(payload), dtype=np.float64))
+        if kind is MsgType.VENT:
+            _expect_length(kind, payload, _VENT.size)
+            return Vent(*_VENT.unpack(payload))
+        if kind is MsgType.VALVE_OVERRIDE:
+            _expect_length(kind, payload, self._override.size)
+            try:
+                return ValveOverride(tuple(ValveMode(m) for m in self._override.unpack(payload)))
+            except ValueError as error:
+                raise MessageError(f"VALVE_OVERRIDE: {error}") from None
+        if kind is MsgType.HEARTBEAT:
+            _expect_length(kind, payload, 0)
+            return Heartbeat()
+        if kind is MsgType.CLEAR_FAULTS:
+            _expect_length(kind, payload, 0)
+            return ClearFaults()
+        if kind is MsgType.HELLO_ACK:
+            _expect_length(kind, payload, _HELLO_ACK.size)
+            return HelloAck(*_HELLO_ACK.unpack(payload))
+        if kind is MsgType.STATUS:
+            _expect_length(kind, payload, _STATUS.size)
+            return Status(*_STATUS.unpack(payload))
+        _expect_length(kind, payload, _NACK.size)
+        seq, rejected, reason = _NACK.unpack(payload)
+        try:
+            return Nack(seq, rejected, NackReason(reason))
+        except ValueError:
+            raise MessageError(f"NACK with unknown reason {reason}") from None
+
+    def _decode_telemetry(self, payload: bytes) -> Telemetry:
+        _expect_length(MsgType.TELEMETRY, payload, self._telemetry.itemsize)
+        record = np.frombuffer(payload, dtype=self._telemetry)[0]
+        valves = int(record["valve_bits"])
+        return Telemetry(
+            device_time_us=int(record["device_time_us"]),
+            status=StatusFlag(int(record["status"])),
+            imu_valid=((int(record["imu_valid_mask"]) >> self._imu_bits) & 1).astype(bool),
+            pressure_pa=record["pressure_10pa"].astype(np.float64) * TELEMETRY_PRESSURE_LSB_PA,
+            fill_open=((valves >> (2 * self._channel_bits)) & 1).astype(bool),
+            exhaust_open=((valves >> (2 * self._channel_bits + 1)) & 1).astype(bool),
+            imu_raw=record["imu"].copy(),
+        )
+
+
+@dataclass(frozen=True)
+class TelemetryScale:
+    """Converts raw IMU counts to SI, from the controller's HELLO_ACK."""
+
+    accel_lsb_m_s2: float
+    gyro_lsb_rad_s: float
+    quaternion_imus: np.ndarray  # bool (num_imus,)
+
+    @classmethod
+    def from_hello(cls, ack: HelloAck) -> TelemetryScale:
+        mask = (ack.quaternion_imu_mask >> np.arange(ack.num_imus)) & 1
+        return cls(ack.accel_lsb_m_s2, ack.gyro_lsb_rad_s, mask.astype(bool))
+
+    def accel_m_s2(self, imu_raw: np.ndarray) -> np.ndarray:
+        """(num_imus, 3) specific force; rows of quaternion IMUs are meaningless."""
+        return imu_raw[:, :3] * self.accel_lsb_m_s2
+
+    def gyro_rad_s(self, imu_raw: np.ndarray) -> np.ndarray:
+        """(num_imus, 3) angular rate in the sensor frame; rows of quaternion IMUs are meaningless."""
+        return imu_raw[:, 3:] * self.gyro_lsb_rad_s
+
+    def quaternion_wxyz(self, imu_raw: np.ndarray) -> np.ndarray:
+        """(num_imus, 4) orientation of quaternion IMUs; rows of raw IMUs are meaningless."""
+        return imu_raw[:, :4] * QUATERNION_LSB
+
+    def raw_from_si(self, accel_m_s2: np.ndarray, gyro_rad_s: np.ndarray) -> np.ndarray:
+        """Quantise and saturate SI samples to int16 counts, as the IMU hardware does."""
+        counts = np.concatenate([accel_m_s2 / self.accel_lsb_m_s2, gyro_rad_s / self.gyro_lsb_rad_s], axis=1)
+        return np.clip(np.rint(counts), -32768, 32767).astype(np.int16)

@@ -1,0 +1,127 @@
+"""MCAP writer for ROS 2 topics, in the layout rosbag2's MCAP storage plugin writes.
+
+Header profile ``ros2``; one ``ros2msg`` schema per type (with dependencies); one channel per topic
+with ``cdr`` encoding and metadata ``offered_qos_profiles`` (YAML, rosbag2 v9 style) and
+``topic_type_hash``. Messages are the exact CDR bytes received (rclpy ``raw=True``), so strict
+readers see what the publisher sent. Times are integers passed in; nothing reads a clock here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import BinaryIO
+
+import yaml
+from mcap.writer import CompressionType, Writer
+
+from .msgdefs import message_definition, type_hash
+
+COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+
+
+class RecordingError(RuntimeError):
+    """A recording that cannot be written as asked."""
+
+
+@dataclass(frozen=True)
+class QosSpec:
+    """One offered QoS profile, in rosbag2's metadata vocabulary."""
+
+    history: str = "keep_last"  # keep_last | keep_all
+    depth: int = 10
+    reliability: str = "reliable"  # reliable | best_effort
+    durability: str = "volatile"  # volatile | transient_local
+
+    def as_rosbag2(self) -> dict[str, object]:
+        infinite = {"sec": 2147483647, "nsec": 4294967295}
+        return {
+            "history": self.history,
+            "depth": self.depth,
+            "reliability": self.reliability,
+            "durability": self.durability,
+            "deadline": infinite,
+            "lifespan": infinite,
+            "liveliness": "automatic",
+            "liveliness_lease_duration": infinite,
+            "avoid_ros_namespace_conventions": False,
+        }
+
+
+class _PlainDumper(yaml.SafeDumper):
+    """Writes repeated values in full: no YAML anchors or aliases in channel metadata."""
+
+    def ignore_aliases(self, data: object) -> bool:
+        return True
+
+
+def qos_yaml(profiles: list[QosSpec]) -> str:
+    """``offered_qos_profiles`` metadata value for a channel."""
+    return yaml.dump([p.as_rosbag2() for p in profiles], Dumper=_PlainDumper, sort_keys=False)
+
+
+class Ros2McapWriter:
+    """Explicit lifecycle: construct (writes the header), add topics, write messages, close."""
+
+    def __init__(self, output: Path | BinaryIO, compression: str = "zstd") -> None:
+        if compression not in COMPRESSION:
+            raise RecordingError(f"compression {compression!r} is not one of {', '.join(COMPRESSION)}")
+        if isinstance(output, Path):
+            output.parent.mkdir(parents=True, exist_ok=True)
+            self._stream: BinaryIO = output.open("wb")
+            self._owns_stream = True
+        else:
+            self._stream, self._owns_stream = output, False
+        self._writer = Writer(self._stream, compression=COMPRESSION[compression])
+        self._writer.start(profile="ros2", library="osor_record")
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+        self._sequence: dict[int, int] = {}
+        self.message_count = 0
+        self._closed = False
+
+    def add_topic(self, topic: str, type_name: str, offered_qos: list[QosSpec]) -> None:
+        """Register ``topic`` of ``type_name`` (e.g. 'sensor_msgs/msg/Imu'); idempotent."""
+        if topic in self._channels:
+            return
+        if type_name not in self._schemas:
+            self._schemas[type_name] = self._writer.register_schema(
+                name=type_name, encoding="ros2msg", data=message_definition(type_name).encode()
+            )
+        channel_id = self._writer.register_channel(
+            topic=topic,
+            message_encoding="cdr",
+            schema_id=self._schemas[type_name],
+            metadata={"offered_qos_profiles": qos_yaml(offered_qos), "topic_type_hash": type_hash(type_name)},
+        )
+        self._channels[topic] = channel_id
+        self._sequence[channel_id] = 0
+
+    def has_topic(self, topic: str) -> bool:
+        return topic in self._channels
+
+    def write(self, topic: str, cdr: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
+        """Add one serialized message of a registered topic."""
+        if self._closed:
+            raise RecordingError("recording is closed")
+        channel_id = self._channels.get(topic)
+        if channel_id is None:
+            raise RecordingError(f"topic {topic!r} was not added to the recording")
+        self._sequence[channel_id] += 1
+        self._writer.add_message(
+            channel_id=channel_id,
+            log_time=log_time_ns,
+            publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
+            data=cdr,
+            sequence=self._sequence[channel_id],
+        )
+        self.message_count += 1
+
+    def close(self) -> None:
+        """Write the summary and footer; the file is complete only after this."""
+        if self._closed:
+            return
+        self._closed = True
+        self._writer.finish()
+        if self._owns_stream:
+            self._stream.close()

@@ -1,0 +1,1 @@
+"""osor_ros: small helpers shared by the ROS 2 shells of the OSOR nodes (parameters, context)."""

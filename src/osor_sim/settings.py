@@ -1,0 +1,79 @@
+"""Settings of the simulated hand, read from ``config/sim.yaml``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from osor_config import ConfigNode, load_config
+
+
+@dataclass(frozen=True)
+class ImuSettings:
+    accel_range_g: int = 16
+    gyro_range_dps: int = 2000
+    accel_noise_m_s2: float = 0.05
+    gyro_noise_rad_s: float = 0.005
+    gyro_bias_std_rad_s: float = 0.002
+
+
+@dataclass(frozen=True)
+class SimSettings:
+    seed: int = 1
+    telemetry_rate_hz: int = 1000
+    status_rate_hz: int = 10
+    firmware_version: int = 1
+    watchdog_timeout_s: float = 0.5
+    min_pressure_pa: float = -50_000.0
+    max_pressure_pa: float = 140_000.0
+    regulation_deadband_pa: float = 1_000.0
+    supply_pressure_pa: float = 200_000.0
+    vacuum_pressure_pa: float = -70_000.0
+    fill_coefficient: float = 1_000.0  # dp/dt = coefficient * sqrt(pressure drop across the valve)
+    exhaust_coefficient: float = 1_000.0
+    pressure_noise_pa: float = 100.0
+    mechanical_time_constant_s: float = 0.05
+    imu: ImuSettings = ImuSettings()
+
+
+def load_sim_settings(directory: Path | None = None) -> SimSettings:
+    """Settings from ``sim.yaml``; every value is range-checked and errors name the key."""
+    config = load_config("sim.yaml", directory)
+    imu = config.node("imu")
+    limits = config.numbers("pressure_limits_kpa", length=2)
+    if not limits[0] < 0.0 < limits[1]:
+        raise config.error("pressure_limits_kpa", f"need min < 0 < max, got {limits}")
+    settings = SimSettings(
+        seed=config.integer("seed", low=0),
+        telemetry_rate_hz=config.integer("telemetry_rate_hz", low=50, high=2000),
+        status_rate_hz=config.integer("status_rate_hz", low=1, high=100),
+        firmware_version=config.integer("firmware_version", low=0, high=65535),
+        watchdog_timeout_s=config.number("watchdog_timeout_s", low=0.05, high=60.0),
+        min_pressure_pa=limits[0] * 1e3,
+        max_pressure_pa=limits[1] * 1e3,
+        regulation_deadband_pa=config.number("regulation_deadband_kpa", low=0.0, high=20.0) * 1e3,
+        supply_pressure_pa=config.number("supply_pressure_kpa", low=limits[1], high=1000.0) * 1e3,
+        vacuum_pressure_pa=config.number("vacuum_pressure_kpa", low=-101.0, high=limits[0]) * 1e3,
+        fill_coefficient=config.number("fill_coefficient_pa_sqrt_per_s", low=1.0, high=1e6),
+        exhaust_coefficient=config.number("exhaust_coefficient_pa_sqrt_per_s", low=1.0, high=1e6),
+        pressure_noise_pa=config.number("pressure_noise_kpa", low=0.0, high=10.0) * 1e3,
+        mechanical_time_constant_s=config.number("mechanical_time_constant_s", low=1e-3, high=5.0),
+        imu=ImuSettings(
+            accel_range_g=config_int(imu, "accel_range_g", (2, 4, 8, 16)),
+            gyro_range_dps=config_int(imu, "gyro_range_dps", (250, 500, 1000, 2000)),
+            accel_noise_m_s2=imu.number("accel_noise_m_s2", low=0.0, high=10.0),
+            gyro_noise_rad_s=imu.number("gyro_noise_rad_s", low=0.0, high=1.0),
+            gyro_bias_std_rad_s=imu.number("gyro_bias_std_rad_s", low=0.0, high=1.0),
+        ),
+    )
+    if settings.status_rate_hz > settings.telemetry_rate_hz:
+        raise config.error("status_rate_hz", "must not exceed telemetry_rate_hz")
+    return settings
+
+
+def config_int(node: ConfigNode, key: str, choices: tuple[int, ...]) -> int:
+    """An integer that must be one of ``choices`` (IMU full-scale settings are discrete)."""
+    value = node.integer(key)
+    if value not in choices:
+        raise node.error(key, f"{value} is not one of {choices}")
+    return value
