@@ -40,7 +40,8 @@ from .link import ControllerLink, LinkError
 
 ALL_CHANNELS = (1 << NUM_CHAMBERS) - 1
 DEVICE_CLOCK_WRAP_US = 1 << 32
-VENTED_BELOW_PA = 2_000.0
+VENTED_BELOW_PA = 2_000.0  # twice the controller's regulation deadband
+VENT_SETTLE_S = 0.1  # the chambers must stay vented this long before the port closes
 
 
 class LinkState(StrEnum):
@@ -80,8 +81,8 @@ class HandDriver:
     def __init__(
         self,
         link: ControllerLink,
-        *,
         kinematics: HandKinematics,
+        *,
         sink: Callable[[HandSample], None],
         clock_ns: Callable[[], int],
         settings: DriverSettings = DriverSettings(),
@@ -154,9 +155,7 @@ class HandDriver:
         if self.state is LinkState.CONNECTED:
             try:
                 self.vent()
-                deadline = time.monotonic() + self.settings.vent_timeout_s
-                while time.monotonic() < deadline and not (vented := self.is_vented()):
-                    time.sleep(0.01)
+                vented = self._wait_until_vented()
             except (serial.SerialException, LinkError, OSError) as error:
                 self._on_error(f"could not vent on close: {error}")
         self._stop.set()
@@ -165,6 +164,20 @@ class HandDriver:
         self.link.close()
         self.state = LinkState.CLOSED
         return vented
+
+    def _wait_until_vented(self) -> bool:
+        """True once every chamber has read near 0 Pa for VENT_SETTLE_S, False at the vent timeout."""
+        deadline = time.monotonic() + self.settings.vent_timeout_s
+        vented_since: float | None = None
+        while (now := time.monotonic()) < deadline:
+            if not self.is_vented():
+                vented_since = None
+            elif vented_since is None:
+                vented_since = now
+            elif now - vented_since >= VENT_SETTLE_S:
+                return True
+            time.sleep(0.005)
+        return False
 
     def _run(self) -> None:
         try:

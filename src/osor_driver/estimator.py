@@ -9,9 +9,10 @@ Each joint is one rotational DOF about a known hinge axis, so its angle is obser
   ``angle = psi(A^T u_parent) - psi(u_child)`` where ``psi(v) = atan2(-v_z, v_x)`` is the direction
   of ``v`` in the hinge plane. It is drift free but noisy and undefined when the hinge is vertical.
 * The gravity angle pulls the integrated angle with gain ``correction_gain_per_s``, weighted off
-  when the hinge plane sees too little gravity or an IMU reads far from 1 g (acceleration), or a
-  sample is invalid. The innovation is wrapped to (-pi, pi] so the estimate is continuous beyond
-  +-180 deg.
+  when the hinge plane sees too little gravity or an IMU reads far from 1 g (acceleration). The
+  innovation is wrapped to (-pi, pi] so the estimate is continuous beyond +-180 deg.
+* A sample flagged invalid or holding NaN/inf contributes nothing: the joints it touches hold their
+  last estimate until the IMU recovers.
 
 Issue 4 replaces this with the full estimator (online gyro bias, calibration); the interface stays.
 """
@@ -60,6 +61,9 @@ class JointAngleEstimator:
     def update(self, accel_m_s2: np.ndarray, gyro_rad_s: np.ndarray, imu_valid: np.ndarray, dt_s: float) -> None:
         """Fuse one sample of all 13 IMUs taken ``dt_s`` after the previous one."""
         s = self.settings
+        imu_valid = imu_valid & np.isfinite(accel_m_s2).all(axis=1) & np.isfinite(gyro_rad_s).all(axis=1)
+        accel_m_s2 = np.where(imu_valid[:, None], accel_m_s2, 0.0)
+        gyro_rad_s = np.where(imu_valid[:, None], gyro_rad_s, 0.0)
         parent_up = np.einsum("jab,jb->ja", self._attach_t, accel_m_s2[JOINT_PARENT_IMU])
         child_up = accel_m_s2[JOINT_CHILD_IMU]
         both_valid = imu_valid[JOINT_PARENT_IMU] & imu_valid[JOINT_CHILD_IMU]

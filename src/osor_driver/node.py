@@ -139,6 +139,7 @@ class DriverNode(Node):
             else []
         )
         self._sample_count = 0
+        self._vented_on_close = False
         self._rate_window: tuple[float, int] = (0.0, 0)
         self._measured_rate_hz = 0.0
         self.driver = HandDriver(
@@ -249,10 +250,14 @@ class DriverNode(Node):
 
     def shutdown(self) -> bool:
         """Vent, wait for the chambers to empty, close the port. Returns whether venting was confirmed."""
-        vented = self.driver.vent_and_close()
-        log = self.get_logger()
-        (log.info if vented else log.error)("chambers vented" if vented else "venting could not be confirmed")
-        return vented
+        if self.driver.state is LinkState.CLOSED:
+            return self._vented_on_close
+        self._vented_on_close = self.driver.vent_and_close()
+        if self._vented_on_close:
+            self.get_logger().info("chambers vented")
+        else:
+            self.get_logger().error("venting could not be confirmed")
+        return self._vented_on_close
 
 
 def _status(level: bytes, name: str, message: str, values: dict[str, object]) -> DiagnosticStatus:

@@ -1,0 +1,58 @@
+"""Shared fixtures. DDS stays on this machine, and each test process gets its own domain."""
+
+from __future__ import annotations
+
+import os
+import threading
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+# Distinct per process so suites running side by side never see each other's graph.
+os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
+
+from osor_actuator import ActuatorResponse, load_actuator_response
+from osor_kinematics import HandKinematics, load_hand_kinematics
+from osor_sim.firmware import ControllerFirmware, build_firmware
+from osor_sim.pty_server import PtyServer
+from osor_sim.settings import SimSettings, load_sim_settings
+
+
+@pytest.fixture(scope="session")
+def sim_settings() -> SimSettings:
+    return load_sim_settings()
+
+
+@pytest.fixture(scope="session")
+def kinematics() -> HandKinematics:
+    return load_hand_kinematics()
+
+
+@pytest.fixture(scope="session")
+def response() -> ActuatorResponse:
+    return load_actuator_response()
+
+
+@pytest.fixture
+def firmware(sim_settings: SimSettings) -> ControllerFirmware:
+    return build_firmware(sim_settings)
+
+
+@pytest.fixture
+def sim_server(firmware: ControllerFirmware) -> Iterator[PtyServer]:
+    """The simulated hand running in real time on a pty, in a background thread."""
+    server = PtyServer(firmware)
+    stop = threading.Event()
+    thread = threading.Thread(target=server.run, args=(stop,), daemon=True)
+    thread.start()
+    yield server
+    stop.set()
+    thread.join(timeout=2.0)
+    server.close()
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(1234)

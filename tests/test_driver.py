@@ -1,0 +1,116 @@
+"""The driver core against the simulated hand on a real pty (no ROS)."""
+
+import re
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from osor_driver.commands import CommandError, PressureLimits, validate_command
+from osor_driver.driver import DriverSettings, HandDriver, LinkState
+from osor_driver.link import ControllerLink, LinkError
+
+
+class Samples:
+    """A sink that keeps what it is given and lets a test wait for a condition."""
+
+    def __init__(self):
+        self.items = []
+        self.changed = threading.Condition()
+
+    def __call__(self, sample):
+        with self.changed:
+            self.items.append(sample)
+            self.changed.notify_all()
+
+    def wait_for(self, predicate, timeout_s):
+        with self.changed:
+            return self.changed.wait_for(lambda: bool(self.items) and predicate(self.items[-1]), timeout_s)
+
+
+@pytest.fixture
+def connected(sim_server, kinematics):
+    samples = Samples()
+    errors = []
+    driver = HandDriver(
+        ControllerLink(sim_server.device_path),
+        kinematics,
+        sink=samples,
+        clock_ns=time.monotonic_ns,
+        on_error=errors.append,
+    )
+    driver.connect()
+    driver.start_reading()
+    yield driver, samples, errors
+    driver.vent_and_close()
+
+
+def test_handshake_reports_the_hand_and_telemetry_streams(connected):
+    driver, samples, _ = connected
+    assert (driver.hello.num_channels, driver.hello.num_imus) == (12, 13)
+    assert samples.wait_for(lambda s: True, 2.0)
+    time.sleep(0.5)  # a rate measurement needs a window of real time
+    count = driver.samples_received
+    time.sleep(0.5)
+    assert 350 < driver.samples_received - count < 650  # 1 kHz telemetry
+    assert driver.link.decoder_stats.crc_errors == 0
+
+
+def test_commanded_pressures_move_the_joints_and_vent_on_close(connected, response):
+    driver, samples, _ = connected
+    target = np.full(12, 80e3)
+    driver.command(target)
+    assert samples.wait_for(lambda s: np.abs(s.pressure_pa - target).max() < 3e3, 5.0)
+    expected = response.angle_rad(target)
+    assert samples.wait_for(lambda s: np.abs(s.angle_rad - expected).max() < np.deg2rad(1.5), 3.0)
+    assert driver.vent_and_close()
+    assert driver.state is LinkState.CLOSED
+    assert np.abs(samples.items[-1].pressure_pa).max() < 2e3
+
+
+def test_bad_commands_never_reach_the_wire(connected):
+    driver, _, _ = connected
+    sent = driver.link.stats.frames_sent
+    with pytest.raises(CommandError, match="non-finite pressure for pinky_distal"):
+        driver.command(np.array([0, np.nan] + [0] * 10))
+    with pytest.raises(CommandError, match="expected 12 chamber pressures"):
+        driver.command(np.zeros(11))
+    assert driver.link.stats.frames_sent - sent <= 2  # at most heartbeats went out meanwhile
+
+
+def test_commands_are_clamped_to_the_configured_limits():
+    command = validate_command(np.array([-90e3, 200e3] + [10e3] * 10), PressureLimits.uniform(-50e3, 140e3))
+    assert command.pressure_pa[:2].tolist() == [-50e3, 140e3]
+    assert command.clamp_report() == "clamped to limits: pinky_proximal, pinky_distal"
+
+
+def test_a_silent_port_fails_the_handshake_clearly(kinematics):
+    driver = HandDriver(
+        ControllerLink("loop://"),
+        kinematics,
+        sink=lambda s: None,
+        clock_ns=time.monotonic_ns,
+        settings=DriverSettings(handshake_timeout_s=0.3),
+    )
+    # loop:// echoes our own HELLO back: not a controller, so no HELLO_ACK ever arrives.
+    with pytest.raises(LinkError, match=re.escape("no HELLO_ACK from 'loop://' within 0.3 s")):
+        driver.connect()
+
+
+def test_an_unopenable_port_is_reported_with_its_name(kinematics):
+    with pytest.raises(LinkError, match="cannot open '/dev/does-not-exist'"):
+        ControllerLink("/dev/does-not-exist").open()
+
+
+def test_limits_beyond_the_controllers_are_refused(sim_server, kinematics):
+    settings = DriverSettings(limits=PressureLimits.uniform(-50e3, 200e3))
+    driver = HandDriver(
+        ControllerLink(sim_server.device_path),
+        kinematics,
+        sink=lambda s: None,
+        clock_ns=time.monotonic_ns,
+        settings=settings,
+    )
+    with pytest.raises(LinkError, match=re.escape("exceed the controller's -50000..140000 Pa")):
+        driver.connect()

@@ -1,0 +1,134 @@
+"""``osor up`` as a subprocess, used from a separate process with plain rclpy, then its MCAP read back."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rosbags.highlevel import AnyReader
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from osor_msgs_py.convert import joint_positions_from_msg
+from osor_msgs_py.names import GESTURE_LIST_SERVICE, JOINT_STATES_TOPIC, gesture_service
+from osor_record.summary import summarize
+
+from .rosutil import call, spin_until
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _osor(*args: str, domain: int) -> subprocess.Popen:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    return subprocess.Popen(
+        [sys.executable, "-m", "osor_cli.main", *args],
+        cwd=REPO,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+
+
+@pytest.fixture
+def domain() -> int:
+    """A domain of its own, different from the in-process tests' one."""
+    return 101 + os.getpid() % 100
+
+
+def test_a_separate_process_reads_joint_states_and_calls_gestures(tmp_path, domain, monkeypatch, response):
+    recording = tmp_path / "up.mcap"
+    process = _osor("up", "--duration", "60", "--record", str(recording), domain=domain)
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    context = Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("e2e_user", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        stamps: list[float] = []
+        states: list[JointState] = []
+
+        def on_state(msg: JointState) -> None:
+            stamps.append(time.monotonic())
+            states.append(msg)
+
+        node.create_subscription(JointState, JOINT_STATES_TOPIC, on_state, 10)
+        assert spin_until(executor, lambda: len(states) > 10, 30.0), "no joint states from osor up"
+        start = len(stamps)
+        spin_until(executor, lambda: False, 2.0)
+        rate_hz = (len(stamps) - start) / (stamps[-1] - stamps[start])
+        assert 150.0 < rate_hz < 250.0  # documented: 200 Hz
+
+        names = call(executor, node.create_client(Trigger, GESTURE_LIST_SERVICE), Trigger.Request(), 15.0).message
+        assert {"number_5", "fist", "relax"} <= set(names.split(", "))
+        assert call(executor, node.create_client(Trigger, gesture_service("number_5")), Trigger.Request(), 15.0).success
+        from osor_gestures.library import load_gesture_library
+
+        target = load_gesture_library()["number_5"].resolved_targets(response.rest_angle_rad)
+        moved = spin_until(
+            executor, lambda: np.abs(joint_positions_from_msg(states[-1]) - target).max() < np.deg2rad(3), 5.0
+        )
+        assert moved, np.rad2deg(joint_positions_from_msg(states[-1]) - target)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        process.send_signal(signal.SIGTERM)
+        output, _ = process.communicate(timeout=30)
+    assert process.returncode == 0, output
+    assert "chambers vented" in output
+
+    rows = {row.topic: row for row in summarize(recording)}
+    for topic in ("/osor/joint_states", "/osor/chamber_pressures", "/osor/imu/palm_base", "/osor/pressure_command"):
+        assert rows[topic].message_count > 0, topic
+    with AnyReader([recording]) as reader:
+        pressures = [c for c in reader.connections if c.topic == "/osor/chamber_pressures"]
+        last = None
+        for connection, _, raw in reader.messages(connections=pressures):
+            last = reader.deserialize(raw, connection.msgtype)
+    assert np.abs(last.data).max() < 2.5e3  # the recording ends with the vented hand
+
+
+def test_the_demo_runs_to_the_end_and_leaves_a_complete_recording(tmp_path, domain):
+    recording = tmp_path / "demo.mcap"
+    process = _osor("up", "--demo", "--record", str(recording), domain=domain + 1)
+    output, _ = process.communicate(timeout=120)
+    assert process.returncode == 0, output
+    assert output.count("[osor_demo]: showing number_") == 10
+    rows = {row.topic: row for row in summarize(recording)}
+    assert rows["/osor/joint_states"].rate_hz == pytest.approx(200.0, rel=0.1)
+    assert len([t for t in rows if t.startswith("/osor/imu/")]) == 13
+    assert rows["/osor/pressure_command"].message_count > 10
+
+
+def test_bad_configuration_fails_fast_with_the_key(tmp_path, domain):
+    config = tmp_path / "config"
+    config.mkdir()
+    for name in ("actuators.yaml", "kinematics.yaml", "gestures.yaml", "nodes.yaml"):
+        (config / name).write_text((REPO / "config" / name).read_text())
+    (config / "sim.yaml").write_text(
+        (REPO / "config" / "sim.yaml").read_text().replace("telemetry_rate_hz: 1000", "telemetry_rate_hz: 5")
+    )
+    process = _osor("--config-dir", str(config), "sim", domain=domain + 2)
+    output, _ = process.communicate(timeout=30)
+    assert process.returncode == 2
+    assert "telemetry_rate_hz: 5 is outside [50, 2000]" in output
+
+
+def test_info_reports_a_corrupt_recording_clearly(tmp_path, domain):
+    broken = tmp_path / "broken.mcap"
+    broken.write_bytes(b"\x89MCAP0\r\n" + b"\x00" * 40)
+    process = _osor("info", str(broken), domain=domain + 3)
+    output, _ = process.communicate(timeout=30)
+    assert process.returncode == 1
+    assert "not a readable MCAP file" in output

@@ -1,0 +1,110 @@
+"""The whole graph in one process over real DDS: driver on the simulated hand, gestures, recorder."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rosbags.highlevel import AnyReader
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
+
+from osor_driver.node import DriverNode
+from osor_gestures.library import load_gesture_library
+from osor_gestures.node import GestureNode
+from osor_msgs_py.convert import chamber_array_from_msg, chamber_array_msg, joint_positions_from_msg
+from osor_msgs_py.names import (
+    GESTURE_LIST_SERVICE,
+    JOINT_STATES_TOPIC,
+    PRESSURE_COMMAND_TOPIC,
+    PRESSURE_SETPOINTS_TOPIC,
+    TOPIC_TYPES,
+    gesture_service,
+)
+from osor_msgs_py.qos import COMMAND_QOS, LATCHED_QOS, STATE_QOS
+from osor_record.node import RecorderNode
+
+from .rosutil import call, spin_until
+
+
+@pytest.fixture
+def graph(sim_server, kinematics, response, tmp_path):
+    context = Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    recording = tmp_path / "graph.mcap"
+    recorder = RecorderNode(context=context, parameter_overrides=[Parameter("path", value=str(recording))])
+    driver = DriverNode(
+        kinematics, context=context, parameter_overrides=[Parameter("port", value=sim_server.device_path)]
+    )
+    gestures = GestureNode(
+        load_gesture_library(),
+        response,
+        context=context,
+        parameter_overrides=[Parameter("transition_time_s", value=0.3)],
+    )
+    user = rclpy.create_node("test_user", context=context)
+    for node in (recorder, driver, gestures, user):
+        executor.add_node(node)
+    yield executor, driver, recorder, user, recording
+    executor.remove_node(gestures)
+    driver.shutdown()
+    recorder.close()
+    executor.shutdown()
+    for node in (recorder, driver, gestures, user):
+        node.destroy_node()
+    rclpy.try_shutdown(context=context)
+
+
+def test_gesture_call_moves_the_joints_and_everything_is_recorded(graph, response):
+    executor, driver, recorder, user, recording = graph
+    states: list[JointState] = []
+    setpoints: list[Float64MultiArray] = []
+    user.create_subscription(JointState, JOINT_STATES_TOPIC, states.append, STATE_QOS)
+    user.create_subscription(Float64MultiArray, PRESSURE_SETPOINTS_TOPIC, setpoints.append, LATCHED_QOS)
+    assert spin_until(executor, lambda: len(states) > 20, 5.0)
+
+    listing = call(executor, user.create_client(Trigger, GESTURE_LIST_SERVICE), Trigger.Request())
+    assert "number_5" in listing.message.split(", ")
+    reply = call(executor, user.create_client(Trigger, gesture_service("number_5")), Trigger.Request())
+    assert reply.success, reply.message
+
+    target = load_gesture_library()["number_5"].resolved_targets(response.rest_angle_rad)
+    assert spin_until(
+        executor, lambda: np.abs(joint_positions_from_msg(states[-1]) - target).max() < np.deg2rad(3), 5.0
+    )
+    assert spin_until(executor, lambda: bool(setpoints), 2.0)
+    np.testing.assert_allclose(chamber_array_from_msg(setpoints[-1]), driver.driver.last_command.pressure_pa)
+
+    # Bad commands are rejected with a reason and change nothing.
+    publisher = user.create_publisher(Float64MultiArray, PRESSURE_COMMAND_TOPIC, COMMAND_QOS)
+    before = driver.driver.last_command.pressure_pa.copy()
+    bad = Float64MultiArray(data=[1.0] * 5)
+    nan = chamber_array_msg(np.full(12, np.nan))
+    assert spin_until(executor, lambda: publisher.get_subscription_count() >= 2, 5.0)
+    for msg in (bad, nan):
+        publisher.publish(msg)
+    spin_until(executor, lambda: False, 0.3)
+    np.testing.assert_array_equal(driver.driver.last_command.pressure_pa, before)
+
+    assert driver.shutdown()
+    spin_until(executor, lambda: False, 0.2)
+    recorder.close()
+    with AnyReader([recording]) as reader:
+        topics = {c.topic for c in reader.connections}
+        assert {
+            JOINT_STATES_TOPIC,
+            PRESSURE_COMMAND_TOPIC,
+            "/osor/chamber_pressures",
+            "/osor/imu/thumb_distal",
+        } <= topics
+        assert topics <= set(TOPIC_TYPES)
+        count = 0
+        for connection, _, raw in reader.messages():
+            reader.deserialize(raw, connection.msgtype)
+            count += 1
+    assert count == recorder.writer.message_count > 100

@@ -1,0 +1,55 @@
+"""Rotations and the segment tree against independent formulas."""
+
+import numpy as np
+from hypothesis import given
+from hypothesis import strategies as st
+
+from osor_kinematics.rotations import from_yaw_pitch_roll, rot_y
+from osor_msgs_py.layout import JOINT_CHILD_IMU, JOINT_PARENT_IMU, joint_index
+
+
+def _axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rodrigues' formula, an independent reference."""
+    axis = axis / np.linalg.norm(axis)
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
+
+
+angles = st.floats(-np.pi, np.pi, allow_nan=False)
+
+
+@given(angles, angles, angles)
+def test_yaw_pitch_roll_is_intrinsic_zyx(yaw, pitch, roll):
+    expected = _axis_angle(np.array([0, 0, 1.0]), yaw) @ _axis_angle(np.array([0, 1.0, 0]), pitch)
+    expected = expected @ _axis_angle(np.array([1.0, 0, 0]), roll)
+    np.testing.assert_allclose(from_yaw_pitch_roll(np.array([yaw, pitch, roll])), expected, atol=1e-12)
+    np.testing.assert_allclose(rot_y(pitch), _axis_angle(np.array([0, 1.0, 0]), pitch), atol=1e-12)
+
+
+def test_segment_orientations_are_rotations_and_follow_the_tree(kinematics, rng):
+    q = rng.uniform(-1.0, 2.0, 12)
+    world = kinematics.segment_orientations(q)
+    np.testing.assert_allclose(world @ np.swapaxes(world, 1, 2), np.broadcast_to(np.eye(3), (13, 3, 3)), atol=1e-12)
+    np.testing.assert_allclose(np.linalg.det(world), 1.0, atol=1e-12)
+    for j in range(12):
+        relative = world[JOINT_PARENT_IMU[j]].T @ world[JOINT_CHILD_IMU[j]]
+        np.testing.assert_allclose(relative, kinematics.attach[j] @ rot_y(q[j]), atol=1e-12)
+
+
+def test_flexion_moves_fingers_toward_the_palm(kinematics):
+    q = np.zeros(12)
+    q[joint_index("index_proximal")] = np.pi / 2
+    world = kinematics.segment_orientations(q)
+    index_axis = world[JOINT_CHILD_IMU[joint_index("index_proximal")]][:, 0]
+    np.testing.assert_allclose(index_axis, [0, 0, -1], atol=1e-12)  # the palm side is -z (palm down)
+
+
+def test_angular_velocity_matches_finite_differences(kinematics, rng):
+    q = rng.uniform(-1.0, 2.0, 12)
+    rate = rng.uniform(-3.0, 3.0, 12)
+    dt = 1e-6
+    before = kinematics.segment_orientations(q - rate * dt / 2)
+    after = kinematics.segment_orientations(q + rate * dt / 2)
+    skew = np.swapaxes(before, 1, 2) @ (after - before) / dt  # R^T dR/dt = [w]x, in the body frame
+    numeric = np.stack([skew[:, 2, 1], skew[:, 0, 2], skew[:, 1, 0]], axis=1)
+    np.testing.assert_allclose(kinematics.segment_angular_velocities(q, rate), numeric, atol=1e-5)

@@ -1,0 +1,147 @@
+"""The emulated controller: handshake, regulation, limits, watchdog, NACKs and determinism."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from osor_protocol.frames import FrameDecoder, encode_frame
+from osor_protocol.messages import (
+    ClearFaults,
+    Codec,
+    Heartbeat,
+    Hello,
+    HelloAck,
+    Nack,
+    NackReason,
+    Setpoints,
+    StatusFlag,
+    Telemetry,
+    Vent,
+)
+from osor_sim.firmware import build_firmware
+
+CODEC = Codec(12, 13)
+DT = 1e-3
+
+
+class Host:
+    """Talks to a ControllerFirmware in simulated time, as the driver would over the wire."""
+
+    def __init__(self, firmware):
+        self.firmware = firmware
+        self.decoder = FrameDecoder()
+        self.time_s = 0.0
+        self.seq = 0
+        self.received = []
+
+    def send(self, message):
+        self.seq += 1
+        msg_type, payload = CODEC.encode(message)
+        self.send_bytes(encode_frame(msg_type, self.seq, payload))
+
+    def send_bytes(self, data):
+        self._collect(self.firmware.receive(data, self.time_s))
+
+    def run(self, seconds, heartbeat=True):
+        for _ in range(round(seconds / DT)):
+            self.time_s += DT
+            if heartbeat and round(self.time_s / DT) % 100 == 0:
+                self.send(Heartbeat())
+            self._collect(self.firmware.tick(self.time_s, DT))
+
+    def _collect(self, data):
+        self.received += [CODEC.decode(f.msg_type, f.payload) for f in self.decoder.feed(data)]
+
+    def last(self, kind):
+        return [m for m in self.received if isinstance(m, kind)][-1]
+
+
+def test_silent_until_hello_then_identifies_itself(firmware):
+    host = Host(firmware)
+    host.run(0.1)
+    assert not [m for m in host.received if isinstance(m, Telemetry)]
+    host.send(Hello())
+    ack = host.last(HelloAck)
+    assert (ack.num_channels, ack.num_imus, ack.min_pressure_pa, ack.max_pressure_pa) == (12, 13, -50000, 140000)
+    host.run(0.1)
+    assert len([m for m in host.received if isinstance(m, Telemetry)]) == 100
+
+
+def test_regulates_every_chamber_to_its_setpoint_within_the_deadband(firmware):
+    host = Host(firmware)
+    host.send(Hello())
+    target = np.linspace(-40e3, 130e3, 12)
+    host.send(Setpoints(target))
+    host.run(2.0)
+    np.testing.assert_allclose(host.last(Telemetry).pressure_pa, target, atol=2.5e3)
+
+
+def test_setpoints_are_clamped_to_the_firmware_limits(firmware):
+    host = Host(firmware)
+    host.send(Hello())
+    host.send(Setpoints(np.full(12, 400e3)))
+    host.run(2.0)
+    pressure = host.last(Telemetry).pressure_pa
+    assert pressure.max() < 140e3 + 2.5e3
+
+
+def test_watchdog_vents_and_latches_until_cleared(firmware):
+    host = Host(firmware)
+    host.send(Hello())
+    host.send(Setpoints(np.full(12, 100e3)))
+    host.run(1.0)
+    host.run(2.0, heartbeat=False)  # host goes silent beyond the 0.5 s timeout
+    telemetry = host.last(Telemetry)
+    assert StatusFlag.WATCHDOG_VENTED in telemetry.status
+    assert np.abs(telemetry.pressure_pa).max() < 2.5e3
+    assert firmware.watchdog_trips == 1
+    host.send(Setpoints(np.full(12, 100e3)))
+    assert host.last(Nack).reason is NackReason.LATCHED
+    host.send(ClearFaults())
+    host.send(Setpoints(np.full(12, 50e3)))
+    host.run(1.0)
+    assert StatusFlag.WATCHDOG_VENTED not in host.last(Telemetry).status
+    assert host.last(Telemetry).pressure_pa.min() > 45e3
+
+
+def test_vent_empties_only_the_masked_channels(firmware):
+    host = Host(firmware)
+    host.send(Hello())
+    host.send(Setpoints(np.full(12, 80e3)))
+    host.run(1.5)
+    host.send(Vent(0b1))
+    host.run(1.5)
+    pressure = host.last(Telemetry).pressure_pa
+    assert abs(pressure[0]) < 2.5e3
+    assert pressure[1:].min() > 75e3
+
+
+def test_malformed_and_sessionless_messages_are_nacked(firmware):
+    host = Host(firmware)
+    host.send(Setpoints(np.zeros(12)))
+    assert host.last(Nack).reason is NackReason.NO_SESSION
+    host.send(Hello())
+    host.send_bytes(encode_frame(0x10, 99, b"\x01\x02"))
+    assert host.last(Nack).reason is NackReason.BAD_LENGTH
+    host.send_bytes(encode_frame(0x55, 100, b""))
+    assert host.last(Nack).reason is NackReason.UNKNOWN_TYPE
+    host.send_bytes(b"\x13\x37garbage\x00")
+    assert firmware.decoder.stats.framing_errors + firmware.decoder.stats.crc_errors == 1
+
+
+@pytest.mark.parametrize("seed", [1, 7])
+def test_same_seed_same_bytes(sim_settings, seed):
+    settings = dataclasses.replace(sim_settings, seed=seed)
+
+    def run() -> bytes:
+        firmware = build_firmware(settings)
+        host = Host(firmware)
+        host.send(Hello())
+        host.send(Setpoints(np.full(12, 60e3)))
+        out = bytearray()
+        for tick in range(300):
+            out += firmware.tick((tick + 1) * DT, DT)
+        return bytes(out)
+
+    assert run() == run()
