@@ -154,3 +154,9 @@ def test_frame_level_errors_have_types():
         decode_frame(cobs.encode(bytes(raw)))
     with pytest.raises(FramingError):
         decode_frame(cobs.encode(b"ab"))
+
+
+def test_crc_is_ccitt_false():
+    from osor_protocol.frames import crc16
+
+    assert crc16(b"123456789") == 0x29B1  # the standard check value, as docs/protocol.md states
