@@ -132,3 +132,12 @@ def test_info_reports_a_corrupt_recording_clearly(tmp_path, domain):
     output, _ = process.communicate(timeout=30)
     assert process.returncode == 1
     assert "not a readable MCAP file" in output
+
+
+def test_an_unreachable_port_exits_cleanly_and_still_finalises_the_recording(tmp_path, domain):
+    recording = tmp_path / "failed.mcap"
+    process = _osor("up", "--port", "/dev/does-not-exist", "--record", str(recording), domain=domain + 4)
+    output, _ = process.communicate(timeout=60)
+    assert process.returncode == 1, output
+    assert "cannot open '/dev/does-not-exist'" in output
+    assert summarize(recording) == []  # a complete, empty MCAP file, not a truncated one

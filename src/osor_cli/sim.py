@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 import signal
 import sys
 import threading
@@ -16,6 +17,14 @@ from osor_sim.settings import load_sim_settings
 DEVICE_LINE_PREFIX = "osor-sim device: "
 
 
+def _stop_when_orphaned(stop: threading.Event) -> None:
+    """A simulated hand whose parent died (e.g. a killed ``osor up``) must not live on unseen."""
+    parent = os.getppid()
+    while not stop.wait(0.5):
+        if os.getppid() != parent:
+            stop.set()
+
+
 def run_sim(link: Path | None, seed: int | None) -> int:
     settings = load_sim_settings()
     if seed is not None:
@@ -24,6 +33,7 @@ def run_sim(link: Path | None, seed: int | None) -> int:
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
+    threading.Thread(target=_stop_when_orphaned, args=(stop,), daemon=True).start()
     print(f"{DEVICE_LINE_PREFIX}{server.device_path}", flush=True)
     if link is not None:
         print(f"osor-sim link: {link} -> {server.device_path}", flush=True)

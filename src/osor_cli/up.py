@@ -9,6 +9,7 @@ runs as its own process so it behaves like a device (and uses the other core).
 
 from __future__ import annotations
 
+import contextlib
 import signal
 import subprocess
 import sys
@@ -97,41 +98,42 @@ def run_up(options: UpOptions) -> int:
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
-    simulator = None
+    try:
+        with contextlib.ExitStack() as cleanup:  # unwinds in reverse order, even when a step raises
+            _run_graph(options, params, stop, cleanup)
+    except (LinkError, ValueError) as error:
+        print(f"osor up: {error}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _run_graph(options: UpOptions, params: Path, stop: threading.Event, cleanup: contextlib.ExitStack) -> None:
+    port = options.port
+    if "driver" in options.nodes and port is None:
+        simulator = SimulatorProcess(options.sim_link)
+        cleanup.callback(simulator.stop)  # registered first, so it stops last: after the vent
+        port = simulator.device_path
+        print(f"osor up: simulated hand on {port}", flush=True)
     context = Context()
     rclpy.init(
         args=["--ros-args", "--params-file", str(params)],
         context=context,
         signal_handler_options=SignalHandlerOptions.NO,
     )
+    cleanup.callback(rclpy.try_shutdown, context=context)
     executor = SingleThreadedExecutor(context=context)
+    cleanup.callback(executor.shutdown)
     nodes: dict[str, Node] = {}
-    try:
-        port = options.port
-        if "driver" in options.nodes and port is None:
-            simulator = SimulatorProcess(options.sim_link)
-            port = simulator.device_path
-            print(f"osor up: simulated hand on {port}", flush=True)
-        nodes = _create_nodes(options, port, context)
-        for node in nodes.values():
-            executor.add_node(node)
-        _spin_until_done(executor, nodes, options, stop)
-    except (LinkError, ValueError) as error:
-        print(f"osor up: {error}", file=sys.stderr)
-        return 1
-    finally:
-        _shut_down(executor, nodes)
-        executor.shutdown()
-        for node in nodes.values():
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
-        if simulator is not None:
-            simulator.stop()
-    return 0
+    cleanup.callback(lambda: [node.destroy_node() for node in nodes.values()])
+    cleanup.callback(_shut_down, executor, nodes)
+    _create_nodes(options, port, context, nodes)
+    for node in nodes.values():
+        executor.add_node(node)
+    _spin_until_done(executor, nodes, options, stop)
 
 
-def _create_nodes(options: UpOptions, port: str | None, context: Context) -> dict[str, Node]:
-    nodes: dict[str, Node] = {}
+def _create_nodes(options: UpOptions, port: str | None, context: Context, nodes: dict[str, Node]) -> None:
+    """Create the selected nodes into ``nodes`` one by one, so a failure leaves the others to clean up."""
     if "recorder" in options.nodes:
         from osor_record.node import RecorderNode
 
@@ -154,7 +156,6 @@ def _create_nodes(options: UpOptions, port: str | None, context: Context) -> dic
         from osor_gestures.demo import DemoNode
 
         nodes["demo"] = DemoNode(context=context)
-    return nodes
 
 
 def _spin_until_done(
@@ -173,7 +174,7 @@ def _spin_until_done(
 def _shut_down(executor: SingleThreadedExecutor, nodes: dict[str, Node]) -> None:
     """Stop commanding, vent (recording it), close the port, finalise the recording."""
     for name in ("demo", "gestures"):
-        if name in nodes:
+        if name in nodes and nodes[name] in executor.get_nodes():
             executor.remove_node(nodes[name])
     driver = nodes.get("driver")
     if driver is not None:
