@@ -39,10 +39,6 @@ class EstimatorSettings:
     min_gravity_visibility: float = 0.25  # fraction of g that must lie in the hinge plane
 
 
-def _hinge_plane_angle(v: np.ndarray) -> np.ndarray:
-    return np.arctan2(-v[..., 2], v[..., 0])
-
-
 def _wrap(angle_rad: np.ndarray) -> np.ndarray:
     return np.pi - np.mod(np.pi - angle_rad, 2.0 * np.pi)
 
@@ -61,29 +57,32 @@ class JointAngleEstimator:
     def update(self, accel_m_s2: np.ndarray, gyro_rad_s: np.ndarray, imu_valid: np.ndarray, dt_s: float) -> None:
         """Fuse one sample of all 13 IMUs taken ``dt_s`` after the previous one."""
         s = self.settings
-        imu_valid = imu_valid & np.isfinite(accel_m_s2).all(axis=1) & np.isfinite(gyro_rad_s).all(axis=1)
-        accel_m_s2 = np.where(imu_valid[:, None], accel_m_s2, 0.0)
-        gyro_rad_s = np.where(imu_valid[:, None], gyro_rad_s, 0.0)
-        parent_up = np.einsum("jab,jb->ja", self._attach_t, accel_m_s2[JOINT_PARENT_IMU])
-        child_up = accel_m_s2[JOINT_CHILD_IMU]
+        sample = np.concatenate((accel_m_s2, gyro_rad_s), axis=1)  # (13, 6)
+        imu_valid = imu_valid & np.isfinite(sample).all(axis=1)
+        if not imu_valid.all():
+            sample = np.where(imu_valid[:, None], sample, 0.0)
+        # Parent accel and gyro in each joint's frame, in one product: (12, 2, 3).
+        parent = np.einsum("jab,jkb->jka", self._attach_t, sample[JOINT_PARENT_IMU].reshape(-1, 2, 3))
+        child = sample[JOINT_CHILD_IMU]
         both_valid = imu_valid[JOINT_PARENT_IMU] & imu_valid[JOINT_CHILD_IMU]
+        rate = np.where(both_valid, child[:, 4] - parent[:, 1, 1], 0.0)
 
-        parent_rate = np.einsum("jb,jb->j", self._attach_t[:, 1, :], gyro_rad_s[JOINT_PARENT_IMU])
-        rate = gyro_rad_s[JOINT_CHILD_IMU, 1] - parent_rate
-        rate = np.where(both_valid, rate, 0.0)
-
-        gravity_angle = _hinge_plane_angle(parent_up) - _hinge_plane_angle(child_up)
-        visibility = np.minimum(np.hypot(parent_up[:, 0], parent_up[:, 2]), np.hypot(child_up[:, 0], child_up[:, 2]))
-        quiet = np.abs(np.linalg.norm(accel_m_s2, axis=1) - _GRAVITY_M_S2) < s.accel_rejection_m_s2
+        up_p, up_c = parent[:, 0], child[:, :3]
+        gravity_angle = np.arctan2(-up_p[:, 2], up_p[:, 0]) - np.arctan2(-up_c[:, 2], up_c[:, 0])
+        visibility = np.minimum(np.hypot(up_p[:, 0], up_p[:, 2]), np.hypot(up_c[:, 0], up_c[:, 2]))
+        quiet = np.abs(np.sqrt(np.einsum("ij,ij->i", sample[:, :3], sample[:, :3])) - _GRAVITY_M_S2)
+        quiet = quiet < s.accel_rejection_m_s2
         usable = both_valid & quiet[JOINT_PARENT_IMU] & quiet[JOINT_CHILD_IMU]
         usable &= visibility > s.min_gravity_visibility * _GRAVITY_M_S2
 
+        predicted = self.angle_rad + rate * dt_s
         fresh = usable & ~self.initialised
-        # A joint starts on the branch (-pi, pi]; from then on it is tracked continuously.
-        self.angle_rad = np.where(fresh, _wrap(gravity_angle), self.angle_rad + rate * dt_s)
-        self.initialised |= fresh
-        weight = np.where(usable & ~fresh, min(1.0, s.correction_gain_per_s * dt_s), 0.0)
+        if fresh.any():
+            # A joint starts on the branch (-pi, pi]; from then on it is tracked continuously.
+            predicted = np.where(fresh, _wrap(gravity_angle), predicted)
+            self.initialised |= fresh
+        weight = (usable & ~fresh) * min(1.0, s.correction_gain_per_s * dt_s)
         # Unwrapped: the innovation is wrapped, never the angle itself.
-        self.angle_rad = self.angle_rad + weight * _wrap(gravity_angle - self.angle_rad)
+        self.angle_rad = predicted + weight * _wrap(gravity_angle - predicted)
         self.velocity_rad_s = rate
         self.gravity_weight = weight

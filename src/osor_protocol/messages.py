@@ -179,6 +179,7 @@ _HELLO_ACK = struct.Struct("<BHBBHHBHiiH")
 _STATUS = struct.Struct("<7I")
 _NACK = struct.Struct("<HBB")
 _TELEMETRY_HEADER = struct.Struct("<IHH")
+_U32 = struct.Struct("<I")
 
 
 def telemetry_dtype(num_channels: int, num_imus: int) -> np.dtype:
@@ -214,7 +215,11 @@ class Codec:
         self._override = struct.Struct(f"<{num_channels}B")
         self._telemetry = telemetry_dtype(num_channels, num_imus)
         self._channel_bits = np.arange(num_channels, dtype=np.uint32)
-        self._imu_bits = np.arange(num_imus, dtype=np.uint16)
+        self._fill_bits = 2 * np.arange(num_channels, dtype=np.int64)
+        self._exhaust_bits = self._fill_bits + 1
+        self._imu_bits = np.arange(num_imus, dtype=np.int64)
+        self._valves_offset = self._telemetry.fields["valve_bits"][1]
+        self._imu_offset = self._telemetry.fields["imu"][1]
 
     @property
     def telemetry_payload_bytes(self) -> int:
@@ -330,17 +335,21 @@ class Codec:
             raise MessageError(f"NACK with unknown reason {reason}") from None
 
     def _decode_telemetry(self, payload: bytes) -> Telemetry:
+        # struct for the scalars and zero-copy int16 views for the arrays: a structured numpy
+        # record costs several times more per frame (bench/bench_telemetry_path.py).
         _expect_length(MsgType.TELEMETRY, payload, self._telemetry.itemsize)
-        record = np.frombuffer(payload, dtype=self._telemetry)[0]
-        valves = int(record["valve_bits"])
+        device_time_us, status, imu_valid_mask = _TELEMETRY_HEADER.unpack_from(payload)
+        (valves,) = _U32.unpack_from(payload, self._valves_offset)
+        pressure = np.frombuffer(payload, "<i2", self.num_channels, _TELEMETRY_HEADER.size)
+        imu = np.frombuffer(payload, "<i2", self.num_imus * IMU_AXES, self._imu_offset)
         return Telemetry(
-            device_time_us=int(record["device_time_us"]),
-            status=StatusFlag(int(record["status"])),
-            imu_valid=((int(record["imu_valid_mask"]) >> self._imu_bits) & 1).astype(bool),
-            pressure_pa=record["pressure_10pa"].astype(np.float64) * TELEMETRY_PRESSURE_LSB_PA,
-            fill_open=((valves >> (2 * self._channel_bits)) & 1).astype(bool),
-            exhaust_open=((valves >> (2 * self._channel_bits + 1)) & 1).astype(bool),
-            imu_raw=record["imu"].copy(),
+            device_time_us=device_time_us,
+            status=StatusFlag(status),
+            imu_valid=(imu_valid_mask >> self._imu_bits) & 1 == 1,
+            pressure_pa=pressure * TELEMETRY_PRESSURE_LSB_PA,
+            fill_open=(valves >> self._fill_bits) & 1 == 1,
+            exhaust_open=(valves >> self._exhaust_bits) & 1 == 1,
+            imu_raw=imu.reshape(self.num_imus, IMU_AXES),
         )
 
 
