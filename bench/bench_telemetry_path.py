@@ -76,7 +76,7 @@ class LoopEstimator:
                 self.angle[j] += min(1.0, self.gain * dt) * innovation
 
 
-def recorded_stream(firmware, codec: Codec) -> list[Telemetry]:
+def recorded_stream(firmware: ControllerFirmware, codec: Codec) -> list[Telemetry]:
     """Two seconds of real simulator telemetry, chambers moving toward varied setpoints."""
     firmware.session_active = True
     firmware.setpoint_pa = np.linspace(-40e3, 130e3, 12)
