@@ -48,11 +48,6 @@ class ActuatorResponse:
         self.min_angle_rad = self._table_rad[0].copy()
         self.max_angle_rad = self._table_rad[-1].copy()
 
-    @property
-    def pressure_range_pa(self) -> tuple[float, float]:
-        """Pressures over which every joint's response is tabulated."""
-        return float(self._grid_pa[0]), float(self._grid_pa[-1])
-
     def angle_rad(self, pressure_pa: np.ndarray) -> np.ndarray:
         """Quasi-static joint angles for 12 chamber pressures (saturating outside the table)."""
         position = np.clip((pressure_pa - self._grid_start_pa) / GRID_STEP_PA, 0.0, len(self._grid_pa) - 1.0)

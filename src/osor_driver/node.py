@@ -31,6 +31,7 @@ from osor_msgs_py.names import (
     imu_topic,
 )
 from osor_msgs_py.qos import COMMAND_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, STATE_QOS
+from osor_protocol.messages import Nack
 from osor_ros.params import declare_float, declare_int, declare_string
 
 from .commands import CommandError, PressureLimits
@@ -229,6 +230,7 @@ class DriverNode(Node):
             "frames_lost": link.frames_lost,
             "message_errors": link.message_errors,
             "nacks": link.nacks,
+            "last_nack": _describe_nack(driver.link.last_nack),
             "controller_flags": flags,
             "watchdog_trips": status.watchdog_trips if status else "unknown",
             "controller_rx_crc_errors": status.rx_crc_errors if status else "unknown",
@@ -258,6 +260,12 @@ class DriverNode(Node):
         else:
             self.get_logger().error("venting could not be confirmed")
         return self._vented_on_close
+
+
+def _describe_nack(nack: Nack | None) -> str:
+    if nack is None:
+        return "none"
+    return f"{nack.reason.name} for message type 0x{nack.rejected_type:02x} (seq {nack.rejected_seq})"
 
 
 def _status(level: bytes, name: str, message: str, values: dict[str, object]) -> DiagnosticStatus:

@@ -41,7 +41,6 @@ class GestureNode(Node):
         self._ramp: PressureRamp | None = None
         self._timer = self.create_timer(1.0 / command_rate_hz, self._step_ramp)
         self._timer.cancel()
-        self.active_gesture = ""
         for name in library.names:
             self.create_service(Trigger, gesture_service(name), self._handler(name))
         self.create_service(Trigger, GESTURE_LIST_SERVICE, self._list)
@@ -62,7 +61,6 @@ class GestureNode(Node):
 
     def move_to(self, plan: PressurePlan) -> None:
         """Start ramping from the current command to ``plan``'s pressures."""
-        self.active_gesture = plan.gesture
         self._ramp = PressureRamp(self._commanded_pa.copy(), plan.pressure_pa, self._now_s(), self._transition_s)
         self._step_ramp()
         self._timer.reset()

@@ -114,7 +114,6 @@ IMU_NAMES: tuple[str, ...] = (
     *(f"{finger}_{part}" for finger in FINGERS for part in ("proximal", "distal")),
 )
 NUM_IMUS = len(IMU_NAMES)
-SEGMENT_NAMES = IMU_NAMES  # each segment carries exactly one IMU, named after it
 
 _IMU_INDEX = {name: i for i, name in enumerate(IMU_NAMES)}
 #: For joint i, the IMU on its parent segment and on its child segment (int arrays of length 12).
@@ -137,11 +136,3 @@ def joint_index(name: str) -> int:
         return JOINT_NAMES.index(name)
     except ValueError:
         raise KeyError(f"unknown joint {name!r}; valid joints: {', '.join(JOINT_NAMES)}") from None
-
-
-def imu_index(name: str) -> int:
-    """Index of an IMU by name; raises KeyError naming the valid choices."""
-    try:
-        return _IMU_INDEX[name]
-    except KeyError:
-        raise KeyError(f"unknown IMU {name!r}; valid IMUs: {', '.join(IMU_NAMES)}") from None

@@ -221,10 +221,6 @@ class Codec:
         self._valves_offset = self._telemetry.fields["valve_bits"][1]
         self._imu_offset = self._telemetry.fields["imu"][1]
 
-    @property
-    def telemetry_payload_bytes(self) -> int:
-        return self._telemetry.itemsize
-
     # -- encoding --
 
     def encode(self, message: Message) -> tuple[MsgType, bytes]:
@@ -359,24 +355,18 @@ class TelemetryScale:
 
     accel_lsb_m_s2: float
     gyro_lsb_rad_s: float
-    quaternion_imus: np.ndarray  # bool (num_imus,)
 
     @classmethod
     def from_hello(cls, ack: HelloAck) -> TelemetryScale:
-        mask = (ack.quaternion_imu_mask >> np.arange(ack.num_imus)) & 1
-        return cls(ack.accel_lsb_m_s2, ack.gyro_lsb_rad_s, mask.astype(bool))
+        return cls(ack.accel_lsb_m_s2, ack.gyro_lsb_rad_s)
 
     def accel_m_s2(self, imu_raw: np.ndarray) -> np.ndarray:
-        """(num_imus, 3) specific force; rows of quaternion IMUs are meaningless."""
+        """(num_imus, 3) specific force in each IMU's frame."""
         return imu_raw[:, :3] * self.accel_lsb_m_s2
 
     def gyro_rad_s(self, imu_raw: np.ndarray) -> np.ndarray:
-        """(num_imus, 3) angular rate in the sensor frame; rows of quaternion IMUs are meaningless."""
+        """(num_imus, 3) angular rate in each IMU's frame."""
         return imu_raw[:, 3:] * self.gyro_lsb_rad_s
-
-    def quaternion_wxyz(self, imu_raw: np.ndarray) -> np.ndarray:
-        """(num_imus, 4) orientation of quaternion IMUs; rows of raw IMUs are meaningless."""
-        return imu_raw[:, :4] * QUATERNION_LSB
 
     def raw_from_si(self, accel_m_s2: np.ndarray, gyro_rad_s: np.ndarray) -> np.ndarray:
         """Quantise and saturate SI samples to int16 counts, as the IMU hardware does."""

@@ -88,7 +88,6 @@ class ControllerFirmware:
         self.session_active = False
         self.watchdog_vented = False
         self.watchdog_trips = 0
-        self.nacks_sent = 0
         self.tx_frames_dropped = 0
         self._last_host_message_s = 0.0
         self._tx_seq = 0
@@ -216,7 +215,6 @@ class ControllerFirmware:
         )
 
     def _nack(self, seq: int, msg_type: int, reason: NackReason) -> bytes:
-        self.nacks_sent += 1
         return self._frame(Nack(seq, msg_type, reason))
 
     def _frame(self, message: Message) -> bytes:
