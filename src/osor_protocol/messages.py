@@ -19,7 +19,6 @@ from .errors import MessageError
 PROTOCOL_VERSION = 1
 STANDARD_GRAVITY_M_S2 = 9.80665
 TELEMETRY_PRESSURE_LSB_PA = 10.0
-QUATERNION_LSB = 1.0 / 32767.0
 IMU_AXES = 6  # accel xyz, gyro xyz (or quaternion wxyz + 2 zero words)
 
 
@@ -214,7 +213,6 @@ class Codec:
         self._setpoints = struct.Struct(f"<{num_channels}i")
         self._override = struct.Struct(f"<{num_channels}B")
         self._telemetry = telemetry_dtype(num_channels, num_imus)
-        self._channel_bits = np.arange(num_channels, dtype=np.uint32)
         self._fill_bits = 2 * np.arange(num_channels, dtype=np.int64)
         self._exhaust_bits = self._fill_bits + 1
         self._imu_bits = np.arange(num_imus, dtype=np.int64)
@@ -279,8 +277,8 @@ class Codec:
         record["imu_valid_mask"] = int(np.sum(np.asarray(message.imu_valid, bool) << self._imu_bits))
         pressure = np.rint(np.asarray(message.pressure_pa) / TELEMETRY_PRESSURE_LSB_PA)
         record["pressure_10pa"] = np.clip(pressure, -32768, 32767)
-        bits = (np.asarray(message.fill_open, np.uint32) << (2 * self._channel_bits)) | (
-            np.asarray(message.exhaust_open, np.uint32) << (2 * self._channel_bits + 1)
+        bits = (np.asarray(message.fill_open, np.int64) << self._fill_bits) | (
+            np.asarray(message.exhaust_open, np.int64) << self._exhaust_bits
         )
         record["valve_bits"] = int(np.bitwise_or.reduce(bits))
         record["imu"] = message.imu_raw
