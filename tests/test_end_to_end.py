@@ -141,3 +141,37 @@ def test_an_unreachable_port_exits_cleanly_and_still_finalises_the_recording(tmp
     assert process.returncode == 1, output
     assert "cannot open '/dev/does-not-exist'" in output
     assert summarize(recording) == []  # a complete, empty MCAP file, not a truncated one
+
+
+def test_the_graph_can_be_split_across_processes(tmp_path, domain, monkeypatch, response):
+    """Driver and recorder in one process, gestures in another: DDS connects them."""
+    recording = tmp_path / "split.mcap"
+    hand_side = _osor("up", "--nodes", "driver,recorder", "--record", str(recording), domain=domain + 5)
+    planner_side = _osor("up", "--nodes", "gestures", domain=domain + 5)
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain + 5))
+    context = Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("split_user", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        states: list[JointState] = []
+        node.create_subscription(JointState, JOINT_STATES_TOPIC, states.append, 10)
+        assert spin_until(executor, lambda: bool(states), 30.0)
+        assert call(executor, node.create_client(Trigger, gesture_service("fist")), Trigger.Request(), 30.0).success
+        from osor_gestures.library import load_gesture_library
+
+        target = load_gesture_library()["fist"].resolved_targets(response.rest_angle_rad)
+        assert spin_until(
+            executor, lambda: np.abs(joint_positions_from_msg(states[-1]) - target).max() < np.deg2rad(3), 8.0
+        )
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        for process in (planner_side, hand_side):
+            process.send_signal(signal.SIGTERM)
+        outputs = [process.communicate(timeout=30)[0] for process in (planner_side, hand_side)]
+    assert planner_side.returncode == 0 and hand_side.returncode == 0, outputs
+    rows = {row.topic: row for row in summarize(recording)}
+    assert rows["/osor/pressure_command"].message_count > 5  # published by the other process
