@@ -1,30 +1,43 @@
-# Quasi-static response of each joint to its chamber's gauge pressure.
+# The AOB actuator model of the hand (src/osor_actuator, docs/model.md).
 #
-# angle = rest angle + change(p); the change goes through the knots below (piecewise linear,
-# strictly increasing, 0 at 0 kPa) and saturates beyond the end knots.
-# A joint uses the entry named after it if there is one, else the entry of its chamber kind
-# (finger_proximal, finger_distal, palm).
-#
-# Source: the AOB quasi-static model of ../shared/design/aob_model.md, section 12 (golden values):
-# finger proximal = AOB-D with both chambers at p, finger distal = AOB-S, palms from V12/V13.
-# The AOB model of issue 3 replaces these knots with tables it computes.
+# Values and provenance follow ../shared/design/aob_model.md (section 11): [paper] from the paper,
+# [assumed] plausible choices, [fitted] tuned so the model reproduces the paper's reported ranges.
+# Lengths in mm, angles in deg, stiffness in N m/rad; the loader converts to SI and rejects any
+# geometry outside the model's validity domain, naming the key, the value and the reason.
 
-rest_angle_deg:          # the printed pre-bend: the pose of the vented hand (paper Sec. IV, Table S8)
-  finger_proximal: 45.0  # fingers rest at ~90 deg in total (paper Sec. V-B: 88-93 deg), split 45/45
-  finger_distal: 45.0
-  left_palm: 42.0        # the left palm moves 40 -> 68 deg over -50..140 kPa (paper Sec. V-B)
-  right_palm: 0.0        # the right palm moves -20 -> 20 deg (paper Sec. V-B)
+material:
+  effective_modulus_mpa: 12.8     # secant modulus of TPU 95A at crease strains of 30-90 % [fitted]
+  ssf_coefficient: 0.23           # n, width of the crease bending zone over t [paper]
 
-responses:
-  finger_proximal:
-    pressure_kpa: [-50.0, 0.0, 25.0, 50.0, 100.0, 140.0]
-    angle_deg:    [-24.610, 0.0, 10.734, 20.509, 37.193, 47.895]
-  finger_distal:
-    pressure_kpa: [-50.0, -25.0, 0.0, 25.0, 50.0, 75.0, 100.0, 120.0, 140.0]
-    angle_deg:    [-33.865, -16.406, 0.0, 14.387, 27.117, 38.173, 47.578, 53.956, 59.381]
-  right_palm:            # travel stop near +26 deg (aob_model.md V12)
-    pressure_kpa: [-50.0, 0.0, 50.0, 100.0, 140.0]
-    angle_deg:    [-14.9, 0.0, 17.0, 26.05, 26.3]
-  left_palm:             # stop at -2 deg gives its 28 deg range (aob_model.md V13)
-    pressure_kpa: [-50.0, 0.0, 50.0, 100.0, 140.0]
-    angle_deg:    [-2.0, 0.0, 17.0, 26.05, 26.5]
+units:                            # one AOB unit; a segment is m units in series
+  finger: {a1: 7.0, a2: 12.3, b1: 25.0, b2: 20.0, h: 7.0, t: 0.8, R: 0.32, m: 3}   # a1, t, R [paper]
+  palm: {a1: 7.0, a2: 32.3, b1: 25.0, b2: 40.0, h: 7.0, t: 0.8, R: 0.32, m: 3}     # wider: "increased width" [assumed]
+
+finger:                           # AOB-H: an AOB-D (proximal) in series with an AOB-S (distal)
+  actuation_volume_fraction: 0.41 # f_a: gives the distal->proximal coupling CCR_d 33 % [fitted]
+  proximal_to_distal_coupling: 0.0142   # chi: gives CCR_p 2.11 % (paper Table 1, ADC-V) [fitted]
+  link_lengths_mm: [26.0, 28.0]   # proximal pivot -> distal pivot -> tip [assumed]
+
+digits:                           # closing_factor scales the closing stiffness (fitted to the -50 kPa end points)
+  pinky: {closing_factor: 1.315, rest_angle_deg: [45.0, 45.0]}
+  ring: {closing_factor: 1.315, rest_angle_deg: [45.0, 45.0]}
+  middle: {closing_factor: 0.90, rest_angle_deg: [45.0, 45.0]}
+  index: {closing_factor: 0.90, rest_angle_deg: [45.0, 45.0]}
+  thumb: {closing_factor: 0.58, rest_angle_deg: [45.0, 45.0]}
+
+palms:                            # passive support structure and travel stops [fitted, V12-V13]
+  left_palm: {rest_angle_deg: 42.0, passive_stiffness: 0.40, stop_low_deg: -2.0, stop_high_deg: 26.0}
+  right_palm: {rest_angle_deg: -5.5, passive_stiffness: 0.40, stop_high_deg: 26.0}
+palm_contact_lever_mm: 35.0       # lever of the palm's blocked-force contact [assumed]
+
+quadrature_order: 16              # Gauss-Legendre points over the Z-wall strips
+
+fast_path:                        # tables the simulator uses (bench/bench_actuator.py measures them)
+  pressure_range_kpa: [-80.0, 200.0]
+  points: 1001
+  interpolation: hermite          # hermite or linear
+
+hysteresis:                       # Prandtl-Ishlinskii play operator on each chamber's pressure [assumed]
+  thresholds_kpa: [3.0, 8.0, 15.0]
+  weights: [0.2, 0.2, 0.2]
+  fade_kpa: 15.0

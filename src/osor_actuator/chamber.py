@@ -1,0 +1,289 @@
+"""Quasi-static model of a bank of AOB chambers (AOB-S or AOB-D), vectorised over chambers.
+
+Implements ../shared/design/aob_model.md sections 3-6 (see docs/model.md for the conventions and
+where this deviates): volume V(beta) and dV/dbeta, strain energy U(beta) and dU/dbeta (SSF crease
+folding, tension-only facet stretch, closing compliance, contact barrier, passive spring, travel
+stops), the closed-form inverse p(beta; M), and a bracketed forward solve that flags saturation.
+
+Shapes: a bank holds C chambers; every function takes ``beta`` of shape (..., C) (radians, segment
+bending angle) and broadcasts over the leading axes. Quadrature over the Z-wall strips adds a
+trailing axis internally.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from .geometry import Bank
+from .solve import bracketed_root
+
+DEFAULT_QUADRATURE_ORDER = 16
+STOP_MARGIN_RAD = np.deg2rad(15.0)  # bracket cap above a travel stop (aob_model.md section 6)
+STIFF_FACTOR = 50.0  # contact barrier and travel stops are 50x the rest stiffness
+_FD_STEP = 1e-6  # rad, for second derivatives of analytic slopes
+
+
+def gauss_legendre_unit(order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights mapped to [0, 1]."""
+    nodes, weights = np.polynomial.legendre.leggauss(order)
+    return (nodes + 1) / 2, weights / 2
+
+
+def _g(eps: np.ndarray) -> np.ndarray:
+    """eps - log(1 + eps), with its series near 0 where the difference cancels."""
+    series = eps**2 / 2 - eps**3 / 3 + eps**4 / 4
+    return np.where(np.abs(eps) < 1e-4, series, eps - np.log1p(np.where(np.abs(eps) < 1e-4, 0.0, eps)))
+
+
+def _fold_change(
+    rise: np.ndarray, gap: np.ndarray, indent: np.ndarray, *, h: np.ndarray, dz: np.ndarray, s: np.ndarray
+) -> np.ndarray:
+    """gamma - gamma0 = 2 (asin(H / 2s) - asin(h / 2s)) for a strip of gap H = h + rise, cancellation free.
+
+    asin(a) - asin(b) = asin(a sqrt(1 - b^2) - b sqrt(1 - a^2)) with sqrt(1 - a^2) = indent / s and
+    sqrt(1 - b^2) = dz / s; and H dz - h indent = rise (dz + h (H + h) / (4 (indent + dz))).
+    """
+    numerator = rise * (dz + h * (gap + h) / (4 * (indent + dz)))
+    return 2 * np.arcsin(np.clip(numerator / (2 * s**2), -1.0, 1.0))
+
+
+@dataclass(frozen=True)
+class ForwardSolution:
+    """Equilibrium angles and whether the pressure lay beyond the bracket (angle pinned to its end)."""
+
+    beta_rad: np.ndarray
+    saturated_open: np.ndarray
+    saturated_closed: np.ndarray
+
+
+class ChamberBank:
+    """C chambers of one geometry family each, with their segment-level extras."""
+
+    def __init__(
+        self,
+        geometry: Bank,
+        *,
+        closing_factor: np.ndarray | float = 1.0,
+        passive_stiffness_nm_per_rad: np.ndarray | float = 0.0,
+        stop_low_rad: np.ndarray | float = -np.inf,
+        stop_high_rad: np.ndarray | float = np.inf,
+        quadrature_order: int = DEFAULT_QUADRATURE_ORDER,
+    ) -> None:
+        self.g = geometry
+        size = geometry.size
+        self.closing_factor = np.broadcast_to(np.asarray(closing_factor, float), (size,)).copy()
+        self.passive_stiffness = np.broadcast_to(np.asarray(passive_stiffness_nm_per_rad, float), (size,)).copy()
+        self.stop_low = np.broadcast_to(np.asarray(stop_low_rad, float), (size,)).copy()
+        self.stop_high = np.broadcast_to(np.asarray(stop_high_rad, float), (size,)).copy()
+        self._x, self._w = gauss_legendre_unit(quadrature_order)
+        g = geometry
+        # Constants per chamber, computed once.
+        self._k = g.crease_coefficient
+        self._stretch = g.E * g.t * (g.a2 + g.b2)
+        self._vs = g.short_overhang * g.h * (g.a2 / 2 + g.dz / 3)
+        self._beta_u_contact = 2 * g.phi_contact
+        self._contact_stiffness = STIFF_FACTOR * self._unit_elastic_curvature_at_rest() / 4.0
+        # The stops' stiffness is 50 K0, and K0 is measured where the stops are not engaged.
+        self._stop_stiffness = np.zeros(size)
+        self._stop_stiffness = STIFF_FACTOR * self.rest_stiffness
+
+    @property
+    def size(self) -> int:
+        return self.g.size
+
+    # ---- unit level (phi = beta_u / 2) ------------------------------------------------------------
+
+    def _kinematics(self, phi: np.ndarray) -> dict[str, np.ndarray]:
+        """Section 3 kinematics at half unit angle phi.
+
+        The angle and strain *changes* (d_theta, d_gamma, d_gamma_c, eps) are computed in closed
+        forms that vanish exactly at phi = 0 and keep full relative precision near it: the naive
+        differences theta - theta0 etc. cancel catastrophically for small phi.
+        """
+        g = self.g
+        sin, cos = np.sin(phi), np.cos(phi)
+        rise = g.a1 * sin  # Y - h/2
+        run = 2 * g.a1 * np.sin(phi / 2) ** 2  # X - dL = a1 (1 - cos phi)
+        x = g.long_overhang + run
+        y = g.h / 2 + rise
+        dx, dy = g.a1 * sin, g.a1 * cos
+        r2 = x * x + y * y
+        length = np.sqrt(r2)
+        x0, y0, length0 = g.long_overhang, g.h / 2, g.facet_length
+        # theta - theta0 = 2 (atan2(y, x) - atan2(y0, x0)), by the angle-difference identity.
+        d_theta = 2 * np.arctan2(rise * x0 - run * y0, x * x0 + y * y0)  # y x0 - x y0, without cancelling
+        eps = (run * (x + x0) + rise * (y + y0)) / (length0 * (length + length0))
+        s, dz, h = g.slant, g.dz, g.h
+        xi = g.a1[..., None] * self._x  # (..., C, J)
+        strip_rise = 2 * xi * sin[..., None]  # H - h
+        strip_gap = h[..., None] + strip_rise
+        strip_gap_slope = 2 * xi * cos[..., None]
+        strip_indent = np.sqrt(np.maximum(s[..., None] ** 2 - strip_gap**2 / 4, 0.0))
+        long_rise = 2 * rise  # HC - h
+        long_gap = h + long_rise
+        long_gap_slope = 2 * g.a1 * cos
+        long_indent = np.sqrt(np.maximum(s**2 - long_gap**2 / 4, 0.0))
+        return {
+            "sin": sin, "cos": cos, "x": x, "dx": dx, "length_slope": (x * dx + y * dy) / length,
+            "d_theta": d_theta, "theta_slope": 2 * (x * dy - y * dx) / r2, "eps": eps,
+            "strip_gap": strip_gap, "strip_gap_slope": strip_gap_slope, "strip_indent": strip_indent,
+            "d_gamma": _fold_change(
+                strip_rise, strip_gap, strip_indent, h=h[..., None], dz=dz[..., None], s=s[..., None]
+            ),
+            "gamma_slope": strip_gap_slope / strip_indent,
+            "long_gap": long_gap, "long_gap_slope": long_gap_slope, "long_indent": long_indent,
+            "d_gamma_c": _fold_change(long_rise, long_gap, long_indent, h=h, dz=dz, s=s),
+            "gamma_c_slope": long_gap_slope / long_indent,
+        }  # fmt: skip
+
+    def _unit_volume(self, k: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """V_u and dV_u/dphi (section 4)."""
+        g = self.g
+        a1 = g.a1
+        gap, gap_slope, indent = k["strip_gap"], k["strip_gap_slope"], k["strip_indent"]
+        end_span = a1 * np.sum(self._w * gap * (g.b2[..., None] - indent), axis=-1)
+        end_span_slope = a1 * np.sum(self._w * gap_slope * (g.b2[..., None] - indent + gap**2 / (4 * indent)), axis=-1)
+        q = g.a2 / 2 + (2 * g.dz - k["long_indent"]) / 3
+        long_indent_slope = -k["long_gap"] * k["long_gap_slope"] / (4 * k["long_indent"])
+        volume = self._vs + k["cos"] * end_span + k["x"] * k["long_gap"] * q
+        slope = (
+            -k["sin"] * end_span
+            + k["cos"] * end_span_slope
+            + k["dx"] * k["long_gap"] * q
+            + k["x"] * k["long_gap_slope"] * q
+            - k["x"] * k["long_gap"] * long_indent_slope / 3
+        )
+        return volume, slope
+
+    def _unit_elastic(self, phi: np.ndarray, k: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Elastic energy U1..U6 per unit and its phi-derivative, without closing factor (section 5)."""
+        g = self.g
+        crease = self._k
+        beta_u = 2 * phi
+        d_theta, d_gamma, d_gamma_c = k["d_theta"], k["d_gamma"], k["d_gamma_c"]
+        theta_slope, gamma_c_slope = k["theta_slope"], k["gamma_c_slope"]
+        strips = np.sum(self._w * d_gamma**2, axis=-1)
+        strips_slope = np.sum(self._w * d_gamma * k["gamma_slope"], axis=-1)
+        eps = k["eps"]
+        tension = eps > 0
+        energy = crease * (
+            g.b2 * beta_u**2
+            + g.a2 * d_theta**2
+            + g.b2 * (beta_u + d_theta) ** 2
+            + g.corner_creases * g.corner_length * ((d_theta / 2) ** 2 + (d_gamma_c / 2) ** 2)
+            + g.z_walls * (2 * g.a1 * strips + g.long_overhang * d_gamma_c**2)
+        ) + np.where(tension, self._stretch * g.facet_length * _g(np.maximum(eps, 0.0)), 0.0)
+        slope = crease * (
+            4 * g.b2 * beta_u
+            + 2 * g.a2 * d_theta * theta_slope
+            + 2 * g.b2 * (beta_u + d_theta) * (2 + theta_slope)
+            + g.corner_creases * g.corner_length * (d_theta * theta_slope / 2 + d_gamma_c * gamma_c_slope / 2)
+            + g.z_walls * (4 * g.a1 * strips_slope + 2 * g.long_overhang * d_gamma_c * gamma_c_slope)
+        ) + np.where(tension, self._stretch * np.maximum(eps, 0.0) / (1 + eps) * k["length_slope"], 0.0)
+        return energy, slope
+
+    def _unit_energy(self, phi: np.ndarray, k: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Total unit energy and phi-derivative: elastic (closing factor below 0) + contact barrier."""
+        energy, slope = self._unit_elastic(phi, k)
+        scale = np.where(phi < 0, self.closing_factor, 1.0)
+        beta_u = 2 * phi
+        overlap = np.maximum(self._beta_u_contact - beta_u, 0.0)
+        energy = scale * energy + 0.5 * self._contact_stiffness * overlap**2
+        slope = scale * slope - 2 * self._contact_stiffness * overlap
+        return energy, slope
+
+    def _unit_elastic_curvature_at_rest(self) -> np.ndarray:
+        """d^2 U_el,u / dphi^2 at 0 (opening side), by central differences of the analytic slope."""
+        h = np.full(self.size, _FD_STEP)
+        up = self._unit_elastic(h, self._kinematics(h))[1]
+        down = self._unit_elastic(-h, self._kinematics(-h))[1]
+        return (up - down) / (2 * _FD_STEP)
+
+    # ---- segment level --------------------------------------------------------------------------------
+
+    def _phi(self, beta: np.ndarray) -> np.ndarray:
+        return np.asarray(beta, dtype=np.float64) / (2 * self.g.m)
+
+    def volume(self, beta: np.ndarray) -> np.ndarray:
+        """Chamber volume V(beta), m^3."""
+        return self.g.m * self._unit_volume(self._kinematics(self._phi(beta)))[0]
+
+    def volume_slope(self, beta: np.ndarray) -> np.ndarray:
+        """dV/dbeta, m^3/rad."""
+        return 0.5 * self._unit_volume(self._kinematics(self._phi(beta)))[1]
+
+    def _segment_extras(self, beta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        above = np.maximum(beta - self.stop_high, 0.0)
+        below = np.minimum(beta - self.stop_low, 0.0)
+        energy = 0.5 * self.passive_stiffness * beta**2 + 0.5 * self._stop_stiffness * (above**2 + below**2)
+        slope = self.passive_stiffness * beta + self._stop_stiffness * (above + below)
+        return energy, slope
+
+    def energy(self, beta: np.ndarray) -> np.ndarray:
+        """Strain energy U(beta) of the segment, J."""
+        beta = np.asarray(beta, dtype=np.float64)
+        phi = self._phi(beta)
+        unit = self._unit_energy(phi, self._kinematics(phi))[0]
+        return self.g.m * unit + self._segment_extras(beta)[0]
+
+    def energy_slope(self, beta: np.ndarray) -> np.ndarray:
+        """dU/dbeta, N m (= N m / rad)."""
+        beta = np.asarray(beta, dtype=np.float64)
+        phi = self._phi(beta)
+        unit = self._unit_energy(phi, self._kinematics(phi))[1]
+        return 0.5 * unit + self._segment_extras(beta)[1]
+
+    def slopes(self, beta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(dV/dbeta, dU/dbeta) in one pass over the kinematics."""
+        beta = np.asarray(beta, dtype=np.float64)
+        phi = self._phi(beta)
+        k = self._kinematics(phi)
+        return 0.5 * self._unit_volume(k)[1], 0.5 * self._unit_energy(phi, k)[1] + self._segment_extras(beta)[1]
+
+    @cached_property
+    def rest_stiffness(self) -> np.ndarray:
+        """K0 = d^2U/dbeta^2 at beta = 0 (opening side, passive spring included), N m/rad."""
+        h = np.full(self.size, _FD_STEP)
+        return (self.energy_slope(h) - self.energy_slope(-h)) / (2 * _FD_STEP)
+
+    # ---- equilibrium ------------------------------------------------------------------------------------
+
+    def pressure(self, beta: np.ndarray, moment_nm: np.ndarray | float = 0.0) -> np.ndarray:
+        """Closed-form inverse: the gauge pressure holding ``beta`` against an external moment, Pa."""
+        volume_slope, energy_slope = self.slopes(beta)
+        return (energy_slope - moment_nm) / volume_slope
+
+    def blocked_moment(self, pressure_pa: np.ndarray, beta: np.ndarray) -> np.ndarray:
+        """Moment the segment exerts when held at ``beta`` under ``pressure_pa``, N m."""
+        volume_slope, energy_slope = self.slopes(beta)
+        return pressure_pa * volume_slope - energy_slope
+
+    @cached_property
+    def bracket(self) -> tuple[np.ndarray, np.ndarray]:
+        """(beta_lo, beta_hi) of the forward solve, rad (section 6)."""
+        m = self.g.m
+        low = 2 * m * self.g.phi_low
+        high = np.minimum(2 * m * self.g.phi_flat * (1 - 1e-9), self.stop_high + STOP_MARGIN_RAD)
+        return low, high
+
+    def solve(
+        self, pressure_pa: np.ndarray, moment_nm: np.ndarray | float = 0.0, xtol_rad: float = 1e-12
+    ) -> ForwardSolution:
+        """Equilibrium beta for gauge pressures of shape (..., C); saturation is flagged, never hidden."""
+        pressure = np.asarray(pressure_pa, dtype=np.float64)
+        moment = np.broadcast_to(np.asarray(moment_nm, dtype=np.float64), pressure.shape)
+        low, high = (np.broadcast_to(b, pressure.shape) for b in self.bracket)
+
+        def residual(beta: np.ndarray) -> np.ndarray:
+            volume_slope, energy_slope = self.slopes(beta)
+            return pressure * volume_slope - energy_slope + moment
+
+        r_low, r_high = residual(low), residual(high)
+        open_ = r_high > 0
+        closed = r_low < 0
+        beta = bracketed_root(residual, low, high, r_low, r_high, xtol=xtol_rad)
+        beta = np.where(open_, high, np.where(closed, low, beta))
+        return ForwardSolution(beta, open_, closed)

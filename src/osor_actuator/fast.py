@@ -1,0 +1,104 @@
+"""The hand's fast path: 12 quasi-static joint angles from 12 pressures in two table lookups.
+
+Every column is tabulated against its own effective pressure on one uniform grid with 0 Pa on a
+node (the closing factor puts a kink in beta(p) there): proximal columns against
+f_a p_prox + (1 - f_a) p_dist, distal and palm columns against their line pressure. The one other
+input, the moment M = chi f_a p_prox V_D'(b_D) that the proximal pressure leaks onto the distal
+segment, is an equivalent pressure shift: ``P_S(b) - M / V_S'(b) = p`` means the distal segment
+sits where it would at ``p + M / V_S'(b)``. V_S' is smooth (the closing factor acts on energy
+only), so with q = M / V_S'(b0) and kappa = (V_S''/V_S') d b / d p tabulated,
+
+    b_S = b0(p + q (1 - kappa q))        (error O(q^3))
+
+One lookup for all 12 columns gives b0 and the auxiliary V', kappa; a second lookup of the 5 distal
+columns gives b_S. Each lookup is one gather of per-interval cubic (or linear) coefficients and a
+Horner step; columns are kept contiguous internally (proximal, distal, palms) so no per-chamber
+Python and no fancy indexing runs per call except the final reorder.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .hand import DISTAL, PALMS, PROXIMAL, HandModel
+from .tables import _coefficients, equilibrium_slope
+
+_FD = 1e-6
+_ORDER = np.concatenate([PROXIMAL, DISTAL, PALMS])  # internal column -> joint
+_TO_JOINTS = np.argsort(_ORDER)  # joint -> internal column
+_P, _D = slice(0, 5), slice(5, 10)
+
+
+def zero_aligned_grid(low_pa: float, high_pa: float, points: int) -> np.ndarray:
+    """``points`` uniform pressures covering [low, high] with 0 Pa exactly on a node."""
+    step = (high_pa - low_pa) / (points - 1)
+    start = -round(-low_pa / step) * step
+    return start + step * np.arange(points)
+
+
+class FastHand:
+    """Tabulated forward map of a HandModel; see the module docstring."""
+
+    def __init__(
+        self, model: HandModel, low_pa: float, high_pa: float, points: int, interpolation: str = "hermite"
+    ) -> None:
+        self.model = model
+        grid = zero_aligned_grid(low_pa, high_pa, points)
+        self.low_pa, self.step_pa, self.points = float(grid[0]), float(grid[1] - grid[0]), points
+        values = np.zeros((points, 12, 3))
+        right = np.zeros((points, 12))
+        left = np.zeros((points, 12))
+        for columns, bank in ((_P, model.proximal), (_D, model.distal), (slice(10, 12), model.palm)):
+            pressure = np.broadcast_to(grid[:, None], (points, bank.size))
+            beta = bank.solve(pressure).beta_rad
+            right[:, columns] = equilibrium_slope(bank, beta, pressure, side=+1)
+            left[:, columns] = equilibrium_slope(bank, beta, pressure, side=-1)
+            volume_slope = bank.volume_slope(beta)
+            curvature = (bank.volume_slope(beta + _FD) - bank.volume_slope(beta - _FD)) / (2 * _FD)
+            values[:, columns, 0] = beta
+            values[:, columns, 1] = volume_slope
+            values[:, columns, 2] = curvature / volume_slope * right[:, columns]
+        # beta: cubic through exact values and one-sided slopes; V' and kappa only shift the
+        # distal pressure by ~1 kPa, so linear interpolation is ample for them.
+        self._coefficients = np.concatenate(
+            [
+                _coefficients(values[:, :, :1], right[:, :, None], self.step_pa, interpolation, left[:, :, None]),
+                _coefficients(values[:, :, 1:], None, self.step_pa, "linear"),
+            ],
+            axis=2,
+        )  # (N-1, 12, 3, 4)
+        # Flat layouts for np.take, row = interval * columns + column, polynomial order last.
+        intervals = points - 1
+        self._rows = np.ascontiguousarray(self._coefficients).reshape(intervals * 12, 3, 4)
+        self._rows_distal = np.ascontiguousarray(self._coefficients[:, _D, :1, :]).reshape(intervals * 5, 1, 4)
+        self._columns = {12: np.arange(12), 5: np.arange(5)}
+        self._powers = np.arange(4.0)
+        self._f_a = model.finger.actuation_fraction
+        self._leak = model.finger.coupling * self._f_a
+        self._rest = model.rest_angle_rad
+        self._inverse_step = 1.0 / self.step_pa
+        self._intervals = intervals
+
+    def _evaluate(self, table: np.ndarray, pressure: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(outputs (C, K), outside (C,)) of a flat table at one pressure per column."""
+        columns = len(pressure)
+        u = (pressure - self.low_pa) * self._inverse_step
+        clipped = np.minimum(np.maximum(u, 0.0), self._intervals)
+        index = np.minimum(clipped.astype(np.intp), self._intervals - 1)
+        powers = (clipped - index)[:, None] ** self._powers  # (C, 4): 1, s, s^2, s^3
+        rows = table.take(index * columns + self._columns[columns], axis=0)  # (C, K, 4)
+        return np.matmul(rows, powers[:, :, None])[:, :, 0], clipped != u
+
+    def angles(self, pressure_pa: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(joint angles (12,), outside-the-table flags (12,)) for 12 chamber pressures, contract order."""
+        line = np.asarray(pressure_pa, dtype=np.float64)[_ORDER]
+        effective = line.copy()
+        effective[_P] *= self._f_a
+        effective[_P] += (1 - self._f_a) * line[_D]
+        out, outside = self._evaluate(self._rows, effective)  # (12, 3): beta, V', kappa
+        shift = self._leak * line[_P] * out[_P, 1] / out[_D, 1]
+        distal, outside_d = self._evaluate(self._rows_distal, line[_D] + shift * (1 - out[_D, 2] * shift))
+        beta = out[:, 0]
+        beta[_D] = distal[:, 0]
+        outside[_D] |= outside_d
+        return self._rest + beta[_TO_JOINTS], outside[_TO_JOINTS]
