@@ -3,13 +3,19 @@
 # Angles are degrees of flexion from straight (0 = flat, positive toward the palm). The vented
 # hand rests at its printed pre-bend (about 45 deg per finger joint, config/actuators.yaml), and
 # a joint a gesture does not mention rests too. Each gesture becomes the Trigger service
-# /osor/gestures/<name>. Reach with the default actuator response (-50..140 kPa):
-#   finger proximal 20..93 deg, finger distal 11..104 deg, left palm 40..68 deg, right palm -15..26 deg.
+# /osor/gestures/<name>; the AOB model's coupled inverse turns it into 12 pressures.
+#
+# Reach of the nominal hand over -50..140 kPa (proximal, distal joint):
+#   pinky, ring 27..93, 20..105; middle, index 18..93, 7..105; thumb 1..93, -16..105;
+#   left palm 40..68; right palm -20..21.
+# A finger's distal line also inflates its proximal segment's ventilation chamber, so a fully
+# curled distal joint pulls the proximal joint to at least ~70 deg: no posture can be "hooked"
+# with a straight proximal joint.
 
 postures:            # per-finger shapes: proximal and distal joint angle, deg
-  extended: {proximal: 22.0, distal: 14.0}      # vacuum straightens the finger
+  extended: {proximal: 28.0, distal: 21.0}      # vacuum straightens the finger (within every digit's reach)
   curled: {proximal: 88.0, distal: 100.0}       # closed into the palm
-  hooked: {proximal: 25.0, distal: 100.0}       # only the distal joint closes
+  hooked: {proximal: 72.0, distal: 104.0}       # distal joint closed as far as it goes, proximal as open as it can be
   pinch: {proximal: 62.0, distal: 70.0}         # fingertip toward the thumb tip
   thumb_across: {proximal: 80.0, distal: 85.0}  # thumb folded over the palm
 
@@ -41,11 +47,11 @@ gestures:
   number_3:
     description: "三: index, middle and ring fingers up, thumb holds the pinky"
     fingers: {pinky: curled, ring: extended, middle: extended, index: extended, thumb: thumb_across}
-    joints: {left_palm: 50.0, right_palm: 24.0}
+    joints: {left_palm: 50.0, right_palm: 20.0}
   number_4:
     description: "四: four fingers up, thumb folded across the palm"
     fingers: {pinky: extended, ring: extended, middle: extended, index: extended, thumb: thumb_across}
-    joints: {left_palm: 40.0, right_palm: 24.0}
+    joints: {left_palm: 40.0, right_palm: 20.0}
   number_5:
     description: "五: open hand"
     fingers: {pinky: extended, ring: extended, middle: extended, index: extended, thumb: extended}
@@ -57,7 +63,7 @@ gestures:
   number_7:
     description: "七: thumb, index and middle fingertips pinched together"
     fingers: {pinky: curled, ring: curled, middle: pinch, index: pinch, thumb: pinch}
-    joints: {left_palm: 55.0, right_palm: 22.0}
+    joints: {left_palm: 55.0, right_palm: 20.0}
   number_8:
     description: "八: thumb and index finger out (an L)"
     fingers: {pinky: curled, ring: curled, middle: curled, index: extended, thumb: extended}

@@ -1,4 +1,5 @@
-# The simulated hand: valve-controller firmware, pneumatics and IMUs (src/osor_sim).
+# The simulated hand: valve-controller firmware, pneumatics, actuators and IMUs (src/osor_sim).
+# The actuators themselves are the AOB model of config/actuators.yaml.
 seed: 1                         # one seed drives every random draw; same seed, same run
 telemetry_rate_hz: 1000         # telemetry frames per second (and physics steps)
 status_rate_hz: 10              # STATUS frames per second
@@ -7,12 +8,26 @@ watchdog_timeout_s: 0.5         # no host message for this long: vent everything
 
 pressure_limits_kpa: [-50.0, 140.0]   # gauge; the firmware clamps setpoints to these (paper Sec. V-B)
 regulation_deadband_kpa: 1.0    # bang-bang regulation: fill below setpoint - band, exhaust above + band
-supply_pressure_kpa: 200.0      # pressure pump line (gauge)
-vacuum_pressure_kpa: -70.0      # vacuum pump line, behind every exhaust valve (gauge)
-fill_coefficient_pa_sqrt_per_s: 1000.0     # dp/dt = c * sqrt(pressure drop across the open valve)
-exhaust_coefficient_pa_sqrt_per_s: 1000.0
-pressure_noise_kpa: 0.1         # pressure sensor noise (1 sigma); telemetry quantises to 10 Pa
-mechanical_time_constant_s: 0.05   # first-order lag of each joint toward its quasi-static angle
+
+pneumatics:                     # isothermal chambers, ISO 6358 flow through each channel's two valves
+  atmosphere_kpa: 101.325
+  supply_pressure_kpa: 200.0    # pressure pump line, behind every fill valve (gauge)
+  vacuum_pressure_kpa: -70.0    # vacuum pump line, behind every exhaust valve (gauge)
+  fill_conductance_l_per_s_bar: 0.007      # sonic conductance C of a fill valve
+  exhaust_conductance_l_per_s_bar: 0.007   # sonic conductance C of an exhaust valve
+  critical_pressure_ratio: 0.3  # b: flow is choked below this downstream/upstream ratio
+  tubing_volume_ml: 2.0         # dead volume of each line (tube and palm channel)
+
+pressure_sensor:
+  noise_kpa: 0.1                # 1 sigma
+  resolution_kpa: 0.05          # ADC step; telemetry then carries 10 Pa units
+
+mechanics:
+  time_constant_s: 0.05         # first-order lag of each joint toward its quasi-static angle
+
+manufacturing_spread:           # each simulated hand is one seeded "print" of the nominal design
+  modulus_relative_std: 0.03    # per chamber, on the effective modulus
+  rest_angle_std_deg: 1.0       # per joint (paper: unloaded fingers at 88-93 deg)
 
 imu:
   accel_range_g: 16             # full scale: 2, 4, 8 or 16 g

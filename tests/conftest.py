@@ -13,7 +13,7 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 # Distinct per process so suites running side by side never see each other's graph.
 os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
 
-from osor_actuator import ActuatorResponse, load_actuator_response
+from osor_actuator import HandModel, load_hand_model
 from osor_kinematics import HandKinematics, load_hand_kinematics
 from osor_sim.firmware import ControllerFirmware, build_firmware
 from osor_sim.pty_server import PtyServer
@@ -31,8 +31,9 @@ def kinematics() -> HandKinematics:
 
 
 @pytest.fixture(scope="session")
-def response() -> ActuatorResponse:
-    return load_actuator_response()
+def hand_model() -> HandModel:
+    """The nominal hand (the simulator's hand is a seeded print of it, with spread)."""
+    return load_hand_model()
 
 
 @pytest.fixture

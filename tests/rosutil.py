@@ -5,7 +5,14 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
+import numpy as np
 from rclpy.executors import Executor
+
+from osor_msgs_py.convert import joint_positions_from_msg
+
+#: Open loop, the simulated hand (a print with manufacturing spread and hysteresis) ends within a
+#: few degrees of a gesture's targets; closed-loop correction is not part of the graph yet.
+GESTURE_TOLERANCE_RAD = np.deg2rad(8.0)
 
 
 def spin_until(executor: Executor, condition: Callable[[], bool], timeout_s: float) -> bool:
@@ -24,3 +31,13 @@ def call(executor: Executor, client, request, timeout_s: float = 5.0):
     future = client.call_async(request)
     assert spin_until(executor, future.done, timeout_s), f"service {client.srv_name} did not answer"
     return future.result()
+
+
+def reached(states: list, target: np.ndarray) -> bool:
+    """The last JointState is within GESTURE_TOLERANCE_RAD of ``target`` on every joint and has
+    covered at least 65 % of the way from the first one received."""
+    if not states:
+        return False
+    first, last = (joint_positions_from_msg(states[i]) for i in (0, -1))
+    remaining = np.abs(last - target).max()
+    return remaining < GESTURE_TOLERANCE_RAD and remaining <= 0.35 * max(np.abs(first - target).max(), 1e-9)

@@ -57,13 +57,15 @@ def test_handshake_reports_the_hand_and_telemetry_streams(connected):
     assert driver.link.decoder_stats.crc_errors == 0
 
 
-def test_commanded_pressures_move_the_joints_and_vent_on_close(connected, response):
+def test_commanded_pressures_move_the_joints_and_vent_on_close(connected, sim_server):
     driver, samples, _ = connected
+    plant = sim_server.firmware.plant
     target = np.full(12, 80e3)
     driver.command(target)
     assert samples.wait_for(lambda s: np.abs(s.pressure_pa - target).max() < 3e3, 5.0)
-    expected = response.angle_rad(target)
-    assert samples.wait_for(lambda s: np.abs(s.angle_rad - expected).max() < np.deg2rad(1.5), 3.0)
+    # Every joint flexed, and the estimate follows the simulated hand's true joint angles.
+    assert np.all(plant.angle_rad - plant.actuators.model.rest_angle_rad > np.deg2rad(10))
+    assert samples.wait_for(lambda s: np.abs(s.angle_rad - plant.angle_rad).max() < np.deg2rad(1.5), 3.0)
     assert driver.vent_and_close()
     assert driver.state is LinkState.CLOSED
     assert np.abs(samples.items[-1].pressure_pa).max() < 2e3

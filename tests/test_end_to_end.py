@@ -22,7 +22,7 @@ from osor_msgs_py.convert import joint_positions_from_msg
 from osor_msgs_py.names import GESTURE_LIST_SERVICE, JOINT_STATES_TOPIC, gesture_service
 from osor_record.summary import summarize
 
-from .rosutil import call, spin_until
+from .rosutil import call, reached, spin_until
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -45,7 +45,7 @@ def domain() -> int:
     return 101 + os.getpid() % 100
 
 
-def test_a_separate_process_reads_joint_states_and_calls_gestures(tmp_path, domain, monkeypatch, response):
+def test_a_separate_process_reads_joint_states_and_calls_gestures(tmp_path, domain, monkeypatch, hand_model):
     recording = tmp_path / "up.mcap"
     process = _osor("up", "--duration", "60", "--record", str(recording), domain=domain)
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
@@ -74,10 +74,8 @@ def test_a_separate_process_reads_joint_states_and_calls_gestures(tmp_path, doma
         assert call(executor, node.create_client(Trigger, gesture_service("number_5")), Trigger.Request(), 15.0).success
         from osor_gestures.library import load_gesture_library
 
-        target = load_gesture_library()["number_5"].resolved_targets(response.rest_angle_rad)
-        moved = spin_until(
-            executor, lambda: np.abs(joint_positions_from_msg(states[-1]) - target).max() < np.deg2rad(3), 5.0
-        )
+        target = load_gesture_library()["number_5"].resolved_targets(hand_model.rest_angle_rad)
+        moved = spin_until(executor, lambda: reached(states, target), 5.0)
         assert moved, np.rad2deg(joint_positions_from_msg(states[-1]) - target)
     finally:
         executor.shutdown()
@@ -143,7 +141,7 @@ def test_an_unreachable_port_exits_cleanly_and_still_finalises_the_recording(tmp
     assert summarize(recording) == []  # a complete, empty MCAP file, not a truncated one
 
 
-def test_the_graph_can_be_split_across_processes(tmp_path, domain, monkeypatch, response):
+def test_the_graph_can_be_split_across_processes(tmp_path, domain, monkeypatch, hand_model):
     """Driver and recorder in one process, gestures in another: DDS connects them."""
     recording = tmp_path / "split.mcap"
     hand_side = _osor("up", "--nodes", "driver,recorder", "--record", str(recording), domain=domain + 5)
@@ -161,10 +159,8 @@ def test_the_graph_can_be_split_across_processes(tmp_path, domain, monkeypatch, 
         assert call(executor, node.create_client(Trigger, gesture_service("fist")), Trigger.Request(), 30.0).success
         from osor_gestures.library import load_gesture_library
 
-        target = load_gesture_library()["fist"].resolved_targets(response.rest_angle_rad)
-        assert spin_until(
-            executor, lambda: np.abs(joint_positions_from_msg(states[-1]) - target).max() < np.deg2rad(3), 8.0
-        )
+        target = load_gesture_library()["fist"].resolved_targets(hand_model.rest_angle_rad)
+        assert spin_until(executor, lambda: reached(states, target), 8.0)
     finally:
         executor.shutdown()
         node.destroy_node()

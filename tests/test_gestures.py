@@ -22,30 +22,35 @@ def test_library_has_open_relax_fist_and_the_ten_numbers(library):
         assert name in library.names
 
 
-def test_every_configured_gesture_is_within_reach_and_the_limits(library, response):
+def test_every_configured_gesture_is_within_reach_and_the_limits(library, hand_model):
     for gesture in library.gestures.values():
-        plan = plan_gesture(gesture, response)
+        plan = plan_gesture(gesture, hand_model)
         assert plan.unreachable == (), gesture.name
         assert np.all(plan.pressure_pa >= -50e3) and np.all(plan.pressure_pa <= 140e3)
         np.testing.assert_allclose(
-            response.angle_rad(plan.pressure_pa), gesture.resolved_targets(response.rest_angle_rad), atol=1e-9
+            hand_model.equilibrium(plan.pressure_pa).angle_rad,
+            gesture.resolved_targets(hand_model.rest_angle_rad),
+            atol=1e-9,
         )
 
 
-def test_relax_vents_everything_and_number_one_straightens_only_the_index(library, response):
-    assert np.abs(plan_gesture(library["relax"], response).pressure_pa).max() < 1e-6
-    pressures = plan_gesture(library["number_1"], response).pressure_pa
+def test_relax_vents_everything_and_number_one_straightens_only_the_index(library, hand_model):
+    assert np.abs(plan_gesture(library["relax"], hand_model).pressure_pa).max() < 1e-6
+    pressures = plan_gesture(library["number_1"], hand_model).pressure_pa
     assert pressures[joint_index("index_proximal")] < 0 < pressures[joint_index("middle_proximal")]
 
 
-def test_targets_beyond_reach_are_reported(library, response):
+def test_targets_beyond_reach_are_reported(library, hand_model):
     from osor_gestures.library import Gesture
 
     target = np.full(12, np.nan)
-    target[joint_index("thumb_distal")] = np.deg2rad(170.0)
-    plan = plan_gesture(Gesture("too_far", "", target), response)
-    assert plan.unreachable == ("thumb_distal",)
+    target[joint_index("thumb_distal")] = np.deg2rad(170.0)  # past the flat-wall limit of the model
+    plan = plan_gesture(Gesture("too_far", "", target), hand_model)
+    # The thumb's two chambers are coupled, so both are named; no other chamber is touched.
+    assert set(plan.unreachable) == {"thumb_proximal", "thumb_distal"}
     assert plan.pressure_pa[joint_index("thumb_distal")] == pytest.approx(140e3)
+    others = [i for i in range(12) if i not in (joint_index("thumb_proximal"), joint_index("thumb_distal"))]
+    np.testing.assert_allclose(plan.pressure_pa[others], 0.0, atol=1e-6)
     assert "beyond reach" in plan.summary()
 
 
@@ -78,8 +83,8 @@ def test_ramp_is_smooth_and_ends_on_target():
         ),
         ("  relax:\n", "  Relax-Now:\n", "gesture name 'Relax-Now' must match"),
         (
-            "extended: {proximal: 22.0, distal: 14.0}",
-            "extended: {proximal: fast, distal: 14.0}",
+            "extended: {proximal: 28.0, distal: 21.0}",
+            "extended: {proximal: fast, distal: 21.0}",
             r"postures\.extended\.proximal: expected a finite number, got 'fast'",
         ),
     ],

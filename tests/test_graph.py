@@ -16,7 +16,7 @@ from std_srvs.srv import Trigger
 from osor_driver.node import DriverNode
 from osor_gestures.library import load_gesture_library
 from osor_gestures.node import GestureNode
-from osor_msgs_py.convert import chamber_array_from_msg, chamber_array_msg, joint_positions_from_msg
+from osor_msgs_py.convert import chamber_array_from_msg, chamber_array_msg
 from osor_msgs_py.names import (
     GESTURE_LIST_SERVICE,
     JOINT_STATES_TOPIC,
@@ -28,11 +28,11 @@ from osor_msgs_py.names import (
 from osor_msgs_py.qos import COMMAND_QOS, LATCHED_QOS, STATE_QOS
 from osor_record.node import RecorderNode
 
-from .rosutil import call, spin_until
+from .rosutil import call, reached, spin_until
 
 
 @pytest.fixture
-def graph(sim_server, kinematics, response, tmp_path):
+def graph(sim_server, kinematics, hand_model, tmp_path):
     context = Context()
     rclpy.init(context=context)
     executor = SingleThreadedExecutor(context=context)
@@ -43,7 +43,7 @@ def graph(sim_server, kinematics, response, tmp_path):
     )
     gestures = GestureNode(
         load_gesture_library(),
-        response,
+        hand_model,
         context=context,
         parameter_overrides=[Parameter("transition_time_s", value=0.3)],
     )
@@ -60,7 +60,7 @@ def graph(sim_server, kinematics, response, tmp_path):
     rclpy.try_shutdown(context=context)
 
 
-def test_gesture_call_moves_the_joints_and_everything_is_recorded(graph, response):
+def test_gesture_call_moves_the_joints_and_everything_is_recorded(graph, hand_model):
     executor, driver, recorder, user, recording = graph
     states: list[JointState] = []
     setpoints: list[Float64MultiArray] = []
@@ -73,10 +73,8 @@ def test_gesture_call_moves_the_joints_and_everything_is_recorded(graph, respons
     reply = call(executor, user.create_client(Trigger, gesture_service("number_5")), Trigger.Request())
     assert reply.success, reply.message
 
-    target = load_gesture_library()["number_5"].resolved_targets(response.rest_angle_rad)
-    assert spin_until(
-        executor, lambda: np.abs(joint_positions_from_msg(states[-1]) - target).max() < np.deg2rad(3), 5.0
-    )
+    target = load_gesture_library()["number_5"].resolved_targets(hand_model.rest_angle_rad)
+    assert spin_until(executor, lambda: reached(states, target), 5.0)
     assert spin_until(executor, lambda: bool(setpoints), 2.0)
     np.testing.assert_allclose(chamber_array_from_msg(setpoints[-1]), driver.driver.last_command.pressure_pa)
 

@@ -91,7 +91,7 @@ def test_watchdog_vents_and_latches_until_cleared(firmware):
     host.send(Hello())
     host.send(Setpoints(np.full(12, 100e3)))
     host.run(1.0)
-    host.run(2.0, heartbeat=False)  # host goes silent beyond the 0.5 s timeout
+    host.run(3.0, heartbeat=False)  # host goes silent beyond the 0.5 s timeout; the palms vent slowest
     telemetry = host.last(Telemetry)
     assert StatusFlag.WATCHDOG_VENTED in telemetry.status
     assert np.abs(telemetry.pressure_pa).max() < 2.5e3

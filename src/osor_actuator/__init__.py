@@ -1,10 +1,19 @@
-"""osor_actuator: how chamber pressure moves each joint, shared by the simulator and the gesture planner.
+"""osor_actuator: the AOB chamber model of the OSOR hand, shared by the simulator and the gesture planner.
 
-Today this is a quasi-static, strictly monotone pressure -> angle response per joint, tabulated from
-knots in ``config/actuators.yaml``; the AOB chamber model (docs/model.md, issue 3) will generate
-those tables instead of hand-entered knots, behind the same interface.
+* ``geometry``, ``chamber``: one family of AOB chambers (AOB-S or AOB-D) as a vectorised bank:
+  volume, strain energy, closed-form inverse, bracketed forward solve (the exact reference path).
+* ``hand``: the 12 chambers composed (AOB-H fingers with chamber coupling, palms), exact
+  equilibrium, closed-form coupled inverse, line volumes; ``blocked``: fingertip blocked force.
+* ``fast``: the tabulated fast path the simulator runs at 1 kHz; ``tables``: its building blocks.
+* ``hysteresis``: the Prandtl-Ishlinskii play operator on chamber pressure.
+* ``model_config``: building all of it from ``config/actuators.yaml``.
+
+Pure numpy, SI units inside; docs/model.md states the conventions and the deviations from the
+design reference.
 """
 
-from .response import ActuatorResponse, load_actuator_response
+from .fast import FastHand
+from .hand import HandModel, HandSolution
+from .model_config import load_fast_path_settings, load_hand_model, load_hysteresis
 
-__all__ = ["ActuatorResponse", "load_actuator_response"]
+__all__ = ["FastHand", "HandModel", "HandSolution", "load_fast_path_settings", "load_hand_model", "load_hysteresis"]

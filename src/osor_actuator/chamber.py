@@ -252,9 +252,16 @@ class ChamberBank:
     # ---- equilibrium ------------------------------------------------------------------------------------
 
     def pressure(self, beta: np.ndarray, moment_nm: np.ndarray | float = 0.0) -> np.ndarray:
-        """Closed-form inverse: the gauge pressure holding ``beta`` against an external moment, Pa."""
-        volume_slope, energy_slope = self.slopes(beta)
-        return (energy_slope - moment_nm) / volume_slope
+        """Closed-form inverse: the gauge pressure holding ``beta`` against an external moment, Pa.
+
+        Defined on the bracket of the forward solve; beyond its ends no pressure holds the angle and
+        the result is +inf (above, past the flat-wall limit) or -inf (below, inside the contact).
+        """
+        beta = np.asarray(beta, dtype=np.float64)
+        low, high = self.bracket
+        volume_slope, energy_slope = self.slopes(np.clip(beta, low, high))
+        pressure = (energy_slope - moment_nm) / volume_slope
+        return np.where(beta > high, np.inf, np.where(beta < low, -np.inf, pressure))
 
     def blocked_moment(self, pressure_pa: np.ndarray, beta: np.ndarray) -> np.ndarray:
         """Moment the segment exerts when held at ``beta`` under ``pressure_pa``, N m."""

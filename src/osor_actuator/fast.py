@@ -24,6 +24,7 @@ from .hand import DISTAL, PALMS, PROXIMAL, HandModel
 from .tables import _coefficients, equilibrium_slope
 
 _FD = 1e-6
+VOLUME_POINTS = 2001  # linear V(beta) per column over the table's angle range
 _ORDER = np.concatenate([PROXIMAL, DISTAL, PALMS])  # internal column -> joint
 _TO_JOINTS = np.argsort(_ORDER)  # joint -> internal column
 _P, _D = slice(0, 5), slice(5, 10)
@@ -78,6 +79,7 @@ class FastHand:
         self._rest = model.rest_angle_rad
         self._inverse_step = 1.0 / self.step_pa
         self._intervals = intervals
+        self._volumes = _VolumeTables(model, values[[0, -1], :, 0], VOLUME_POINTS)
 
     def _evaluate(self, table: np.ndarray, pressure: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(outputs (C, K), outside (C,)) of a flat table at one pressure per column."""
@@ -102,3 +104,33 @@ class FastHand:
         beta[_D] = distal[:, 0]
         outside[_D] |= outside_d
         return self._rest + beta[_TO_JOINTS], outside[_TO_JOINTS]
+
+    def line_volumes(self, angle_rad: np.ndarray) -> np.ndarray:
+        """Gas volume behind each of the 12 channels at the given joint angles, m^3 (contract order)."""
+        return self._volumes(np.asarray(angle_rad, dtype=np.float64)[_ORDER] - self._rest[_ORDER])[_TO_JOINTS]
+
+
+class _VolumeTables:
+    """Segment volumes V(beta) per internal column on a uniform angle grid, combined into line volumes."""
+
+    def __init__(self, model: HandModel, beta_range: np.ndarray, points: int) -> None:
+        low, high = beta_range[0] - 0.05, beta_range[1] + 0.05  # a margin for lagging or overshooting joints
+        beta = np.linspace(low, high, points)  # (N, 12)
+        volume = np.empty_like(beta)
+        for columns, bank in ((_P, model.proximal), (_D, model.distal), (slice(10, 12), model.palm)):
+            volume[:, columns] = bank.volume(beta[:, columns])
+        self._low, self._step = low, (high - low) / (points - 1)
+        self._values = volume
+        self._columns = np.arange(12)
+        self._f_a = model.finger.actuation_fraction
+
+    def __call__(self, beta: np.ndarray) -> np.ndarray:
+        u = np.minimum(np.maximum((beta - self._low) / self._step, 0.0), len(self._values) - 1.0)
+        index = np.minimum(u.astype(np.intp), len(self._values) - 2)
+        s = u - index
+        below = self._values[index, self._columns]
+        segment = below + s * (self._values[index + 1, self._columns] - below)
+        line = segment.copy()
+        line[_P] = self._f_a * segment[_P]
+        line[_D] += (1 - self._f_a) * segment[_P]
+        return line

@@ -105,10 +105,13 @@ class HandModel:
         beta = np.asarray(angle_rad, dtype=np.float64) - self.rest_angle_rad
         b_prox, b_dist, b_palm = self._split(beta)
         f_a, chi = self.finger.actuation_fraction, self.finger.coupling
-        v_d, u_d = self.proximal.slopes(b_prox)
-        v_s, u_s = self.distal.slopes(b_dist)
+        v_d, u_d = self.proximal.slopes(_clip_to(self.proximal, b_prox))
+        v_s, u_s = self.distal.slopes(_clip_to(self.distal, b_dist))
         p_d = u_d / v_d
         p_dist = (u_s - chi * p_d * v_d) / (v_s - chi * (1 - f_a) * v_d)
+        # Angles beyond a segment's model domain cannot be held by any pressure.
+        p_d = np.where(np.isfinite(self.proximal.pressure(b_prox)), p_d, self.proximal.pressure(b_prox))
+        p_dist = np.where(np.isfinite(self.distal.pressure(b_dist)), p_dist, self.distal.pressure(b_dist))
         pressure = np.empty(beta.shape)
         pressure[..., DISTAL] = p_dist
         pressure[..., PROXIMAL] = (p_d - (1 - f_a) * p_dist) / f_a
@@ -131,6 +134,11 @@ class HandModel:
         """Force of each palm held at rest against a contact at ``palm_contact_lever_m``, (..., 2)."""
         moment = self.palm.blocked_moment(np.asarray(pressure_pa, dtype=np.float64), np.zeros(2))
         return moment / self.palm_contact_lever_m
+
+
+def _clip_to(bank: ChamberBank, beta: np.ndarray) -> np.ndarray:
+    low, high = bank.bracket
+    return np.clip(beta, low, high)
 
 
 def fingertip_kinematics(q: np.ndarray, mechanics: FingerMechanics) -> tuple[np.ndarray, np.ndarray]:

@@ -83,11 +83,12 @@ def load_fast_path_settings(directory: Path | None = None) -> FastPathSettings:
 def load_hand_model(
     directory: Path | None = None,
     *,
-    spread: ManufacturingSpread = ManufacturingSpread(),
+    spread: ManufacturingSpread | None = None,
     rng: np.random.Generator | None = None,
     quadrature_order: int | None = None,
 ) -> HandModel:
     """The nominal hand (or, with ``spread`` and ``rng``, one seeded printed instance of it)."""
+    spread = spread or ManufacturingSpread()
     config = load_config("actuators.yaml", directory)
     material, units = config.node("material"), config.node("units")
     finger_unit, palm_unit = units.node("finger"), units.node("palm")

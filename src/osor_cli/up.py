@@ -26,7 +26,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
-from osor_actuator import load_actuator_response
+from osor_actuator import load_hand_model
 from osor_config import ConfigError, config_dir
 from osor_driver.link import LinkError
 from osor_kinematics import load_hand_kinematics
@@ -151,7 +151,7 @@ def _create_nodes(options: UpOptions, port: str | None, context: Context, nodes:
         from osor_gestures.library import load_gesture_library
         from osor_gestures.node import GestureNode
 
-        nodes["gestures"] = GestureNode(load_gesture_library(), load_actuator_response(), context=context)
+        nodes["gestures"] = GestureNode(load_gesture_library(), load_hand_model(), context=context)
     if "demo" in options.nodes:
         from osor_gestures.demo import DemoNode
 

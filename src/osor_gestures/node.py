@@ -11,7 +11,7 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from osor_actuator import ActuatorResponse
+from osor_actuator import HandModel
 from osor_msgs_py.convert import chamber_array_msg
 from osor_msgs_py.layout import NUM_CHAMBERS
 from osor_msgs_py.names import GESTURE_LIST_SERVICE, GESTURES_NODE, PRESSURE_COMMAND_TOPIC, gesture_service
@@ -23,7 +23,7 @@ from .planner import PressurePlan, PressureRamp, plan_gesture
 
 
 class GestureNode(Node):
-    def __init__(self, library: GestureLibrary, response: ActuatorResponse, **node_kwargs: object) -> None:
+    def __init__(self, library: GestureLibrary, model: HandModel, **node_kwargs: object) -> None:
         super().__init__(GESTURES_NODE, **node_kwargs)
         self._transition_s = declare_float(
             self, "transition_time_s", 0.6, "time to ramp pressures to a new gesture", low=0.0, high=10.0
@@ -32,7 +32,7 @@ class GestureNode(Node):
             self, "command_rate_hz", 50.0, "pressure command rate during a transition", low=1.0, high=500.0
         )
         self._library = library
-        self._plans: dict[str, PressurePlan] = {name: plan_gesture(g, response) for name, g in library.gestures.items()}
+        self._plans: dict[str, PressurePlan] = {name: plan_gesture(g, model) for name, g in library.gestures.items()}
         for plan in self._plans.values():
             if plan.unreachable:
                 self.get_logger().warning(plan.summary())

@@ -1,7 +1,9 @@
 """From joint-angle targets to chamber pressures, and smooth transitions between pressure vectors.
 
-The angle -> pressure map is the actuator response's inverse (osor_actuator), which the AOB model
-(issue 3) and closed-loop calibration will refine behind the same call.
+The angle -> pressure map is the AOB model's closed-form coupled inverse (osor_actuator.HandModel:
+a finger's two chambers are solved together, since the distal line also feeds the proximal
+segment's ventilation chamber). Closed-loop correction and calibration will refine it behind the
+same call.
 """
 
 from __future__ import annotations
@@ -10,15 +12,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from osor_actuator import ActuatorResponse
-from osor_msgs_py.layout import JOINT_NAMES
+from osor_actuator import HandModel
+from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA, JOINT_NAMES
 
 from .library import Gesture
 
 
 @dataclass(frozen=True)
 class PressurePlan:
-    """Pressures for a gesture and the joints whose targets lie beyond the hand's reach."""
+    """Pressures for a gesture and the joints whose chambers would need more than the limits allow."""
 
     gesture: str
     pressure_pa: np.ndarray
@@ -27,17 +29,21 @@ class PressurePlan:
     def summary(self) -> str:
         text = f"{self.gesture}: {np.count_nonzero(np.abs(self.pressure_pa) > 500.0)} chambers pressurised"
         if self.unreachable:
-            text += f"; beyond reach, held at the limit: {', '.join(self.unreachable)}"
+            text += f"; beyond reach, held at the pressure limit: {', '.join(self.unreachable)}"
         return text
 
 
-def plan_gesture(gesture: Gesture, response: ActuatorResponse) -> PressurePlan:
-    """Chamber pressures that hold ``gesture``'s targets (quasi-static, no load)."""
-    target = gesture.resolved_targets(response.rest_angle_rad)
-    tolerance = 1e-9
-    beyond = (target < response.min_angle_rad - tolerance) | (target > response.max_angle_rad + tolerance)
-    unreachable = tuple(JOINT_NAMES[i] for i in np.flatnonzero(beyond))
-    return PressurePlan(gesture.name, response.pressure_pa(target), unreachable)
+def plan_gesture(
+    gesture: Gesture,
+    model: HandModel,
+    min_pressure_pa: float = DEFAULT_MIN_PRESSURE_PA,
+    max_pressure_pa: float = DEFAULT_MAX_PRESSURE_PA,
+) -> PressurePlan:
+    """Chamber pressures that hold ``gesture``'s targets (quasi-static, no load), within the limits."""
+    needed = model.pressures_for(gesture.resolved_targets(model.rest_angle_rad))
+    pressure = np.clip(needed, min_pressure_pa, max_pressure_pa)
+    unreachable = tuple(JOINT_NAMES[i] for i in np.flatnonzero(~(np.abs(pressure - needed) <= 1e-6)))
+    return PressurePlan(gesture.name, pressure, unreachable)
 
 
 @dataclass(frozen=True)

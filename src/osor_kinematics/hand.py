@@ -45,23 +45,28 @@ class HandKinematics:
 
     def segment_orientations(self, angle_rad: np.ndarray, palm_base_in_world: np.ndarray | None = None) -> np.ndarray:
         """World-from-segment rotations of the 13 segments, shape (13, 3, 3)."""
-        joint_rotation = self.attach @ rot_y(angle_rad)
-        world = np.empty((NUM_IMUS, 3, 3))
-        world[0] = self.palm_base_in_world if palm_base_in_world is None else palm_base_in_world
-        for level in self._levels:  # 3 levels: palm joints and base fingers, then the rest
-            world[JOINT_CHILD_IMU[level]] = world[JOINT_PARENT_IMU[level]] @ joint_rotation[level]
-        return world
+        return self.segment_motion(angle_rad, None, palm_base_in_world)[0]
 
     def segment_angular_velocities(self, angle_rad: np.ndarray, velocity_rad_s: np.ndarray) -> np.ndarray:
         """Angular velocity of each segment in its own frame (palm base at rest), shape (13, 3)."""
+        return self.segment_motion(angle_rad, velocity_rad_s)[1]
+
+    def segment_motion(
+        self, angle_rad: np.ndarray, velocity_rad_s: np.ndarray | None, palm_base_in_world: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """Orientations (13, 3, 3) and, given joint rates, body angular velocities (13, 3), in one pass."""
         joint_rotation = self.attach @ rot_y(angle_rad)
-        omega = np.zeros((NUM_IMUS, 3))
-        for level in self._levels:
-            parent = omega[JOINT_PARENT_IMU[level]]
-            child = np.einsum("jki,jk->ji", joint_rotation[level], parent)  # R^T @ omega_parent
-            child[:, 1] += velocity_rad_s[level]
-            omega[JOINT_CHILD_IMU[level]] = child
-        return omega
+        world = np.empty((NUM_IMUS, 3, 3))
+        world[0] = self.palm_base_in_world if palm_base_in_world is None else palm_base_in_world
+        omega = None if velocity_rad_s is None else np.zeros((NUM_IMUS, 3))
+        for level in self._levels:  # 3 levels: palm joints and base fingers, then the rest
+            parents, children = JOINT_PARENT_IMU[level], JOINT_CHILD_IMU[level]
+            world[children] = world[parents] @ joint_rotation[level]
+            if omega is not None:
+                child = (omega[parents][:, None, :] @ joint_rotation[level])[:, 0]  # R^T @ omega_parent
+                child[:, 1] += velocity_rad_s[level]
+                omega[children] = child
+        return world, omega
 
 
 def load_hand_kinematics(directory: Path | None = None) -> HandKinematics:

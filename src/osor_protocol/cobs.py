@@ -12,10 +12,16 @@ from .errors import FramingError
 _MAX_BLOCK = 254
 
 
+_CODES = [bytes([n + 1]) for n in range(_MAX_BLOCK)]
+
+
 def encode(data: bytes) -> bytes:
     """COBS-encode ``data``; the result contains no 0x00 byte (the delimiter is not appended)."""
+    blocks = data.split(b"\x00")
+    if max(map(len, blocks)) < _MAX_BLOCK:  # the common case: one code byte per zero-free block
+        return b"".join([_CODES[len(block)] + block for block in blocks])
     out = bytearray()
-    for block in data.split(b"\x00"):
+    for block in blocks:
         start = 0
         while len(block) - start >= _MAX_BLOCK:
             out.append(_MAX_BLOCK + 1)

@@ -19,7 +19,6 @@ from pathlib import Path
 
 import numpy as np
 
-from osor_actuator import load_actuator_response
 from osor_kinematics import load_hand_kinematics
 from osor_msgs_py.layout import NUM_CHAMBERS, NUM_IMUS
 from osor_protocol.errors import MessageError
@@ -45,7 +44,7 @@ from osor_protocol.messages import (
     Vent,
 )
 
-from .plant import HandPlant
+from .plant import HandPlant, build_plant
 from .settings import SimSettings
 
 ALL_CHANNELS_MASK = (1 << NUM_CHAMBERS) - 1
@@ -224,11 +223,5 @@ class ControllerFirmware:
 
 
 def build_firmware(settings: SimSettings, config_directory: Path | None = None) -> ControllerFirmware:
-    """A controller with its plant, geometry and response from the config folder, seeded by settings."""
-    plant = HandPlant(
-        settings,
-        load_actuator_response(config_directory),
-        load_hand_kinematics(config_directory),
-        np.random.default_rng(settings.seed),
-    )
-    return ControllerFirmware(settings, plant)
+    """A controller with its plant, geometry and actuators from the config folder, seeded by settings."""
+    return ControllerFirmware(settings, build_plant(settings, load_hand_kinematics(config_directory), config_directory))

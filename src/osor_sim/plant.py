@@ -1,70 +1,121 @@
-"""Physics of the simulated hand: chamber pneumatics, joint motion and IMU samples.
+"""Physics of the simulated hand: chamber pneumatics, AOB actuators, joint motion and IMU samples.
 
-Pneumatics: each chamber is filled through its fill valve from the pressure pump and emptied
-through its exhaust valve into the vacuum line, with orifice flow ``dp/dt = c * sqrt(drop)``.
-Mechanics: each joint follows its quasi-static angle (osor_actuator) with a first-order lag.
-IMUs: specific force (gravity seen by the segment) and angular rate from the segment tree
-(osor_kinematics), plus white noise and a constant per-IMU gyro bias, quantised to int16 counts
-by the protocol's TelemetryScale. All random draws come from one seeded Generator.
+Pneumatics. Each of the 12 lines is an isothermal gas volume V = V_line(angles) + tubing, filled
+through its fill valve from the pressure pump and emptied through its exhaust valve into the vacuum
+line. Valve flow follows ISO 6358: normal volume flow q = C p_up phi(p_down / p_up) with
+phi = 1 below the critical ratio b (choked) and sqrt(1 - ((r - b) / (1 - b))^2) above it. Mass
+balance: d(p V) = p_atm (q_in - q_out) dt, so a moving joint changes its line's pressure too.
+
+Actuators. Hysteresis (Prandtl-Ishlinskii) on each line pressure gives the effective pressures; the
+fast path of the AOB model (osor_actuator.FastHand, chamber coupling included) gives the
+quasi-static joint angles; each joint follows with a first-order lag. The plant's hand is one
+seeded "print" of the nominal design (per-chamber modulus and rest-angle spread).
+
+IMUs. Specific force (gravity seen by each segment) and angular rate from the segment tree
+(osor_kinematics), white noise and a constant per-IMU gyro bias. One seeded Generator feeds every
+random draw.
 """
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
-from osor_actuator import ActuatorResponse
+from osor_actuator import FastHand, load_fast_path_settings, load_hand_model, load_hysteresis
+from osor_actuator.hysteresis import PlayHysteresis
 from osor_kinematics import HandKinematics
 from osor_kinematics.hand import GRAVITY_WORLD_M_S2
 from osor_msgs_py.layout import NUM_CHAMBERS, NUM_IMUS
 
-from .settings import SimSettings
+from .settings import PneumaticSettings, SimSettings
+
+
+def valve_flow(
+    conductance: float | np.ndarray, upstream_pa: np.ndarray, downstream_pa: np.ndarray, critical: float
+) -> np.ndarray:
+    """ISO 6358 normal volume flow (m^3/s at the reference pressure) from absolute pressures; 0 if reversed."""
+    ratio = downstream_pa / upstream_pa
+    subsonic = np.sqrt(np.maximum(1.0 - ((ratio - critical) / (1.0 - critical)) ** 2, 0.0))
+    flow = conductance * upstream_pa * np.where(ratio <= critical, 1.0, subsonic)
+    return np.where(upstream_pa > downstream_pa, flow, 0.0)
 
 
 class HandPlant:
-    """State and dynamics of the 12 chambers, 12 joints and 13 IMUs."""
+    """State and dynamics of the 12 lines, 12 joints and 13 IMUs."""
 
     def __init__(
         self,
         settings: SimSettings,
-        response: ActuatorResponse,
+        actuators: FastHand,
+        hysteresis: PlayHysteresis,
         kinematics: HandKinematics,
         rng: np.random.Generator,
     ) -> None:
         self.settings = settings
-        self.response = response
+        self.actuators = actuators
+        self.hysteresis = hysteresis
         self.kinematics = kinematics
         self.rng = rng
-        self.pressure_pa = np.zeros(NUM_CHAMBERS)
-        self.angle_rad = response.angle_rad(self.pressure_pa)
+        self.pressure_pa = np.zeros(NUM_CHAMBERS)  # gauge, true line pressures
+        self.hysteresis.reset(self.pressure_pa)
+        self.angle_rad = actuators.angles(self.pressure_pa)[0]
         self.velocity_rad_s = np.zeros(NUM_CHAMBERS)
+        self.saturated = np.zeros(NUM_CHAMBERS, dtype=bool)
+        self._volume_m3 = self._line_volumes()
+        pneumatics = settings.pneumatics
+        self._conductance = np.array([[pneumatics.fill_conductance], [pneumatics.exhaust_conductance]])
         self.gyro_bias_rad_s = rng.normal(0.0, settings.imu.gyro_bias_std_rad_s, (NUM_IMUS, 3))
+
+    def _line_volumes(self) -> np.ndarray:
+        return self.actuators.line_volumes(self.angle_rad) + self.settings.pneumatics.tubing_volume_m3
 
     def step(self, dt_s: float, fill_open: np.ndarray, exhaust_open: np.ndarray) -> None:
         """Advance pneumatics and joints by ``dt_s`` with the given valve states."""
-        s = self.settings
-        supply_drop = np.maximum(s.supply_pressure_pa - self.pressure_pa, 0.0)
-        exhaust_drop = np.maximum(self.pressure_pa - s.vacuum_pressure_pa, 0.0)
-        rate = fill_open * s.fill_coefficient * np.sqrt(supply_drop)
-        rate -= exhaust_open * s.exhaust_coefficient * np.sqrt(exhaust_drop)
-        # Never step past the line pressure the valve connects to.
-        self.pressure_pa = np.clip(self.pressure_pa + rate * dt_s, s.vacuum_pressure_pa, s.supply_pressure_pa)
-        target = self.response.angle_rad(self.pressure_pa)
-        blend = 1.0 - np.exp(-dt_s / s.mechanical_time_constant_s)
+        self._step_pneumatics(dt_s, fill_open, exhaust_open, self.settings.pneumatics)
+        effective = self.hysteresis.update(self.pressure_pa)
+        target, self.saturated = self.actuators.angles(effective)
+        blend = 1.0 - np.exp(-dt_s / self.settings.mechanical_time_constant_s)
         previous = self.angle_rad
         self.angle_rad = previous + blend * (target - previous)
         self.velocity_rad_s = (self.angle_rad - previous) / dt_s
 
+    def _step_pneumatics(self, dt_s: float, fill: np.ndarray, exhaust: np.ndarray, p: PneumaticSettings) -> None:
+        line = self.pressure_pa + p.atmosphere_pa
+        supply, vacuum = p.supply_pressure_pa + p.atmosphere_pa, p.vacuum_pressure_pa + p.atmosphere_pa
+        # Row 0: fill valves (supply -> line), row 1: exhaust valves (line -> vacuum), in one evaluation.
+        upstream = np.stack([np.full(NUM_CHAMBERS, supply), line])
+        downstream = np.stack([line, np.full(NUM_CHAMBERS, vacuum)])
+        flow = valve_flow(self._conductance, upstream, downstream, p.critical_pressure_ratio)
+        net = fill * flow[0] - exhaust * flow[1]
+        volume = self._line_volumes()
+        gas = line * self._volume_m3 + p.atmosphere_pa * net * dt_s  # p V, isothermal
+        # An open valve never drives the line past the pressure it connects to.
+        line = np.clip(gas / volume, vacuum, supply)
+        self._volume_m3 = volume
+        self.pressure_pa = line - p.atmosphere_pa
+
     def measured_pressure_pa(self) -> np.ndarray:
-        """What the controller's pressure sensors read now."""
-        return self.pressure_pa + self.rng.normal(0.0, self.settings.pressure_noise_pa, NUM_CHAMBERS)
+        """What the controller's pressure sensors read now: noisy and quantised."""
+        noisy = self.pressure_pa + self.rng.normal(0.0, self.settings.pressure_noise_pa, NUM_CHAMBERS)
+        resolution = self.settings.pressure_resolution_pa
+        return np.round(noisy / resolution) * resolution if resolution > 0 else noisy
 
     def imu_samples(self) -> tuple[np.ndarray, np.ndarray]:
         """(specific force m/s^2, angular rate rad/s), each (13, 3), in each IMU's frame."""
         imu = self.settings.imu
-        world_from_segment = self.kinematics.segment_orientations(self.angle_rad)
-        specific_force = np.einsum("nji,j->ni", world_from_segment, -GRAVITY_WORLD_M_S2)
-        omega = self.kinematics.segment_angular_velocities(self.angle_rad, self.velocity_rad_s)
+        world_from_segment, omega = self.kinematics.segment_motion(self.angle_rad, self.velocity_rad_s)
+        specific_force = world_from_segment[:, 2, :] * -GRAVITY_WORLD_M_S2[2]  # R^T g, gravity along world z
         noise = self.rng.normal(0.0, 1.0, (2, NUM_IMUS, 3))
         accel = specific_force + imu.accel_noise_m_s2 * noise[0]
         gyro = omega + self.gyro_bias_rad_s + imu.gyro_noise_rad_s * noise[1]
         return accel, gyro
+
+
+def build_plant(settings: SimSettings, kinematics: HandKinematics, config_directory: Path | None = None) -> HandPlant:
+    """A plant whose hand is one seeded print of the configured design."""
+    rng = np.random.default_rng(settings.seed)
+    model = load_hand_model(config_directory, spread=settings.spread, rng=rng)
+    fast = load_fast_path_settings(config_directory)
+    actuators = FastHand(model, fast.low_pa, fast.high_pa, fast.points, fast.interpolation)
+    return HandPlant(settings, actuators, load_hysteresis(config_directory), kinematics, rng)

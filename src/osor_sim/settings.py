@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
+from osor_actuator.model_config import ManufacturingSpread
 from osor_config import ConfigNode, load_config
+
+LITRE_PER_S_BAR = 1e-8  # m^3 / (s Pa)
 
 
 @dataclass(frozen=True)
@@ -18,6 +23,17 @@ class ImuSettings:
 
 
 @dataclass(frozen=True)
+class PneumaticSettings:
+    atmosphere_pa: float = 101_325.0
+    supply_pressure_pa: float = 200_000.0  # gauge
+    vacuum_pressure_pa: float = -70_000.0  # gauge
+    fill_conductance: float = 7e-11  # m^3/(s Pa), ISO 6358 sonic conductance
+    exhaust_conductance: float = 7e-11
+    critical_pressure_ratio: float = 0.3
+    tubing_volume_m3: float = 2e-6
+
+
+@dataclass(frozen=True)
 class SimSettings:
     seed: int = 1
     telemetry_rate_hz: int = 1000
@@ -27,19 +43,38 @@ class SimSettings:
     min_pressure_pa: float = -50_000.0
     max_pressure_pa: float = 140_000.0
     regulation_deadband_pa: float = 1_000.0
-    supply_pressure_pa: float = 200_000.0
-    vacuum_pressure_pa: float = -70_000.0
-    fill_coefficient: float = 1_000.0  # dp/dt = coefficient * sqrt(pressure drop across the valve)
-    exhaust_coefficient: float = 1_000.0
+    pneumatics: PneumaticSettings = PneumaticSettings()
     pressure_noise_pa: float = 100.0
+    pressure_resolution_pa: float = 50.0
     mechanical_time_constant_s: float = 0.05
+    spread: ManufacturingSpread = field(default_factory=ManufacturingSpread)
     imu: ImuSettings = ImuSettings()
+
+
+def config_int(node: ConfigNode, key: str, choices: tuple[int, ...]) -> int:
+    """An integer that must be one of ``choices`` (IMU full-scale settings are discrete)."""
+    value = node.integer(key)
+    if value not in choices:
+        raise node.error(key, f"{value} is not one of {choices}")
+    return value
+
+
+def _pneumatics(node: ConfigNode, max_kpa: float, min_kpa: float) -> PneumaticSettings:
+    return PneumaticSettings(
+        atmosphere_pa=node.number("atmosphere_kpa", low=50.0, high=120.0) * 1e3,
+        supply_pressure_pa=node.number("supply_pressure_kpa", low=max_kpa, high=1000.0) * 1e3,
+        vacuum_pressure_pa=node.number("vacuum_pressure_kpa", low=-101.0, high=min_kpa) * 1e3,
+        fill_conductance=node.number("fill_conductance_l_per_s_bar", low=1e-6, high=100.0) * LITRE_PER_S_BAR,
+        exhaust_conductance=node.number("exhaust_conductance_l_per_s_bar", low=1e-6, high=100.0) * LITRE_PER_S_BAR,
+        critical_pressure_ratio=node.number("critical_pressure_ratio", low=0.0, high=0.99),
+        tubing_volume_m3=node.number("tubing_volume_ml", low=0.0, high=1000.0) * 1e-6,
+    )
 
 
 def load_sim_settings(directory: Path | None = None) -> SimSettings:
     """Settings from ``sim.yaml``; every value is range-checked and errors name the key."""
     config = load_config("sim.yaml", directory)
-    imu = config.node("imu")
+    imu, sensor, spread = config.node("imu"), config.node("pressure_sensor"), config.node("manufacturing_spread")
     limits = config.numbers("pressure_limits_kpa", length=2)
     if not limits[0] < 0.0 < limits[1]:
         raise config.error("pressure_limits_kpa", f"need min < 0 < max, got {limits}")
@@ -52,12 +87,14 @@ def load_sim_settings(directory: Path | None = None) -> SimSettings:
         min_pressure_pa=limits[0] * 1e3,
         max_pressure_pa=limits[1] * 1e3,
         regulation_deadband_pa=config.number("regulation_deadband_kpa", low=0.0, high=20.0) * 1e3,
-        supply_pressure_pa=config.number("supply_pressure_kpa", low=limits[1], high=1000.0) * 1e3,
-        vacuum_pressure_pa=config.number("vacuum_pressure_kpa", low=-101.0, high=limits[0]) * 1e3,
-        fill_coefficient=config.number("fill_coefficient_pa_sqrt_per_s", low=1.0, high=1e6),
-        exhaust_coefficient=config.number("exhaust_coefficient_pa_sqrt_per_s", low=1.0, high=1e6),
-        pressure_noise_pa=config.number("pressure_noise_kpa", low=0.0, high=10.0) * 1e3,
-        mechanical_time_constant_s=config.number("mechanical_time_constant_s", low=1e-3, high=5.0),
+        pneumatics=_pneumatics(config.node("pneumatics"), limits[1], limits[0]),
+        pressure_noise_pa=sensor.number("noise_kpa", low=0.0, high=10.0) * 1e3,
+        pressure_resolution_pa=sensor.number("resolution_kpa", low=0.0, high=10.0) * 1e3,
+        mechanical_time_constant_s=config.node("mechanics").number("time_constant_s", low=1e-3, high=5.0),
+        spread=ManufacturingSpread(
+            modulus_relative_std=spread.number("modulus_relative_std", low=0.0, high=0.3),
+            rest_angle_std_rad=float(np.deg2rad(spread.number("rest_angle_std_deg", low=0.0, high=10.0))),
+        ),
         imu=ImuSettings(
             accel_range_g=config_int(imu, "accel_range_g", (2, 4, 8, 16)),
             gyro_range_dps=config_int(imu, "gyro_range_dps", (250, 500, 1000, 2000)),
@@ -69,11 +106,3 @@ def load_sim_settings(directory: Path | None = None) -> SimSettings:
     if settings.status_rate_hz > settings.telemetry_rate_hz:
         raise config.error("status_rate_hz", "must not exceed telemetry_rate_hz")
     return settings
-
-
-def config_int(node: ConfigNode, key: str, choices: tuple[int, ...]) -> int:
-    """An integer that must be one of ``choices`` (IMU full-scale settings are discrete)."""
-    value = node.integer(key)
-    if value not in choices:
-        raise node.error(key, f"{value} is not one of {choices}")
-    return value
