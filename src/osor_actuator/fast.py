@@ -49,9 +49,11 @@ class FastHand:
         values = np.zeros((points, 12, 3))
         right = np.zeros((points, 12))
         left = np.zeros((points, 12))
+        middle = np.zeros((points - 1, 12))  # exact beta at each interval's midpoint
         for columns, bank in ((_P, model.proximal), (_D, model.distal), (slice(10, 12), model.palm)):
             pressure = np.broadcast_to(grid[:, None], (points, bank.size))
             beta = bank.solve(pressure).beta_rad
+            middle[:, columns] = bank.solve((pressure[:-1] + pressure[1:]) / 2).beta_rad
             right[:, columns] = equilibrium_slope(bank, beta, pressure, side=+1)
             left[:, columns] = equilibrium_slope(bank, beta, pressure, side=-1)
             volume_slope = bank.volume_slope(beta)
@@ -61,11 +63,16 @@ class FastHand:
             values[:, columns, 2] = curvature / volume_slope * right[:, columns]
         # beta: cubic through exact values and one-sided slopes; V' and kappa only shift the
         # distal pressure by ~1 kPa, so linear interpolation is ample for them.
+        beta_coefficients = _coefficients(values[:, :, 0], right, self.step_pa, interpolation, left)
+        if interpolation == "hermite":
+            # A kink inside an interval (a palm's travel stop) makes the cubic overshoot; there the
+            # chord is closer. Keep, per interval, whichever is closer to the exact midpoint.
+            linear = _coefficients(values[:, :, 0], right, self.step_pa, "linear")
+            at_middle = (beta_coefficients * 0.5 ** np.arange(4)).sum(-1)
+            chord_better = np.abs(linear[..., 0] + 0.5 * linear[..., 1] - middle) < np.abs(at_middle - middle)
+            beta_coefficients = np.where(chord_better[..., None], linear, beta_coefficients)
         self._coefficients = np.concatenate(
-            [
-                _coefficients(values[:, :, :1], right[:, :, None], self.step_pa, interpolation, left[:, :, None]),
-                _coefficients(values[:, :, 1:], None, self.step_pa, "linear"),
-            ],
+            [beta_coefficients[:, :, None, :], _coefficients(values[:, :, 1:], None, self.step_pa, "linear")],
             axis=2,
         )  # (N-1, 12, 3, 4)
         # Flat layouts for np.take, row = interval * columns + column, polynomial order last.
