@@ -61,6 +61,18 @@ def build_parser() -> argparse.ArgumentParser:
 
     info = commands.add_parser("info", help="summarise an MCAP recording")
     info.add_argument("path", type=Path)
+
+    model = commands.add_parser("model", help="pressure-angle curves and inverse values of the AOB model")
+    model.add_argument("--joint", help="pressurise only this joint's chamber (default: all chambers together)")
+    model.add_argument(
+        "--pressures",
+        default="-50:140:10",
+        metavar="LOW:HIGH:STEP",
+        help="kPa; write --pressures=-50:140:10 when LOW is negative (default -50:140:10)",
+    )
+    model.add_argument("--angles", metavar="DEG,...", help="with --joint: pressures that hold these angles")
+    model.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    model.add_argument("--plot", type=Path, metavar="PNG", help="plot the curves of the paper's Fig. 7(d)/(e), 8(b)")
     return parser
 
 
@@ -75,6 +87,10 @@ def main(argv: list[str] | None = None) -> int:
             from .sim import run_sim
 
             return run_sim(args.link, args.seed)
+        if args.command == "model":
+            from .model import run_model
+
+            return run_model(args.joint, args.pressures, args.angles, args.json, args.plot)
         if args.command == "info":
             from osor_record.summary import RecordingReadError, format_summary, summarize
 
