@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -80,7 +81,13 @@ class ChamberBank:
         self.stop_high = np.broadcast_to(np.asarray(stop_high_rad, float), (size,)).copy()
         self._x, self._w = gauss_legendre_unit(quadrature_order)
         g = geometry
-        # Constants per chamber, computed once.
+        # Hot-path constants as plain arrays, computed once (Bank derives them on every access).
+        self._c = SimpleNamespace(
+            **{name: getattr(g, name) for name in ("a1", "a2", "b2", "h", "m", "z_walls", "dz", "slant")},
+            long_overhang=g.long_overhang,
+            facet_length=g.facet_length,
+            corners=g.corner_creases * g.corner_length,
+        )
         self._k = g.crease_coefficient
         self._stretch = g.E * g.t * (g.a2 + g.b2)
         self._vs = g.short_overhang * g.h * (g.a2 / 2 + g.dz / 3)
@@ -89,10 +96,26 @@ class ChamberBank:
         # The stops' stiffness is 50 K0, and K0 is measured where the stops are not engaged.
         self._stop_stiffness = np.zeros(size)
         self._stop_stiffness = STIFF_FACTOR * self.rest_stiffness
+        self._rest_volume_slope = self.volume_slope(np.zeros(size))
 
     @property
     def size(self) -> int:
         return self.g.size
+
+    @classmethod
+    def concatenate(cls, banks: list[ChamberBank]) -> ChamberBank:
+        """One bank of the chambers of ``banks``, so they are solved in one vectorised call."""
+        orders = {len(b._x) for b in banks}
+        if len(orders) != 1:
+            raise ValueError(f"banks differ in quadrature order: {sorted(orders)}")
+        return cls(
+            Bank.concatenate([b.g for b in banks]),
+            closing_factor=np.concatenate([b.closing_factor for b in banks]),
+            passive_stiffness_nm_per_rad=np.concatenate([b.passive_stiffness for b in banks]),
+            stop_low_rad=np.concatenate([b.stop_low for b in banks]),
+            stop_high_rad=np.concatenate([b.stop_high for b in banks]),
+            quadrature_order=orders.pop(),
+        )
 
     # ---- unit level (phi = beta_u / 2) ------------------------------------------------------------
 
@@ -103,7 +126,7 @@ class ChamberBank:
         forms that vanish exactly at phi = 0 and keep full relative precision near it: the naive
         differences theta - theta0 etc. cancel catastrophically for small phi.
         """
-        g = self.g
+        g = self._c
         sin, cos = np.sin(phi), np.cos(phi)
         rise = g.a1 * sin  # Y - h/2
         run = 2 * g.a1 * np.sin(phi / 2) ** 2  # X - dL = a1 (1 - cos phi)
@@ -141,7 +164,7 @@ class ChamberBank:
 
     def _unit_volume(self, k: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """V_u and dV_u/dphi (section 4)."""
-        g = self.g
+        g = self._c
         a1 = g.a1
         gap, gap_slope, indent = k["strip_gap"], k["strip_gap_slope"], k["strip_indent"]
         end_span = a1 * np.sum(self._w * gap * (g.b2[..., None] - indent), axis=-1)
@@ -158,58 +181,70 @@ class ChamberBank:
         )
         return volume, slope
 
-    def _unit_elastic(self, phi: np.ndarray, k: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        """Elastic energy U1..U6 per unit and its phi-derivative, without closing factor (section 5)."""
-        g = self.g
+    def _unit_elastic(
+        self, phi: np.ndarray, k: dict[str, np.ndarray], *, with_energy: bool = True
+    ) -> tuple[np.ndarray | None, np.ndarray]:
+        """Elastic energy U1..U6 per unit and its phi-derivative, without closing factor (section 5).
+
+        The energy is skipped (None) when only the slope is needed, as in every equilibrium solve.
+        """
+        g = self._c
         crease = self._k
         beta_u = 2 * phi
         d_theta, d_gamma, d_gamma_c = k["d_theta"], k["d_gamma"], k["d_gamma_c"]
         theta_slope, gamma_c_slope = k["theta_slope"], k["gamma_c_slope"]
-        strips = np.sum(self._w * d_gamma**2, axis=-1)
+        tension = np.maximum(k["eps"], 0.0)  # the facets store energy in tension only
         strips_slope = np.sum(self._w * d_gamma * k["gamma_slope"], axis=-1)
-        eps = k["eps"]
-        tension = eps > 0
+        slope = (
+            crease
+            * (
+                4 * g.b2 * beta_u
+                + 2 * g.a2 * d_theta * theta_slope
+                + 2 * g.b2 * (beta_u + d_theta) * (2 + theta_slope)
+                + g.corners * (d_theta * theta_slope / 2 + d_gamma_c * gamma_c_slope / 2)
+                + g.z_walls * (4 * g.a1 * strips_slope + 2 * g.long_overhang * d_gamma_c * gamma_c_slope)
+            )
+            + self._stretch * tension / (1 + tension) * k["length_slope"]
+        )
+        if not with_energy:
+            return None, slope
+        strips = np.sum(self._w * d_gamma**2, axis=-1)
         energy = crease * (
             g.b2 * beta_u**2
             + g.a2 * d_theta**2
             + g.b2 * (beta_u + d_theta) ** 2
-            + g.corner_creases * g.corner_length * ((d_theta / 2) ** 2 + (d_gamma_c / 2) ** 2)
+            + g.corners * ((d_theta / 2) ** 2 + (d_gamma_c / 2) ** 2)
             + g.z_walls * (2 * g.a1 * strips + g.long_overhang * d_gamma_c**2)
-        ) + np.where(tension, self._stretch * g.facet_length * _g(np.maximum(eps, 0.0)), 0.0)
-        slope = crease * (
-            4 * g.b2 * beta_u
-            + 2 * g.a2 * d_theta * theta_slope
-            + 2 * g.b2 * (beta_u + d_theta) * (2 + theta_slope)
-            + g.corner_creases * g.corner_length * (d_theta * theta_slope / 2 + d_gamma_c * gamma_c_slope / 2)
-            + g.z_walls * (4 * g.a1 * strips_slope + 2 * g.long_overhang * d_gamma_c * gamma_c_slope)
-        ) + np.where(tension, self._stretch * np.maximum(eps, 0.0) / (1 + eps) * k["length_slope"], 0.0)
+        ) + self._stretch * g.facet_length * _g(tension)
         return energy, slope
 
-    def _unit_energy(self, phi: np.ndarray, k: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    def _unit_energy(
+        self, phi: np.ndarray, k: dict[str, np.ndarray], *, with_energy: bool = True
+    ) -> tuple[np.ndarray | None, np.ndarray]:
         """Total unit energy and phi-derivative: elastic (closing factor below 0) + contact barrier."""
-        energy, slope = self._unit_elastic(phi, k)
+        energy, slope = self._unit_elastic(phi, k, with_energy=with_energy)
         scale = np.where(phi < 0, self.closing_factor, 1.0)
-        beta_u = 2 * phi
-        overlap = np.maximum(self._beta_u_contact - beta_u, 0.0)
-        energy = scale * energy + 0.5 * self._contact_stiffness * overlap**2
+        overlap = np.maximum(self._beta_u_contact - 2 * phi, 0.0)
         slope = scale * slope - 2 * self._contact_stiffness * overlap
+        if energy is not None:
+            energy = scale * energy + 0.5 * self._contact_stiffness * overlap**2
         return energy, slope
 
     def _unit_elastic_curvature_at_rest(self) -> np.ndarray:
         """d^2 U_el,u / dphi^2 at 0 (opening side), by central differences of the analytic slope."""
         h = np.full(self.size, _FD_STEP)
-        up = self._unit_elastic(h, self._kinematics(h))[1]
-        down = self._unit_elastic(-h, self._kinematics(-h))[1]
+        up = self._unit_elastic(h, self._kinematics(h), with_energy=False)[1]
+        down = self._unit_elastic(-h, self._kinematics(-h), with_energy=False)[1]
         return (up - down) / (2 * _FD_STEP)
 
     # ---- segment level --------------------------------------------------------------------------------
 
     def _phi(self, beta: np.ndarray) -> np.ndarray:
-        return np.asarray(beta, dtype=np.float64) / (2 * self.g.m)
+        return np.asarray(beta, dtype=np.float64) / (2 * self._c.m)
 
     def volume(self, beta: np.ndarray) -> np.ndarray:
         """Chamber volume V(beta), m^3."""
-        return self.g.m * self._unit_volume(self._kinematics(self._phi(beta)))[0]
+        return self._c.m * self._unit_volume(self._kinematics(self._phi(beta)))[0]
 
     def volume_slope(self, beta: np.ndarray) -> np.ndarray:
         """dV/dbeta, m^3/rad."""
@@ -227,13 +262,13 @@ class ChamberBank:
         beta = np.asarray(beta, dtype=np.float64)
         phi = self._phi(beta)
         unit = self._unit_energy(phi, self._kinematics(phi))[0]
-        return self.g.m * unit + self._segment_extras(beta)[0]
+        return self._c.m * unit + self._segment_extras(beta)[0]
 
     def energy_slope(self, beta: np.ndarray) -> np.ndarray:
         """dU/dbeta, N m (= N m / rad)."""
         beta = np.asarray(beta, dtype=np.float64)
         phi = self._phi(beta)
-        unit = self._unit_energy(phi, self._kinematics(phi))[1]
+        unit = self._unit_energy(phi, self._kinematics(phi), with_energy=False)[1]
         return 0.5 * unit + self._segment_extras(beta)[1]
 
     def slopes(self, beta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -241,7 +276,8 @@ class ChamberBank:
         beta = np.asarray(beta, dtype=np.float64)
         phi = self._phi(beta)
         k = self._kinematics(phi)
-        return 0.5 * self._unit_volume(k)[1], 0.5 * self._unit_energy(phi, k)[1] + self._segment_extras(beta)[1]
+        energy_slope = self._unit_energy(phi, k, with_energy=False)[1]
+        return 0.5 * self._unit_volume(k)[1], 0.5 * energy_slope + self._segment_extras(beta)[1]
 
     @cached_property
     def rest_stiffness(self) -> np.ndarray:
@@ -288,9 +324,21 @@ class ChamberBank:
             volume_slope, energy_slope = self.slopes(beta)
             return pressure * volume_slope - energy_slope + moment
 
-        r_low, r_high = residual(low), residual(high)
-        open_ = r_high > 0
-        closed = r_low < 0
-        beta = bracketed_root(residual, low, high, r_low, r_high, xtol=xtol_rad)
+        # Start from a narrow bracket around the linear-stiffness guess (the segments stiffen, so
+        # the root lies below it when opening); fall back to the full bracket where that fails.
+        load = pressure * self._rest_volume_slope + moment
+        guess = load / (self.rest_stiffness * np.where(load < 0, self.closing_factor, 1.0))
+        near_low = np.clip(np.where(guess > 0, 0.55 * guess, 1.4 * guess) - 0.02, low, high)
+        near_high = np.clip(np.where(guess > 0, 1.02 * guess, 0.8 * guess) + 0.02, low, high)
+        r_near_low, r_near_high = residual(near_low), residual(near_high)
+        inside = (r_near_low >= 0) & (r_near_high <= 0)
+        open_ = np.zeros(pressure.shape, dtype=bool)
+        closed = np.zeros(pressure.shape, dtype=bool)
+        if not inside.all():
+            r_low, r_high = residual(low), residual(high)
+            open_, closed = ~inside & (r_high > 0), ~inside & (r_low < 0)
+            near_low, r_near_low = np.where(inside, near_low, low), np.where(inside, r_near_low, r_low)
+            near_high, r_near_high = np.where(inside, near_high, high), np.where(inside, r_near_high, r_high)
+        beta = bracketed_root(residual, near_low, near_high, r_near_low, r_near_high, xtol=xtol_rad)
         beta = np.where(open_, high, np.where(closed, low, beta))
         return ForwardSolution(beta, open_, closed)

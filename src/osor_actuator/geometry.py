@@ -85,6 +85,11 @@ class Bank:
                 raise ModelDomainError(f"{key} = {value!r}: {reason}")
         return cls(**{f.name: np.array([getattr(u, f.name) for u in units], dtype=np.float64) for f in fields(cls)})
 
+    @classmethod
+    def concatenate(cls, banks: list[Bank]) -> Bank:
+        """One bank holding the chambers of ``banks`` in order."""
+        return cls(**{f.name: np.concatenate([getattr(b, f.name) for b in banks]) for f in fields(cls)})
+
     @property
     def size(self) -> int:
         return len(self.a1)

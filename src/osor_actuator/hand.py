@@ -60,6 +60,8 @@ class HandModel:
         if (proximal.size, distal.size, palm.size) != (len(FINGERS), len(FINGERS), 2):
             raise ValueError("a hand has 5 proximal, 5 distal and 2 palm chambers")
         self.proximal, self.distal, self.palm = proximal, distal, palm
+        self._independent = ChamberBank.concatenate([proximal, palm])
+        self._independent = ChamberBank.concatenate([proximal, palm])  # solved together, before the distal
         self.finger = finger
         self.rest_angle_rad = np.asarray(rest_angle_rad, dtype=np.float64)
         self.palm_contact_lever_m = palm_contact_lever_m
@@ -80,20 +82,21 @@ class HandModel:
         moment = np.broadcast_to(np.asarray(moment_nm, dtype=np.float64), pressure.shape)
         p_prox, p_dist, p_palm = self._split(pressure)
         m_prox, m_dist, m_palm = self._split(moment)
-        proximal = self.proximal.solve(self.proximal_pressure(pressure), m_prox)
-        leak = (
-            self.finger.coupling
-            * self.finger.actuation_fraction
-            * p_prox
-            * self.proximal.volume_slope(proximal.beta_rad)
+        # Proximal and palm segments do not depend on each other: one solve. Then the distal ones,
+        # which feel the proximal pressure's leak moment.
+        first = self._independent.solve(
+            np.concatenate([self.proximal_pressure(pressure), p_palm], axis=-1),
+            np.concatenate([m_prox, m_palm], axis=-1),
         )
+        b_prox = first.beta_rad[..., :5]
+        leak = self.finger.coupling * self.finger.actuation_fraction * p_prox * self.proximal.volume_slope(b_prox)
         distal = self.distal.solve(p_dist, m_dist + leak)
-        palm = self.palm.solve(p_palm, m_palm)
+        first_saturated = first.saturated_open | first.saturated_closed
         beta = np.empty(pressure.shape)
         saturated = np.empty(pressure.shape, dtype=bool)
-        for index, solution in ((PROXIMAL, proximal), (DISTAL, distal), (PALMS, palm)):
-            beta[..., index] = solution.beta_rad
-            saturated[..., index] = solution.saturated_open | solution.saturated_closed
+        beta[..., PROXIMAL], beta[..., PALMS], beta[..., DISTAL] = b_prox, first.beta_rad[..., 5:], distal.beta_rad
+        saturated[..., PROXIMAL], saturated[..., PALMS] = first_saturated[..., :5], first_saturated[..., 5:]
+        saturated[..., DISTAL] = distal.saturated_open | distal.saturated_closed
         return HandSolution(self.rest_angle_rad + beta, saturated)
 
     def pressures_for(self, angle_rad: np.ndarray) -> np.ndarray:
