@@ -24,6 +24,9 @@ from .solve import bracketed_root
 DEFAULT_QUADRATURE_ORDER = 16
 STOP_MARGIN_RAD = np.deg2rad(15.0)  # bracket cap above a travel stop (aob_model.md section 6)
 STIFF_FACTOR = 50.0  # contact barrier and travel stops are 50x the rest stiffness
+# Coarse table of beta(p) per chamber that starts every exact solve in a narrow bracket.
+WARM_START_LOW_PA, WARM_START_HIGH_PA, WARM_START_POINTS = -100e3, 250e3, 71
+WARM_START_WIDTH_RAD = np.deg2rad(0.3)
 _FD_STEP = 1e-6  # rad, for second derivatives of analytic slopes
 
 
@@ -96,7 +99,31 @@ class ChamberBank:
         # The stops' stiffness is 50 K0, and K0 is measured where the stops are not engaged.
         self._stop_stiffness = np.zeros(size)
         self._stop_stiffness = STIFF_FACTOR * self.rest_stiffness
-        self._rest_volume_slope = self.volume_slope(np.zeros(size))
+        self._coarse: tuple[np.ndarray, np.ndarray] | None = None
+
+    def _warm_start(self, pressure: np.ndarray, moment: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(guess, half width) of a starting bracket: a coarse beta(p) table, moment added linearly.
+
+        The table is built on first use by full-bracket solves; until then (and to build it) the
+        guess is the rest angle with a bracket as wide as the full one.
+        """
+        if self._coarse is None:
+            self._coarse = (np.zeros(self.size), np.zeros(self.size))  # guards the build's own solves
+            grid = np.linspace(WARM_START_LOW_PA, WARM_START_HIGH_PA, WARM_START_POINTS)[:, None]
+            beta = self.solve(np.broadcast_to(grid, (WARM_START_POINTS, self.size))).beta_rad
+            self._coarse = (beta, np.gradient(beta, grid[:, 0], axis=0))
+        table, slope = self._coarse
+        if not table.any():
+            return np.zeros(pressure.shape), np.full(pressure.shape, np.inf)
+        step = (WARM_START_HIGH_PA - WARM_START_LOW_PA) / (WARM_START_POINTS - 1)
+        u = np.clip((pressure - WARM_START_LOW_PA) / step, 0.0, WARM_START_POINTS - 1.0)
+        index = np.minimum(u.astype(np.intp), WARM_START_POINTS - 2)
+        columns = np.arange(self.size)
+        s = u - index
+        guess = table[index, columns] * (1 - s) + table[index + 1, columns] * s
+        # A moment M acts like a pressure M / V': shift along the table's slope.
+        shift = moment / self.volume_slope(np.zeros(self.size)) * slope[index, columns]
+        return guess + shift, WARM_START_WIDTH_RAD + np.abs(shift)
 
     @property
     def size(self) -> int:
@@ -324,12 +351,10 @@ class ChamberBank:
             volume_slope, energy_slope = self.slopes(beta)
             return pressure * volume_slope - energy_slope + moment
 
-        # Start from a narrow bracket around the linear-stiffness guess (the segments stiffen, so
-        # the root lies below it when opening); fall back to the full bracket where that fails.
-        load = pressure * self._rest_volume_slope + moment
-        guess = load / (self.rest_stiffness * np.where(load < 0, self.closing_factor, 1.0))
-        near_low = np.clip(np.where(guess > 0, 0.55 * guess, 1.4 * guess) - 0.02, low, high)
-        near_high = np.clip(np.where(guess > 0, 1.02 * guess, 0.8 * guess) + 0.02, low, high)
+        # Start from a narrow bracket around a warm-start guess: the coarse table's angle, moved by
+        # the moment over the local stiffness. Fall back to the full bracket where it fails.
+        guess, width = self._warm_start(pressure, moment)
+        near_low, near_high = np.clip(guess - width, low, high), np.clip(guess + width, low, high)
         r_near_low, r_near_high = residual(near_low), residual(near_high)
         inside = (r_near_low >= 0) & (r_near_high <= 0)
         open_ = np.zeros(pressure.shape, dtype=bool)
