@@ -178,16 +178,15 @@ class ControllerFirmware:
         self.exhaust_open = exhaust & (measured > s.min_pressure_pa)
 
     def status_flags(self) -> StatusFlag:
-        flags = StatusFlag(0)
-        if self.session_active:
-            flags |= StatusFlag.SESSION_ACTIVE
-        if self.watchdog_vented:
-            flags |= StatusFlag.WATCHDOG_VENTED
-        if np.any((self.setpoint_pa == 0.0) & (np.abs(self._measured_pa) > self.settings.regulation_deadband_pa)):
-            flags |= StatusFlag.VENTING
-        if np.any(self._measured_pa > self.settings.max_pressure_pa):
-            flags |= StatusFlag.OVERPRESSURE
-        return flags
+        # Plain int arithmetic, one StatusFlag at the end: IntFlag operators cost microseconds each.
+        measured = self._measured_pa
+        venting = bool(((self.setpoint_pa == 0.0) & (np.abs(measured) > self.settings.regulation_deadband_pa)).any())
+        return StatusFlag(
+            int(self.session_active) * StatusFlag.SESSION_ACTIVE.value
+            | int(self.watchdog_vented) * StatusFlag.WATCHDOG_VENTED.value
+            | int(venting) * StatusFlag.VENTING.value
+            | int(bool(measured.max() > self.settings.max_pressure_pa)) * StatusFlag.OVERPRESSURE.value
+        )
 
     def _telemetry(self) -> Telemetry:
         accel, gyro = self.plant.imu_samples()

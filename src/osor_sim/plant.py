@@ -31,6 +31,10 @@ from osor_msgs_py.layout import NUM_CHAMBERS, NUM_IMUS
 from .settings import PneumaticSettings, SimSettings
 
 
+#: Joints closer than this to their quasi-static angles count as settled.
+SETTLED_RAD = 1e-9
+
+
 def valve_flow(
     conductance: float | np.ndarray, upstream_pa: np.ndarray, downstream_pa: np.ndarray, critical: float
 ) -> np.ndarray:
@@ -65,6 +69,9 @@ class HandPlant:
         self._volume_m3 = self._line_volumes()
         pneumatics = settings.pneumatics
         self._conductance = np.array([[pneumatics.fill_conductance], [pneumatics.exhaust_conductance]])
+        self._upstream = np.full((2, NUM_CHAMBERS), pneumatics.supply_pressure_pa + pneumatics.atmosphere_pa)
+        self._downstream = np.full((2, NUM_CHAMBERS), pneumatics.vacuum_pressure_pa + pneumatics.atmosphere_pa)
+        self._settled = False
         self.gyro_bias_rad_s = rng.normal(0.0, settings.imu.gyro_bias_std_rad_s, (NUM_IMUS, 3))
 
     def _line_volumes(self) -> np.ndarray:
@@ -72,6 +79,11 @@ class HandPlant:
 
     def step(self, dt_s: float, fill_open: np.ndarray, exhaust_open: np.ndarray) -> None:
         """Advance pneumatics and joints by ``dt_s`` with the given valve states."""
+        valves_closed = not (fill_open.any() or exhaust_open.any())
+        if valves_closed and self._settled:
+            # Closed lines, joints at rest: pressures, hysteresis and angles are stationary (exactly,
+            # as long as no leak is modelled), so there is nothing to integrate.
+            return
         self._step_pneumatics(dt_s, fill_open, exhaust_open, self.settings.pneumatics)
         effective = self.hysteresis.update(self.pressure_pa)
         target, self.saturated = self.actuators.angles(effective)
@@ -79,14 +91,18 @@ class HandPlant:
         previous = self.angle_rad
         self.angle_rad = previous + blend * (target - previous)
         self.velocity_rad_s = (self.angle_rad - previous) / dt_s
+        self._settled = valves_closed and float(np.abs(target - self.angle_rad).max()) < SETTLED_RAD
+        if self._settled:
+            self.angle_rad = target
+            self.velocity_rad_s = np.zeros(NUM_CHAMBERS)
 
     def _step_pneumatics(self, dt_s: float, fill: np.ndarray, exhaust: np.ndarray, p: PneumaticSettings) -> None:
         line = self.pressure_pa + p.atmosphere_pa
         supply, vacuum = p.supply_pressure_pa + p.atmosphere_pa, p.vacuum_pressure_pa + p.atmosphere_pa
         # Row 0: fill valves (supply -> line), row 1: exhaust valves (line -> vacuum), in one evaluation.
-        upstream = np.stack([np.full(NUM_CHAMBERS, supply), line])
-        downstream = np.stack([line, np.full(NUM_CHAMBERS, vacuum)])
-        flow = valve_flow(self._conductance, upstream, downstream, p.critical_pressure_ratio)
+        self._upstream[1] = line
+        self._downstream[0] = line
+        flow = valve_flow(self._conductance, self._upstream, self._downstream, p.critical_pressure_ratio)
         net = fill * flow[0] - exhaust * flow[1]
         volume = self._line_volumes()
         gas = line * self._volume_m3 + p.atmosphere_pa * net * dt_s  # p V, isothermal
