@@ -30,7 +30,6 @@ from osor_msgs_py.layout import NUM_CHAMBERS, NUM_IMUS
 
 from .settings import PneumaticSettings, SimSettings
 
-
 #: Joints closer than this to their quasi-static angles count as settled.
 SETTLED_RAD = 1e-9
 
