@@ -35,3 +35,20 @@ imu:
   accel_noise_m_s2: 0.05        # white noise per sample (1 sigma)
   gyro_noise_rad_s: 0.005
   gyro_bias_std_rad_s: 0.002    # constant per-axis bias drawn once per IMU
+
+faults:                         # fault injection for testing (all off); times in simulated seconds
+  drop_byte_probability: 0.0    # each sent byte is lost with this probability
+  corrupt_byte_probability: 0.0 # each sent byte gets a bit flipped with this probability
+  latency_spike_probability: 0.0  # per tick, the output stalls for latency_spike_s
+  latency_spike_s: 0.0
+  stuck_valve_channel: null     # a channel (0-11) whose stuck_valve is stuck open (stuck_open) or closed
+  stuck_valve: fill             # fill or exhaust
+  stuck_open: true
+  leak_channel: null            # a channel (0-11) leaking to atmosphere ...
+  leak_conductance_l_per_s_bar: 0.0   # ... through this sonic conductance
+  imu_stop: null                # an IMU (0-12) whose samples turn invalid at imu_fault_at_s
+  imu_garbage: null             # an IMU (0-12) sending random counts, flagged valid, from imu_fault_at_s
+  imu_fault_at_s: 0.0
+  controller_reset_at_s: null   # the controller reboots (loses its session) at this time
+  port_loss_at_s: null          # the serial device disappears at this time ...
+  port_loss_s: 1.0              # ... for this long (use osor sim --link so it returns at the same path)

@@ -20,12 +20,23 @@ class PressureLimits:
     min_pa: np.ndarray
     max_pa: np.ndarray
 
+    def __post_init__(self) -> None:
+        for name in ("min_pa", "max_pa"):
+            values = np.asarray(getattr(self, name), dtype=np.float64)
+            if values.shape != (NUM_CHAMBERS,) or not np.all(np.isfinite(values)):
+                raise CommandError(f"{name} needs {NUM_CHAMBERS} finite values, got {values!r}")
+            object.__setattr__(self, name, values)
+        bad = np.flatnonzero(~(self.min_pa < self.max_pa))
+        if bad.size:
+            i = bad[0]
+            raise CommandError(
+                f"{CHAMBER_NAMES[i]}: minimum {self.min_pa[i]:.0f} Pa is not below maximum {self.max_pa[i]:.0f} Pa"
+            )
+
     @classmethod
     def uniform(
         cls, min_pa: float = DEFAULT_MIN_PRESSURE_PA, max_pa: float = DEFAULT_MAX_PRESSURE_PA
     ) -> PressureLimits:
-        if not min_pa < max_pa:
-            raise CommandError(f"minimum pressure {min_pa} Pa must be below the maximum {max_pa} Pa")
         return cls(np.full(NUM_CHAMBERS, float(min_pa)), np.full(NUM_CHAMBERS, float(max_pa)))
 
 
@@ -39,6 +50,21 @@ class ValidatedCommand:
     def clamp_report(self) -> str:
         names = [CHAMBER_NAMES[i] for i in np.flatnonzero(self.clamped)]
         return f"clamped to limits: {', '.join(names)}" if names else ""
+
+
+class SlewLimiter:
+    """Moves setpoints toward their targets no faster than a per-chamber rate (Pa/s)."""
+
+    def __init__(self, rate_pa_per_s: np.ndarray) -> None:
+        rate = np.broadcast_to(np.asarray(rate_pa_per_s, dtype=np.float64), (NUM_CHAMBERS,)).copy()
+        if np.any(~(rate > 0)):
+            raise CommandError(f"slew rates must be > 0 Pa/s, got {rate}")
+        self.rate_pa_per_s = rate
+
+    def step(self, current_pa: np.ndarray, target_pa: np.ndarray, dt_s: float) -> np.ndarray:
+        """The setpoints ``dt_s`` later: the target where it is within reach, else one rate-step toward it."""
+        limit = self.rate_pa_per_s * dt_s
+        return current_pa + np.clip(target_pa - current_pa, -limit, limit)
 
 
 def validate_command(values_pa: np.ndarray, limits: PressureLimits) -> ValidatedCommand:

@@ -1,12 +1,24 @@
-"""The driver loop: one thread reads telemetry, estimates joint angles and hands each sample on.
+"""The driver loop: one thread reads telemetry, estimates joint angles, hands samples on, and keeps
+the link and the hand safe.
 
 Measured on this machine (issue 5): a reader thread that decodes and publishes itself keeps the
 telemetry -> publish latency lowest, so the thread calls ``sink`` directly; the ROS node's sink
-only builds messages. The same thread sends heartbeats, so a stalled driver lets the controller's
-watchdog vent the hand, which is the safe outcome.
+only builds messages. The same thread streams setpoints and heartbeats, so a stalled driver lets
+the controller's watchdog vent the hand, which is the safe outcome.
 
-Safety: the controller starts vented (HELLO), commands are validated and clamped before they are
-sent, and :meth:`HandDriver.vent_and_close` vents and waits for the chambers to empty on every exit.
+Safety, in depth:
+
+* the controller vents on every handshake (start and reconnect); the driver then holds 0 Pa until
+  a new command arrives;
+* commands are validated, clamped to per-chamber limits and slew-limited before they are sent;
+* an e-stop vents everything and latches: commands are refused until ``enable(True)``;
+* a hardware fault vents everything and latches the e-stop: an overpressure (a chamber above its
+  limit, or the controller's flag) or a chamber that does not follow a steady setpoint (stuck valve);
+* on link loss the driver attempts a vent, marks its outputs stale, reconnects with backoff and
+  re-handshakes; a controller that lost its session (NACK "no session") is re-handshaken at once;
+* :meth:`HandDriver.vent_and_close` vents and waits for the chambers to empty on every exit.
+
+Nothing raises out of the read loop: link errors become a state and a message to ``on_error``.
 """
 
 from __future__ import annotations
@@ -21,11 +33,15 @@ import numpy as np
 import serial
 
 from osor_kinematics import HandKinematics
-from osor_msgs_py.layout import NUM_CHAMBERS
+from osor_msgs_py.layout import NUM_CHAMBERS, NUM_IMUS
 from osor_protocol.messages import (
+    STANDARD_GRAVITY_M_S2,
     ClearFaults,
     Heartbeat,
     HelloAck,
+    Message,
+    Nack,
+    NackReason,
     Setpoints,
     Status,
     StatusFlag,
@@ -34,7 +50,7 @@ from osor_protocol.messages import (
     Vent,
 )
 
-from .commands import PressureLimits, ValidatedCommand, validate_command
+from .commands import CommandError, PressureLimits, SlewLimiter, ValidatedCommand, validate_command
 from .estimator import EstimatorSettings, JointAngleEstimator
 from .link import ControllerLink, LinkError
 
@@ -42,6 +58,11 @@ ALL_CHANNELS = (1 << NUM_CHAMBERS) - 1
 DEVICE_CLOCK_WRAP_US = 1 << 32
 VENTED_BELOW_PA = 2_000.0  # twice the controller's regulation deadband
 VENT_SETTLE_S = 0.1  # the chambers must stay vented this long before the port closes
+OVERPRESSURE_MARGIN_PA = 5_000.0  # above a chamber's limit by this much is a fault, not regulation ripple
+MAX_PLAUSIBLE_ACCEL_M_S2 = 4 * STANDARD_GRAVITY_M_S2  # a hand on a robot arm; beyond is a broken sample
+MAX_PLAUSIBLE_RATE_RAD_S = 20.0  # ~1150 deg/s: beyond what the pneumatic joints (or a wrist) reach
+VALVE_ACTIVITY_TIME_CONSTANT_S = 1.0  # averaging of each channel's valve-open fraction
+CLOCK_DRIFT_ALLOWANCE = 1e-4  # s/s the host-device clock offset may drift before frames count as late
 
 
 class LinkState(StrEnum):
@@ -56,6 +77,7 @@ class HandSample:
     """Everything one telemetry frame tells, in SI units and contract order."""
 
     receive_time_ns: int  # host clock (the sink's clock) when the frame was decoded
+    read_time_s: float  # monotonic time the bytes were read, for latency measurement
     device_time_s: float  # controller clock, unwrapped
     pressure_pa: np.ndarray
     angle_rad: np.ndarray
@@ -71,8 +93,33 @@ class DriverSettings:
     heartbeat_period_s: float = 0.1
     handshake_timeout_s: float = 2.0
     vent_timeout_s: float = 2.0
+    stale_after_s: float = 0.1  # no telemetry for this long: outputs are stale
+    link_timeout_s: float = 1.0  # no telemetry for this long: the link is lost, reconnect
+    max_frame_lag_s: float = 0.05  # a frame this much older than the freshest seen is not published
+    reconnect_backoff_s: tuple[float, float] = (0.1, 2.0)  # first and longest wait between attempts
+    setpoint_period_s: float = 0.01  # setpoints stream at this period while slewing
+    slew_pa_per_s: float = 1_000_000.0  # per chamber; 1 MPa/s lets a gesture ramp through unhindered
+    start_enabled: bool = True  # False: refuse commands until enable(True)
+    tracking_fault_pa: float = 15_000.0  # a chamber this far from its setpoint ...
+    tracking_fault_s: float = 1.0  # ... for this long, with the setpoint steady, has a hardware fault
     limits: PressureLimits = field(default_factory=PressureLimits.uniform)
     estimator: EstimatorSettings = field(default_factory=EstimatorSettings)
+
+
+@dataclass
+class DriverCounters:
+    """What went wrong, and how often; shown on /diagnostics."""
+
+    link_losses: int = 0
+    reconnects: int = 0
+    reconnect_failures: int = 0
+    late_frames: int = 0  # decoded but not published: older than max_frame_lag_s
+    implausible_imu_samples: np.ndarray = field(default_factory=lambda: np.zeros(NUM_IMUS, dtype=np.int64))
+    invalid_imu_samples: np.ndarray = field(default_factory=lambda: np.zeros(NUM_IMUS, dtype=np.int64))
+    overpressure_vents: int = 0
+    tracking_faults: int = 0
+    estops: int = 0
+    commands_rejected: int = 0
 
 
 class HandDriver:
@@ -90,35 +137,57 @@ class HandDriver:
     ) -> None:
         self.link = link
         self.settings = settings
+        self.kinematics = kinematics
         self.estimator = JointAngleEstimator(kinematics, settings.estimator)
+        self.counters = DriverCounters()
+        self._slew = SlewLimiter(np.full(NUM_CHAMBERS, settings.slew_pa_per_s))
         self._sink = sink
         self._clock_ns = clock_ns
         self._on_error = on_error
         self.state = LinkState.CONNECTING
+        self.enabled = settings.start_enabled
+        self.stale = True
         self.hello: HelloAck | None = None
         self.last_status: Status | None = None
         self.last_sample: HandSample | None = None
         self.last_command: ValidatedCommand | None = None
         self.samples_received = 0
+        self.target_pa = np.zeros(NUM_CHAMBERS)  # what the user asked for (clamped)
+        self.setpoint_pa = np.zeros(NUM_CHAMBERS)  # what was last sent (slew-limited)
+        self.valve_activity = np.zeros(NUM_CHAMBERS)  # recent fraction of time each channel's valves were open
+        self.fault = ""  # the last hardware fault that latched the e-stop
+        self._off_setpoint_s = np.zeros(NUM_CHAMBERS)
         self._scale: TelemetryScale | None = None
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        self._reset_session_clocks()
+
+    def _reset_session_clocks(self) -> None:
         self._device_clock_us: int | None = None
         self._device_time_s = 0.0
+        self._clock_offset_s: float | None = None
+        self._last_telemetry = time.monotonic()
         self._next_heartbeat = 0.0
+        self._next_setpoint = 0.0
+        self._resync = False
+
+    # ---- connection ---------------------------------------------------------------------------------
 
     def connect(self) -> HelloAck:
         """Open the port and handshake; the controller vents on HELLO, so the hand starts safe."""
         self.hello = self.link.open(self.settings.handshake_timeout_s)
         self._scale = TelemetryScale.from_hello(self.hello)
         self._check_limits(self.hello)
-        self.state = LinkState.CONNECTED
+        self._start_session()
         return self.hello
 
-    def start_reading(self) -> None:
-        """Start the read thread: samples reach the sink from now on."""
-        self._thread = threading.Thread(target=self._run, name="osor-driver-reader", daemon=True)
-        self._thread.start()
+    def _start_session(self) -> None:
+        self.state = LinkState.CONNECTED
+        self.target_pa = np.zeros(NUM_CHAMBERS)
+        self.setpoint_pa = np.zeros(NUM_CHAMBERS)
+        self.last_command = validate_command(np.zeros(NUM_CHAMBERS), self.settings.limits)
+        self.estimator = JointAngleEstimator(self.kinematics, self.settings.estimator)
+        self._reset_session_clocks()
 
     def _check_limits(self, ack: HelloAck) -> None:
         limits = self.settings.limits
@@ -129,21 +198,56 @@ class HandDriver:
                 f"controller's {ack.min_pressure_pa}..{ack.max_pressure_pa} Pa"
             )
 
+    def start_reading(self) -> None:
+        """Start the read thread: samples reach the sink from now on."""
+        self._thread = threading.Thread(target=self._run, name="osor-driver-reader", daemon=True)
+        self._thread.start()
+
+    # ---- commands (any thread) -----------------------------------------------------------------------
+
     def command(self, pressure_pa: np.ndarray) -> ValidatedCommand:
-        """Validate, clamp and send 12 setpoints; raises CommandError with the reason if rejected."""
-        command = validate_command(pressure_pa, self.settings.limits)
+        """Validate and clamp 12 targets; they are streamed slew-limited. Raises CommandError if refused."""
+        try:
+            if not self.enabled:
+                raise CommandError("e-stop latched: call the enable service before commanding")
+            if self.state is not LinkState.CONNECTED:
+                raise CommandError(f"link {self.state.value}: command refused")
+            command = validate_command(pressure_pa, self.settings.limits)
+        except CommandError:
+            self.counters.commands_rejected += 1
+            raise
         if self.last_sample is not None and StatusFlag.WATCHDOG_VENTED in self.last_sample.status:
             # A fresh command after a watchdog vent means the host is back; release the latch.
             self._on_error("controller watchdog had vented the hand; clearing the fault for a new command")
             self.link.send(ClearFaults())
-        self.link.send(Setpoints(command.pressure_pa))
+        self.target_pa = command.pressure_pa
         self.last_command = command
+        self._next_setpoint = 0.0  # stream the first step now
         return command
 
     def vent(self) -> None:
-        """Command every chamber to 0 Pa gauge."""
-        self.link.send(Vent(ALL_CHANNELS))
+        """Command every chamber to 0 Pa gauge, at once (no slew limit)."""
+        self.target_pa = np.zeros(NUM_CHAMBERS)
+        self.setpoint_pa = np.zeros(NUM_CHAMBERS)
         self.last_command = validate_command(np.zeros(NUM_CHAMBERS), self.settings.limits)
+        self.link.send(Vent(ALL_CHANNELS))
+
+    def estop(self) -> None:
+        """Vent everything and refuse commands until enable(True)."""
+        self.enabled = False
+        self.counters.estops += 1
+        try:
+            self.vent()
+        except (serial.SerialException, LinkError, OSError) as error:
+            self._on_error(f"e-stop: vent could not be sent ({error}); the controller watchdog will vent")
+
+    def enable(self, on: bool) -> None:
+        """Release (True) or engage (False) the e-stop latch."""
+        if on:
+            self.enabled = True
+            self.fault = ""
+        else:
+            self.estop()
 
     def is_vented(self) -> bool:
         sample = self.last_sample
@@ -160,7 +264,7 @@ class HandDriver:
                 self._on_error(f"could not vent on close: {error}")
         self._stop.set()
         if self._thread is not None:
-            self._thread.join(timeout=1.0)
+            self._thread.join(timeout=2.0)
         self.link.close()
         self.state = LinkState.CLOSED
         return vented
@@ -179,22 +283,83 @@ class HandDriver:
             time.sleep(0.005)
         return False
 
+    # ---- the read thread ------------------------------------------------------------------------------
+
     def _run(self) -> None:
+        backoff = self.settings.reconnect_backoff_s[0]
+        while not self._stop.is_set():
+            if self.state is not LinkState.CONNECTED:
+                if self._stop.wait(backoff):
+                    break
+                backoff = min(2 * backoff, self.settings.reconnect_backoff_s[1])
+                self._reconnect()
+                if self.state is LinkState.CONNECTED:
+                    backoff = self.settings.reconnect_backoff_s[0]
+                continue
+            try:
+                self._serve()
+            except (serial.SerialException, LinkError, OSError, ValueError) as error:
+                if not self._stop.is_set():
+                    self._lose(str(error) or type(error).__name__)
+
+    def _serve(self) -> None:
+        """One pass: read what is waiting, handle it, check freshness, stream setpoints or a heartbeat."""
+        messages = self.link.read()
+        read_time = time.monotonic()
+        for message in messages:
+            self._handle(message, read_time)
+        if self._resync:
+            raise LinkError("the controller has no session (it was reset); re-handshaking")
+        now = time.monotonic()
+        silent_s = now - self._last_telemetry
+        self.stale = silent_s > self.settings.stale_after_s
+        if silent_s > self.settings.link_timeout_s:
+            raise LinkError(f"no telemetry for {silent_s:.2f} s")
+        if not np.array_equal(self.setpoint_pa, self.target_pa):
+            if now >= self._next_setpoint:
+                dt = self.settings.setpoint_period_s
+                self.setpoint_pa = self._slew.step(self.setpoint_pa, self.target_pa, dt)
+                self.link.send(Setpoints(self.setpoint_pa))
+                self._next_setpoint = now + dt
+                self._next_heartbeat = now + self.settings.heartbeat_period_s
+        elif now >= self._next_heartbeat:
+            self.link.send(Heartbeat())
+            self._next_heartbeat = now + self.settings.heartbeat_period_s
+
+    def _handle(self, message: Message, read_time: float) -> None:
+        if isinstance(message, Telemetry):
+            self._on_telemetry(message, read_time)
+        elif isinstance(message, Status):
+            self.last_status = message
+        elif isinstance(message, Nack) and message.reason is NackReason.NO_SESSION:
+            self._resync = True
+
+    def _lose(self, reason: str) -> None:
+        self.state = LinkState.LOST
+        self.stale = True
+        self.counters.link_losses += 1
         try:
-            while not self._stop.is_set():
-                for message in self.link.read():
-                    if isinstance(message, Telemetry):
-                        self._on_telemetry(message)
-                    elif isinstance(message, Status):
-                        self.last_status = message
-                now = time.monotonic()
-                if now >= self._next_heartbeat:
-                    self.link.send(Heartbeat())
-                    self._next_heartbeat = now + self.settings.heartbeat_period_s
-        except (serial.SerialException, LinkError, OSError) as error:
-            if not self._stop.is_set():
-                self.state = LinkState.LOST
-                self._on_error(f"serial link lost: {error}; outputs are stale, the controller watchdog vents")
+            self.link.send(Vent(ALL_CHANNELS))
+            vent = "vent sent"
+        except (serial.SerialException, LinkError, OSError):
+            vent = "vent could not be sent; the controller watchdog vents"
+        self.link.close()
+        self._on_error(f"serial link lost: {reason}; {vent}; outputs stale; reconnecting")
+
+    def _reconnect(self) -> None:
+        try:
+            ack = self.link.open(self.settings.handshake_timeout_s)
+        except LinkError as error:
+            self.counters.reconnect_failures += 1
+            if self.counters.reconnect_failures == 1 or self.counters.reconnect_failures % 10 == 0:
+                self._on_error(f"reconnect failed ({self.counters.reconnect_failures}x): {error}")
+            return
+        self.hello, self._scale = ack, TelemetryScale.from_hello(ack)
+        self.counters.reconnects += 1
+        self._start_session()
+        self._on_error("reconnected; the controller vented on the handshake and holds 0 Pa until the next command")
+
+    # ---- telemetry -----------------------------------------------------------------------------------
 
     def _unwrap_device_time(self, device_time_us: int) -> float:
         if self._device_clock_us is None:
@@ -204,25 +369,82 @@ class HandDriver:
         self._device_clock_us = device_time_us
         return step_us * 1e-6
 
-    def _on_telemetry(self, telemetry: Telemetry) -> None:
+    def _is_late(self, read_time: float, dt_s: float) -> bool:
+        """Frames read long after the freshest ever seen (a backlog after a stall) are not published.
+
+        read time - device time is the frame's transport delay plus a constant clock offset; its
+        running minimum (allowed to drift slowly) is the freshest delay, and a frame whose delay
+        exceeds it by max_frame_lag_s is old news.
+        """
+        offset = read_time - self._device_time_s
+        if self._clock_offset_s is None or offset < self._clock_offset_s:
+            self._clock_offset_s = offset
+        else:
+            self._clock_offset_s += CLOCK_DRIFT_ALLOWANCE * dt_s
+        return offset - self._clock_offset_s > self.settings.max_frame_lag_s
+
+    def _on_telemetry(self, telemetry: Telemetry, read_time: float) -> None:
         scale = self._scale
         assert scale is not None
         dt_s = self._unwrap_device_time(telemetry.device_time_us)
         self._device_time_s += dt_s
+        self._last_telemetry = read_time
         accel = scale.accel_m_s2(telemetry.imu_raw)
         gyro = scale.gyro_rad_s(telemetry.imu_raw)
-        self.estimator.update(accel, gyro, telemetry.imu_valid, dt_s)
+        valid = self._check_imus(telemetry, accel, gyro, scale)
+        self.estimator.update(accel, gyro, valid, dt_s)
         sample = HandSample(
             receive_time_ns=self._clock_ns(),
+            read_time_s=read_time,
             device_time_s=self._device_time_s,
             pressure_pa=telemetry.pressure_pa,
             angle_rad=self.estimator.angle_rad,
             velocity_rad_s=self.estimator.velocity_rad_s,
             accel_m_s2=accel,
             gyro_rad_s=gyro,
-            imu_valid=telemetry.imu_valid,
+            imu_valid=valid,
             status=telemetry.status,
         )
         self.last_sample = sample
         self.samples_received += 1
+        open_ = telemetry.fill_open | telemetry.exhaust_open
+        self.valve_activity += (open_ - self.valve_activity) * min(1.0, dt_s / VALVE_ACTIVITY_TIME_CONSTANT_S)
+        self._guard_hardware(telemetry, dt_s)
+        if self._is_late(read_time, dt_s):
+            self.counters.late_frames += 1
+            return
         self._sink(sample)
+
+    def _check_imus(
+        self, telemetry: Telemetry, accel: np.ndarray, gyro: np.ndarray, scale: TelemetryScale
+    ) -> np.ndarray:
+        """Valid = flagged valid by the controller and physically plausible (not saturated, not absurd)."""
+        saturated = np.abs(telemetry.imu_raw).max(axis=1) >= 32767
+        plausible = ~saturated & (np.einsum("ij,ij->i", accel, accel) < MAX_PLAUSIBLE_ACCEL_M_S2**2)
+        plausible &= np.einsum("ij,ij->i", gyro, gyro) < MAX_PLAUSIBLE_RATE_RAD_S**2
+        self.counters.invalid_imu_samples += ~telemetry.imu_valid
+        self.counters.implausible_imu_samples += telemetry.imu_valid & ~plausible
+        return telemetry.imu_valid & plausible
+
+    def _guard_hardware(self, telemetry: Telemetry, dt_s: float) -> None:
+        """Overpressure, or a chamber that does not follow a steady setpoint, is a hardware fault."""
+        if not self.enabled:
+            return
+        over = telemetry.pressure_pa > self.settings.limits.max_pa + OVERPRESSURE_MARGIN_PA
+        if over.any() or StatusFlag.OVERPRESSURE in telemetry.status:
+            self.counters.overpressure_vents += 1
+            self._latch_fault(f"overpressure on channels {np.flatnonzero(over).tolist()}")
+            return
+        steady = np.array_equal(self.setpoint_pa, self.target_pa)
+        off = steady & (np.abs(telemetry.pressure_pa - self.setpoint_pa) > self.settings.tracking_fault_pa)
+        self._off_setpoint_s = np.where(off, self._off_setpoint_s + dt_s, 0.0)
+        stuck = self._off_setpoint_s > self.settings.tracking_fault_s
+        if stuck.any():
+            self.counters.tracking_faults += 1
+            self._off_setpoint_s[:] = 0.0
+            self._latch_fault(f"channels {np.flatnonzero(stuck).tolist()} do not follow their setpoints (stuck valve?)")
+
+    def _latch_fault(self, reason: str) -> None:
+        self.fault = reason
+        self._on_error(f"{reason}: venting every chamber; commands refused until the enable service is called")
+        self.estop()

@@ -93,6 +93,9 @@ class ControllerFirmware:
         self._ticks = 0
         self._now_s = 0.0
         self._measured_pa = np.zeros(NUM_CHAMBERS)
+        self.faults = settings.faults
+        self.resets = 0
+        self._fault_rng = np.random.default_rng([settings.seed, 2])  # faults never perturb the plant's draws
 
     # -- host -> controller --
 
@@ -149,6 +152,9 @@ class ControllerFirmware:
     def tick(self, now_s: float, dt_s: float) -> bytes:
         """One control period: watchdog, regulation, physics; returns the frames to stream."""
         self._now_s = now_s
+        reset_at = self.faults.controller_reset_at_s
+        if reset_at is not None and self.resets == 0 and now_s >= reset_at:
+            self._reboot()
         if (
             self.session_active
             and not self.watchdog_vented
@@ -167,6 +173,16 @@ class ControllerFirmware:
             out += self._frame(self._status())
         return out
 
+    def _reboot(self) -> None:
+        """A brown-out reset: the session, setpoints and counters are gone; the valves close."""
+        self.resets += 1
+        self.session_active = False
+        self.watchdog_vented = False
+        self.setpoint_pa = np.zeros(NUM_CHAMBERS)
+        self.modes[:] = int(ValveMode.REGULATE)
+        self.decoder = FrameDecoder()
+        self._tx_seq = 0
+
     def _regulate(self) -> None:
         s = self.settings
         measured = self._measured_pa = self.plant.measured_pressure_pa()
@@ -176,6 +192,10 @@ class ControllerFirmware:
         exhaust = np.where(regulate, measured > self.setpoint_pa + band, self.modes == ValveMode.EXHAUST)
         self.fill_open = fill & (measured < s.max_pressure_pa)
         self.exhaust_open = exhaust & (measured > s.min_pressure_pa)
+        stuck = self.faults.stuck_valve_channel
+        if stuck is not None:
+            valves = self.fill_open if self.faults.stuck_valve == "fill" else self.exhaust_open
+            valves[stuck] = self.faults.stuck_open
 
     def status_flags(self) -> StatusFlag:
         # Plain int arithmetic, one StatusFlag at the end: IntFlag operators cost microseconds each.
@@ -190,14 +210,22 @@ class ControllerFirmware:
 
     def _telemetry(self) -> Telemetry:
         accel, gyro = self.plant.imu_samples()
+        raw = self.scale.raw_from_si(accel, gyro)
+        valid = np.ones(NUM_IMUS, dtype=bool)
+        faults = self.faults
+        if self._now_s >= faults.imu_fault_at_s:
+            if faults.imu_stop is not None:
+                valid[faults.imu_stop] = False
+            if faults.imu_garbage is not None:
+                raw[faults.imu_garbage] = self._fault_rng.integers(-32768, 32768, 6)
         return Telemetry(
             device_time_us=round(self._now_s * 1e6),
             status=self.status_flags(),
-            imu_valid=np.ones(NUM_IMUS, dtype=bool),
+            imu_valid=valid,
             pressure_pa=self._measured_pa,
             fill_open=self.fill_open,
             exhaust_open=self.exhaust_open,
-            imu_raw=self.scale.raw_from_si(accel, gyro),
+            imu_raw=raw,
         )
 
     def _status(self) -> Status:

@@ -71,6 +71,8 @@ class HandPlant:
         self._upstream = np.full((2, NUM_CHAMBERS), pneumatics.supply_pressure_pa + pneumatics.atmosphere_pa)
         self._downstream = np.full((2, NUM_CHAMBERS), pneumatics.vacuum_pressure_pa + pneumatics.atmosphere_pa)
         self._settled = False
+        faults = settings.faults
+        self._leak = None if faults.leak_channel is None else (faults.leak_channel, faults.leak_conductance)
         self.gyro_bias_rad_s = rng.normal(0.0, settings.imu.gyro_bias_std_rad_s, (NUM_IMUS, 3))
 
     def _line_volumes(self) -> np.ndarray:
@@ -78,7 +80,7 @@ class HandPlant:
 
     def step(self, dt_s: float, fill_open: np.ndarray, exhaust_open: np.ndarray) -> None:
         """Advance pneumatics and joints by ``dt_s`` with the given valve states."""
-        valves_closed = not (fill_open.any() or exhaust_open.any())
+        valves_closed = not (fill_open.any() or exhaust_open.any()) and self._leak is None
         if valves_closed and self._settled:
             # Closed lines, joints at rest: pressures, hysteresis and angles are stationary (exactly,
             # as long as no leak is modelled), so there is nothing to integrate.
@@ -103,6 +105,12 @@ class HandPlant:
         self._downstream[0] = line
         flow = valve_flow(self._conductance, self._upstream, self._downstream, p.critical_pressure_ratio)
         net = fill * flow[0] - exhaust * flow[1]
+        if self._leak is not None:
+            channel, conductance = self._leak
+            atmosphere = np.array([p.atmosphere_pa])
+            net[channel] -= valve_flow(conductance, line[channel : channel + 1], atmosphere, p.critical_pressure_ratio)[
+                0
+            ]
         volume = self._line_volumes()
         gas = line * self._volume_m3 + p.atmosphere_pa * net * dt_s  # p V, isothermal
         # An open valve never drives the line past the pressure it connects to.

@@ -4,6 +4,9 @@ The host opens the pty's slave path exactly like a USB serial device. The server
 open itself so a host that disconnects and reconnects finds the same device, puts it in raw mode
 (no echo, no newline translation) and never blocks on output: when the host stops reading, frames
 are dropped whole and counted, as a real controller's UART would overrun.
+
+Link faults (osor_sim.faults) are applied here: bytes dropped or corrupted on the way out, output
+stalls, and the device vanishing for a while (with ``link_path``, it comes back at the same path).
 """
 
 from __future__ import annotations
@@ -17,6 +20,9 @@ import time
 import tty
 from pathlib import Path
 
+import numpy as np
+
+from .faults import ByteFaults
 from .firmware import ControllerFirmware
 
 #: Bytes of output the server buffers for a host that is not reading before it drops frames.
@@ -30,26 +36,48 @@ class PtyServer:
 
     def __init__(self, firmware: ControllerFirmware, link_path: Path | None = None) -> None:
         self.firmware = firmware
+        self.link_path = link_path
+        self.overruns = 0
+        self.port_losses = 0
+        self._faults = firmware.faults
+        self._byte_faults = ByteFaults(self._faults, np.random.default_rng([firmware.settings.seed, 3]))
+        self._pending = bytearray()
+        self._stalled_until_s = 0.0
+        self._open_pty()
+
+    def _open_pty(self) -> None:
         self._master, self._slave = os.openpty()
         tty.setraw(self._slave)
         os.set_blocking(self._master, False)
         self.device_path = os.ttyname(self._slave)
-        self.link_path = link_path
-        if link_path is not None:
-            link_path.unlink(missing_ok=True)
-            link_path.symlink_to(self.device_path)
-        self.overruns = 0
-        self._pending = bytearray()
+        if self.link_path is not None:
+            temporary = self.link_path.with_name(self.link_path.name + ".new")
+            temporary.unlink(missing_ok=True)
+            temporary.symlink_to(self.device_path)
+            temporary.replace(self.link_path)  # atomic: the path always names a device or nothing
+
+    def _close_pty(self) -> None:
+        for fd in (self._master, self._slave):
+            with contextlib.suppress(OSError):
+                os.close(fd)
+        self._pending.clear()
 
     def run(self, stop: threading.Event) -> None:
         """Serve until ``stop`` is set, one firmware tick per telemetry period."""
         period_s = 1.0 / self.firmware.settings.telemetry_rate_hz
         sim_time_s = 0.0
         deadline = time.monotonic()
+        loss_at = self._faults.port_loss_at_s
+        rng = self._byte_faults.rng
         while not stop.is_set():
-            self._send(self.firmware.receive(self._read_available(), sim_time_s))
+            if loss_at is not None and self.port_losses == 0 and sim_time_s >= loss_at:
+                self._lose_port(stop)
+                deadline = time.monotonic()
+            self._send(self.firmware.receive(self._read_available(), sim_time_s), sim_time_s)
             sim_time_s += period_s
-            self._send(self.firmware.tick(sim_time_s, period_s))
+            if self._faults.latency_spike_probability and rng.random() < self._faults.latency_spike_probability:
+                self._stalled_until_s = sim_time_s + self._faults.latency_spike_s
+            self._send(self.firmware.tick(sim_time_s, period_s), sim_time_s)
             deadline += period_s
             delay = deadline - time.monotonic()
             if delay > 0:
@@ -57,6 +85,15 @@ class PtyServer:
             elif delay < -MAX_LAG_S:
                 self.overruns += 1
                 deadline = time.monotonic()
+
+    def _lose_port(self, stop: threading.Event) -> None:
+        """The device vanishes (unplugged) for port_loss_s, then comes back as a new device."""
+        self.port_losses += 1
+        self._close_pty()
+        if self.link_path is not None:
+            self.link_path.unlink(missing_ok=True)
+        stop.wait(self._faults.port_loss_s)
+        self._open_pty()
 
     def _read_available(self) -> bytes:
         chunks = []
@@ -72,13 +109,13 @@ class PtyServer:
             chunks.append(chunk)
         return b"".join(chunks)
 
-    def _send(self, data: bytes) -> None:
+    def _send(self, data: bytes, now_s: float) -> None:
         if data:
             if len(self._pending) + len(data) > MAX_PENDING_TX_BYTES:
                 self.firmware.tx_frames_dropped += data.count(b"\x00")
             else:
-                self._pending += data
-        if not self._pending:
+                self._pending += self._byte_faults.apply(data)
+        if not self._pending or now_s < self._stalled_until_s:
             return
         try:
             written = os.write(self._master, self._pending)
@@ -88,8 +125,6 @@ class PtyServer:
 
     def close(self) -> None:
         """Close both ends and remove the symlink."""
-        for fd in (self._master, self._slave):
-            with contextlib.suppress(OSError):
-                os.close(fd)
+        self._close_pty()
         if self.link_path is not None and self.link_path.is_symlink():
             self.link_path.unlink()

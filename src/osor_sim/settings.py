@@ -10,6 +10,8 @@ import numpy as np
 from osor_actuator.model_config import ManufacturingSpread
 from osor_config import ConfigNode, load_config
 
+from .faults import FaultSettings, load_faults
+
 LITRE_PER_S_BAR = 1e-8  # m^3 / (s Pa)
 
 
@@ -49,6 +51,7 @@ class SimSettings:
     mechanical_time_constant_s: float = 0.05
     spread: ManufacturingSpread = field(default_factory=ManufacturingSpread)
     imu: ImuSettings = ImuSettings()
+    faults: FaultSettings = field(default_factory=FaultSettings)
 
 
 def config_int(node: ConfigNode, key: str, choices: tuple[int, ...]) -> int:
@@ -102,6 +105,7 @@ def load_sim_settings(directory: Path | None = None) -> SimSettings:
             gyro_noise_rad_s=imu.number("gyro_noise_rad_s", low=0.0, high=1.0),
             gyro_bias_std_rad_s=imu.number("gyro_bias_std_rad_s", low=0.0, high=1.0),
         ),
+        faults=load_faults(config.node("faults")),
     )
     if settings.status_rate_hz > settings.telemetry_rate_hz:
         raise config.error("status_rate_hz", "must not exceed telemetry_rate_hz")
