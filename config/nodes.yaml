@@ -3,8 +3,13 @@
 osor_driver:
   ros__parameters:
     baudrate: 2000000              # UART baud rate; ignored by the pty and USB CDC
-    min_pressure_kpa: -50.0        # gauge; the paper's test range (Sec. V-B)
-    max_pressure_kpa: 140.0
+    # Per-chamber gauge limits in chamber order (pinky, ring, left palm, middle, index, thumb, right
+    # palm; proximal before distal): the paper's test range, -50..140 kPa (Sec. V-B). Changeable at
+    # run time within the controller's own limits.
+    min_pressure_kpa: [-50.0, -50.0, -50.0, -50.0, -50.0, -50.0, -50.0, -50.0, -50.0, -50.0, -50.0, -50.0]
+    max_pressure_kpa: [140.0, 140.0, 140.0, 140.0, 140.0, 140.0, 140.0, 140.0, 140.0, 140.0, 140.0, 140.0]
+    slew_kpa_per_s: 1000.0         # fastest setpoint change per chamber (run-time changeable)
+    start_enabled: true            # false: refuse commands until /osor/enable is called with true
     joint_state_rate_hz: 200.0     # decimated from the telemetry rate (1 kHz on the simulated hand)
     pressure_rate_hz: 100.0
     imu_rate_hz: 50.0              # per IMU, 13 topics; 0 publishes none
@@ -12,6 +17,11 @@ osor_driver:
     heartbeat_period_s: 0.1        # the controller vents after watchdog_timeout_s (config/sim.yaml: 0.5 s)
     handshake_timeout_s: 2.0
     vent_timeout_s: 2.0
+    stale_after_s: 0.1             # no telemetry this long: outputs stale (diagnostics)
+    link_timeout_s: 1.0            # no telemetry this long: link lost, vent attempt, reconnect
+    max_frame_lag_s: 0.05          # frames older than the freshest by this much are not published
+    tracking_fault_kpa: 15.0       # a chamber this far from a steady setpoint ...
+    tracking_fault_s: 1.0          # ... this long is a hardware fault: vent everything, latch the e-stop
     estimator:
       correction_gain_per_s: 2.0
       accel_rejection_m_s2: 2.0

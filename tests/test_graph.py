@@ -106,3 +106,42 @@ def test_gesture_call_moves_the_joints_and_everything_is_recorded(graph, hand_mo
             reader.deserialize(raw, connection.msgtype)
             count += 1
     assert count == recorder.writer.message_count > 100
+
+
+def test_estop_latches_until_enabled_and_parameters_are_validated(graph):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rcl_interfaces.srv import SetParameters
+    from std_srvs.srv import SetBool
+
+    from osor_msgs_py.names import DIAGNOSTICS_TOPIC, ENABLE_SERVICE, ESTOP_SERVICE
+
+    executor, driver, _, user, _ = graph
+    publisher = user.create_publisher(Float64MultiArray, PRESSURE_COMMAND_TOPIC, COMMAND_QOS)
+    assert spin_until(executor, lambda: publisher.get_subscription_count() >= 2, 5.0)
+
+    assert call(executor, user.create_client(Trigger, ESTOP_SERVICE), Trigger.Request()).success
+    assert not driver.driver.enabled
+    publisher.publish(chamber_array_msg(np.full(12, 50e3)))
+    spin_until(executor, lambda: False, 0.3)
+    assert not driver.driver.target_pa.any()  # refused while latched
+    assert driver.driver.counters.commands_rejected >= 1
+    reply = call(executor, user.create_client(SetBool, ENABLE_SERVICE), SetBool.Request(data=True))
+    assert reply.success and driver.driver.enabled
+    publisher.publish(chamber_array_msg(np.full(12, 50e3)))
+    assert spin_until(executor, lambda: driver.driver.target_pa.min() == 50e3, 2.0)
+
+    setter = user.create_client(SetParameters, "/osor_driver/set_parameters")
+    bad = Parameter("max_pressure_kpa", value=[150.0] * 12).to_parameter_msg()  # above the controller's 140
+    result = call(executor, setter, SetParameters.Request(parameters=[bad])).results[0]
+    assert not result.successful and "controller" in result.reason
+    lower = Parameter("max_pressure_kpa", value=[40.0] * 12).to_parameter_msg()
+    assert call(executor, setter, SetParameters.Request(parameters=[lower])).results[0].successful
+    assert driver.driver.target_pa.max() == 40e3  # the running target was clamped to the new limit
+
+    reports: list[DiagnosticArray] = []
+    user.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, reports.append, 10)
+    assert spin_until(executor, lambda: bool(reports), 3.0)
+    names = {status.name for status in reports[-1].status}
+    assert names == {"osor_driver: link", "osor_driver: safety", "osor_driver: chambers", "osor_driver: imus"}
+    link = next(s for s in reports[-1].status if s.name == "osor_driver: link")
+    assert float(dict((kv.key, kv.value) for kv in link.values)["latency_p99_ms"]) < 50

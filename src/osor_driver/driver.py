@@ -62,7 +62,9 @@ OVERPRESSURE_MARGIN_PA = 5_000.0  # above a chamber's limit by this much is a fa
 MAX_PLAUSIBLE_ACCEL_M_S2 = 4 * STANDARD_GRAVITY_M_S2  # a hand on a robot arm; beyond is a broken sample
 MAX_PLAUSIBLE_RATE_RAD_S = 20.0  # ~1150 deg/s: beyond what the pneumatic joints (or a wrist) reach
 VALVE_ACTIVITY_TIME_CONSTANT_S = 1.0  # averaging of each channel's valve-open fraction
-CLOCK_DRIFT_ALLOWANCE = 1e-4  # s/s the host-device clock offset may drift before frames count as late
+# The freshest-delay baseline may rise this fast (s per s): a backlog after a stall drains far faster,
+# so its frames still count as late, while a device clock that drifts or steps is absorbed in ~1 s.
+BASELINE_RECOVERY = 0.05
 
 
 class LinkState(StrEnum):
@@ -197,6 +199,12 @@ class HandDriver:
                 f"configured limits {limits.min_pa.min():.0f}..{limits.max_pa.max():.0f} Pa exceed the "
                 f"controller's {ack.min_pressure_pa}..{ack.max_pressure_pa} Pa"
             )
+
+    def reconfigure(self, settings: DriverSettings) -> None:
+        """Apply new limits and slew rate at run time (other settings only take effect on reconnect)."""
+        self._slew = SlewLimiter(np.full(NUM_CHAMBERS, settings.slew_pa_per_s))
+        self.settings = settings
+        self.target_pa = np.clip(self.target_pa, settings.limits.min_pa, settings.limits.max_pa)
 
     def start_reading(self) -> None:
         """Start the read thread: samples reach the sink from now on."""
@@ -372,15 +380,15 @@ class HandDriver:
     def _is_late(self, read_time: float, dt_s: float) -> bool:
         """Frames read long after the freshest ever seen (a backlog after a stall) are not published.
 
-        read time - device time is the frame's transport delay plus a constant clock offset; its
-        running minimum (allowed to drift slowly) is the freshest delay, and a frame whose delay
+        read time - device time is the frame's transport delay plus a clock offset; its running
+        minimum (allowed to rise at BASELINE_RECOVERY) is the freshest delay, and a frame whose delay
         exceeds it by max_frame_lag_s is old news.
         """
         offset = read_time - self._device_time_s
         if self._clock_offset_s is None or offset < self._clock_offset_s:
             self._clock_offset_s = offset
         else:
-            self._clock_offset_s += CLOCK_DRIFT_ALLOWANCE * dt_s
+            self._clock_offset_s += BASELINE_RECOVERY * dt_s
         return offset - self._clock_offset_s > self.settings.max_frame_lag_s
 
     def _on_telemetry(self, telemetry: Telemetry, read_time: float) -> None:

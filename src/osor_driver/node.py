@@ -1,4 +1,5 @@
-"""ROS 2 shell of the driver: parameters, publishers, the command subscription and diagnostics.
+"""ROS 2 shell of the driver: parameters, publishers, the command subscription, the e-stop and enable
+services, and diagnostics.
 
 Publishing happens on the driver's read thread (see driver.py for why), decimated from the
 telemetry rate to each topic's configured rate. Nothing here computes anything the core does not.
@@ -6,10 +7,16 @@ telemetry rate to each topic's configured rate. Nothing here computes anything t
 
 from __future__ import annotations
 
+import dataclasses
+import time
+
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import SetBool, Trigger
 
 from osor_kinematics import HandKinematics
 from osor_msgs_py.convert import (
@@ -20,24 +27,35 @@ from osor_msgs_py.convert import (
     joint_state_msg,
     stamp_from_ns,
 )
-from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA, IMU_NAMES
+from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA, IMU_NAMES, NUM_CHAMBERS
 from osor_msgs_py.names import (
     CHAMBER_PRESSURES_TOPIC,
     DIAGNOSTICS_TOPIC,
     DRIVER_NODE,
+    ENABLE_SERVICE,
+    ESTOP_SERVICE,
     JOINT_STATES_TOPIC,
     PRESSURE_COMMAND_TOPIC,
     PRESSURE_SETPOINTS_TOPIC,
     imu_topic,
 )
 from osor_msgs_py.qos import COMMAND_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, STATE_QOS
-from osor_protocol.messages import Nack
-from osor_ros.params import declare_float, declare_int, declare_string
+from osor_ros.params import (
+    declare_bool,
+    declare_float,
+    declare_float_list,
+    declare_int,
+    declare_string,
+    float_list_problem,
+)
 
 from .commands import CommandError, PressureLimits
+from .diagnostics import LatencyWindow, Report, chamber_report, imu_report, link_report, safety_report
 from .driver import DriverSettings, HandDriver, HandSample, LinkState
 from .estimator import EstimatorSettings
 from .link import ControllerLink
+
+PRESSURE_RANGE_KPA = (-100.0, 300.0)
 
 
 def _every(telemetry_rate_hz: int, rate_hz: float) -> int:
@@ -58,77 +76,30 @@ class DriverNode(Node):
         baudrate = declare_int(
             self, "baudrate", 2_000_000, "UART baud rate (ignored by pty and USB CDC)", low=9600, high=12_000_000
         )
-        min_kpa = declare_float(
-            self,
-            "min_pressure_kpa",
-            DEFAULT_MIN_PRESSURE_PA / 1e3,
-            "lowest gauge pressure any chamber is commanded to",
-            low=-100.0,
-            high=0.0,
-        )
-        max_kpa = declare_float(
-            self,
-            "max_pressure_kpa",
-            DEFAULT_MAX_PRESSURE_PA / 1e3,
-            "highest gauge pressure any chamber is commanded to",
-            low=0.0,
-            high=300.0,
-        )
+        settings = self._declare_settings()
         self._joint_state_rate_hz = declare_float(
-            self, "joint_state_rate_hz", 200.0, "JointState rate, decimated from telemetry", low=1.0, high=2000.0
+            self,
+            "joint_state_rate_hz",
+            200.0,
+            "JointState rate, decimated from telemetry",
+            low=1.0,
+            high=2000.0,
+            read_only=False,
         )
         self._pressure_rate_hz = declare_float(
-            self, "pressure_rate_hz", 100.0, "chamber pressure rate, decimated from telemetry", low=0.0, high=2000.0
+            self,
+            "pressure_rate_hz",
+            100.0,
+            "chamber pressure rate, decimated from telemetry; 0 = none",
+            low=0.0,
+            high=2000.0,
+            read_only=False,
         )
         self._imu_rate_hz = declare_float(
             self, "imu_rate_hz", 50.0, "per-IMU sensor_msgs/Imu rate; 0 publishes none", low=0.0, high=2000.0
         )
         diagnostics_rate_hz = declare_float(
             self, "diagnostics_rate_hz", 1.0, "rate of /diagnostics", low=0.1, high=10.0
-        )
-        defaults = EstimatorSettings()
-        settings = DriverSettings(
-            heartbeat_period_s=declare_float(
-                self,
-                "heartbeat_period_s",
-                0.1,
-                "heartbeat period; must be well below the controller watchdog",
-                low=0.01,
-                high=1.0,
-            ),
-            handshake_timeout_s=declare_float(
-                self, "handshake_timeout_s", 2.0, "time allowed for HELLO_ACK", low=0.1, high=30.0
-            ),
-            vent_timeout_s=declare_float(
-                self, "vent_timeout_s", 2.0, "time allowed for venting on shutdown", low=0.0, high=30.0
-            ),
-            limits=PressureLimits.uniform(min_kpa * 1e3, max_kpa * 1e3),
-            estimator=EstimatorSettings(
-                correction_gain_per_s=declare_float(
-                    self,
-                    "estimator.correction_gain_per_s",
-                    defaults.correction_gain_per_s,
-                    "how fast gravity corrects gyro drift (1/s)",
-                    low=0.0,
-                    high=100.0,
-                ),
-                accel_rejection_m_s2=declare_float(
-                    self,
-                    "estimator.accel_rejection_m_s2",
-                    defaults.accel_rejection_m_s2,
-                    "no gravity correction when | |a| - g | exceeds this",
-                    low=0.0,
-                    high=50.0,
-                ),
-                min_gravity_visibility=declare_float(
-                    self,
-                    "estimator.min_gravity_visibility",
-                    defaults.min_gravity_visibility,
-                    "fraction of g needed in the hinge plane",
-                    low=0.0,
-                    high=1.0,
-                ),
-            ),
         )
         self._joint_pub = self.create_publisher(JointState, JOINT_STATES_TOPIC, STATE_QOS)
         self._pressure_pub = self.create_publisher(Float64MultiArray, CHAMBER_PRESSURES_TOPIC, STATE_QOS)
@@ -141,8 +112,8 @@ class DriverNode(Node):
         )
         self._sample_count = 0
         self._vented_on_close = False
+        self._latency = LatencyWindow()
         self._rate_window: tuple[float, int] = (0.0, 0)
-        self._measured_rate_hz = 0.0
         self.driver = HandDriver(
             ControllerLink(port, baudrate),
             kinematics,
@@ -152,18 +123,202 @@ class DriverNode(Node):
             on_error=lambda message: self.get_logger().error(message),
         )
         hello = self.driver.connect()
-        rate = hello.telemetry_rate_hz
-        self._every_joint = _every(rate, self._joint_state_rate_hz)
-        self._every_pressure = _every(rate, self._pressure_rate_hz)
-        self._every_imu = _every(rate, self._imu_rate_hz)
+        self._telemetry_rate_hz = hello.telemetry_rate_hz
+        self._set_decimation()
+        self._imu_counts = (
+            self.driver.counters.invalid_imu_samples.copy(),
+            self.driver.counters.implausible_imu_samples.copy(),
+        )
         self.driver.start_reading()
         self._publish_setpoints()
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_subscription(Float64MultiArray, PRESSURE_COMMAND_TOPIC, self._on_command, COMMAND_QOS)
+        self.create_service(Trigger, ESTOP_SERVICE, self._on_estop)
+        self.create_service(SetBool, ENABLE_SERVICE, self._on_enable)
         self.create_timer(1.0 / diagnostics_rate_hz, self._publish_diagnostics)
+        limits = settings.limits
+        state = "enabled" if settings.start_enabled else "e-stop engaged until enabled"
         self.get_logger().info(
             f"connected to {port}: firmware {hello.firmware_version}, {hello.num_channels} channels, "
-            f"{hello.num_imus} IMUs at {rate} Hz; limits {min_kpa:.0f}..{max_kpa:.0f} kPa"
+            f"{hello.num_imus} IMUs at {hello.telemetry_rate_hz} Hz; limits {limits.min_pa.min() / 1e3:.0f}.."
+            f"{limits.max_pa.max() / 1e3:.0f} kPa; {state}"
         )
+
+    def _declare_settings(self) -> DriverSettings:
+        defaults, estimator = DriverSettings(), EstimatorSettings()
+        low, high = PRESSURE_RANGE_KPA
+        min_kpa = declare_float_list(
+            self,
+            "min_pressure_kpa",
+            [DEFAULT_MIN_PRESSURE_PA / 1e3] * NUM_CHAMBERS,
+            "lowest gauge pressure per chamber, chamber order",
+            length=NUM_CHAMBERS,
+            low=low,
+            high=high,
+        )
+        max_kpa = declare_float_list(
+            self,
+            "max_pressure_kpa",
+            [DEFAULT_MAX_PRESSURE_PA / 1e3] * NUM_CHAMBERS,
+            "highest gauge pressure per chamber, chamber order",
+            length=NUM_CHAMBERS,
+            low=low,
+            high=high,
+        )
+        try:
+            limits = PressureLimits([v * 1e3 for v in min_kpa], [v * 1e3 for v in max_kpa])
+        except CommandError as error:
+            raise ValueError(f"{DRIVER_NODE}: min_pressure_kpa / max_pressure_kpa: {error}") from None
+        return DriverSettings(
+            heartbeat_period_s=declare_float(
+                self,
+                "heartbeat_period_s",
+                defaults.heartbeat_period_s,
+                "heartbeat period; must be well below the controller watchdog",
+                low=0.01,
+                high=1.0,
+            ),
+            handshake_timeout_s=declare_float(
+                self,
+                "handshake_timeout_s",
+                defaults.handshake_timeout_s,
+                "time allowed for HELLO_ACK",
+                low=0.1,
+                high=30.0,
+            ),
+            vent_timeout_s=declare_float(
+                self,
+                "vent_timeout_s",
+                defaults.vent_timeout_s,
+                "time allowed for venting on shutdown",
+                low=0.0,
+                high=30.0,
+            ),
+            stale_after_s=declare_float(
+                self,
+                "stale_after_s",
+                defaults.stale_after_s,
+                "no telemetry for this long marks the outputs stale",
+                low=0.005,
+                high=10.0,
+            ),
+            link_timeout_s=declare_float(
+                self,
+                "link_timeout_s",
+                defaults.link_timeout_s,
+                "no telemetry for this long: reconnect",
+                low=0.05,
+                high=60.0,
+            ),
+            max_frame_lag_s=declare_float(
+                self,
+                "max_frame_lag_s",
+                defaults.max_frame_lag_s,
+                "frames this much older than the freshest are not published",
+                low=0.001,
+                high=10.0,
+            ),
+            slew_pa_per_s=declare_float(
+                self,
+                "slew_kpa_per_s",
+                defaults.slew_pa_per_s / 1e3,
+                "fastest setpoint change per chamber",
+                low=1.0,
+                high=1e5,
+                read_only=False,
+            )
+            * 1e3,
+            start_enabled=declare_bool(
+                self,
+                "start_enabled",
+                defaults.start_enabled,
+                "accept commands from the start (false: only after the enable service)",
+            ),
+            tracking_fault_pa=declare_float(
+                self,
+                "tracking_fault_kpa",
+                defaults.tracking_fault_pa / 1e3,
+                "a chamber this far from a steady setpoint ...",
+                low=1.0,
+                high=300.0,
+            )
+            * 1e3,
+            tracking_fault_s=declare_float(
+                self,
+                "tracking_fault_s",
+                defaults.tracking_fault_s,
+                "... for this long is a hardware fault (vent, latch)",
+                low=0.05,
+                high=60.0,
+            ),
+            limits=limits,
+            estimator=EstimatorSettings(
+                correction_gain_per_s=declare_float(
+                    self,
+                    "estimator.correction_gain_per_s",
+                    estimator.correction_gain_per_s,
+                    "how fast gravity corrects gyro drift (1/s)",
+                    low=0.0,
+                    high=100.0,
+                ),
+                accel_rejection_m_s2=declare_float(
+                    self,
+                    "estimator.accel_rejection_m_s2",
+                    estimator.accel_rejection_m_s2,
+                    "no gravity correction when | |a| - g | exceeds this",
+                    low=0.0,
+                    high=50.0,
+                ),
+                min_gravity_visibility=declare_float(
+                    self,
+                    "estimator.min_gravity_visibility",
+                    estimator.min_gravity_visibility,
+                    "fraction of g needed in the hinge plane",
+                    low=0.0,
+                    high=1.0,
+                ),
+            ),
+        )
+
+    def _set_decimation(self) -> None:
+        self._every_joint = _every(self._telemetry_rate_hz, self._joint_state_rate_hz)
+        self._every_pressure = _every(self._telemetry_rate_hz, self._pressure_rate_hz)
+        self._every_imu = _every(self._telemetry_rate_hz, self._imu_rate_hz)
+
+    # -- runtime parameter changes --
+
+    def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        """Validate every change first; apply all of them only if all are valid."""
+        by_name = {p.name: p.value for p in parameters}
+        settings = self.driver.settings
+        low, high = PRESSURE_RANGE_KPA
+        min_kpa = by_name.get("min_pressure_kpa", list(settings.limits.min_pa / 1e3))
+        max_kpa = by_name.get("max_pressure_kpa", list(settings.limits.max_pa / 1e3))
+        for name, value in (("min_pressure_kpa", min_kpa), ("max_pressure_kpa", max_kpa)):
+            problem = float_list_problem(value, NUM_CHAMBERS, low, high)
+            if problem:
+                return SetParametersResult(successful=False, reason=f"{name}: {problem}")
+        try:
+            limits = PressureLimits([v * 1e3 for v in min_kpa], [v * 1e3 for v in max_kpa])
+        except CommandError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        hello = self.driver.hello
+        if hello is not None and (
+            limits.min_pa.min() < hello.min_pressure_pa or limits.max_pa.max() > hello.max_pressure_pa
+        ):
+            return SetParametersResult(
+                successful=False,
+                reason=(
+                    f"limits must lie within the controller's {hello.min_pressure_pa / 1e3:.0f}.."
+                    f"{hello.max_pressure_pa / 1e3:.0f} kPa"
+                ),
+            )
+        slew = by_name.get("slew_kpa_per_s", settings.slew_pa_per_s / 1e3) * 1e3
+        self.driver.reconfigure(dataclasses.replace(settings, limits=limits, slew_pa_per_s=slew))
+        self._joint_state_rate_hz = by_name.get("joint_state_rate_hz", self._joint_state_rate_hz)
+        self._pressure_rate_hz = by_name.get("pressure_rate_hz", self._pressure_rate_hz)
+        self._set_decimation()
+        return SetParametersResult(successful=True)
 
     # -- read thread --
 
@@ -171,6 +326,7 @@ class DriverNode(Node):
         n = self._sample_count = self._sample_count + 1
         if n % self._every_joint == 0:
             self._joint_pub.publish(joint_state_msg(sample.receive_time_ns, sample.angle_rad, sample.velocity_rad_s))
+            self._latency.add(time.monotonic() - sample.read_time_s)
         if self._every_pressure and n % self._every_pressure == 0:
             self._pressure_pub.publish(chamber_array_msg(sample.pressure_pa))
         if self._every_imu and n % self._every_imu == 0:
@@ -194,61 +350,46 @@ class DriverNode(Node):
             self.get_logger().warning(f"pressure command {command.clamp_report()}")
         self._publish_setpoints()
 
+    def _on_estop(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.driver.estop()
+        self._publish_setpoints()
+        self.get_logger().warning("e-stop: every chamber vented; commands refused until enabled")
+        response.success, response.message = True, "vented; commands refused until /osor/enable is called with true"
+        return response
+
+    def _on_enable(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        fault = self.driver.fault
+        self.driver.enable(request.data)
+        self._publish_setpoints()
+        if request.data:
+            response.message = f"enabled (released the fault: {fault})" if fault else "enabled"
+        else:
+            response.message = "e-stop engaged: vented"
+        self.get_logger().info(response.message)
+        response.success = True
+        return response
+
     def _publish_setpoints(self) -> None:
-        if self.driver.last_command is not None:
-            self._setpoint_pub.publish(chamber_array_msg(self.driver.last_command.pressure_pa))
+        self._setpoint_pub.publish(chamber_array_msg(self.driver.target_pa))
 
     def _publish_diagnostics(self) -> None:
-        now_s = self.get_clock().now().nanoseconds * 1e-9
+        now_s = time.monotonic()
         since_s, count = self._rate_window
         received = self.driver.samples_received
-        if since_s:
-            self._measured_rate_hz = (received - count) / max(now_s - since_s, 1e-9)
+        rate_hz = (received - count) / max(now_s - since_s, 1e-9) if since_s else 0.0
         self._rate_window = (now_s, received)
+        reports = [
+            link_report(self.driver, rate_hz, self._latency),
+            safety_report(self.driver),
+            chamber_report(self.driver),
+            imu_report(self.driver, self._imu_counts),
+        ]
+        counters = self.driver.counters
+        self._imu_counts = (counters.invalid_imu_samples.copy(), counters.implausible_imu_samples.copy())
         msg = DiagnosticArray()
         msg.header.stamp = stamp_from_ns(self.get_clock().now().nanoseconds)
-        msg.status = [self._link_status(), self._chamber_status()]
+        msg.status = [_status(report) for report in reports]
         self._diagnostics_pub.publish(msg)
-
-    def _link_status(self) -> DiagnosticStatus:
-        driver = self.driver
-        decoder, link = driver.link.decoder_stats, driver.link.stats
-        sample, status = driver.last_sample, driver.last_status
-        connected = driver.state is LinkState.CONNECTED
-        flags = sample.status.name if sample is not None else "none"
-        level = DiagnosticStatus.OK if connected else DiagnosticStatus.ERROR
-        message = f"{driver.state.value}, {self._measured_rate_hz:.0f} Hz"
-        if sample is not None and "WATCHDOG_VENTED" in str(flags):
-            level, message = DiagnosticStatus.WARN, "controller watchdog vented the hand"
-        values = {
-            "port": driver.link.url,
-            "state": driver.state.value,
-            "telemetry_rate_hz": f"{self._measured_rate_hz:.1f}",
-            "frames_ok": decoder.frames_ok,
-            "crc_errors": decoder.crc_errors,
-            "framing_errors": decoder.framing_errors + decoder.oversize_dropped,
-            "frames_lost": link.frames_lost,
-            "message_errors": link.message_errors,
-            "nacks": link.nacks,
-            "last_nack": _describe_nack(driver.link.last_nack),
-            "controller_flags": flags,
-            "watchdog_trips": status.watchdog_trips if status else "unknown",
-            "controller_rx_crc_errors": status.rx_crc_errors if status else "unknown",
-        }
-        return _status(level, "osor_driver: link", message, values)
-
-    def _chamber_status(self) -> DiagnosticStatus:
-        sample, command = self.driver.last_sample, self.driver.last_command
-        if sample is None or command is None:
-            return _status(DiagnosticStatus.STALE, "osor_driver: chambers", "no telemetry yet", {})
-        error_kpa = (sample.pressure_pa - command.pressure_pa) / 1e3
-        values = {
-            "max_tracking_error_kpa": f"{abs(error_kpa).max():.2f}",
-            "pressures_kpa": " ".join(f"{p / 1e3:.1f}" for p in sample.pressure_pa),
-            "setpoints_kpa": " ".join(f"{p / 1e3:.1f}" for p in command.pressure_pa),
-            "imus_invalid": int((~sample.imu_valid).sum()),
-        }
-        return _status(DiagnosticStatus.OK, "osor_driver: chambers", "tracking", values)
 
     def shutdown(self) -> bool:
         """Vent, wait for the chambers to empty, close the port. Returns whether venting was confirmed."""
@@ -262,17 +403,11 @@ class DriverNode(Node):
         return self._vented_on_close
 
 
-def _describe_nack(nack: Nack | None) -> str:
-    if nack is None:
-        return "none"
-    return f"{nack.reason.name} for message type 0x{nack.rejected_type:02x} (seq {nack.rejected_seq})"
-
-
-def _status(level: bytes, name: str, message: str, values: dict[str, object]) -> DiagnosticStatus:
+def _status(report: Report) -> DiagnosticStatus:
     return DiagnosticStatus(
-        level=level,
-        name=name,
-        message=message,
+        level=bytes([int(report.level)]),
+        name=report.name,
+        message=report.message,
         hardware_id="osor_hand",
-        values=[KeyValue(key=key, value=str(value)) for key, value in values.items()],
+        values=[KeyValue(key=key, value=value) for key, value in report.values.items()],
     )

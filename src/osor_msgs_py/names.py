@@ -14,6 +14,10 @@ CHAMBER_PRESSURES_TOPIC = f"{NAMESPACE}/chamber_pressures"
 PRESSURE_COMMAND_TOPIC = f"{NAMESPACE}/pressure_command"
 #: std_msgs/Float64MultiArray: the setpoints the driver actually sent, after clamping (latched).
 PRESSURE_SETPOINTS_TOPIC = f"{NAMESPACE}/pressure_setpoints"
+#: std_srvs/Trigger: vent every chamber and refuse commands until ENABLE_SERVICE releases the latch.
+ESTOP_SERVICE = f"{NAMESPACE}/estop"
+#: std_srvs/SetBool: true releases the e-stop latch (and a latched hardware fault), false engages it.
+ENABLE_SERVICE = f"{NAMESPACE}/enable"
 #: diagnostic_msgs/DiagnosticArray, the ROS-wide diagnostics topic.
 DIAGNOSTICS_TOPIC = "/diagnostics"
 

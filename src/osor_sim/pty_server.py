@@ -83,7 +83,10 @@ class PtyServer:
             if delay > 0:
                 time.sleep(delay)
             elif delay < -MAX_LAG_S:
+                # Starved of CPU: skip ahead. The device clock keeps wall time, as a real
+                # controller's does; only the skipped frames are missing.
                 self.overruns += 1
+                sim_time_s += -delay
                 deadline = time.monotonic()
 
     def _lose_port(self, stop: threading.Event) -> None:
