@@ -81,6 +81,7 @@ class HandSample:
     receive_time_ns: int  # host clock (the sink's clock) when the frame was decoded
     read_time_s: float  # monotonic time the bytes were read, for latency measurement
     device_time_s: float  # controller clock, unwrapped
+    device_time_us: int  # controller clock as sent (wraps at 2**32), to match controller-side logs
     pressure_pa: np.ndarray
     angle_rad: np.ndarray
     velocity_rad_s: np.ndarray
@@ -94,7 +95,7 @@ class HandSample:
 class DriverSettings:
     heartbeat_period_s: float = 0.1
     handshake_timeout_s: float = 2.0
-    vent_timeout_s: float = 2.0
+    vent_timeout_s: float = 5.0  # the palm lines take ~2 s to vent from -50 kPa
     stale_after_s: float = 0.1  # no telemetry for this long: outputs are stale
     link_timeout_s: float = 1.0  # no telemetry for this long: the link is lost, reconnect
     max_frame_lag_s: float = 0.05  # a frame this much older than the freshest seen is not published
@@ -405,6 +406,7 @@ class HandDriver:
             receive_time_ns=self._clock_ns(),
             read_time_s=read_time,
             device_time_s=self._device_time_s,
+            device_time_us=telemetry.device_time_us,
             pressure_pa=telemetry.pressure_pa,
             angle_rad=self.estimator.angle_rad,
             velocity_rad_s=self.estimator.velocity_rad_s,

@@ -1,0 +1,292 @@
+"""Driver latency, CPU and endurance at 1 kHz telemetry, across designs and executors.
+
+Three processes, as in use: the simulated hand (A) timestamps every telemetry frame it writes; the
+driver (B, this process) runs alone on the executor under test and timestamps every JointState
+publish and every setpoint frame it writes; a user process (C) subscribes to every OSOR topic, runs
+the gesture node and calls a gesture service every 0.5 s, timestamping each call. CLOCK_MONOTONIC
+is system wide, so the joins (on device time, and call -> next setpoint write) are exact.
+
+Measured per configuration: telemetry frame written -> JointState publish() returned (p50, p99,
+p99.9, JointState at 1 kHz), gesture service call -> first setpoint frame on the wire, the driver
+process's CPU (all its threads), frames lost. Configurations: the reader thread publishes (the
+design) on the SingleThreaded, MultiThreaded and experimental Events executor; the reader thread
+hands samples to the executor, which publishes from a 1 kHz timer (the alternative); the design
+under a competing load (two busy processes, one per core). Then a soak of the design.
+
+    .venv/bin/python bench/bench_driver.py [--seconds 20] [--soak-seconds 600]
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+# Children inherit the parent's domain (they re-import this module, so it must not be re-drawn there).
+os.environ.setdefault("ROS_DOMAIN_ID", str(60 + os.getpid() % 30))
+
+LOAD = "import time\nend = time.monotonic() + {seconds}\nwhile time.monotonic() < end: pass"
+
+
+# ---- process A: the simulated hand, timestamping what it writes ------------------------------------
+
+
+def simulator(link: str, record: str, stop: mp.Event) -> None:
+    from osor_sim.firmware import build_firmware
+    from osor_sim.pty_server import PtyServer
+    from osor_sim.settings import load_sim_settings
+
+    class TimestampingServer(PtyServer):
+        def __init__(self, *args: object) -> None:
+            super().__init__(*args)
+            self.sent: dict[int, float] = {}
+
+        def _send(self, data: bytes, now_s: float) -> None:
+            super()._send(data, now_s)
+            key = round(now_s * 1e6)
+            if data and key not in self.sent:  # the tick's own frames come first for a device time
+                self.sent[key] = time.monotonic()
+
+    server = TimestampingServer(build_firmware(load_sim_settings()), Path(link))
+    stopper = threading.Event()
+    threading.Thread(target=lambda: (stop.wait(), stopper.set()), daemon=True).start()
+    server.run(stopper)
+    keys = np.fromiter(server.sent.keys(), np.int64)
+    np.savez(record, device_time_us=keys, sent_s=np.fromiter(server.sent.values(), float), overruns=server.overruns)
+    server.close()
+
+
+# ---- process C: a user of the graph ----------------------------------------------------------------
+
+
+def user(record: str, stop: mp.Event) -> None:
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from std_srvs.srv import Trigger
+
+    from osor_actuator import load_hand_model
+    from osor_gestures.library import load_gesture_library
+    from osor_gestures.node import GestureNode
+    from osor_msgs_py.names import TOPIC_TYPES, gesture_service
+    from osor_record.node import message_class
+
+    rclpy.init()
+    gestures = GestureNode(load_gesture_library(), load_hand_model())
+    node = rclpy.create_node("bench_user")
+    received = {topic: 0 for topic in TOPIC_TYPES}
+    for topic, type_name in TOPIC_TYPES.items():
+        node.create_subscription(
+            message_class(type_name), topic, lambda _m, t=topic: received.__setitem__(t, received[t] + 1), 100, raw=True
+        )
+    clients = [node.create_client(Trigger, gesture_service(name)) for name in ("number_5", "relax")]
+    executor = SingleThreadedExecutor()
+    executor.add_node(gestures)
+    executor.add_node(node)
+    calls: list[float] = []
+    next_call = time.monotonic() + 3.0  # let discovery settle
+    while not stop.is_set():
+        executor.spin_once(timeout_sec=0.01)
+        if time.monotonic() >= next_call and all(c.service_is_ready() for c in clients):
+            calls.append(time.monotonic())
+            clients[len(calls) % 2].call_async(Trigger.Request())
+            next_call = calls[-1] + 0.5
+    np.savez(record, calls=np.array(calls), received=np.array(list(received.values())))
+    executor.shutdown()
+    rclpy.try_shutdown()
+
+
+# ---- process B: the driver under test ---------------------------------------------------------------
+
+
+def _rss_mb() -> float:
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def run_driver(link: str, seconds: float, design: str, executor_kind: str) -> dict:
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from osor_driver.node import DriverNode
+    from osor_kinematics import load_hand_kinematics
+    from osor_protocol.messages import Setpoints
+
+    context = Context()
+    rclpy.init(context=context)
+    if executor_kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        executor = EventsExecutor(context=context)
+    elif executor_kind == "multi":
+        executor = MultiThreadedExecutor(context=context)
+    else:
+        executor = SingleThreadedExecutor(context=context)
+    overrides = [Parameter("port", value=link), Parameter("joint_state_rate_hz", value=1000.0)]
+    published: list[tuple[int, float]] = []
+    node = DriverNode(load_hand_kinematics(), context=context, parameter_overrides=overrides)
+    publish = node._publish_sample
+    if design == "thread":
+        node.driver._sink = lambda sample: (
+            publish(sample),
+            published.append((sample.device_time_us, time.monotonic())),
+        )
+    else:  # hand samples to the executor, which publishes them from a 1 kHz timer
+        queue: deque = deque(maxlen=10_000)
+        node.driver._sink = queue.append
+
+        def drain() -> None:
+            while queue:
+                sample = queue.popleft()
+                publish(sample)
+                published.append((sample.device_time_us, time.monotonic()))
+
+        node.create_timer(0.001, drain)
+    writes: list[float] = []
+    send = node.driver.link.send
+    node.driver.link.send = lambda message: (
+        send(message),
+        isinstance(message, Setpoints) and writes.append(time.monotonic()),
+    )
+    executor.add_node(node)
+    spinning = threading.Event()
+    spinning.set()
+
+    def spin() -> None:  # our own loop: EventsExecutor.shutdown() hangs while spin() runs
+        while spinning.is_set():
+            executor.spin_once(timeout_sec=0.05)
+
+    spinner = threading.Thread(target=spin, daemon=True)
+    spinner.start()
+    time.sleep(2.0)  # warm up, let the user process discover us
+    usage0, wall0, rss0 = resource.getrusage(resource.RUSAGE_SELF), time.monotonic(), _rss_mb()
+    lost0 = node.driver.link.stats.frames_lost
+    published.clear()
+    time.sleep(seconds)
+    usage1, wall1, rss1 = resource.getrusage(resource.RUSAGE_SELF), time.monotonic(), _rss_mb()
+    result = {
+        "published": list(published),
+        "writes": list(writes),
+        "cpu": ((usage1.ru_utime + usage1.ru_stime) - (usage0.ru_utime + usage0.ru_stime)) / (wall1 - wall0),
+        "frames_lost": node.driver.link.stats.frames_lost - lost0,
+        "late": node.driver.counters.late_frames,
+        "rss_mb": (rss0, rss1),
+        "window": (wall0, wall1),
+    }
+    node.shutdown()
+    spinning.clear()
+    spinner.join(timeout=5)
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown(context=context)
+    return result
+
+
+def measure(seconds: float, design: str, executor_kind: str, load: bool) -> dict:
+    spawn = mp.get_context("spawn")  # never fork a process that has started DDS threads
+    with tempfile.TemporaryDirectory() as tmp:
+        link, sim_record, user_record = f"{tmp}/hand", f"{tmp}/sim.npz", f"{tmp}/user.npz"
+        stop = spawn.Event()
+        sim = spawn.Process(target=simulator, args=(link, sim_record, stop))
+        sim.start()
+        while not Path(link).exists():
+            time.sleep(0.01)
+        person = spawn.Process(target=user, args=(user_record, stop))
+        person.start()
+        hogs = []
+        if load:
+            code = LOAD.format(seconds=seconds + 10)
+            hogs = [subprocess.Popen([sys.executable, "-c", code]) for _ in range(os.cpu_count() or 2)]
+        result = run_driver(link, seconds, design, executor_kind)
+        stop.set()
+        for process in (person, sim):
+            process.join(timeout=20)
+        for hog in hogs:
+            hog.kill()
+        sent, used = np.load(sim_record), np.load(user_record)
+    return _summarise(result, sent, used)
+
+
+def _summarise(result: dict, sent: np.lib.npyio.NpzFile, used: np.lib.npyio.NpzFile) -> dict:
+    sent_at = dict(zip(sent["device_time_us"].tolist(), sent["sent_s"].tolist(), strict=True))
+    latency = np.array([t - sent_at[k] for k, t in result["published"] if k in sent_at])
+    writes = np.array(result["writes"])
+    start, end = result["window"]
+    calls = used["calls"][(used["calls"] > start) & (used["calls"] < end - 0.5)]
+    print(
+        f"  ({used['calls'].size} calls in total, {calls.size} in the window, {writes.size} setpoint writes)",
+        file=sys.stderr,
+    )
+    wire = []
+    for call in calls:
+        after = writes[writes > call]
+        if after.size:
+            wire.append(after[0] - call)
+    wire = np.array(wire)
+    pct = lambda values, q: float(np.percentile(values, q) * 1e3) if values.size else float("nan")  # noqa: E731
+    return {
+        "frames": latency.size,
+        "p50": pct(latency, 50), "p99": pct(latency, 99), "p999": pct(latency, 99.9), "max": pct(latency, 100),
+        "wire_p50": pct(wire, 50), "wire_p99": pct(wire, 99), "calls": wire.size,
+        "cpu": result["cpu"] * 100, "lost": result["frames_lost"], "late": result["late"],
+        "rss": result["rss_mb"], "overruns": int(sent["overruns"]),
+    }  # fmt: skip
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--seconds", type=float, default=20.0, help="measurement window per configuration")
+    parser.add_argument("--soak-seconds", type=float, default=600.0, help="soak duration (0 skips it)")
+    args = parser.parse_args()
+    configurations = [
+        ("reader thread publishes, SingleThreadedExecutor", "thread", "single", False),
+        ("reader thread publishes, MultiThreadedExecutor", "thread", "multi", False),
+        ("reader thread publishes, EventsExecutor (experimental)", "thread", "events", False),
+        ("executor publishes from a 1 kHz timer, SingleThreadedExecutor", "executor", "single", False),
+        ("reader thread publishes, SingleThreaded, 2 busy processes competing", "thread", "single", True),
+    ]
+    print(
+        f"Measured {time.strftime('%Y-%m-%d')} on {os.cpu_count()} cores, {args.seconds:.0f} s per configuration, "
+        "1 kHz telemetry, JointState at 1 kHz, every topic subscribed from another process.\n"
+    )
+    print(
+        "| configuration | telemetry -> publish p50 / p99 / p99.9 / max (ms) | service -> wire p50 / p99 (ms) "
+        "| driver CPU (% of a core) | frames lost | late, not published |"
+    )
+    print("|---|---|---|---:|---:|---:|")
+    for name, design, executor_kind, load in configurations:
+        try:
+            r = measure(args.seconds, design, executor_kind, load)
+        except Exception as error:  # a configuration that cannot run is reported, not hidden
+            print(f"| {name} | failed: {type(error).__name__}: {error} | | | | |")
+            continue
+        print(f"| {name} | {r['p50']:.2f} / {r['p99']:.2f} / {r['p999']:.2f} / {r['max']:.1f} "
+              f"| {r['wire_p50']:.2f} / {r['wire_p99']:.2f} ({r['calls']} calls) | {r['cpu']:.0f} | {r['lost']} | {r['late']} |",
+              flush=True)  # fmt: skip
+    if args.soak_seconds > 0:
+        r = measure(args.soak_seconds, "thread", "single", False)
+        growth = r["rss"][1] - r["rss"][0]
+        print(
+            f"\nSoak, {args.soak_seconds:.0f} s at 1 kHz (the design): {r['frames']} JointStates, frames lost "
+            f"{r['lost']}, late {r['late']}, simulator overruns {r['overruns']}; latency p50 / p99 / p99.9 / max "
+            f"{r['p50']:.2f} / {r['p99']:.2f} / {r['p999']:.2f} / {r['max']:.1f} ms; driver CPU {r['cpu']:.0f} %; "
+            f"RSS {r['rss'][0]:.1f} -> {r['rss'][1]:.1f} MB ({growth:+.1f} MB)."
+        )
+
+
+if __name__ == "__main__":
+    main()
