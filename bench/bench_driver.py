@@ -274,9 +274,9 @@ def main() -> None:
         except Exception as error:  # a configuration that cannot run is reported, not hidden
             print(f"| {name} | failed: {type(error).__name__}: {error} | | | | |")
             continue
-        print(f"| {name} | {r['p50']:.2f} / {r['p99']:.2f} / {r['p999']:.2f} / {r['max']:.1f} "
-              f"| {r['wire_p50']:.2f} / {r['wire_p99']:.2f} ({r['calls']} calls) | {r['cpu']:.0f} | {r['lost']} | {r['late']} |",
-              flush=True)  # fmt: skip
+        latency = f"{r['p50']:.2f} / {r['p99']:.2f} / {r['p999']:.2f} / {r['max']:.1f}"
+        wire = f"{r['wire_p50']:.2f} / {r['wire_p99']:.2f} ({r['calls']} calls)"
+        print(f"| {name} | {latency} | {wire} | {r['cpu']:.0f} | {r['lost']} | {r['late']} |", flush=True)
     if args.soak_seconds > 0:
         r = measure(args.soak_seconds, "thread", "single", False)
         growth = r["rss"][1] - r["rss"][0]
