@@ -116,3 +116,16 @@ def test_limits_beyond_the_controllers_are_refused(sim_server, kinematics):
     )
     with pytest.raises(LinkError, match=re.escape("exceed the controller's -50000..140000 Pa")):
         driver.connect()
+
+
+def test_commands_are_refused_once_shutdown_has_begun(connected):
+    driver, samples, _ = connected
+    driver.command(np.full(12, 60e3))
+    assert samples.wait_for(lambda s: s.pressure_pa.min() > 50e3, 5.0)
+    closer = threading.Thread(target=driver.vent_and_close)
+    closer.start()
+    time.sleep(0.05)
+    with pytest.raises(CommandError, match="shutting down"):
+        driver.command(np.full(12, 60e3))
+    closer.join()
+    assert np.abs(samples.items[-1].pressure_pa).max() < 2e3

@@ -162,6 +162,7 @@ class HandDriver:
         self._off_setpoint_s = np.zeros(NUM_CHAMBERS)
         self._scale: TelemetryScale | None = None
         self._stop = threading.Event()
+        self._closing = False
         self._thread: threading.Thread | None = None
         self._reset_session_clocks()
 
@@ -217,6 +218,8 @@ class HandDriver:
     def command(self, pressure_pa: np.ndarray) -> ValidatedCommand:
         """Validate and clamp 12 targets; they are streamed slew-limited. Raises CommandError if refused."""
         try:
+            if self._closing:
+                raise CommandError("the driver is shutting down and venting: command refused")
             if not self.enabled:
                 raise CommandError("e-stop latched: call the enable service before commanding")
             if self.state is not LinkState.CONNECTED:
@@ -265,6 +268,7 @@ class HandDriver:
     def vent_and_close(self) -> bool:
         """Vent, wait until the chambers read near 0 Pa (or the timeout), stop and close. Returns vented."""
         vented = False
+        self._closing = True  # from here on no command may re-pressurise the hand
         if self.state is LinkState.CONNECTED:
             try:
                 self.vent()
