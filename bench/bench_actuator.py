@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import platform
 import time
-from collections.abc import Callable
 
 import numpy as np
 
@@ -22,20 +21,10 @@ from osor_actuator import FastHand, load_hand_model
 from osor_msgs_py.layout import FINGERS, joint_index
 from osor_sim.firmware import build_firmware
 from osor_sim.settings import load_sim_settings
+from timing import per_call_us
 
 DT = 1e-3
 DISTAL = [joint_index(f"{finger}_distal") for finger in FINGERS]
-
-
-def per_call_us(function: Callable[[], object], repeat: int) -> float:
-    """Fastest of 5 batches of the mean time per call, in microseconds (the least-disturbed run)."""
-    batches = []
-    for _ in range(5):
-        start = time.perf_counter()
-        for _ in range(repeat):
-            function()
-        batches.append((time.perf_counter() - start) / repeat * 1e6)
-    return float(np.min(batches))
 
 
 def pressures(samples: int, seed: int = 7) -> np.ndarray:

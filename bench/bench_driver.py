@@ -137,14 +137,21 @@ def run_driver(link: str, seconds: float, design: str, executor_kind: str) -> di
     else:
         executor = SingleThreadedExecutor(context=context)
     overrides = [Parameter("port", value=link), Parameter("joint_state_rate_hz", value=1000.0)]
-    published: list[tuple[int, float]] = []
+    # Preallocated, so the driver's memory, not the benchmark's record, shows in the RSS figures.
+    capacity = int((seconds + 10) * 1100)
+    published_keys, published_at = np.zeros(capacity, np.int64), np.zeros(capacity)
+    count = [0]
+
+    def record(sample: object) -> None:
+        i = count[0]
+        if i < capacity:
+            published_keys[i], published_at[i] = sample.device_time_us, time.monotonic()
+            count[0] = i + 1
+
     node = DriverNode(load_hand_kinematics(), context=context, parameter_overrides=overrides)
     publish = node._publish_sample
     if design == "thread":
-        node.driver._sink = lambda sample: (
-            publish(sample),
-            published.append((sample.device_time_us, time.monotonic())),
-        )
+        node.driver._sink = lambda sample: (publish(sample), record(sample))
     else:  # hand samples to the executor, which publishes them from a 1 kHz timer
         queue: deque = deque(maxlen=10_000)
         node.driver._sink = queue.append
@@ -153,7 +160,7 @@ def run_driver(link: str, seconds: float, design: str, executor_kind: str) -> di
             while queue:
                 sample = queue.popleft()
                 publish(sample)
-                published.append((sample.device_time_us, time.monotonic()))
+                record(sample)
 
         node.create_timer(0.001, drain)
     writes: list[float] = []
@@ -175,11 +182,11 @@ def run_driver(link: str, seconds: float, design: str, executor_kind: str) -> di
     time.sleep(2.0)  # warm up, let the user process discover us
     usage0, wall0, rss0 = resource.getrusage(resource.RUSAGE_SELF), time.monotonic(), _rss_mb()
     lost0 = node.driver.link.stats.frames_lost
-    published.clear()
+    count[0] = 0
     time.sleep(seconds)
     usage1, wall1, rss1 = resource.getrusage(resource.RUSAGE_SELF), time.monotonic(), _rss_mb()
     result = {
-        "published": list(published),
+        "published": list(zip(published_keys[: count[0]].tolist(), published_at[: count[0]].tolist(), strict=True)),
         "writes": list(writes),
         "cpu": ((usage1.ru_utime + usage1.ru_stime) - (usage0.ru_utime + usage0.ru_stime)) / (wall1 - wall0),
         "frames_lost": node.driver.link.stats.frames_lost - lost0,
@@ -251,6 +258,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seconds", type=float, default=20.0, help="measurement window per configuration")
     parser.add_argument("--soak-seconds", type=float, default=600.0, help="soak duration (0 skips it)")
+    parser.add_argument("--soak-only", action="store_true", help="skip the configuration comparison")
     args = parser.parse_args()
     configurations = [
         ("reader thread publishes, SingleThreadedExecutor", "thread", "single", False),
@@ -268,7 +276,7 @@ def main() -> None:
         "| driver CPU (% of a core) | frames lost | late, not published |"
     )
     print("|---|---|---|---:|---:|---:|")
-    for name, design, executor_kind, load in configurations:
+    for name, design, executor_kind, load in [] if args.soak_only else configurations:
         try:
             r = measure(args.seconds, design, executor_kind, load)
         except Exception as error:  # a configuration that cannot run is reported, not hidden

@@ -16,7 +16,6 @@ import math
 import platform
 import struct
 import time
-from collections.abc import Callable
 
 import numpy as np
 from sensor_msgs.msg import JointState
@@ -29,19 +28,9 @@ from osor_protocol.frames import FrameDecoder, encode_frame
 from osor_protocol.messages import Codec, MsgType, Telemetry, TelemetryScale
 from osor_sim.firmware import ControllerFirmware, build_firmware
 from osor_sim.settings import load_sim_settings
+from timing import per_call_us
 
 DT = 1e-3
-
-
-def per_call_us(function: Callable[[], object], repeat: int) -> float:
-    """Median over 5 batches of the mean time per call, in microseconds."""
-    batches = []
-    for _ in range(5):
-        start = time.perf_counter()
-        for _ in range(repeat):
-            function()
-        batches.append((time.perf_counter() - start) / repeat * 1e6)
-    return float(np.median(batches))
 
 
 class LoopEstimator:
@@ -157,7 +146,7 @@ def main() -> None:
 
     print(
         f"Measured {time.strftime('%Y-%m-%d')} on {platform.machine()}, Python {platform.python_version()}, "
-        f"numpy {np.__version__}; median of 5 batches of {n}.\n"
+        f"numpy {np.__version__}; fastest of 5 batches of {n}.\n"
     )
     print("| stage | µs per frame | against the reference | max difference |")
     print("|---|---:|---|---:|")
