@@ -185,8 +185,9 @@ def run_driver(link: str, seconds: float, design: str, executor_kind: str) -> di
     count[0] = 0
     time.sleep(seconds)
     usage1, wall1, rss1 = resource.getrusage(resource.RUSAGE_SELF), time.monotonic(), _rss_mb()
+    recorded = count[0]  # one snapshot: the reader thread keeps recording
     result = {
-        "published": list(zip(published_keys[: count[0]].tolist(), published_at[: count[0]].tolist(), strict=True)),
+        "published": list(zip(published_keys[:recorded].tolist(), published_at[:recorded].tolist(), strict=True)),
         "writes": list(writes),
         "cpu": ((usage1.ru_utime + usage1.ru_stime) - (usage0.ru_utime + usage0.ru_stime)) / (wall1 - wall0),
         "frames_lost": node.driver.link.stats.frames_lost - lost0,
