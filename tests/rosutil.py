@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import contextlib
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 import numpy as np
-from rclpy.executors import Executor
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import Executor, SingleThreadedExecutor
+from rclpy.node import Node
 
 from osor_msgs_py.convert import joint_positions_from_msg
 
@@ -41,3 +45,19 @@ def reached(states: list, target: np.ndarray) -> bool:
     first, last = (joint_positions_from_msg(states[i]) for i in (0, -1))
     remaining = np.abs(last - target).max()
     return remaining < GESTURE_TOLERANCE_RAD and remaining <= 0.35 * max(np.abs(first - target).max(), 1e-9)
+
+
+@contextlib.contextmanager
+def user_node(name: str) -> Iterator[tuple[Executor, Node]]:
+    """A plain rclpy node on its own context and executor, as a separate user process would have."""
+    context = Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node(name, context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        yield executor, node
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)

@@ -11,9 +11,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
@@ -22,7 +19,7 @@ from osor_msgs_py.convert import joint_positions_from_msg
 from osor_msgs_py.names import GESTURE_LIST_SERVICE, JOINT_STATES_TOPIC, gesture_service
 from osor_record.summary import summarize
 
-from .rosutil import call, reached, spin_until
+from .rosutil import call, reached, spin_until, user_node
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -49,38 +46,33 @@ def test_a_separate_process_reads_joint_states_and_calls_gestures(tmp_path, doma
     recording = tmp_path / "up.mcap"
     process = _osor("up", "--duration", "60", "--record", str(recording), domain=domain)
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
-    context = Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node("e2e_user", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
     try:
-        stamps: list[float] = []
-        states: list[JointState] = []
+        with user_node("e2e_user") as (executor, node):
+            stamps: list[float] = []
+            states: list[JointState] = []
 
-        def on_state(msg: JointState) -> None:
-            stamps.append(time.monotonic())
-            states.append(msg)
+            def on_state(msg: JointState) -> None:
+                stamps.append(time.monotonic())
+                states.append(msg)
 
-        node.create_subscription(JointState, JOINT_STATES_TOPIC, on_state, 10)
-        assert spin_until(executor, lambda: len(states) > 10, 30.0), "no joint states from osor up"
-        start = len(stamps)
-        spin_until(executor, lambda: False, 2.0)
-        rate_hz = (len(stamps) - start) / (stamps[-1] - stamps[start])
-        assert 150.0 < rate_hz < 250.0  # documented: 200 Hz
+            node.create_subscription(JointState, JOINT_STATES_TOPIC, on_state, 10)
+            assert spin_until(executor, lambda: len(states) > 10, 30.0), "no joint states from osor up"
+            start = len(stamps)
+            spin_until(executor, lambda: False, 2.0)
+            rate_hz = (len(stamps) - start) / (stamps[-1] - stamps[start])
+            assert 150.0 < rate_hz < 250.0  # documented: 200 Hz
 
-        names = call(executor, node.create_client(Trigger, GESTURE_LIST_SERVICE), Trigger.Request(), 15.0).message
-        assert {"number_5", "fist", "relax"} <= set(names.split(", "))
-        assert call(executor, node.create_client(Trigger, gesture_service("number_5")), Trigger.Request(), 15.0).success
-        from osor_gestures.library import load_gesture_library
+            names = call(executor, node.create_client(Trigger, GESTURE_LIST_SERVICE), Trigger.Request(), 15.0).message
+            assert {"number_5", "fist", "relax"} <= set(names.split(", "))
+            assert call(
+                executor, node.create_client(Trigger, gesture_service("number_5")), Trigger.Request(), 15.0
+            ).success
+            from osor_gestures.library import load_gesture_library
 
-        target = load_gesture_library()["number_5"].resolved_targets(hand_model.rest_angle_rad)
-        moved = spin_until(executor, lambda: reached(states, target), 5.0)
-        assert moved, np.rad2deg(joint_positions_from_msg(states[-1]) - target)
+            target = load_gesture_library()["number_5"].resolved_targets(hand_model.rest_angle_rad)
+            moved = spin_until(executor, lambda: reached(states, target), 5.0)
+            assert moved, np.rad2deg(joint_positions_from_msg(states[-1]) - target)
     finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
         process.send_signal(signal.SIGTERM)
         output, _ = process.communicate(timeout=30)
     assert process.returncode == 0, output
@@ -147,24 +139,17 @@ def test_the_graph_can_be_split_across_processes(tmp_path, domain, monkeypatch, 
     hand_side = _osor("up", "--nodes", "driver,recorder", "--record", str(recording), domain=domain + 5)
     planner_side = _osor("up", "--nodes", "gestures", domain=domain + 5)
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain + 5))
-    context = Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node("split_user", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
     try:
-        states: list[JointState] = []
-        node.create_subscription(JointState, JOINT_STATES_TOPIC, states.append, 10)
-        assert spin_until(executor, lambda: bool(states), 30.0)
-        assert call(executor, node.create_client(Trigger, gesture_service("fist")), Trigger.Request(), 30.0).success
-        from osor_gestures.library import load_gesture_library
+        with user_node("split_user") as (executor, node):
+            states: list[JointState] = []
+            node.create_subscription(JointState, JOINT_STATES_TOPIC, states.append, 10)
+            assert spin_until(executor, lambda: bool(states), 30.0)
+            assert call(executor, node.create_client(Trigger, gesture_service("fist")), Trigger.Request(), 30.0).success
+            from osor_gestures.library import load_gesture_library
 
-        target = load_gesture_library()["fist"].resolved_targets(hand_model.rest_angle_rad)
-        assert spin_until(executor, lambda: reached(states, target), 8.0)
+            target = load_gesture_library()["fist"].resolved_targets(hand_model.rest_angle_rad)
+            assert spin_until(executor, lambda: reached(states, target), 8.0)
     finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
         for process in (planner_side, hand_side):
             process.send_signal(signal.SIGTERM)
         outputs = [process.communicate(timeout=30)[0] for process in (planner_side, hand_side)]

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from .hand import DISTAL, PALMS, PROXIMAL, HandModel
-from .tables import _coefficients, equilibrium_slope
+from .tables import equilibrium_slope, interval_coefficients
 
 _FD = 1e-6
 VOLUME_POINTS = 2001  # linear V(beta) per column over the table's angle range
@@ -63,16 +63,16 @@ class FastHand:
             values[:, columns, 2] = curvature / volume_slope * right[:, columns]
         # beta: cubic through exact values and one-sided slopes; V' and kappa only shift the
         # distal pressure by ~1 kPa, so linear interpolation is ample for them.
-        beta_coefficients = _coefficients(values[:, :, 0], right, self.step_pa, interpolation, left)
+        beta_coefficients = interval_coefficients(values[:, :, 0], right, self.step_pa, interpolation, left)
         if interpolation == "hermite":
             # A kink inside an interval (a palm's travel stop) makes the cubic overshoot; there the
             # chord is closer. Keep, per interval, whichever is closer to the exact midpoint.
-            linear = _coefficients(values[:, :, 0], right, self.step_pa, "linear")
+            linear = interval_coefficients(values[:, :, 0], right, self.step_pa, "linear")
             at_middle = (beta_coefficients * 0.5 ** np.arange(4)).sum(-1)
             chord_better = np.abs(linear[..., 0] + 0.5 * linear[..., 1] - middle) < np.abs(at_middle - middle)
             beta_coefficients = np.where(chord_better[..., None], linear, beta_coefficients)
         self._coefficients = np.concatenate(
-            [beta_coefficients[:, :, None, :], _coefficients(values[:, :, 1:], None, self.step_pa, "linear")],
+            [beta_coefficients[:, :, None, :], interval_coefficients(values[:, :, 1:], None, self.step_pa, "linear")],
             axis=2,
         )  # (N-1, 12, 3, 4)
         # Flat layouts for np.take, row = interval * columns + column, polynomial order last.

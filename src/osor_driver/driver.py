@@ -404,7 +404,7 @@ class HandDriver:
         self._last_telemetry = read_time
         accel = scale.accel_m_s2(telemetry.imu_raw)
         gyro = scale.gyro_rad_s(telemetry.imu_raw)
-        valid = self._check_imus(telemetry, accel, gyro, scale)
+        valid = self._check_imus(telemetry, accel, gyro)
         self.estimator.update(accel, gyro, valid, dt_s)
         sample = HandSample(
             receive_time_ns=self._clock_ns(),
@@ -429,9 +429,7 @@ class HandDriver:
             return
         self._sink(sample)
 
-    def _check_imus(
-        self, telemetry: Telemetry, accel: np.ndarray, gyro: np.ndarray, scale: TelemetryScale
-    ) -> np.ndarray:
+    def _check_imus(self, telemetry: Telemetry, accel: np.ndarray, gyro: np.ndarray) -> np.ndarray:
         """Valid = flagged valid by the controller and physically plausible (not saturated, not absurd)."""
         saturated = np.abs(telemetry.imu_raw).max(axis=1) >= 32767
         plausible = ~saturated & (np.einsum("ij,ij->i", accel, accel) < MAX_PLAUSIBLE_ACCEL_M_S2**2)

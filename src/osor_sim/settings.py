@@ -10,9 +10,7 @@ import numpy as np
 from osor_actuator.model_config import ManufacturingSpread
 from osor_config import ConfigNode, load_config
 
-from .faults import FaultSettings, load_faults
-
-LITRE_PER_S_BAR = 1e-8  # m^3 / (s Pa)
+from .faults import LITRE_PER_S_BAR, FaultSettings, load_faults
 
 
 @dataclass(frozen=True)
