@@ -33,6 +33,7 @@ osor_gestures:
 osor_demo:
   ros__parameters:
     hold_time_s: 1.2
+    retry_time_s: 10.0
 osor_recorder:
   ros__parameters:
     compression: zstd

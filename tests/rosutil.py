@@ -37,6 +37,22 @@ def call(executor: Executor, client, request, timeout_s: float = 5.0):
     return future.result()
 
 
+def call_gesture(executor: Executor, node: Node, name: str, timeout_s: float = 15.0):
+    """Call gesture ``name``, retrying while it is refused because no driver is matched yet (as the
+    demo does); returns the last response."""
+    from std_srvs.srv import Trigger
+
+    from osor_msgs_py.names import gesture_service
+
+    client = node.create_client(Trigger, gesture_service(name))
+    deadline = time.monotonic() + timeout_s
+    while True:
+        response = call(executor, client, Trigger.Request(), timeout_s)
+        if response.success or time.monotonic() > deadline:
+            return response
+        spin_until(executor, lambda: False, 0.1)
+
+
 def reached(states: list, target: np.ndarray) -> bool:
     """The last JointState is within GESTURE_TOLERANCE_RAD of ``target`` on every joint and has
     covered at least 65 % of the way from the first one received."""

@@ -16,10 +16,10 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from osor_msgs_py.convert import joint_positions_from_msg
-from osor_msgs_py.names import GESTURE_LIST_SERVICE, JOINT_STATES_TOPIC, gesture_service
+from osor_msgs_py.names import GESTURE_LIST_SERVICE, JOINT_STATES_TOPIC
 from osor_record.summary import summarize
 
-from .rosutil import call, reached, spin_until, user_node
+from .rosutil import call, call_gesture, reached, spin_until, user_node
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -64,9 +64,7 @@ def test_a_separate_process_reads_joint_states_and_calls_gestures(tmp_path, doma
 
             names = call(executor, node.create_client(Trigger, GESTURE_LIST_SERVICE), Trigger.Request(), 15.0).message
             assert {"number_5", "fist", "relax"} <= set(names.split(", "))
-            assert call(
-                executor, node.create_client(Trigger, gesture_service("number_5")), Trigger.Request(), 15.0
-            ).success
+            assert call_gesture(executor, node, "number_5").success
             from osor_gestures.library import load_gesture_library
 
             target = load_gesture_library()["number_5"].resolved_targets(hand_model.rest_angle_rad)
@@ -144,7 +142,8 @@ def test_the_graph_can_be_split_across_processes(tmp_path, domain, monkeypatch, 
             states: list[JointState] = []
             node.create_subscription(JointState, JOINT_STATES_TOPIC, states.append, 10)
             assert spin_until(executor, lambda: bool(states), 30.0)
-            assert call(executor, node.create_client(Trigger, gesture_service("fist")), Trigger.Request(), 30.0).success
+            reply = call_gesture(executor, node, "fist", 30.0)
+            assert reply.success, reply.message
             from osor_gestures.library import load_gesture_library
 
             target = load_gesture_library()["fist"].resolved_targets(hand_model.rest_angle_rad)

@@ -28,7 +28,7 @@ from osor_msgs_py.names import (
 from osor_msgs_py.qos import COMMAND_QOS, LATCHED_QOS, STATE_QOS
 from osor_record.node import RecorderNode
 
-from .rosutil import call, reached, spin_until
+from .rosutil import call, call_gesture, reached, spin_until
 
 
 @pytest.fixture
@@ -70,7 +70,7 @@ def test_gesture_call_moves_the_joints_and_everything_is_recorded(graph, hand_mo
 
     listing = call(executor, user.create_client(Trigger, GESTURE_LIST_SERVICE), Trigger.Request())
     assert "number_5" in listing.message.split(", ")
-    reply = call(executor, user.create_client(Trigger, gesture_service("number_5")), Trigger.Request())
+    reply = call_gesture(executor, user, "number_5")
     assert reply.success, reply.message
 
     target = load_gesture_library()["number_5"].resolved_targets(hand_model.rest_angle_rad)
@@ -145,3 +145,22 @@ def test_estop_latches_until_enabled_and_parameters_are_validated(graph):
     assert names == {"osor_driver: link", "osor_driver: safety", "osor_driver: chambers", "osor_driver: imus"}
     link = next(s for s in reports[-1].status if s.name == "osor_driver: link")
     assert float(dict((kv.key, kv.value) for kv in link.values)["latency_p99_ms"]) < 50
+
+
+def test_a_gesture_without_a_driver_is_refused_with_the_reason(hand_model):
+    context = Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    gestures = GestureNode(load_gesture_library(), hand_model, context=context)
+    user = rclpy.create_node("lonely_user", context=context)
+    for node in (gestures, user):
+        executor.add_node(node)
+    try:
+        reply = call(executor, user.create_client(Trigger, gesture_service("fist")), Trigger.Request())
+        assert not reply.success
+        assert PRESSURE_COMMAND_TOPIC in reply.message and "nothing moved" in reply.message
+    finally:
+        executor.shutdown()
+        for node in (gestures, user):
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)

@@ -2,6 +2,8 @@
 
 It talks to the gesture node only through its ROS services (nothing in-process), waits for each
 service by condition, holds each gesture for ``hold_time_s`` and reports when the sequence is done.
+A refused call (the driver is not matched yet) is retried every ``RETRY_INTERVAL_S`` for up to
+``retry_time_s`` before the demo reports it and moves on.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from osor_msgs_py.names import DEMO_NODE, gesture_service
 from osor_ros.params import declare_float, declare_string_list
 
 DEFAULT_SEQUENCE = [f"number_{digit}" for digit in range(10)] + ["relax"]
+RETRY_INTERVAL_S = 0.25
 
 
 class DemoNode(Node):
@@ -21,11 +24,15 @@ class DemoNode(Node):
         super().__init__(DEMO_NODE, **node_kwargs)
         self._sequence = declare_string_list(self, "sequence", DEFAULT_SEQUENCE, "gestures to show, in order")
         self._hold_s = declare_float(self, "hold_time_s", 1.2, "time each gesture is held", low=0.1, high=60.0)
+        self._retry_s = declare_float(
+            self, "retry_time_s", 10.0, "how long a refused gesture call is retried", low=0.0, high=120.0
+        )
         self._gesture_clients: dict[str, Client] = {
             name: self.create_client(Trigger, gesture_service(name)) for name in self._sequence
         }
         self._index = 0
         self._next_call_s = 0.0
+        self._first_attempt_s: float | None = None
         self._pending = None
         self.finished = not self._sequence
         self._timer = self.create_timer(0.02, self._step)
@@ -44,15 +51,22 @@ class DemoNode(Node):
         client = self._gesture_clients[name]
         if not client.service_is_ready():
             return  # discovery still in progress; try again on the next tick
+        if self._first_attempt_s is None:
+            self._first_attempt_s = self._now_s()
         self._pending = client.call_async(Trigger.Request())
         self._pending.add_done_callback(lambda future, name=name: self._done(name, future))
 
     def _done(self, name: str, future) -> None:
         self._pending = None
         result = future.result()
-        if result is None or not result.success:
-            self.get_logger().error(f"gesture {name} failed: {getattr(result, 'message', 'no response')}")
-        else:
+        now_s = self._now_s()
+        if result is not None and result.success:
             self.get_logger().info(f"showing {result.message}")
+        elif now_s - self._first_attempt_s < self._retry_s:
+            self._next_call_s = now_s + RETRY_INTERVAL_S
+            return
+        else:
+            self.get_logger().error(f"gesture {name} failed: {getattr(result, 'message', 'no response')}")
         self._index += 1
-        self._next_call_s = self._now_s() + self._hold_s
+        self._first_attempt_s = None
+        self._next_call_s = now_s + self._hold_s

@@ -2,6 +2,8 @@
 
 A call plans the gesture's pressures and ramps the pressure command there over
 ``transition_time_s``; the timer that publishes the ramp runs only while a ramp is in progress.
+A call while nothing subscribes to the command topic (no driver yet, or DDS has not matched it)
+is refused with that reason rather than published into the void and reported as done.
 """
 
 from __future__ import annotations
@@ -51,6 +53,10 @@ class GestureNode(Node):
 
     def _handler(self, name: str):
         def handle(_request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+            if self._publisher.get_subscription_count() == 0:
+                response.success = False
+                response.message = f"{name}: nothing moved, no driver subscribes to {PRESSURE_COMMAND_TOPIC} yet"
+                return response
             plan = self._plans[name]
             self.move_to(plan)
             response.success = True
