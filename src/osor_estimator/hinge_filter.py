@@ -1,0 +1,163 @@
+"""Joint angles from 13 IMUs: one two-state Kalman filter per hinge, all 12 in one vectorised step.
+
+Why a hinge filter and not 13 AHRS: a 6-axis AHRS cannot observe its heading, so each IMU's
+heading drifts with its own gyro bias and reaches the joint angle whenever a hinge turns toward
+vertical. A joint is one rotational DOF about a known axis, and everything it needs is relative:
+
+* **Rate.** The child's and the parent's angular rates, both on the hinge axis, differ by the
+  joint rate: ``r = w_c[y] - w_p[y]`` (frames: ``JointFrames``). A rotation about y leaves the y
+  component alone, so the joint-rate bias ``b = b_c[y] - (A^T b_p)[y]`` is one constant per joint,
+  whatever the pose: the filter's second state, estimated online.
+* **Angle.** Any vector common to both segments (gravity, plus the wrist's linear acceleration)
+  has in-plane direction ``psi(v) = atan2(-v_z, v_x)``, and ``q = psi(f_p) - psi(f_c)``. Its noise is
+  ``sigma_f^2 (1/rho_p^2 + 1/rho_c^2)`` with ``rho`` the in-plane magnitudes, so the filter weighs
+  it by how much of the common vector lies in the hinge plane: a vertical hinge gets no weight,
+  and the bias learnt before keeps the gyro path accurate until it turns back.
+* **Dynamics.** Lever-arm accelerations of turning segments differ between the two IMUs. Their
+  out-of-plane and radial parts show as ``|f_c[y] - f_p[y]|`` and ``|rho_c - rho_p|`` and inflate
+  the measurement noise (acceleration rejection by evidence, not by a threshold on |f| - g);
+  innovations beyond ``gate_sigma`` are rejected.
+* **Continuity.** Innovations are wrapped to (-pi, pi]; the angle itself never is.
+* **Bad samples.** NaN, inf, saturated or invalid samples contribute nothing; a joint whose gyro
+  rate is unknown holds its angle (velocity 0) and its uncertainty grows, observable in
+  ``angle_std_rad``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from osor_kinematics.hand import STANDARD_GRAVITY_M_S2
+from osor_msgs_py.layout import JOINT_CHILD_IMU, JOINT_PARENT_IMU, NUM_JOINTS
+
+from .frames import JointFrames
+
+
+@dataclass(frozen=True)
+class EstimatorSettings:
+    """Settings of the hinge filter (see the README's table)."""
+
+    gyro_noise_rad_s: float = 0.005  # per-sample gyro noise, 1 sigma per axis
+    accel_noise_m_s2: float = 0.2  # per-sample specific-force noise, 1 sigma per axis
+    bias_drift_rad_s_per_sqrt_s: float = 2e-4  # random walk allowed for each joint-rate bias
+    initial_bias_std_rad_s: float = 0.03  # prior on each joint-rate bias
+    initial_angle_std_rad: float = 2.0  # prior on each angle before gravity has been seen
+    dynamic_noise_gain: float = 1.0  # weight of the two IMUs' disagreement in the angle noise
+    gate_sigma: float = 5.0  # innovations beyond this many sigma are rejected
+    unknown_rate_std_rad_s: float = 3.0  # joint-rate uncertainty while a gyro sample is missing
+
+
+#: Samples at or beyond this fraction of full scale count as saturated.
+_SATURATION_FRACTION = 0.999
+
+
+class HingeFilter:
+    """State per joint: angle, joint-rate bias, their 2x2 covariance, and what the last step used.
+
+    ``initial_angle_rad`` is the prior (for example the vented hand's rest angles);
+    ``full_scale`` is (accelerometer m/s^2, gyroscope rad/s), for saturation checks.
+    """
+
+    def __init__(
+        self,
+        frames: JointFrames,
+        settings: EstimatorSettings = EstimatorSettings(),
+        initial_angle_rad: np.ndarray | None = None,
+        full_scale: tuple[float, float] = (16.0 * STANDARD_GRAVITY_M_S2, np.deg2rad(2000.0)),
+    ) -> None:
+        self.settings = settings
+        # Rows 0..11: each joint's parent IMU, rows 12..23: its child IMU.
+        self._pair_imus = np.concatenate([JOINT_PARENT_IMU, JOINT_CHILD_IMU])
+        rotation = np.concatenate([frames.parent_from_sensor, frames.child_from_sensor])  # (24, 3, 3)
+        # The hinge plane as a complex number x - i z (its argument is psi), and the hinge axis y.
+        self._plane_row = rotation[:, 0, :] - 1j * rotation[:, 2, :]
+        self._axis_row = np.ascontiguousarray(rotation[:, 1, :])
+        self._full_scale = np.array([full_scale[0]] * 3 + [full_scale[1]] * 3) * _SATURATION_FRACTION
+        self.angle_rad = np.zeros(NUM_JOINTS) if initial_angle_rad is None else np.array(initial_angle_rad, float)
+        self.bias_rad_s = np.zeros(NUM_JOINTS)
+        self.velocity_rad_s = np.zeros(NUM_JOINTS)
+        self._p_aa = np.full(NUM_JOINTS, settings.initial_angle_std_rad**2)
+        self._p_ab = np.zeros(NUM_JOINTS)
+        self._p_bb = np.full(NUM_JOINTS, settings.initial_bias_std_rad_s**2)
+        self._all_usable = np.ones(NUM_JOINTS, dtype=bool)
+        # Observable per-step state:
+        self.gravity_used = np.zeros(NUM_JOINTS, dtype=bool)  # an angle measurement was fused
+        self.rate_known = np.zeros(NUM_JOINTS, dtype=bool)  # both gyros gave a usable sample
+        self.rejected = np.zeros(NUM_JOINTS, dtype=bool)  # the measurement failed the gate
+        self._noise_var = np.full(NUM_JOINTS, np.inf)
+
+    @property
+    def angle_std_rad(self) -> np.ndarray:
+        return np.sqrt(self._p_aa)
+
+    @property
+    def bias_std_rad_s(self) -> np.ndarray:
+        return np.sqrt(self._p_bb)
+
+    @property
+    def measurement_std_rad(self) -> np.ndarray:
+        """1 sigma of the last angle measurement per joint (rad; large when the hinge is near vertical)."""
+        return np.sqrt(self._noise_var)
+
+    def update(self, accel_m_s2: np.ndarray, gyro_rad_s: np.ndarray, imu_valid: np.ndarray, dt_s: float) -> None:
+        """Fuse one sample of all 13 IMUs (sensor frames) taken ``dt_s`` after the previous one."""
+        if not (np.isfinite(dt_s) and dt_s > 0.0):
+            return  # no time has passed that could be integrated; nothing is fused
+        s = self.settings
+        sample = np.concatenate((accel_m_s2, gyro_rad_s), axis=1)  # (13, 6)
+        good = np.abs(sample) < self._full_scale  # False for NaN and inf too
+        if good.all() and imu_valid.all():
+            pair = sample[self._pair_imus]
+            rate_known = usable = self._all_usable
+        else:
+            ok = good.reshape(-1, 2, 3).all(axis=2) & imu_valid[:, None]  # (13, [accel, gyro])
+            pair = np.where(good, sample, 0.0)[self._pair_imus]
+            rate_known = ok[JOINT_PARENT_IMU, 1] & ok[JOINT_CHILD_IMU, 1]
+            usable = ok[JOINT_PARENT_IMU, 0] & ok[JOINT_CHILD_IMU, 0]
+        plane = np.einsum("ib,ib->i", self._plane_row, pair[:, :3])  # (24,) complex: rho e^{i psi}
+        axis = np.einsum("ib,ikb->ik", self._axis_row, pair.reshape(-1, 2, 3))  # (24, [f_y, w_y])
+
+        # Predict: angle += (r - b) dt.
+        rate = axis[NUM_JOINTS:, 1] - axis[:NUM_JOINTS, 1] - self.bias_rad_s
+        if rate_known is not self._all_usable:
+            rate = np.where(rate_known, rate, 0.0)
+            rate_var = np.where(rate_known, 2.0 * s.gyro_noise_rad_s**2, s.unknown_rate_std_rad_s**2) * dt_s**2
+            bias_dt = np.where(rate_known, dt_s, 0.0)
+        else:
+            rate_var, bias_dt = 2.0 * s.gyro_noise_rad_s**2 * dt_s**2, dt_s
+        angle = self.angle_rad + rate * dt_s
+        p_aa = self._p_aa - 2.0 * bias_dt * self._p_ab + bias_dt**2 * self._p_bb + rate_var
+        p_ab = self._p_ab - bias_dt * self._p_bb
+        p_bb = self._p_bb + s.bias_drift_rad_s_per_sqrt_s**2 * dt_s
+
+        # Measure: the common specific force's in-plane direction, parent minus child, against the
+        # prediction; the complex product gives the innovation already wrapped to (-pi, pi].
+        parent, child = plane[:NUM_JOINTS], plane[NUM_JOINTS:]
+        innovation = np.angle(parent * child.conj() * np.exp(-1j * angle))
+        rho = np.abs(plane)
+        rho_sq = np.maximum(rho * rho, 1e-12)
+        disagreement = (axis[NUM_JOINTS:, 0] - axis[:NUM_JOINTS, 0]) ** 2 + (rho[NUM_JOINTS:] - rho[:NUM_JOINTS]) ** 2
+        weakest_sq = np.minimum(rho_sq[:NUM_JOINTS], rho_sq[NUM_JOINTS:])
+        noise_sq = s.accel_noise_m_s2**2
+        noise_var = (
+            noise_sq * (1.0 / rho_sq[:NUM_JOINTS] + 1.0 / rho_sq[NUM_JOINTS:])
+            + s.dynamic_noise_gain * np.maximum(disagreement - 4.0 * noise_sq, 0.0) / weakest_sq
+        )
+        variance = p_aa + noise_var
+        # Gate outliers, except while an angle is still unknown (its first measurement decides).
+        gated = (innovation * innovation > s.gate_sigma**2 * variance) & (p_aa < 0.25)
+        fuse = usable & ~gated
+        gain_a = np.where(fuse, p_aa / variance, 0.0)
+        gain_b = np.where(fuse, p_ab / variance, 0.0)
+        self.angle_rad = angle + gain_a * innovation
+        self.bias_rad_s = self.bias_rad_s + gain_b * innovation
+        self._p_aa = (1.0 - gain_a) * p_aa
+        self._p_ab = (1.0 - gain_a) * p_ab
+        self._p_bb = p_bb - gain_b * p_ab
+        self.velocity_rad_s = (
+            rate if rate_known is self._all_usable else np.where(rate_known, rate, self.velocity_rad_s)
+        )
+        self.gravity_used, self.rate_known, self.rejected = fuse, rate_known, usable & gated
+        self._noise_var = noise_var

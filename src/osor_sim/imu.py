@@ -1,0 +1,92 @@
+"""Raw 6-axis IMU samples from the true motion of the hand's segments.
+
+Each IMU measures, in its own sensor frame (``M_i``: segment from sensor, the configured mounting
+times a small seeded mounting error):
+
+* specific force ``f = M_i^T R_i^T (a_i - g) + b_a + n_a``: gravity and the linear acceleration
+  ``a_i`` of the IMU's point (wrist motion, lever arms of turning segments);
+* angular rate ``w = M_i^T w_i + b_g(t) + n_g``, the bias ``b_g(t)`` a constant part plus a slowly
+  drifting first-order Gauss-Markov part (bounded, like a real gyro's bias instability).
+
+Quantisation and saturation are the wire's (``TelemetryScale.raw_from_si``); a sample may be
+dropped (flagged invalid). Every function takes a leading time axis, so the live simulator
+(one sample per tick) and offline scenarios (a whole run at once) share this code.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from osor_kinematics import HandKinematics
+from osor_kinematics.hand import GRAVITY_WORLD_M_S2
+from osor_kinematics.rotations import from_yaw_pitch_roll
+from osor_msgs_py.layout import NUM_IMUS
+
+
+@dataclass(frozen=True)
+class ImuSettings:
+    accel_range_g: int = 16
+    gyro_range_dps: int = 2000
+    accel_noise_m_s2: float = 0.05  # white noise per sample, 1 sigma per axis
+    gyro_noise_rad_s: float = 0.005
+    gyro_bias_std_rad_s: float = 0.002  # constant part, drawn once per IMU and axis
+    gyro_bias_drift_std_rad_s: float = 0.0  # stationary 1 sigma of the drifting part
+    gyro_bias_drift_time_s: float = 300.0  # its correlation time
+    accel_bias_std_m_s2: float = 0.0  # constant, per IMU and axis
+    mounting_error_std_rad: float = 0.0  # the chips sit this far (per axis) from the configured mounting
+    drop_probability: float = 0.0  # each IMU sample is lost with this probability
+
+
+class ImuBank:
+    """The 13 IMUs of one simulated hand: their mountings and biases, drawn from ``rng`` once."""
+
+    def __init__(self, settings: ImuSettings, kinematics: HandKinematics, rng: np.random.Generator) -> None:
+        self.settings = settings
+        self.rng = rng
+        error = from_yaw_pitch_roll(rng.normal(0.0, settings.mounting_error_std_rad, (NUM_IMUS, 3)))
+        self.mounting = kinematics.imu_mounting @ error  # true segment-from-sensor rotations
+        self.gyro_bias_constant_rad_s = rng.normal(0.0, settings.gyro_bias_std_rad_s, (NUM_IMUS, 3))
+        self.gyro_bias_drift_rad_s = rng.normal(0.0, settings.gyro_bias_drift_std_rad_s, (NUM_IMUS, 3))
+        self.accel_bias_m_s2 = rng.normal(0.0, settings.accel_bias_std_m_s2, (NUM_IMUS, 3))
+
+    def advance_bias(self, dt_s: np.ndarray) -> np.ndarray:
+        """Gyro bias after each of the intervals ``dt_s`` (shape (T,)): (T, 13, 3), state advanced.
+
+        The drifting part is exactly discretised: ``b <- phi b + sqrt(1 - phi^2) sigma n``."""
+        s = self.settings
+        dt_s = np.atleast_1d(np.asarray(dt_s, dtype=np.float64))
+        phi = np.exp(-dt_s / s.gyro_bias_drift_time_s)
+        kick = np.sqrt(1.0 - phi**2)[:, None, None] * s.gyro_bias_drift_std_rad_s
+        kick = kick * self.rng.normal(0.0, 1.0, (dt_s.size, NUM_IMUS, 3))
+        out = np.empty((dt_s.size, NUM_IMUS, 3))
+        drift = self.gyro_bias_drift_rad_s
+        for k in range(dt_s.size):  # an AR(1) recursion; one vector step per sample
+            drift = phi[k] * drift + kick[k]
+            out[k] = drift
+        self.gyro_bias_drift_rad_s = drift
+        return out + self.gyro_bias_constant_rad_s
+
+    def sample(
+        self,
+        world_from_segment: np.ndarray,
+        body_rate_rad_s: np.ndarray,
+        accel_world_m_s2: np.ndarray,
+        gyro_bias_rad_s: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(specific force m/s^2, angular rate rad/s, valid) in the sensor frames, each (..., 13, ...).
+
+        Inputs: segment orientations (..., 13, 3, 3), segment body rates (..., 13, 3), the IMU points'
+        world accelerations (..., 13, 3) and the gyro bias (..., 13, 3)."""
+        s = self.settings
+        sensor_from_world = np.swapaxes(world_from_segment @ self.mounting, -1, -2)
+        force = np.einsum("...ab,...b->...a", sensor_from_world, accel_world_m_s2 - GRAVITY_WORLD_M_S2)
+        rate = np.einsum("iba,...ib->...ia", self.mounting, body_rate_rad_s)  # M^T w
+        noise = self.rng.normal(0.0, 1.0, (2, *force.shape))
+        accel = force + self.accel_bias_m_s2 + s.accel_noise_m_s2 * noise[0]
+        gyro = rate + gyro_bias_rad_s + s.gyro_noise_rad_s * noise[1]
+        valid = np.ones(force.shape[:-1], dtype=bool)
+        if s.drop_probability > 0.0:
+            valid = self.rng.random(valid.shape) >= s.drop_probability
+        return accel, gyro, valid

@@ -1,0 +1,154 @@
+"""Offline IMU scenarios: a whole run of true joint motion and raw samples, generated in chunks.
+
+Used by the estimator's tests and benchmark (the live simulator samples the same ``ImuBank`` one
+tick at a time). Joints move between random targets inside their reach, through a rate limit and
+two first-order lags, so the motion is as fast as a pneumatic finger's and its accelerations stay
+bounded; the wrist moves as ``WristMotion``; sample times jitter; samples may drop. Seeded: the
+same settings give the same run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from osor_actuator import HandModel
+from osor_kinematics import HandKinematics
+from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA, NUM_JOINTS
+from osor_protocol.messages import TelemetryScale
+
+from .imu import ImuBank, ImuSettings
+from .wrist import WristMotion, WristMotionSettings
+
+G = 9.80665
+
+
+@dataclass(frozen=True)
+class JointMotionSettings:
+    hold_s: tuple[float, float] = (0.2, 1.5)  # each joint holds a target this long (uniform)
+    max_speed_rad_s: float = 8.0  # rate limit toward the target (pneumatic fill/vent rate)
+    time_constants_s: tuple[float, float] = (0.06, 0.04)  # the two smoothing lags
+
+
+#: The benchmark's scenario: the issue's sensor errors, wrist motion that turns hinges vertical.
+BENCHMARK_IMU = ImuSettings(
+    accel_noise_m_s2=0.02 * G,
+    gyro_noise_rad_s=np.deg2rad(0.3),
+    gyro_bias_std_rad_s=np.deg2rad(0.5),
+    gyro_bias_drift_std_rad_s=np.deg2rad(0.1),
+    gyro_bias_drift_time_s=120.0,
+    accel_bias_std_m_s2=0.002 * G,
+)
+
+
+@dataclass(frozen=True)
+class ScenarioSettings:
+    seed: int = 1
+    rate_hz: float = 1000.0
+    timestamp_jitter: float = 0.05  # 1 sigma, as a fraction of the sample period
+    imu: ImuSettings = BENCHMARK_IMU
+    wrist: WristMotionSettings = field(default_factory=lambda: WristMotionSettings(enabled=True))
+    joints: JointMotionSettings = JointMotionSettings()
+
+
+@dataclass(frozen=True)
+class ScenarioChunk:
+    """Consecutive samples: truth and what the IMUs report (sensor frames, after the wire's quantisation)."""
+
+    time_s: np.ndarray  # (T,) sample times
+    dt_s: np.ndarray  # (T,) interval since the previous sample
+    angle_rad: np.ndarray  # (T, 12) true joint angles
+    velocity_rad_s: np.ndarray  # (T, 12)
+    palm_base_in_world: np.ndarray  # (T, 3, 3)
+    accel_m_s2: np.ndarray  # (T, 13, 3)
+    gyro_rad_s: np.ndarray  # (T, 13, 3)
+    valid: np.ndarray  # (T, 13)
+
+
+class Scenario:
+    """A seeded run, produced chunk by chunk so a simulated hour needs no hour-sized arrays."""
+
+    def __init__(
+        self, settings: ScenarioSettings, kinematics: HandKinematics, reach_rad: np.ndarray, start_rad: np.ndarray
+    ) -> None:
+        self.settings = settings
+        self.kinematics = kinematics
+        self.rng = np.random.default_rng(settings.seed)
+        self.imus = ImuBank(settings.imu, kinematics, self.rng)
+        self.wrist = WristMotion(settings.wrist, self.rng)
+        self.scale = TelemetryScale(
+            settings.imu.accel_range_g * G / 32768.0, np.deg2rad(settings.imu.gyro_range_dps) / 32768.0
+        )
+        self.reach_rad = np.asarray(reach_rad, dtype=np.float64)  # (12, 2) low, high
+        self._stage = np.array([start_rad, start_rad], dtype=np.float64)  # the two lag states
+        self._angle = np.array(start_rad, dtype=np.float64)
+        self._target = np.array(start_rad, dtype=np.float64)
+        self._next_switch_s = self.rng.uniform(*settings.joints.hold_s, NUM_JOINTS)
+        self._time_s = 0.0  # nominal time of the last sample; its jitter is _jitter_s
+        self._jitter_s = 0.0
+        self._previous_positions: list[np.ndarray] = []  # the last two IMU positions, for accelerations
+        self._previous_dt_s = 1.0 / settings.rate_hz
+
+    def chunk(self, samples: int) -> ScenarioChunk:
+        s = self.settings
+        period = 1.0 / s.rate_hz
+        jitter = np.clip(self.rng.normal(0.0, s.timestamp_jitter, samples), -0.45, 0.45) * period
+        time_s = self._time_s + period * np.arange(1, samples + 1) + jitter
+        dt_s = np.diff(time_s, prepend=self._time_s + self._jitter_s)
+        self._time_s = float(self._time_s + period * samples)
+        self._jitter_s = float(jitter[-1])
+        angle, velocity = self._joint_motion(time_s, dt_s)
+        palm, palm_rate = self.wrist.orientation(time_s)
+        world, omega = self.kinematics.segment_motion(angle, velocity, palm, palm_rate)
+        accel_world = self._point_accelerations(self.kinematics.imu_positions(world), dt_s)
+        accel_world += self.wrist.acceleration_m_s2(time_s)[:, None, :]
+        bias = self.imus.advance_bias(dt_s)
+        accel, gyro, valid = self.imus.sample(world, omega, accel_world, bias)
+        raw = self.scale.raw_from_si(accel.reshape(-1, 3), gyro.reshape(-1, 3))
+        accel = self.scale.accel_m_s2(raw).reshape(accel.shape)
+        gyro = self.scale.gyro_rad_s(raw).reshape(gyro.shape)
+        return ScenarioChunk(time_s, dt_s, angle, velocity, palm, accel, gyro, valid)
+
+    def _joint_motion(self, time_s: np.ndarray, dt_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        m = self.settings.joints
+        low, high = self.reach_rad[:, 0], self.reach_rad[:, 1]
+        angle = np.empty((time_s.size, NUM_JOINTS))
+        tau1, tau2 = m.time_constants_s
+        for k, (t, dt) in enumerate(zip(time_s, dt_s, strict=True)):  # a recursive filter: one vector step per sample
+            switch = t >= self._next_switch_s
+            if switch.any():
+                self._target = np.where(switch, self.rng.uniform(low, high), self._target)
+                self._next_switch_s = np.where(switch, t + self.rng.uniform(*m.hold_s, NUM_JOINTS), self._next_switch_s)
+            step = np.clip(
+                (self._target - self._stage[0]) * (dt / tau1), -m.max_speed_rad_s * dt, m.max_speed_rad_s * dt
+            )
+            self._stage[0] += step
+            self._stage[1] += (self._stage[0] - self._stage[1]) * (dt / tau2)
+            angle[k] = self._stage[1]
+        previous = np.vstack([self._angle, angle[:-1]])
+        self._angle = angle[-1].copy()
+        return angle, (angle - previous) / dt_s[:, None]
+
+    def _point_accelerations(self, positions: np.ndarray, dt_s: np.ndarray) -> np.ndarray:
+        """Backward second differences of the IMU positions (zero until two samples exist)."""
+        history = [*self._previous_positions, *positions]
+        dts = np.concatenate([[self._previous_dt_s] * len(self._previous_positions), dt_s])
+        stacked = np.asarray(history)
+        accel = np.zeros_like(positions)
+        offset = len(self._previous_positions)
+        start = max(2 - offset, 0)
+        k = np.arange(start, positions.shape[0]) + offset  # index into history
+        v_now = (stacked[k] - stacked[k - 1]) / dts[k][:, None, None]
+        v_before = (stacked[k - 1] - stacked[k - 2]) / dts[k - 1][:, None, None]
+        accel[start:] = 2.0 * (v_now - v_before) / (dts[k] + dts[k - 1])[:, None, None]
+        self._previous_positions = list(stacked[-2:])
+        self._previous_dt_s = float(dt_s[-1])
+        return accel
+
+
+def hand_reach_rad(model: HandModel) -> np.ndarray:
+    """Each joint's reach (12, 2) between all chambers at -50 kPa and all at +140 kPa (AOB model)."""
+    low = model.equilibrium(np.full(NUM_JOINTS, DEFAULT_MIN_PRESSURE_PA)).angle_rad
+    high = model.equilibrium(np.full(NUM_JOINTS, DEFAULT_MAX_PRESSURE_PA)).angle_rad
+    return np.stack([np.minimum(low, high), np.maximum(low, high)], axis=1)
