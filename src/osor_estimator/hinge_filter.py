@@ -47,6 +47,7 @@ class EstimatorSettings:
     dynamic_noise_gain: float = 1.0  # weight of the two IMUs' disagreement in the angle noise
     gate_sigma: float = 5.0  # innovations beyond this many sigma are rejected
     unknown_rate_std_rad_s: float = 3.0  # joint-rate uncertainty while a gyro sample is missing
+    gravity_every: int = 1  # fuse the angle measurement on every n-th sample only (cheaper)
 
 
 #: Samples at or beyond this fraction of full scale count as saturated.
@@ -82,6 +83,8 @@ class HingeFilter:
         self._p_ab = np.zeros(NUM_JOINTS)
         self._p_bb = np.full(NUM_JOINTS, settings.initial_bias_std_rad_s**2)
         self._all_usable = np.ones(NUM_JOINTS, dtype=bool)
+        self._none = np.zeros(NUM_JOINTS, dtype=bool)
+        self._ticks = 0
         # Observable per-step state:
         self.gravity_used = np.zeros(NUM_JOINTS, dtype=bool)  # an angle measurement was fused
         self.rate_known = np.zeros(NUM_JOINTS, dtype=bool)  # both gyros gave a usable sample
@@ -105,7 +108,6 @@ class HingeFilter:
         """Fuse one sample of all 13 IMUs (sensor frames) taken ``dt_s`` after the previous one."""
         if not (np.isfinite(dt_s) and dt_s > 0.0):
             return  # no time has passed that could be integrated; nothing is fused
-        s = self.settings
         sample = np.concatenate((accel_m_s2, gyro_rad_s), axis=1)  # (13, 6)
         good = np.abs(sample) < self._full_scale  # False for NaN and inf too
         if good.all() and imu_valid.all():
@@ -116,48 +118,59 @@ class HingeFilter:
             pair = np.where(good, sample, 0.0)[self._pair_imus]
             rate_known = ok[JOINT_PARENT_IMU, 1] & ok[JOINT_CHILD_IMU, 1]
             usable = ok[JOINT_PARENT_IMU, 0] & ok[JOINT_CHILD_IMU, 0]
-        plane = np.einsum("ib,ib->i", self._plane_row, pair[:, :3])  # (24,) complex: rho e^{i psi}
         axis = np.einsum("ib,ikb->ik", self._axis_row, pair.reshape(-1, 2, 3))  # (24, [f_y, w_y])
+        self._predict(axis[NUM_JOINTS:, 1] - axis[:NUM_JOINTS, 1], rate_known, dt_s)
+        self._ticks += 1
+        if self._ticks % self.settings.gravity_every == 0:
+            self._measure(np.einsum("ib,ib->i", self._plane_row, pair[:, :3]), axis[:, 0], usable)
+        else:
+            self.gravity_used = self.rejected = self._none
 
-        # Predict: angle += (r - b) dt.
-        rate = axis[NUM_JOINTS:, 1] - axis[:NUM_JOINTS, 1] - self.bias_rad_s
-        if rate_known is not self._all_usable:
+    def _predict(self, gyro_rate: np.ndarray, rate_known: np.ndarray, dt_s: float) -> None:
+        """angle += (r - b) dt, and the covariance through F = [[1, -dt], [0, 1]]."""
+        s = self.settings
+        rate = gyro_rate - self.bias_rad_s
+        if rate_known is self._all_usable:
+            rate_var, bias_dt = 2.0 * s.gyro_noise_rad_s**2 * dt_s**2, dt_s
+        else:
             rate = np.where(rate_known, rate, 0.0)
             rate_var = np.where(rate_known, 2.0 * s.gyro_noise_rad_s**2, s.unknown_rate_std_rad_s**2) * dt_s**2
             bias_dt = np.where(rate_known, dt_s, 0.0)
-        else:
-            rate_var, bias_dt = 2.0 * s.gyro_noise_rad_s**2 * dt_s**2, dt_s
-        angle = self.angle_rad + rate * dt_s
-        p_aa = self._p_aa - 2.0 * bias_dt * self._p_ab + bias_dt**2 * self._p_bb + rate_var
-        p_ab = self._p_ab - bias_dt * self._p_bb
-        p_bb = self._p_bb + s.bias_drift_rad_s_per_sqrt_s**2 * dt_s
+        self.angle_rad = self.angle_rad + rate * dt_s
+        self._p_aa = self._p_aa - 2.0 * bias_dt * self._p_ab + bias_dt**2 * self._p_bb + rate_var
+        self._p_ab = self._p_ab - bias_dt * self._p_bb
+        self._p_bb = self._p_bb + s.bias_drift_rad_s_per_sqrt_s**2 * dt_s
+        self.velocity_rad_s = rate  # 0 where unknown: the angle is held there too
+        self.rate_known = rate_known
 
-        # Measure: the common specific force's in-plane direction, parent minus child, against the
-        # prediction; the complex product gives the innovation already wrapped to (-pi, pi].
+    def _measure(self, plane: np.ndarray, force_y: np.ndarray, usable: np.ndarray) -> None:
+        """Fuse the common specific force's in-plane direction, parent minus child.
+
+        ``plane`` (24,) holds each IMU's in-plane force as ``rho e^{i psi}``; the complex product
+        gives the innovation already wrapped to (-pi, pi]."""
+        s = self.settings
         parent, child = plane[:NUM_JOINTS], plane[NUM_JOINTS:]
-        innovation = np.angle(parent * child.conj() * np.exp(-1j * angle))
+        innovation = np.angle(parent * child.conj() * np.exp(-1j * self.angle_rad))
         rho = np.abs(plane)
         rho_sq = np.maximum(rho * rho, 1e-12)
-        disagreement = (axis[NUM_JOINTS:, 0] - axis[:NUM_JOINTS, 0]) ** 2 + (rho[NUM_JOINTS:] - rho[:NUM_JOINTS]) ** 2
+        disagreement = (force_y[NUM_JOINTS:] - force_y[:NUM_JOINTS]) ** 2 + (rho[NUM_JOINTS:] - rho[:NUM_JOINTS]) ** 2
         weakest_sq = np.minimum(rho_sq[:NUM_JOINTS], rho_sq[NUM_JOINTS:])
         noise_sq = s.accel_noise_m_s2**2
         noise_var = (
             noise_sq * (1.0 / rho_sq[:NUM_JOINTS] + 1.0 / rho_sq[NUM_JOINTS:])
             + s.dynamic_noise_gain * np.maximum(disagreement - 4.0 * noise_sq, 0.0) / weakest_sq
         )
+        p_aa, p_ab = self._p_aa, self._p_ab
         variance = p_aa + noise_var
         # Gate outliers, except while an angle is still unknown (its first measurement decides).
         gated = (innovation * innovation > s.gate_sigma**2 * variance) & (p_aa < 0.25)
         fuse = usable & ~gated
         gain_a = np.where(fuse, p_aa / variance, 0.0)
         gain_b = np.where(fuse, p_ab / variance, 0.0)
-        self.angle_rad = angle + gain_a * innovation
+        self.angle_rad = self.angle_rad + gain_a * innovation
         self.bias_rad_s = self.bias_rad_s + gain_b * innovation
         self._p_aa = (1.0 - gain_a) * p_aa
         self._p_ab = (1.0 - gain_a) * p_ab
-        self._p_bb = p_bb - gain_b * p_ab
-        self.velocity_rad_s = (
-            rate if rate_known is self._all_usable else np.where(rate_known, rate, self.velocity_rad_s)
-        )
-        self.gravity_used, self.rate_known, self.rejected = fuse, rate_known, usable & gated
+        self._p_bb = self._p_bb - gain_b * p_ab
+        self.gravity_used, self.rejected = fuse, usable & gated
         self._noise_var = noise_var

@@ -15,7 +15,7 @@ import numpy as np
 
 from osor_actuator import HandModel
 from osor_kinematics import HandKinematics
-from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA, NUM_JOINTS
+from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA, NUM_IMUS, NUM_JOINTS
 from osor_protocol.messages import TelemetryScale
 
 from .imu import ImuBank, ImuSettings
@@ -105,10 +105,27 @@ class Scenario:
         accel_world += self.wrist.acceleration_m_s2(time_s)[:, None, :]
         bias = self.imus.advance_bias(dt_s)
         accel, gyro, valid = self.imus.sample(world, omega, accel_world, bias)
+        return ScenarioChunk(time_s, dt_s, angle, velocity, palm, *self._wire(accel, gyro), valid)
+
+    def rest_chunk(self, samples: int) -> ScenarioChunk:
+        """``samples`` of the hand held still in its current pose (wrist included), as a rest-period
+        calibration would record them; the motion's clock does not advance, the gyro biases do."""
+        period = 1.0 / self.settings.rate_hz
+        dt_s = np.full(samples, period)
+        time_s = self._time_s - period * np.arange(samples, 0, -1)
+        palm, _ = self.wrist.orientation(np.array([self._time_s]))
+        palm = np.repeat(palm, samples, axis=0)
+        angle = np.repeat(self._angle[None], samples, axis=0)
+        world, omega = self.kinematics.segment_motion(angle, np.zeros_like(angle), palm, np.zeros((samples, 3)))
+        accel, gyro, valid = self.imus.sample(
+            world, omega, np.zeros((samples, NUM_IMUS, 3)), self.imus.advance_bias(dt_s)
+        )
+        return ScenarioChunk(time_s, dt_s, angle, np.zeros_like(angle), palm, *self._wire(accel, gyro), valid)
+
+    def _wire(self, accel: np.ndarray, gyro: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """What arrives after the wire's quantisation and saturation."""
         raw = self.scale.raw_from_si(accel.reshape(-1, 3), gyro.reshape(-1, 3))
-        accel = self.scale.accel_m_s2(raw).reshape(accel.shape)
-        gyro = self.scale.gyro_rad_s(raw).reshape(gyro.shape)
-        return ScenarioChunk(time_s, dt_s, angle, velocity, palm, accel, gyro, valid)
+        return self.scale.accel_m_s2(raw).reshape(accel.shape), self.scale.gyro_rad_s(raw).reshape(gyro.shape)
 
     def _joint_motion(self, time_s: np.ndarray, dt_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         m = self.settings.joints

@@ -1,0 +1,306 @@
+"""Joint angles from 13 IMUs: the hinge filter against imufusion and ahrs on the same data, one run.
+
+Scenario (osor_sim.scenario, seeded): 60 s of fast pneumatic joint motion between random targets
+inside each joint's reach (AOB model), the wrist turning so that finger or palm hinges sometimes
+point up, 0.5 deg/s (1 sigma per axis) gyro bias with slow drift, 0.02 g accelerometer noise,
+2 mg accelerometer bias, lever-arm accelerations, 5 % timestamp jitter, int16 quantisation.
+
+Anchors run per IMU, each given the true initial orientation and a 5-s rest-period gyro-bias
+calibration (their best settings from a sweep on seed 1); joint angles from their orientations are
+the relative rotation projected on the hinge axis (``osor_estimator.angles.hinge_angle``). The hinge
+filter gets neither: it starts from the vented hand's rest angles and learns its biases online.
+Errors exclude the first second (every method converging). Costs are per tick for 13 IMUs,
+including angle extraction. Prints Markdown for docs/BENCHMARKS.md.
+
+    .venv/bin/python bench/bench_estimator.py [--seconds 60] [--seeds 1 2 3] [--hour]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import itertools
+import platform
+import time
+import warnings
+from collections.abc import Callable
+
+import imufusion
+import numpy as np
+from ahrs.filters import EKF, Madgwick, Mahony
+
+from osor_actuator import load_hand_model
+from osor_estimator import EstimatorSettings, HingeFilter, JointFrames
+from osor_estimator import quaternion as quat
+from osor_estimator.angles import hinge_angle
+from osor_kinematics import load_hand_kinematics
+from osor_msgs_py.layout import JOINT_CHILD_IMU, JOINT_PARENT_IMU, NUM_IMUS
+from osor_sim.scenario import BENCHMARK_IMU, G, Scenario, ScenarioChunk, ScenarioSettings, hand_reach_rad
+
+KINEMATICS = load_hand_kinematics()
+MODEL = load_hand_model()
+REACH = hand_reach_rad(MODEL)
+REST_S = 5.0
+SETTLE_S = 1.0
+ELEVATION_BINS_DEG = (0.0, 30.0, 60.0, 90.01)
+TIMING_TICKS = 2000
+
+
+@dataclasses.dataclass
+class Run:
+    """One scenario: the motion chunk, the rest chunk before it, the true sensor orientations."""
+
+    chunk: ScenarioChunk
+    rest: ScenarioChunk
+    mounting: np.ndarray
+    start_sensor_quat: np.ndarray
+    hinge_elevation_deg: np.ndarray  # (T, 12)
+    rate_hz: float
+
+
+def make_run(seed: int, rate_hz: float, seconds: float, accel_noise_g: float = 0.02) -> Run:
+    imu = dataclasses.replace(BENCHMARK_IMU, accel_noise_m_s2=accel_noise_g * G)
+    start = np.random.default_rng(seed + 1000).uniform(REACH[:, 0], REACH[:, 1])
+    scenario = Scenario(ScenarioSettings(seed=seed, rate_hz=rate_hz, imu=imu), KINEMATICS, REACH, start)
+    rest = scenario.rest_chunk(int(REST_S * rate_hz))
+    chunk = scenario.chunk(int(seconds * rate_hz))
+    world = KINEMATICS.segment_orientations(chunk.angle_rad, chunk.palm_base_in_world)
+    hinge_axis_z = world[:, JOINT_CHILD_IMU, 2, 1]  # world z of each child's y (hinge) axis
+    first = KINEMATICS.segment_orientations(chunk.angle_rad[0], chunk.palm_base_in_world[0]) @ scenario.imus.mounting
+    return Run(
+        chunk,
+        rest,
+        scenario.imus.mounting,
+        quat.from_matrix(first),
+        np.rad2deg(np.arcsin(np.clip(np.abs(hinge_axis_z), 0.0, 1.0))),
+        rate_hz,
+    )
+
+
+def angles_from_orientations(sensor_quat: np.ndarray, mounting: np.ndarray) -> np.ndarray:
+    """Joint angles (T, 12) from world-from-sensor quaternions (T, 13, 4), continuous in time."""
+    segment = quat.to_matrix(sensor_quat) @ np.swapaxes(mounting, -1, -2)
+    relative = np.swapaxes(KINEMATICS.attach, -1, -2) @ np.swapaxes(segment[:, JOINT_PARENT_IMU], -1, -2)
+    return np.unwrap(hinge_angle(relative @ segment[:, JOINT_CHILD_IMU]), axis=0)
+
+
+def errors(run: Run, estimate_rad: np.ndarray) -> dict[str, float]:
+    settle = int(SETTLE_S * run.rate_hz)
+    error = np.rad2deg(estimate_rad - run.chunk.angle_rad)
+    # A library's angle may sit on another 2 pi branch than the truth; compare modulo 360 deg.
+    error = (error + 180.0) % 360.0 - 180.0
+    error, elevation = np.abs(error[settle:]), run.hinge_elevation_deg[settle:]
+    out = {"rms": float(np.sqrt(np.mean(error**2))), "max": float(error.max())}
+    for low, high in itertools.pairwise(ELEVATION_BINS_DEG):
+        selected = error[(elevation >= low) & (elevation < high)]
+        out[f"rms_{low:.0f}"] = float(np.sqrt(np.mean(selected**2))) if selected.size else float("nan")
+    return out
+
+
+def run_hinge(run: Run, settings: EstimatorSettings, ticks: int | None = None) -> tuple[np.ndarray, float]:
+    estimator = HingeFilter(JointFrames.from_kinematics(KINEMATICS), settings, MODEL.rest_angle_rad)
+    c = run.chunk
+    out = np.empty_like(c.angle_rad)
+    start = time.perf_counter()
+    for k in range(ticks or c.time_s.size):
+        estimator.update(c.accel_m_s2[k], c.gyro_rad_s[k], c.valid[k], c.dt_s[k])
+        out[k] = estimator.angle_rad
+    return out, (time.perf_counter() - start) / (ticks or c.time_s.size) * 1e6
+
+
+def rest_bias(run: Run) -> np.ndarray:
+    return run.rest.gyro_rad_s.mean(axis=0)
+
+
+def run_imufusion(run: Run, gain: float, ticks: int | None = None) -> tuple[np.ndarray, float]:
+    settings = imufusion.AhrsSettings(
+        sample_rate=run.rate_hz,
+        convention=imufusion.CONVENTION_NWU,
+        gain=gain,
+        gyroscope_range=2000.0,
+        acceleration_rejection=10.0,
+        magnetic_rejection=0.0,
+        rejection_timeout=int(5 * run.rate_hz),
+    )
+    filters = []
+    for i in range(NUM_IMUS):
+        ahrs = imufusion.Ahrs()
+        ahrs.set_settings(settings)
+        ahrs.skip_startup()
+        ahrs.set_quaternion(run.start_sensor_quat[i])
+        filters.append(ahrs)
+    c = run.chunk
+    gyro_dps, accel_g = np.rad2deg(c.gyro_rad_s - rest_bias(run)), c.accel_m_s2 / G
+    out = np.empty((c.time_s.size, NUM_IMUS, 4))
+    start = time.perf_counter()
+    for k in range(ticks or c.time_s.size):
+        for i, ahrs in enumerate(filters):
+            ahrs.set_sample_period(c.dt_s[k])
+            ahrs.update_no_magnetometer(gyro_dps[k, i], accel_g[k, i])
+            out[k, i] = ahrs.get_quaternion()
+    return out, (time.perf_counter() - start) / (ticks or c.time_s.size) * 1e6
+
+
+def run_ahrs(run: Run, make: Callable[[], object], method: str, ticks: int | None = None) -> tuple[np.ndarray, float]:
+    c = run.chunk
+    gyro = c.gyro_rad_s - rest_bias(run)
+    filters = [make() for _ in range(NUM_IMUS)]
+    state = run.start_sensor_quat.copy()
+    out = np.empty((c.time_s.size, NUM_IMUS, 4))
+    start = time.perf_counter()
+    for k in range(ticks or c.time_s.size):
+        dt = c.dt_s[k]
+        for i, ahrs_filter in enumerate(filters):
+            state[i] = getattr(ahrs_filter, method)(state[i], gyro[k, i], c.accel_m_s2[k, i], dt=dt)
+        out[k] = state
+    return out, (time.perf_counter() - start) / (ticks or c.time_s.size) * 1e6
+
+
+def library_runner(name: str, parameter: float | tuple) -> Callable[[Run], tuple[np.ndarray, float]]:
+    if name == "imufusion":
+        return lambda run, ticks=None: run_imufusion(run, parameter, ticks)
+    if name == "Madgwick":
+        return lambda run, ticks=None: run_ahrs(
+            run, lambda: Madgwick(frequency=run.rate_hz, gain=parameter), "updateIMU", ticks
+        )
+    if name == "Mahony":
+        k_p, k_i = parameter
+        return lambda run, ticks=None: run_ahrs(
+            run, lambda: Mahony(frequency=run.rate_hz, k_P=k_p, k_I=k_i), "updateIMU", ticks
+        )
+    return lambda run, ticks=None: run_ahrs(run, lambda: make_ekf(run.rate_hz, parameter), "update", ticks)
+
+
+def make_ekf(rate_hz: float, accel_noise: float) -> EKF:
+    noises = [BENCHMARK_IMU.gyro_noise_rad_s**2, accel_noise**2, 0.8**2]  # accel noise on the unit vector
+    ekf = EKF(frequency=rate_hz, frame="ENU", noises=noises)
+    ekf.P = np.eye(4) * 1e-4  # its initial orientation is given (the default P = I diverges here)
+    return ekf
+
+
+SWEEPS: dict[str, tuple] = {
+    "imufusion": (0.05, 0.1, 0.2, 0.5, 1.0),
+    "Madgwick": (0.003, 0.01, 0.033, 0.1),
+    "Mahony": ((0.1, 0.001), (0.3, 0.01), (1.0, 0.1), (2.0, 0.3)),
+    "EKF": (0.02, 0.1, 0.5),
+}
+
+
+def extraction_us(run: Run, sensor_quat: np.ndarray) -> float:
+    start = time.perf_counter()
+    angles_from_orientations(sensor_quat, run.mounting)
+    return (time.perf_counter() - start) / sensor_quat.shape[0] * 1e6
+
+
+def tick_cost_us(run_ticks: Callable[[int], tuple[np.ndarray, float]], ticks: int, repeats: int) -> float:
+    """Fastest of ``repeats`` runs over the first ``ticks`` samples (the least-disturbed one)."""
+    return min(run_ticks(ticks)[1] for _ in range(repeats))
+
+
+def timing_ticks(run: Run, wanted: int) -> int:
+    return min(wanted, run.chunk.time_s.size)
+
+
+def evaluate_library(run: Run, name: str, parameter, timed: bool = False) -> tuple[dict[str, float], float]:
+    runner = library_runner(name, parameter)
+    sensor_quat, _ = runner(run)
+    cost = float("nan")
+    if timed:
+        fast = name == "imufusion"
+        ticks = timing_ticks(run, TIMING_TICKS if fast else TIMING_TICKS // 4)
+        cost = tick_cost_us(lambda n: runner(run, n), ticks, 5 if fast else 2) + extraction_us(run, sensor_quat)
+    return errors(run, angles_from_orientations(sensor_quat, run.mounting)), cost
+
+
+def hinge_cost_us(run: Run, settings: EstimatorSettings) -> float:
+    return tick_cost_us(lambda n: run_hinge(run, settings, n), timing_ticks(run, TIMING_TICKS), 5)
+
+
+def hinge_settings(**changes: float) -> EstimatorSettings:
+    """The filter told the scenario's sensor specification, as a user would take it from the data sheet."""
+    told = EstimatorSettings(
+        accel_noise_m_s2=BENCHMARK_IMU.accel_noise_m_s2, gyro_noise_rad_s=BENCHMARK_IMU.gyro_noise_rad_s
+    )
+    return dataclasses.replace(told, **changes)
+
+
+def fmt(e: dict[str, float]) -> str:
+    return f"{e['rms']:.2f} | {e['max']:.2f} | {e['rms_0']:.2f} | {e['rms_30']:.2f} | {e['rms_60']:.2f}"
+
+
+def main() -> None:
+    warnings.simplefilter("ignore")
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
+    parser.add_argument(
+        "--sweep-seconds", type=float, help="length of the anchors' settings sweep (default: --seconds)"
+    )
+    args = parser.parse_args()
+    print(f"Machine: {platform.machine()}, Python {platform.python_version()}, numpy {np.__version__}\n")
+
+    # Best settings of each anchor: a sweep on seed 1 at 200 Hz.
+    sweep_run = make_run(1, 200.0, args.sweep_seconds or args.seconds)
+    best: dict[str, object] = {}
+    print("### Anchor settings sweep (seed 1, 200 Hz, rest calibration)\n")
+    print("| library | setting | RMS deg | max deg |\n|---|---|---|---|")
+    for name, values in SWEEPS.items():
+        scores = []
+        for value in values:
+            e, _ = evaluate_library(sweep_run, name, value)
+            scores.append((e["rms"], value))
+            print(f"| {name} | {value} | {e['rms']:.2f} | {e['max']:.2f} |")
+        best[name] = min(scores, key=lambda row: row[0])[1]
+    print()
+
+    print("### Joint-angle error and cost, all methods on the same data\n")
+    print(
+        "| rate | seed | method | RMS deg | max deg | RMS, hinge < 30 deg up | 30-60 | > 60 | us/tick | x imufusion |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for rate in (200.0, 1000.0):
+        for seed in args.seeds:
+            run = make_run(seed, rate, args.seconds)
+            estimate, _ = run_hinge(run, hinge_settings())
+            rows = [("hinge filter (no rest calibration)", errors(run, estimate), hinge_cost_us(run, hinge_settings()))]
+            names = list(SWEEPS) if (rate == 200.0 or seed == args.seeds[0]) else ["imufusion"]
+            for name in names:
+                e, cost = evaluate_library(run, name, best[name], timed=True)
+                rows.append((f"{name} ({best[name]}, rest calibration)", e, cost))
+            fusion_us = next(cost for label, _, cost in rows if label.startswith("imufusion"))
+            for label, e, cost in rows:
+                print(f"| {rate:.0f} Hz | {seed} | {label} | {fmt(e)} | {cost:.1f} | {cost / fusion_us:.2f} |")
+
+    print("\n### Noise levels (200 Hz): hinge filter vs imufusion\n")
+    print("| accel noise | seed | hinge RMS / max deg | imufusion RMS / max deg |\n|---|---|---|---|")
+    for noise_g in (0.005, 0.02, 0.05):
+        for seed in args.seeds:
+            run = make_run(seed, 200.0, args.seconds, noise_g)
+            settings = hinge_settings(accel_noise_m_s2=noise_g * G)
+            ours = errors(run, run_hinge(run, settings)[0])
+            theirs, _ = evaluate_library(run, "imufusion", best["imufusion"])
+            print(
+                f"| {noise_g} g | {seed} | {ours['rms']:.2f} / {ours['max']:.2f} | "
+                f"{theirs['rms']:.2f} / {theirs['max']:.2f} |"
+            )
+
+    print("\n### Pareto: the hinge filter's own settings (seed 1, 1 kHz)\n")
+    print("| settings | us/tick | RMS deg | max deg |\n|---|---|---|---|")
+    run = make_run(args.seeds[0], 1000.0, args.seconds)
+    variants = {
+        "default": {},
+        "gravity every 2nd sample": {"gravity_every": 2},
+        "gravity every 5th sample": {"gravity_every": 5},
+        "gravity every 20th sample": {"gravity_every": 20},
+        "no online bias (complementary filter)": {"initial_bias_std_rad_s": 0.0, "bias_drift_rad_s_per_sqrt_s": 0.0},
+        "no dynamic rejection": {"dynamic_noise_gain": 0.0},
+        "accel noise assumed 4x too low": {"accel_noise_m_s2": BENCHMARK_IMU.accel_noise_m_s2 / 4},
+    }
+    for label, changes in variants.items():
+        settings = hinge_settings(**changes)
+        e, cost = errors(run, run_hinge(run, settings)[0]), hinge_cost_us(run, settings)
+        print(f"| {label} | {cost:.1f} | {e['rms']:.2f} | {e['max']:.2f} |")
+
+
+if __name__ == "__main__":
+    main()
