@@ -22,10 +22,18 @@ osor_driver:
     max_frame_lag_s: 0.05          # frames older than the freshest by this much are not published
     tracking_fault_kpa: 15.0       # a chamber this far from a steady setpoint ...
     tracking_fault_s: 1.0          # ... this long is a hardware fault: vent everything, latch the e-stop
-    estimator:
-      correction_gain_per_s: 2.0
-      accel_rejection_m_s2: 2.0
-      min_gravity_visibility: 0.25
+    estimator:                     # the hinge filter (README: "Joint-angle estimator")
+      gyro_noise_rad_s: 0.005        # tell it the IMUs' noise (here: the simulated hand's, sim.yaml)
+      accel_noise_m_s2: 0.05
+      bias_drift_rad_s_per_sqrt_s: 0.0002
+      initial_bias_std_rad_s: 0.03
+      initial_angle_std_rad: 2.0
+      dynamic_noise_gain: 1.0
+      gate_sigma: 5.0
+      coast_time_s: 0.05
+      joint_accel_std_rad_s2: 200.0
+      max_joint_rate_rad_s: 10.0
+      gravity_every: 1
 osor_gestures:
   ros__parameters:
     transition_time_s: 0.6

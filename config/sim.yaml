@@ -32,9 +32,21 @@ manufacturing_spread:           # each simulated hand is one seeded "print" of t
 imu:
   accel_range_g: 16             # full scale: 2, 4, 8 or 16 g
   gyro_range_dps: 2000          # full scale: 250, 500, 1000 or 2000 deg/s
-  accel_noise_m_s2: 0.05        # white noise per sample (1 sigma)
+  accel_noise_m_s2: 0.05        # white noise per sample (1 sigma per axis)
   gyro_noise_rad_s: 0.005
-  gyro_bias_std_rad_s: 0.002    # constant per-axis bias drawn once per IMU
+  gyro_bias_std_rad_s: 0.005    # constant per-axis bias drawn once per IMU (0.3 deg/s)
+  gyro_bias_drift_std_rad_s: 0.001   # slowly drifting part of the bias (1 sigma) ...
+  gyro_bias_drift_time_s: 300.0      # ... and its correlation time
+  accel_bias_std_m_s2: 0.02     # constant per-axis accelerometer bias (2 mg)
+  mounting_error_std_deg: 0.0   # chips sit this far (per axis) from kinematics.yaml's mounting
+  drop_probability: 0.0         # each IMU sample is lost (flagged invalid) with this probability
+
+wrist_motion:                   # the palm base turning and moving (gravity changes direction)
+  enabled: false
+  yaw_amplitude_deg: 60.0
+  pitch_amplitude_deg: 70.0
+  roll_amplitude_deg: 95.0      # beyond 90: finger hinges turn vertical now and then
+  translation_amplitude_mm: 50.0
 
 faults:                         # fault injection for testing (all off); times in simulated seconds
   drop_byte_probability: 0.0    # each sent byte is lost with this probability

@@ -1,83 +1,178 @@
-"""Joint angles from IMUs: accuracy on the simulated hand, continuity, and robustness to bad samples."""
+"""The hinge filter on simulated IMUs: accuracy in motion, bad samples, continuity, long-run stability."""
+
+from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 import pytest
 
-from osor_driver.estimator import EstimatorSettings, JointAngleEstimator
+from osor_estimator import EstimatorSettings, HingeFilter, JointFrames
 from osor_kinematics.hand import GRAVITY_WORLD_M_S2
-from osor_msgs_py.layout import NUM_IMUS, joint_index
+from osor_msgs_py.layout import JOINT_CHILD_IMU, JOINT_PARENT_IMU, joint_index
+from osor_sim.scenario import BENCHMARK_IMU, Scenario, ScenarioSettings, hand_reach_rad
 
-DT = 1e-3
-
-
-def _ideal_imus(kinematics, q, rate):
-    world = kinematics.segment_orientations(q)
-    accel = np.einsum("nji,j->ni", world, -GRAVITY_WORLD_M_S2)
-    return accel, kinematics.segment_angular_velocities(q, rate)
+#: The scenario's sensor specification, as a user would configure it.
+TOLD = EstimatorSettings(
+    accel_noise_m_s2=BENCHMARK_IMU.accel_noise_m_s2, gyro_noise_rad_s=BENCHMARK_IMU.gyro_noise_rad_s
+)
 
 
-def test_tracks_the_simulated_hand_through_random_gestures(firmware, kinematics, rng):
-    estimator = JointAngleEstimator(kinematics)
-    firmware.session_active = True
-    errors = []
-    for tick in range(5000):
-        if tick % 1000 == 0:
-            firmware.setpoint_pa = rng.uniform(-50e3, 140e3, 12)
-        firmware.tick(tick * DT, DT)
-        accel, gyro = firmware.plant.imu_samples()
-        estimator.update(accel, gyro, np.ones(NUM_IMUS, bool), DT)
-        errors.append(estimator.angle_rad - firmware.plant.angle_rad)
-    error_deg = np.rad2deg(np.abs(np.array(errors[200:])))
-    assert error_deg.max() < 1.0
-    assert np.sqrt(np.mean(error_deg**2)) < 0.3
+def _scenario(kinematics, hand_model, seed: int, rate_hz: float, **imu_changes) -> Scenario:
+    reach = hand_reach_rad(hand_model)
+    start = np.random.default_rng(seed + 1000).uniform(reach[:, 0], reach[:, 1])
+    imu = dataclasses.replace(BENCHMARK_IMU, **imu_changes)
+    return Scenario(ScenarioSettings(seed=seed, rate_hz=rate_hz, imu=imu), kinematics, reach, start)
 
 
-def test_angle_is_continuous_beyond_180_degrees(kinematics):
-    estimator = JointAngleEstimator(kinematics)
-    j = joint_index("index_distal")
+def _track(estimator: HingeFilter, chunk) -> np.ndarray:
+    out = np.empty_like(chunk.angle_rad)
+    for k in range(chunk.time_s.size):
+        estimator.update(chunk.accel_m_s2[k], chunk.gyro_rad_s[k], chunk.valid[k], chunk.dt_s[k])
+        out[k] = estimator.angle_rad
+    return out
+
+
+def _new_filter(kinematics, hand_model, settings: EstimatorSettings = TOLD) -> HingeFilter:
+    return HingeFilter(JointFrames.from_kinematics(kinematics), settings, hand_model.rest_angle_rad)
+
+
+@pytest.mark.parametrize("seed", [4, 5])
+def test_tracks_fast_motion_and_a_turning_wrist_within_the_targets(kinematics, hand_model, seed):
+    """The issue's targets (0.7 deg RMS, 3 deg max) with no rest calibration, after 1 s to converge."""
+    rate = 200.0
+    chunk = _scenario(kinematics, hand_model, seed, rate).chunk(int(20 * rate))
+    error = np.rad2deg(_track(_new_filter(kinematics, hand_model), chunk) - chunk.angle_rad)[int(rate) :]
+    assert np.sqrt(np.mean(error**2)) < 0.7
+    assert np.abs(error).max() < 3.0
+
+
+def test_dropped_samples_and_jittered_timestamps_are_survived(kinematics, hand_model):
+    """5 % of samples lost per IMU (a joint misses 10 %): measured here about 1.1 deg RMS, 6.5 deg max."""
+    rate = 200.0
+    chunk = _scenario(kinematics, hand_model, 6, rate, drop_probability=0.05).chunk(int(20 * rate))
+    assert 0.9 < chunk.valid.mean() < 0.99
+    error = np.rad2deg(_track(_new_filter(kinematics, hand_model), chunk) - chunk.angle_rad)[int(rate) :]
+    assert np.sqrt(np.mean(error**2)) < 1.3
+    assert np.abs(error).max() < 8.0
+
+
+def test_learns_each_joint_rate_bias_online(kinematics, hand_model):
+    rate = 200.0
+    scenario = _scenario(kinematics, hand_model, 7, rate, gyro_bias_drift_std_rad_s=0.0)
+    estimator = _new_filter(kinematics, hand_model)
+    _track(estimator, scenario.chunk(int(30 * rate)))
+    frames = JointFrames.from_kinematics(kinematics)
+    bias = scenario.imus.gyro_bias_constant_rad_s
+    true = (frames.child_from_sensor @ bias[JOINT_CHILD_IMU][..., None])[:, 1, 0]
+    true -= (frames.parent_from_sensor @ bias[JOINT_PARENT_IMU][..., None])[:, 1, 0]
+    assert np.abs(true).max() > np.deg2rad(0.3)  # there is something to learn
+    np.testing.assert_allclose(estimator.bias_rad_s, true, atol=np.deg2rad(0.1))
+    assert (estimator.bias_std_rad_s < np.deg2rad(0.1)).all()
+
+
+def _ideal_samples(kinematics, angle_rad, rate_rad_s):
+    """Noise-free sensor-frame samples of a hand at rest on the table (palm down)."""
+    world, omega = kinematics.segment_motion(angle_rad, rate_rad_s)
+    mounting_t = np.swapaxes(kinematics.imu_mounting, -1, -2)
+    accel = mounting_t @ (np.swapaxes(world, -1, -2) @ -GRAVITY_WORLD_M_S2)[..., None]
+    return accel[..., 0], (mounting_t @ omega[..., None])[..., 0]
+
+
+def test_the_angle_is_continuous_beyond_180_degrees(kinematics, hand_model):
+    estimator = _new_filter(kinematics, hand_model, EstimatorSettings())
+    joint = joint_index("index_distal")
     rate = np.zeros(12)
-    rate[j] = 2.0  # rad/s, sweeping 0 -> 4 rad (229 deg)
-    for tick in range(2001):
-        q = rate * tick * DT
-        accel, gyro = _ideal_imus(kinematics, q, rate)
-        estimator.update(accel, gyro, np.ones(NUM_IMUS, bool), DT)
-    assert estimator.angle_rad[j] == pytest.approx(4.0, abs=1e-3)
-    assert estimator.velocity_rad_s[j] == pytest.approx(2.0, abs=1e-9)
+    rate[joint] = 2.0
+    angle = hand_model.rest_angle_rad.copy()
+    dt = 1e-3
+    for _ in range(int(2.5 / dt)):  # +5 rad: through 180 deg and on to about 330 deg
+        angle = angle + rate * dt
+        accel, gyro = _ideal_samples(kinematics, angle, rate)
+        estimator.update(accel, gyro, np.ones(13, dtype=bool), dt)
+    assert angle[joint] > np.deg2rad(300)
+    np.testing.assert_allclose(estimator.angle_rad, angle, atol=np.deg2rad(0.2))
 
 
-def test_invalid_and_non_finite_samples_leave_the_state_untouched(kinematics):
-    estimator = JointAngleEstimator(kinematics)
-    q = np.full(12, 0.7)
-    accel, gyro = _ideal_imus(kinematics, q, np.zeros(12))
-    estimator.update(accel, gyro, np.ones(NUM_IMUS, bool), DT)
-    np.testing.assert_allclose(estimator.angle_rad, q, atol=1e-9)
-    bad_accel, bad_gyro = accel.copy(), gyro.copy()
-    bad_accel[5] = np.nan
-    bad_gyro[7] = np.inf
-    valid = np.ones(NUM_IMUS, bool)
-    valid[9] = False
-    bad_accel[9] = 1e6
+def test_bad_samples_are_rejected_without_corrupting_the_state(kinematics, hand_model):
+    estimator = _new_filter(kinematics, hand_model, EstimatorSettings())
+    angle = hand_model.rest_angle_rad + 0.3
+    accel, gyro = _ideal_samples(kinematics, angle, np.zeros(12))
+    valid = np.ones(13, dtype=bool)
+    for _ in range(200):
+        estimator.update(accel, gyro, valid, 1e-3)
+    np.testing.assert_allclose(estimator.angle_rad, angle, atol=1e-3)
+    before = estimator.angle_rad.copy()
+    touched = np.flatnonzero((JOINT_PARENT_IMU == 5) | (JOINT_CHILD_IMU == 5))
+    full_scale_accel = 16 * 9.80665
+    for mutate in (
+        lambda a, g: a.__setitem__((5, 0), np.nan),
+        lambda a, g: g.__setitem__((5, 2), np.inf),
+        lambda a, g: a.__setitem__((5, 1), full_scale_accel),  # saturated
+        lambda a, g: g.__setitem__((5, 0), -np.deg2rad(2000.0)),
+    ):
+        bad_accel, bad_gyro = accel.copy(), gyro.copy()
+        mutate(bad_accel, bad_gyro)
+        estimator.update(bad_accel, bad_gyro, valid, 1e-3)
+        assert np.isfinite(estimator.angle_rad).all() and np.isfinite(estimator.angle_std_rad).all()
+        np.testing.assert_allclose(estimator.angle_rad[touched], before[touched], atol=1e-4)
+    flagged = valid.copy()
+    flagged[5] = False
+    garbage = np.full_like(accel, 1e3)
+    estimator.update(garbage, garbage, np.zeros(13, dtype=bool), 1e-3)  # all flagged invalid
+    for dt in (0.0, -1e-3, np.nan, np.inf):
+        estimator.update(accel, gyro, valid, dt)
+    np.testing.assert_allclose(estimator.angle_rad, before, atol=1e-4)
+    # ... and it recovers as soon as good samples return.
+    for _ in range(50):
+        estimator.update(accel, gyro, valid, 1e-3)
+    np.testing.assert_allclose(estimator.angle_rad, angle, atol=1e-3)
+
+
+def test_a_joint_with_an_unknown_rate_coasts_to_a_hold_and_grows_uncertain(kinematics, hand_model):
+    estimator = _new_filter(kinematics, hand_model, EstimatorSettings())
+    accel, gyro = _ideal_samples(kinematics, hand_model.rest_angle_rad, np.zeros(12))
+    valid = np.ones(13, dtype=bool)
     for _ in range(100):
-        estimator.update(bad_accel, bad_gyro, valid, DT)
-    assert np.all(np.isfinite(estimator.angle_rad))
-    np.testing.assert_allclose(estimator.angle_rad, q, atol=1e-9)
-
-
-def test_gravity_corrects_gyro_drift(kinematics):
-    estimator = JointAngleEstimator(kinematics, EstimatorSettings(correction_gain_per_s=2.0))
-    q = np.full(12, 0.5)
-    accel, gyro = _ideal_imus(kinematics, q, np.zeros(12))
-    biased = gyro + 0.01  # rad/s on every axis of every IMU
-    for _ in range(5000):
-        estimator.update(accel, biased, np.ones(NUM_IMUS, bool), DT)
-    # Steady offset of a complementary filter: bias / gain, well under a degree here.
-    assert np.abs(estimator.angle_rad - q).max() < 0.011
-
-
-def test_without_gravity_correction_the_gyro_alone_drifts(kinematics):
-    estimator = JointAngleEstimator(kinematics, EstimatorSettings(correction_gain_per_s=0.0))
-    q = np.full(12, 0.5)
-    accel, gyro = _ideal_imus(kinematics, q, np.zeros(12))
+        estimator.update(accel, gyro, valid, 1e-3)
+    settled = estimator.angle_std_rad.copy()
+    valid[5] = False
+    estimator.update(accel, gyro, valid, 1e-3)
+    touched = (JOINT_PARENT_IMU == 5) | (JOINT_CHILD_IMU == 5)
+    assert (estimator.angle_std_rad[touched] > settled[touched]).all()
+    assert not estimator.rate_known[touched].any() and estimator.rate_known[~touched].all()
+    # Moving when the IMU goes silent: the last rate carries on, fading to a hold.
+    rate = np.zeros(12)
+    rate[touched] = 1.0
+    valid[5] = True
+    estimator.update(*_ideal_samples(kinematics, hand_model.rest_angle_rad, rate), valid, 1e-3)
+    valid[5] = False
+    estimator.update(accel, gyro, valid, 1e-3)
+    assert 0.9 < estimator.velocity_rad_s[touched].min() < 1.0
+    angle = estimator.angle_rad.copy()
     for _ in range(1000):
-        estimator.update(accel, gyro + 0.01, np.ones(NUM_IMUS, bool), DT)
-    assert np.abs(estimator.angle_rad - q).max() > 0.005
+        estimator.update(accel, gyro, valid, 1e-3)
+    assert np.abs(estimator.velocity_rad_s[touched]).max() < 1e-6
+    assert np.abs(estimator.angle_rad - angle).max() < 0.06  # coasted about 50 ms' worth of 1 rad/s
+    assert (estimator.angle_std_rad[touched] > np.deg2rad(10.0)).all()  # and knows it no longer knows
+
+
+def test_an_hour_of_motion_shows_no_growth_of_error(kinematics, hand_model):
+    """One simulated hour (100 Hz, drifting biases, turning wrist): the error does not grow, nothing
+    turns NaN, the covariance stays bounded."""
+    rate = 100.0
+    scenario = _scenario(kinematics, hand_model, 8, rate)
+    estimator = _new_filter(kinematics, hand_model)
+    window_rms = []
+    for _ in range(6):  # six 10-minute windows
+        squared, count = 0.0, 0
+        for _ in range(10):
+            chunk = scenario.chunk(int(60 * rate))
+            error = _track(estimator, chunk) - chunk.angle_rad
+            assert np.isfinite(error).all()
+            squared, count = squared + float(np.sum(error**2)), count + error.size
+        window_rms.append(np.rad2deg(np.sqrt(squared / count)))
+        assert np.isfinite(estimator.angle_std_rad).all() and (estimator.angle_std_rad < 0.05).all()
+        assert (estimator.bias_std_rad_s < np.deg2rad(0.2)).all()
+    assert max(window_rms) < 0.7
+    assert window_rms[-1] < 1.5 * window_rms[0] + 0.1, window_rms

@@ -93,6 +93,12 @@ class ConfigNode:
             raise self.error(key, f"expected finite numbers, got {bad!r}")
         return [float(v) for v in value]
 
+    def boolean(self, key: str) -> bool:
+        value = self.raw(key)
+        if not isinstance(value, bool):
+            raise self.error(key, f"expected true or false, got {value!r}")
+        return value
+
     def string(self, key: str) -> str:
         value = self.raw(key)
         if not isinstance(value, str):

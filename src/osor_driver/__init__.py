@@ -1,6 +1,6 @@
 """osor_driver: the valve-controller driver.
 
-``link`` (serial session), ``commands`` (validation), ``estimator`` (joint angles from IMUs) and
+``link`` (serial session), ``commands`` (validation) and
 ``driver`` (the read loop tying them together) are plain Python and import no rclpy; ``node`` is
 the thin ROS 2 shell.
 """

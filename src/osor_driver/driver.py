@@ -32,6 +32,7 @@ from enum import StrEnum
 import numpy as np
 import serial
 
+from osor_estimator import EstimatorSettings, HingeFilter, JointFrames
 from osor_kinematics import HandKinematics
 from osor_msgs_py.layout import NUM_CHAMBERS, NUM_IMUS
 from osor_protocol.messages import (
@@ -51,7 +52,6 @@ from osor_protocol.messages import (
 )
 
 from .commands import CommandError, PressureLimits, SlewLimiter, ValidatedCommand, validate_command
-from .estimator import EstimatorSettings, JointAngleEstimator
 from .link import ControllerLink, LinkError
 
 ALL_CHANNELS = (1 << NUM_CHAMBERS) - 1
@@ -140,8 +140,9 @@ class HandDriver:
     ) -> None:
         self.link = link
         self.settings = settings
-        self.kinematics = kinematics
-        self.estimator = JointAngleEstimator(kinematics, settings.estimator)
+        self.frames = JointFrames.from_kinematics(kinematics)
+        self._scale: TelemetryScale | None = None
+        self.estimator = self._new_estimator()
         self.counters = DriverCounters()
         self._slew = SlewLimiter(np.full(NUM_CHAMBERS, settings.slew_pa_per_s))
         self._sink = sink
@@ -160,7 +161,6 @@ class HandDriver:
         self.valve_activity = np.zeros(NUM_CHAMBERS)  # recent fraction of time each channel's valves were open
         self.fault = ""  # the last hardware fault that latched the e-stop
         self._off_setpoint_s = np.zeros(NUM_CHAMBERS)
-        self._scale: TelemetryScale | None = None
         self._stop = threading.Event()
         self._closing = False
         self._thread: threading.Thread | None = None
@@ -190,8 +190,15 @@ class HandDriver:
         self.target_pa = np.zeros(NUM_CHAMBERS)
         self.setpoint_pa = np.zeros(NUM_CHAMBERS)
         self.last_command = validate_command(np.zeros(NUM_CHAMBERS), self.settings.limits)
-        self.estimator = JointAngleEstimator(self.kinematics, self.settings.estimator)
+        self.estimator = self._new_estimator()
         self._reset_session_clocks()
+
+    def _new_estimator(self) -> HingeFilter:
+        """A fresh estimator; with a session, its saturation limits are the controller's full scales."""
+        if self._scale is None:
+            return HingeFilter(self.frames, self.settings.estimator)
+        full_scale = (32767 * self._scale.accel_lsb_m_s2, 32767 * self._scale.gyro_lsb_rad_s)
+        return HingeFilter(self.frames, self.settings.estimator, full_scale=full_scale)
 
     def _check_limits(self, ack: HelloAck) -> None:
         limits = self.settings.limits

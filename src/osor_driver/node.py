@@ -18,6 +18,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
+from osor_estimator import EstimatorSettings
 from osor_kinematics import HandKinematics
 from osor_msgs_py.convert import (
     ContractError,
@@ -52,7 +53,6 @@ from osor_ros.params import (
 from .commands import CommandError, PressureLimits
 from .diagnostics import LatencyWindow, Report, chamber_report, imu_report, link_report, safety_report
 from .driver import DriverSettings, HandDriver, HandSample, LinkState
-from .estimator import EstimatorSettings
 from .link import ControllerLink
 
 PRESSURE_RANGE_KPA = (-100.0, 300.0)
@@ -61,6 +61,22 @@ PRESSURE_RANGE_KPA = (-100.0, 300.0)
 def _every(telemetry_rate_hz: int, rate_hz: float) -> int:
     """Publish every n-th sample to approximate ``rate_hz`` (0 disables)."""
     return 0 if rate_hz <= 0 else max(1, round(telemetry_rate_hz / rate_hz))
+
+
+#: The estimator's settings as parameters: description and range (README: "Joint-angle estimator").
+ESTIMATOR_PARAMETERS: dict[str, tuple[str, float, float]] = {
+    "gyro_noise_rad_s": ("per-sample gyro noise, 1 sigma per axis (rad/s)", 1e-5, 1.0),
+    "accel_noise_m_s2": ("per-sample accelerometer noise, 1 sigma per axis (m/s^2)", 1e-4, 10.0),
+    "bias_drift_rad_s_per_sqrt_s": ("random walk allowed for each joint-rate bias (rad/s/sqrt(s))", 0.0, 0.1),
+    "initial_bias_std_rad_s": ("prior on each joint-rate bias (rad/s); 0 = no bias estimation", 0.0, 1.0),
+    "initial_angle_std_rad": ("prior on each angle before gravity has shown it (rad)", 0.01, 10.0),
+    "dynamic_noise_gain": ("weight of the two IMUs' disagreement in the angle noise; 0 = off", 0.0, 100.0),
+    "gate_sigma": ("angle measurements beyond this many sigma are rejected", 1.0, 100.0),
+    "coast_time_s": ("while a gyro sample is missing, the last joint rate is kept, fading (s)", 1e-4, 10.0),
+    "joint_accel_std_rad_s2": ("meanwhile its uncertainty grows at this joint acceleration (rad/s^2)", 0.0, 1e5),
+    "max_joint_rate_rad_s": ("up to this joint rate (rad/s)", 0.0, 1000.0),
+    "gravity_every": ("fuse the angle measurement on every n-th sample only", 1, 100),
+}
 
 
 class DriverNode(Node):
@@ -145,7 +161,7 @@ class DriverNode(Node):
         )
 
     def _declare_settings(self) -> DriverSettings:
-        defaults, estimator = DriverSettings(), EstimatorSettings()
+        defaults = DriverSettings()
         low, high = PRESSURE_RANGE_KPA
         min_kpa = declare_float_list(
             self,
@@ -252,33 +268,17 @@ class DriverNode(Node):
                 high=60.0,
             ),
             limits=limits,
-            estimator=EstimatorSettings(
-                correction_gain_per_s=declare_float(
-                    self,
-                    "estimator.correction_gain_per_s",
-                    estimator.correction_gain_per_s,
-                    "how fast gravity corrects gyro drift (1/s)",
-                    low=0.0,
-                    high=100.0,
-                ),
-                accel_rejection_m_s2=declare_float(
-                    self,
-                    "estimator.accel_rejection_m_s2",
-                    estimator.accel_rejection_m_s2,
-                    "no gravity correction when | |a| - g | exceeds this",
-                    low=0.0,
-                    high=50.0,
-                ),
-                min_gravity_visibility=declare_float(
-                    self,
-                    "estimator.min_gravity_visibility",
-                    estimator.min_gravity_visibility,
-                    "fraction of g needed in the hinge plane",
-                    low=0.0,
-                    high=1.0,
-                ),
-            ),
+            estimator=self._declare_estimator(),
         )
+
+    def _declare_estimator(self) -> EstimatorSettings:
+        """Every estimator setting as ``estimator.<name>``, described by ESTIMATOR_PARAMETERS."""
+        defaults = EstimatorSettings()
+        values: dict[str, float | int] = {}
+        for name, (description, low, high) in ESTIMATOR_PARAMETERS.items():
+            declare = declare_int if isinstance(getattr(defaults, name), int) else declare_float
+            values[name] = declare(self, f"estimator.{name}", getattr(defaults, name), description, low=low, high=high)
+        return EstimatorSettings(**values)
 
     def _set_decimation(self) -> None:
         self._every_joint = _every(self._telemetry_rate_hz, self._joint_state_rate_hz)

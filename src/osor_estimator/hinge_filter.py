@@ -19,8 +19,8 @@ vertical. A joint is one rotational DOF about a known axis, and everything it ne
   innovations beyond ``gate_sigma`` are rejected.
 * **Continuity.** Innovations are wrapped to (-pi, pi]; the angle itself never is.
 * **Bad samples.** NaN, inf, saturated or invalid samples contribute nothing; a joint whose gyro
-  rate is unknown holds its angle (velocity 0) and its uncertainty grows, observable in
-  ``angle_std_rad``.
+  rate is unknown coasts on its last rate, fading to a hold within ``coast_time_s``, and its
+  uncertainty grows, observable in ``angle_std_rad``.
 """
 
 from __future__ import annotations
@@ -40,14 +40,20 @@ class EstimatorSettings:
     """Settings of the hinge filter (see the README's table)."""
 
     gyro_noise_rad_s: float = 0.005  # per-sample gyro noise, 1 sigma per axis
-    accel_noise_m_s2: float = 0.2  # per-sample specific-force noise, 1 sigma per axis
+    accel_noise_m_s2: float = 0.05  # per-sample specific-force noise, 1 sigma per axis
     bias_drift_rad_s_per_sqrt_s: float = 2e-4  # random walk allowed for each joint-rate bias
     initial_bias_std_rad_s: float = 0.03  # prior on each joint-rate bias
     initial_angle_std_rad: float = 2.0  # prior on each angle before gravity has been seen
     dynamic_noise_gain: float = 1.0  # weight of the two IMUs' disagreement in the angle noise
     gate_sigma: float = 5.0  # innovations beyond this many sigma are rejected
-    unknown_rate_std_rad_s: float = 3.0  # joint-rate uncertainty while a gyro sample is missing
+    coast_time_s: float = 0.05  # while a gyro sample is missing, the last rate is kept, fading ...
+    joint_accel_std_rad_s2: float = 200.0  # ... and its uncertainty grows at this joint acceleration ...
+    max_joint_rate_rad_s: float = 10.0  # ... up to this joint rate
     gravity_every: int = 1  # fuse the angle measurement on every n-th sample only (cheaper)
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.gravity_every, int) and self.gravity_every >= 1):
+            raise ValueError(f"gravity_every must be an integer >= 1, got {self.gravity_every!r}")
 
 
 #: Samples at or beyond this fraction of full scale count as saturated.
@@ -85,6 +91,7 @@ class HingeFilter:
         self._all_usable = np.ones(NUM_JOINTS, dtype=bool)
         self._none = np.zeros(NUM_JOINTS, dtype=bool)
         self._ticks = 0
+        self._outage_s = np.zeros(NUM_JOINTS)  # how long each joint's gyro rate has been unknown
         # Observable per-step state:
         self.gravity_used = np.zeros(NUM_JOINTS, dtype=bool)  # an angle measurement was fused
         self.rate_known = np.zeros(NUM_JOINTS, dtype=bool)  # both gyros gave a usable sample
@@ -132,15 +139,20 @@ class HingeFilter:
         rate = gyro_rate - self.bias_rad_s
         if rate_known is self._all_usable:
             rate_var, bias_dt = 2.0 * s.gyro_noise_rad_s**2 * dt_s**2, dt_s
+            self._outage_s[:] = 0.0
         else:
-            rate = np.where(rate_known, rate, 0.0)
-            rate_var = np.where(rate_known, 2.0 * s.gyro_noise_rad_s**2, s.unknown_rate_std_rad_s**2) * dt_s**2
+            # A missing gyro sample: coast on the last rate, fading so an outage ends in a hold.
+            coast = self.velocity_rad_s * np.exp(-dt_s / s.coast_time_s)
+            rate = np.where(rate_known, rate, coast)
+            self._outage_s = np.where(rate_known, 0.0, self._outage_s + dt_s)
+            unknown_std = np.minimum(s.joint_accel_std_rad_s2 * self._outage_s, s.max_joint_rate_rad_s)
+            rate_var = np.where(rate_known, 2.0 * s.gyro_noise_rad_s**2, unknown_std**2) * dt_s**2
             bias_dt = np.where(rate_known, dt_s, 0.0)
         self.angle_rad = self.angle_rad + rate * dt_s
         self._p_aa = self._p_aa - 2.0 * bias_dt * self._p_ab + bias_dt**2 * self._p_bb + rate_var
         self._p_ab = self._p_ab - bias_dt * self._p_bb
         self._p_bb = self._p_bb + s.bias_drift_rad_s_per_sqrt_s**2 * dt_s
-        self.velocity_rad_s = rate  # 0 where unknown: the angle is held there too
+        self.velocity_rad_s = rate
         self.rate_known = rate_known
 
     def _measure(self, plane: np.ndarray, force_y: np.ndarray, usable: np.ndarray) -> None:

@@ -83,7 +83,7 @@ class HandKinematics:
             rotation = joint_rotation[..., level, :, :]
             world[..., children, :, :] = world[..., parents, :, :] @ rotation
             if omega is not None:
-                child = np.einsum("...ji,...j->...i", rotation, omega[..., parents, :])  # R^T omega_parent
+                child = (omega[..., parents, None, :] @ rotation)[..., 0, :]  # R^T omega_parent
                 child[..., 1] += velocity_rad_s[..., level]
                 omega[..., children, :] = child
         return world, omega
@@ -93,9 +93,9 @@ class HandKinematics:
         origin = np.zeros((*world_from_segment.shape[:-3], NUM_IMUS, 3))
         for level in self._levels:
             parents, children = JOINT_PARENT_IMU[level], JOINT_CHILD_IMU[level]
-            offset = np.einsum("...ab,...b->...a", world_from_segment[..., parents, :, :], self.joint_origin_m[level])
+            offset = (world_from_segment[..., parents, :, :] @ self.joint_origin_m[level, :, None])[..., 0]
             origin[..., children, :] = origin[..., parents, :] + offset
-        return origin + np.einsum("...ab,...b->...a", world_from_segment, self.imu_position_m)
+        return origin + (world_from_segment @ self.imu_position_m[:, :, None])[..., 0]
 
 
 def load_hand_kinematics(directory: Path | None = None) -> HandKinematics:

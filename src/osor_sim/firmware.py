@@ -209,9 +209,8 @@ class ControllerFirmware:
         )
 
     def _telemetry(self) -> Telemetry:
-        accel, gyro = self.plant.imu_samples()
+        accel, gyro, valid = self.plant.imu_samples()
         raw = self.scale.raw_from_si(accel, gyro)
-        valid = np.ones(NUM_IMUS, dtype=bool)
         faults = self.faults
         if self._now_s >= faults.imu_fault_at_s:
             if faults.imu_stop is not None:

@@ -57,7 +57,13 @@ class ImuBank:
         The drifting part is exactly discretised: ``b <- phi b + sqrt(1 - phi^2) sigma n``."""
         s = self.settings
         dt_s = np.atleast_1d(np.asarray(dt_s, dtype=np.float64))
+        if s.gyro_bias_drift_std_rad_s == 0.0:
+            return np.broadcast_to(self.gyro_bias_constant_rad_s, (dt_s.size, NUM_IMUS, 3))
         phi = np.exp(-dt_s / s.gyro_bias_drift_time_s)
+        if dt_s.size == 1:  # the live simulator's case, without the recursion's bookkeeping
+            kick = np.sqrt(1.0 - phi[0] ** 2) * s.gyro_bias_drift_std_rad_s * self.rng.normal(0.0, 1.0, (NUM_IMUS, 3))
+            self.gyro_bias_drift_rad_s = phi[0] * self.gyro_bias_drift_rad_s + kick
+            return (self.gyro_bias_drift_rad_s + self.gyro_bias_constant_rad_s)[None]
         kick = np.sqrt(1.0 - phi**2)[:, None, None] * s.gyro_bias_drift_std_rad_s
         kick = kick * self.rng.normal(0.0, 1.0, (dt_s.size, NUM_IMUS, 3))
         out = np.empty((dt_s.size, NUM_IMUS, 3))
@@ -80,9 +86,11 @@ class ImuBank:
         Inputs: segment orientations (..., 13, 3, 3), segment body rates (..., 13, 3), the IMU points'
         world accelerations (..., 13, 3) and the gyro bias (..., 13, 3)."""
         s = self.settings
-        sensor_from_world = np.swapaxes(world_from_segment @ self.mounting, -1, -2)
-        force = np.einsum("...ab,...b->...a", sensor_from_world, accel_world_m_s2 - GRAVITY_WORLD_M_S2)
-        rate = np.einsum("iba,...ib->...ia", self.mounting, body_rate_rad_s)  # M^T w
+        # f = (R M)^T (a - g) and w = M^T omega, as row vectors: v^T (R M) and omega^T M.
+        force = ((accel_world_m_s2 - GRAVITY_WORLD_M_S2)[..., None, :] @ (world_from_segment @ self.mounting))[
+            ..., 0, :
+        ]
+        rate = (body_rate_rad_s[..., None, :] @ self.mounting)[..., 0, :]
         noise = self.rng.normal(0.0, 1.0, (2, *force.shape))
         accel = force + self.accel_bias_m_s2 + s.accel_noise_m_s2 * noise[0]
         gyro = rate + gyro_bias_rad_s + s.gyro_noise_rad_s * noise[1]
@@ -90,3 +98,33 @@ class ImuBank:
         if s.drop_probability > 0.0:
             valid = self.rng.random(valid.shape) >= s.drop_probability
         return accel, gyro, valid
+
+
+class PointAccelerations:
+    """World accelerations of the 13 IMU points from their positions, by backward second
+    differences over (possibly uneven) sample intervals; zero until two samples exist."""
+
+    def __init__(self) -> None:
+        self._previous = np.zeros((0, NUM_IMUS, 3))  # up to the last two positions
+        self._previous_dt_s = np.zeros(0)  # the interval before each of them
+
+    def update(self, positions_m: np.ndarray, dt_s: np.ndarray) -> np.ndarray:
+        """Accelerations (T, 13, 3) at positions (T, 13, 3) sampled ``dt_s`` (T,) after each previous one."""
+        known = self._previous.shape[0]
+        if known == 2 and positions_m.shape[0] == 1:  # the live simulator's case: one new sample
+            (before, last), (dt_last,), dt_now = self._previous, self._previous_dt_s[1:], float(dt_s[0])
+            now = positions_m[0]
+            accel = 2.0 * ((now - last) / dt_now - (last - before) / dt_last) / (dt_now + dt_last)
+            self._previous = np.stack([last, now])
+            self._previous_dt_s = np.array([dt_last, dt_now])
+            return accel[None]
+        history = np.concatenate([self._previous, positions_m])
+        dts = np.concatenate([self._previous_dt_s, dt_s])
+        accel = np.zeros_like(positions_m)
+        k = np.arange(max(2, known), history.shape[0])  # samples with two predecessors
+        if k.size:
+            v_now = (history[k] - history[k - 1]) / dts[k][:, None, None]
+            v_before = (history[k - 1] - history[k - 2]) / dts[k - 1][:, None, None]
+            accel[k - known] = 2.0 * (v_now - v_before) / (dts[k] + dts[k - 1])[:, None, None]
+        self._previous, self._previous_dt_s = history[-2:].copy(), dts[-2:].copy()
+        return accel

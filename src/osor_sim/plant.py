@@ -11,9 +11,9 @@ fast path of the AOB model (osor_actuator.FastHand, chamber coupling included) g
 quasi-static joint angles; each joint follows with a first-order lag. The plant's hand is one
 seeded "print" of the nominal design (per-chamber modulus and rest-angle spread).
 
-IMUs. Specific force (gravity seen by each segment) and angular rate from the segment tree
-(osor_kinematics), white noise and a constant per-IMU gyro bias. One seeded Generator feeds every
-random draw.
+IMUs. ``osor_sim.imu``: specific force (gravity and each IMU point's acceleration, from the segment
+tree and the wrist's motion) and angular rate in each chip's own frame, with noise, drifting gyro
+bias, accelerometer bias and mounting error. One seeded Generator feeds every random draw.
 """
 
 from __future__ import annotations
@@ -25,10 +25,11 @@ import numpy as np
 from osor_actuator import FastHand, load_fast_path_settings, load_hand_model, load_hysteresis
 from osor_actuator.hysteresis import PlayHysteresis
 from osor_kinematics import HandKinematics
-from osor_kinematics.hand import GRAVITY_WORLD_M_S2
-from osor_msgs_py.layout import NUM_CHAMBERS, NUM_IMUS
+from osor_msgs_py.layout import NUM_CHAMBERS
 
+from .imu import ImuBank, PointAccelerations
 from .settings import PneumaticSettings, SimSettings
+from .wrist import WristMotion
 
 #: Joints closer than this to their quasi-static angles count as settled.
 SETTLED_RAD = 1e-9
@@ -73,13 +74,20 @@ class HandPlant:
         self._settled = False
         faults = settings.faults
         self._leak = None if faults.leak_channel is None else (faults.leak_channel, faults.leak_conductance)
-        self.gyro_bias_rad_s = rng.normal(0.0, settings.imu.gyro_bias_std_rad_s, (NUM_IMUS, 3))
+        self.imus = ImuBank(settings.imu, kinematics, rng)
+        self.wrist = WristMotion(settings.wrist, rng)
+        self._accelerations = PointAccelerations()
+        self._resting: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self.time_s = 0.0
+        self._dt_s = np.array([1.0 / settings.telemetry_rate_hz])  # the last step's length
 
     def _line_volumes(self) -> np.ndarray:
         return self.actuators.line_volumes(self.angle_rad) + self.settings.pneumatics.tubing_volume_m3
 
     def step(self, dt_s: float, fill_open: np.ndarray, exhaust_open: np.ndarray) -> None:
         """Advance pneumatics and joints by ``dt_s`` with the given valve states."""
+        self.time_s += dt_s
+        self._dt_s[0] = dt_s
         valves_closed = not (fill_open.any() or exhaust_open.any()) and self._leak is None
         if valves_closed and self._settled:
             # Closed lines, joints at rest: pressures, hysteresis and angles are stationary (exactly,
@@ -124,15 +132,27 @@ class HandPlant:
         resolution = self.settings.pressure_resolution_pa
         return np.round(noisy / resolution) * resolution if resolution > 0 else noisy
 
-    def imu_samples(self) -> tuple[np.ndarray, np.ndarray]:
-        """(specific force m/s^2, angular rate rad/s), each (13, 3), in each IMU's frame."""
-        imu = self.settings.imu
-        world_from_segment, omega = self.kinematics.segment_motion(self.angle_rad, self.velocity_rad_s)
-        specific_force = world_from_segment[:, 2, :] * -GRAVITY_WORLD_M_S2[2]  # R^T g, gravity along world z
-        noise = self.rng.normal(0.0, 1.0, (2, NUM_IMUS, 3))
-        accel = specific_force + imu.accel_noise_m_s2 * noise[0]
-        gyro = omega + self.gyro_bias_rad_s + imu.gyro_noise_rad_s * noise[1]
-        return accel, gyro
+    def imu_samples(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(specific force m/s^2, angular rate rad/s, valid) of the 13 IMUs now, in their sensor frames."""
+        if self._settled and not self.wrist.settings.enabled:
+            # A hand at rest on a still wrist: the segment poses are constant, so is gravity in them.
+            if self._resting is None:
+                world, omega, _ = self._segment_motion()
+                self._resting = world, np.zeros_like(omega), np.zeros_like(omega)
+            world, omega, accel_world = self._resting
+        else:
+            self._resting = None
+            world, omega, accel_world = self._segment_motion()
+        return self.imus.sample(world, omega, accel_world, self.imus.advance_bias(self._dt_s)[0])
+
+    def _segment_motion(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Segment orientations, body rates and the IMU points' world accelerations now."""
+        time_s = np.array(self.time_s)
+        wrist, wrist_rate = self.wrist.orientation(time_s)
+        palm = self.kinematics.palm_base_in_world @ wrist
+        world, omega = self.kinematics.segment_motion(self.angle_rad, self.velocity_rad_s, palm, wrist_rate)
+        accel_world = self._accelerations.update(self.kinematics.imu_positions(world)[None], self._dt_s)[0]
+        return world, omega, accel_world + self.wrist.acceleration_m_s2(time_s)
 
 
 def build_plant(settings: SimSettings, kinematics: HandKinematics, config_directory: Path | None = None) -> HandPlant:

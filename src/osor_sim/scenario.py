@@ -18,7 +18,7 @@ from osor_kinematics import HandKinematics
 from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA, NUM_IMUS, NUM_JOINTS
 from osor_protocol.messages import TelemetryScale
 
-from .imu import ImuBank, ImuSettings
+from .imu import ImuBank, ImuSettings, PointAccelerations
 from .wrist import WristMotion, WristMotionSettings
 
 G = 9.80665
@@ -87,8 +87,7 @@ class Scenario:
         self._next_switch_s = self.rng.uniform(*settings.joints.hold_s, NUM_JOINTS)
         self._time_s = 0.0  # nominal time of the last sample; its jitter is _jitter_s
         self._jitter_s = 0.0
-        self._previous_positions: list[np.ndarray] = []  # the last two IMU positions, for accelerations
-        self._previous_dt_s = 1.0 / settings.rate_hz
+        self._accelerations = PointAccelerations()
 
     def chunk(self, samples: int) -> ScenarioChunk:
         s = self.settings
@@ -99,9 +98,10 @@ class Scenario:
         self._time_s = float(self._time_s + period * samples)
         self._jitter_s = float(jitter[-1])
         angle, velocity = self._joint_motion(time_s, dt_s)
-        palm, palm_rate = self.wrist.orientation(time_s)
+        wrist, palm_rate = self.wrist.orientation(time_s)
+        palm = self.kinematics.palm_base_in_world @ wrist
         world, omega = self.kinematics.segment_motion(angle, velocity, palm, palm_rate)
-        accel_world = self._point_accelerations(self.kinematics.imu_positions(world), dt_s)
+        accel_world = self._accelerations.update(self.kinematics.imu_positions(world), dt_s)
         accel_world += self.wrist.acceleration_m_s2(time_s)[:, None, :]
         bias = self.imus.advance_bias(dt_s)
         accel, gyro, valid = self.imus.sample(world, omega, accel_world, bias)
@@ -113,8 +113,8 @@ class Scenario:
         period = 1.0 / self.settings.rate_hz
         dt_s = np.full(samples, period)
         time_s = self._time_s - period * np.arange(samples, 0, -1)
-        palm, _ = self.wrist.orientation(np.array([self._time_s]))
-        palm = np.repeat(palm, samples, axis=0)
+        wrist, _ = self.wrist.orientation(np.array([self._time_s]))
+        palm = np.repeat(self.kinematics.palm_base_in_world @ wrist, samples, axis=0)
         angle = np.repeat(self._angle[None], samples, axis=0)
         world, omega = self.kinematics.segment_motion(angle, np.zeros_like(angle), palm, np.zeros((samples, 3)))
         accel, gyro, valid = self.imus.sample(
@@ -146,22 +146,6 @@ class Scenario:
         previous = np.vstack([self._angle, angle[:-1]])
         self._angle = angle[-1].copy()
         return angle, (angle - previous) / dt_s[:, None]
-
-    def _point_accelerations(self, positions: np.ndarray, dt_s: np.ndarray) -> np.ndarray:
-        """Backward second differences of the IMU positions (zero until two samples exist)."""
-        history = [*self._previous_positions, *positions]
-        dts = np.concatenate([[self._previous_dt_s] * len(self._previous_positions), dt_s])
-        stacked = np.asarray(history)
-        accel = np.zeros_like(positions)
-        offset = len(self._previous_positions)
-        start = max(2 - offset, 0)
-        k = np.arange(start, positions.shape[0]) + offset  # index into history
-        v_now = (stacked[k] - stacked[k - 1]) / dts[k][:, None, None]
-        v_before = (stacked[k - 1] - stacked[k - 2]) / dts[k - 1][:, None, None]
-        accel[start:] = 2.0 * (v_now - v_before) / (dts[k] + dts[k - 1])[:, None, None]
-        self._previous_positions = list(stacked[-2:])
-        self._previous_dt_s = float(dt_s[-1])
-        return accel
 
 
 def hand_reach_rad(model: HandModel) -> np.ndarray:

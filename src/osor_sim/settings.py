@@ -11,15 +11,8 @@ from osor_actuator.model_config import ManufacturingSpread
 from osor_config import ConfigNode, load_config
 
 from .faults import LITRE_PER_S_BAR, FaultSettings, load_faults
-
-
-@dataclass(frozen=True)
-class ImuSettings:
-    accel_range_g: int = 16
-    gyro_range_dps: int = 2000
-    accel_noise_m_s2: float = 0.05
-    gyro_noise_rad_s: float = 0.005
-    gyro_bias_std_rad_s: float = 0.002
+from .imu import ImuSettings
+from .wrist import WristMotionSettings
 
 
 @dataclass(frozen=True)
@@ -48,7 +41,8 @@ class SimSettings:
     pressure_resolution_pa: float = 50.0
     mechanical_time_constant_s: float = 0.05
     spread: ManufacturingSpread = field(default_factory=ManufacturingSpread)
-    imu: ImuSettings = ImuSettings()
+    imu: ImuSettings = field(default_factory=ImuSettings)
+    wrist: WristMotionSettings = field(default_factory=WristMotionSettings)
     faults: FaultSettings = field(default_factory=FaultSettings)
 
 
@@ -69,6 +63,31 @@ def _pneumatics(node: ConfigNode, max_kpa: float, min_kpa: float) -> PneumaticSe
         exhaust_conductance=node.number("exhaust_conductance_l_per_s_bar", low=1e-6, high=100.0) * LITRE_PER_S_BAR,
         critical_pressure_ratio=node.number("critical_pressure_ratio", low=0.0, high=0.99),
         tubing_volume_m3=node.number("tubing_volume_ml", low=0.0, high=1000.0) * 1e-6,
+    )
+
+
+def _imu(node: ConfigNode) -> ImuSettings:
+    return ImuSettings(
+        accel_range_g=config_int(node, "accel_range_g", (2, 4, 8, 16)),
+        gyro_range_dps=config_int(node, "gyro_range_dps", (250, 500, 1000, 2000)),
+        accel_noise_m_s2=node.number("accel_noise_m_s2", low=0.0, high=10.0),
+        gyro_noise_rad_s=node.number("gyro_noise_rad_s", low=0.0, high=1.0),
+        gyro_bias_std_rad_s=node.number("gyro_bias_std_rad_s", low=0.0, high=1.0),
+        gyro_bias_drift_std_rad_s=node.number("gyro_bias_drift_std_rad_s", low=0.0, high=1.0),
+        gyro_bias_drift_time_s=node.number("gyro_bias_drift_time_s", low=1.0, high=1e6),
+        accel_bias_std_m_s2=node.number("accel_bias_std_m_s2", low=0.0, high=2.0),
+        mounting_error_std_rad=float(np.deg2rad(node.number("mounting_error_std_deg", low=0.0, high=20.0))),
+        drop_probability=node.number("drop_probability", low=0.0, high=1.0),
+    )
+
+
+def _wrist(node: ConfigNode) -> WristMotionSettings:
+    return WristMotionSettings(
+        enabled=node.boolean("enabled"),
+        yaw_amplitude_rad=float(np.deg2rad(node.number("yaw_amplitude_deg", low=0.0, high=180.0))),
+        pitch_amplitude_rad=float(np.deg2rad(node.number("pitch_amplitude_deg", low=0.0, high=180.0))),
+        roll_amplitude_rad=float(np.deg2rad(node.number("roll_amplitude_deg", low=0.0, high=180.0))),
+        translation_amplitude_m=node.number("translation_amplitude_mm", low=0.0, high=1000.0) * 1e-3,
     )
 
 
@@ -96,13 +115,8 @@ def load_sim_settings(directory: Path | None = None) -> SimSettings:
             modulus_relative_std=spread.number("modulus_relative_std", low=0.0, high=0.3),
             rest_angle_std_rad=float(np.deg2rad(spread.number("rest_angle_std_deg", low=0.0, high=10.0))),
         ),
-        imu=ImuSettings(
-            accel_range_g=config_int(imu, "accel_range_g", (2, 4, 8, 16)),
-            gyro_range_dps=config_int(imu, "gyro_range_dps", (250, 500, 1000, 2000)),
-            accel_noise_m_s2=imu.number("accel_noise_m_s2", low=0.0, high=10.0),
-            gyro_noise_rad_s=imu.number("gyro_noise_rad_s", low=0.0, high=1.0),
-            gyro_bias_std_rad_s=imu.number("gyro_bias_std_rad_s", low=0.0, high=1.0),
-        ),
+        imu=_imu(imu),
+        wrist=_wrist(config.node("wrist_motion")),
         faults=load_faults(config.node("faults")),
     )
     if settings.status_rate_hz > settings.telemetry_rate_hz:

@@ -1,4 +1,5 @@
-"""Motion of the palm base (the wrist): a seeded, smooth, quasi-periodic rotation and translation.
+"""Motion of the palm base (the wrist): a seeded, smooth, quasi-periodic rotation and translation,
+relative to the palm base's configured pose (``kinematics.yaml``).
 
 Roll, pitch and yaw (intrinsic z-y'-x'') and the position are each a sum of sinusoids with
 incommensurate frequencies and seeded phases, so over a minute the hand visits many orientations,
@@ -51,6 +52,9 @@ class WristMotion:
 
     def orientation(self, time_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World-from-palm-base rotations (..., 3, 3) and body angular velocities (..., 3)."""
+        if not self.settings.enabled:
+            shape = np.shape(time_s)
+            return np.broadcast_to(np.eye(3), (*shape, 3, 3)), np.zeros((*shape, 3))
         (yaw, pitch, roll), (dyaw, dpitch, droll) = (np.moveaxis(a, -1, 0) for a in self._angles(time_s))
         rotation = from_yaw_pitch_roll(np.stack([yaw, pitch, roll], axis=-1))
         # Body rates of intrinsic z-y'-x'' angles.
@@ -66,5 +70,7 @@ class WristMotion:
 
     def acceleration_m_s2(self, time_s: np.ndarray) -> np.ndarray:
         """World linear acceleration of the palm base origin, (..., 3)."""
+        if not self.settings.enabled:
+            return np.zeros((*np.shape(time_s), 3))
         arg = self._position_omega * time_s[..., None] + self._position_phase
         return -self._position_amplitude * self._position_omega**2 * np.sin(arg)
