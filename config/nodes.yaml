@@ -30,10 +30,11 @@ osor_driver:
       initial_angle_std_rad: 2.0
       dynamic_noise_gain: 1.0
       gate_sigma: 5.0
+      reacquire_after_s: 0.25
       coast_time_s: 0.05
       joint_accel_std_rad_s2: 200.0
       max_joint_rate_rad_s: 10.0
-      gravity_every: 1
+      gravity_every: 2
 osor_gestures:
   ros__parameters:
     transition_time_s: 0.6

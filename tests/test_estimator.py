@@ -48,13 +48,13 @@ def test_tracks_fast_motion_and_a_turning_wrist_within_the_targets(kinematics, h
 
 
 def test_dropped_samples_and_jittered_timestamps_are_survived(kinematics, hand_model):
-    """5 % of samples lost per IMU (a joint misses 10 %): measured here about 1.1 deg RMS, 6.5 deg max."""
+    """5 % of samples lost per IMU (a joint misses 10 %): measured here about 0.6 deg RMS, 3.3 deg max."""
     rate = 200.0
     chunk = _scenario(kinematics, hand_model, 6, rate, drop_probability=0.05).chunk(int(20 * rate))
     assert 0.9 < chunk.valid.mean() < 0.99
     error = np.rad2deg(_track(_new_filter(kinematics, hand_model), chunk) - chunk.angle_rad)[int(rate) :]
-    assert np.sqrt(np.mean(error**2)) < 1.3
-    assert np.abs(error).max() < 8.0
+    assert np.sqrt(np.mean(error**2)) < 0.8
+    assert np.abs(error).max() < 5.0
 
 
 def test_learns_each_joint_rate_bias_online(kinematics, hand_model):

@@ -72,6 +72,7 @@ ESTIMATOR_PARAMETERS: dict[str, tuple[str, float, float]] = {
     "initial_angle_std_rad": ("prior on each angle before gravity has shown it (rad)", 0.01, 10.0),
     "dynamic_noise_gain": ("weight of the two IMUs' disagreement in the angle noise; 0 = off", 0.0, 100.0),
     "gate_sigma": ("angle measurements beyond this many sigma are rejected", 1.0, 100.0),
+    "reacquire_after_s": ("this long rejecting every measurement resets a joint's angle prior (s)", 0.01, 60.0),
     "coast_time_s": ("while a gyro sample is missing, the last joint rate is kept, fading (s)", 1e-4, 10.0),
     "joint_accel_std_rad_s2": ("meanwhile its uncertainty grows at this joint acceleration (rad/s^2)", 0.0, 1e5),
     "max_joint_rate_rad_s": ("up to this joint rate (rad/s)", 0.0, 1000.0),

@@ -144,4 +144,5 @@ def calibrate(
         ],
         axis=1,
     )
-    return CalibrationResult(JointFrames(parent, child), parent_axis, child_axis, change, offset, residual)
+    frames = JointFrames(parent, child, nominal.parent_lever_m, nominal.child_lever_m)
+    return CalibrationResult(frames, parent_axis, child_axis, change, offset, residual)

@@ -16,7 +16,8 @@ vertical. A joint is one rotational DOF about a known axis, and everything it ne
 * **Dynamics.** Lever-arm accelerations of turning segments differ between the two IMUs. Their
   out-of-plane and radial parts show as ``|f_c[y] - f_p[y]|`` and ``|rho_c - rho_p|`` and inflate
   the measurement noise (acceleration rejection by evidence, not by a threshold on |f| - g);
-  innovations beyond ``gate_sigma`` are rejected.
+  innovations beyond ``gate_sigma`` are rejected, and a joint that rejects everything for
+  ``reacquire_after_s`` forgets its angle and re-acquires it (a wrong first lock cannot persist).
 * **Continuity.** Innovations are wrapped to (-pi, pi]; the angle itself never is.
 * **Bad samples.** NaN, inf, saturated or invalid samples contribute nothing; a joint whose gyro
   rate is unknown coasts on its last rate, fading to a hold within ``coast_time_s``, and its
@@ -45,11 +46,12 @@ class EstimatorSettings:
     initial_bias_std_rad_s: float = 0.03  # prior on each joint-rate bias
     initial_angle_std_rad: float = 2.0  # prior on each angle before gravity has been seen
     dynamic_noise_gain: float = 1.0  # weight of the two IMUs' disagreement in the angle noise
-    gate_sigma: float = 5.0  # innovations beyond this many sigma are rejected
+    gate_sigma: float = 5.0  # innovations beyond this many sigma are rejected ...
+    reacquire_after_s: float = 0.25  # ... but this long without an accepted one resets the angle's prior
     coast_time_s: float = 0.05  # while a gyro sample is missing, the last rate is kept, fading ...
     joint_accel_std_rad_s2: float = 200.0  # ... and its uncertainty grows at this joint acceleration ...
     max_joint_rate_rad_s: float = 10.0  # ... up to this joint rate
-    gravity_every: int = 1  # fuse the angle measurement on every n-th sample only (cheaper)
+    gravity_every: int = 2  # fuse the angle measurement on every n-th sample only (cheaper)
 
     def __post_init__(self) -> None:
         if not (isinstance(self.gravity_every, int) and self.gravity_every >= 1):
@@ -92,6 +94,19 @@ class HingeFilter:
         self._none = np.zeros(NUM_JOINTS, dtype=bool)
         self._ticks = 0
         self._outage_s = np.zeros(NUM_JOINTS)  # how long each joint's gyro rate has been unknown
+        self._rejecting_s = np.zeros(NUM_JOINTS)  # how long each joint has rejected every measurement
+        self.reacquisitions = np.zeros(NUM_JOINTS, dtype=np.int64)  # observable: times each lost track
+        self._lever_m = np.concatenate([frames.parent_lever_m, frames.child_lever_m])  # (24, 3) chip frames
+        self._previous_rate: np.ndarray | None = None
+        # Projection rows (24, 2, 3): the hinge plane as a complex row and the hinge axis, then the
+        # same rows times [r]x (so that row . (w' x r) = (row [r]x) . w') and times the lever arm.
+        self._rows = np.stack([self._plane_row, self._axis_row.astype(complex)], axis=1)
+        r = self._lever_m
+        lever_cross = np.zeros((2 * NUM_JOINTS, 3, 3))  # lever_cross @ w = w x r
+        lever_cross[:, 0, 1], lever_cross[:, 0, 2], lever_cross[:, 1, 2] = r[:, 2], -r[:, 1], r[:, 0]
+        lever_cross -= np.swapaxes(lever_cross, 1, 2)
+        self._rows_lever_cross = self._rows @ lever_cross
+        self._rows_lever = np.einsum("ikb,ib->ik", self._rows, r)
         # Observable per-step state:
         self.gravity_used = np.zeros(NUM_JOINTS, dtype=bool)  # an angle measurement was fused
         self.rate_known = np.zeros(NUM_JOINTS, dtype=bool)  # both gyros gave a usable sample
@@ -125,11 +140,26 @@ class HingeFilter:
             pair = np.where(good, sample, 0.0)[self._pair_imus]
             rate_known = ok[JOINT_PARENT_IMU, 1] & ok[JOINT_CHILD_IMU, 1]
             usable = ok[JOINT_PARENT_IMU, 0] & ok[JOINT_CHILD_IMU, 0]
-        axis = np.einsum("ib,ikb->ik", self._axis_row, pair.reshape(-1, 2, 3))  # (24, [f_y, w_y])
-        self._predict(axis[NUM_JOINTS:, 1] - axis[:NUM_JOINTS, 1], rate_known, dt_s)
+        rate = pair[:, 3:]
+        rate_y = np.einsum("ib,ib->i", self._axis_row, rate)
+        self._predict(rate_y[NUM_JOINTS:] - rate_y[:NUM_JOINTS], rate_known, dt_s)
+        previous_rate = rate if self._previous_rate is None else self._previous_rate
+        self._previous_rate = rate
         self._ticks += 1
         if self._ticks % self.settings.gravity_every == 0:
-            self._measure(np.einsum("ib,ib->i", self._plane_row, pair[:, :3]), axis[:, 0], usable)
+            # The specific force at the hinge, common to both segments: the IMU's minus the
+            # rotation-induced acceleration of its lever arm r, w' x r + w (w . r) - r |w|^2,
+            # taken straight onto the two rows needed (the hinge plane and the hinge axis).
+            lever, rows = self._lever_m, self._rows
+            along = np.einsum("ij,ij->i", rate, lever)[:, None]
+            spin = np.einsum("ij,ij->i", rate, rate)[:, None]
+            projected = (
+                np.einsum("ikb,ib->ik", rows, pair[:, :3])
+                - np.einsum("ikb,ib->ik", self._rows_lever_cross, rate - previous_rate) * (1.0 / dt_s)
+                - np.einsum("ikb,ib->ik", rows, rate) * along
+                + self._rows_lever * spin
+            )
+            self._measure(projected[:, 0], projected[:, 1].real, usable, dt_s * self.settings.gravity_every)
         else:
             self.gravity_used = self.rejected = self._none
 
@@ -155,7 +185,7 @@ class HingeFilter:
         self.velocity_rad_s = rate
         self.rate_known = rate_known
 
-    def _measure(self, plane: np.ndarray, force_y: np.ndarray, usable: np.ndarray) -> None:
+    def _measure(self, plane: np.ndarray, force_y: np.ndarray, usable: np.ndarray, period_s: float) -> None:
         """Fuse the common specific force's in-plane direction, parent minus child.
 
         ``plane`` (24,) holds each IMU's in-plane force as ``rho e^{i psi}``; the complex product
@@ -185,4 +215,13 @@ class HingeFilter:
         self._p_ab = (1.0 - gain_a) * p_ab
         self._p_bb = self._p_bb - gain_b * p_ab
         self.gravity_used, self.rejected = fuse, usable & gated
+        # A joint that has rejected every measurement for a while has lost track (a wrong first
+        # lock, a knock): forget its angle so the next measurement re-acquires it.
+        self._rejecting_s = np.where(self.rejected, self._rejecting_s + period_s, 0.0)
+        lost = self._rejecting_s > s.reacquire_after_s
+        if lost.any():
+            self._p_aa = np.where(lost, s.initial_angle_std_rad**2, self._p_aa)
+            self._p_ab = np.where(lost, 0.0, self._p_ab)
+            self._rejecting_s = np.where(lost, 0.0, self._rejecting_s)
+            self.reacquisitions += lost
         self._noise_var = noise_var
