@@ -1,5 +1,6 @@
 """The driver core against the simulated hand on a real pty (no ROS)."""
 
+import dataclasses
 import re
 import threading
 import time
@@ -10,6 +11,9 @@ import pytest
 from osor_driver.commands import CommandError, PressureLimits, validate_command
 from osor_driver.driver import DriverSettings, HandDriver, LinkState
 from osor_driver.link import ControllerLink, LinkError
+from osor_msgs_py.layout import IMU_NAMES
+from osor_sim.firmware import build_firmware
+from osor_sim.pty_server import PtyServer
 
 
 class Samples:
@@ -129,3 +133,30 @@ def test_commands_are_refused_once_shutdown_has_begun(connected):
         driver.command(np.full(12, 60e3))
     closer.join()
     assert np.abs(samples.items[-1].pressure_pa).max() < 2e3
+
+
+@pytest.mark.parametrize("fused", [("palm_base", "thumb_proximal", "thumb_distal"), IMU_NAMES])
+def test_imus_that_fuse_on_board_are_understood(sim_settings, kinematics, fused):
+    """A controller announcing quaternion IMUs: the driver turns them into gravity and rates and
+    the joint angles still follow the simulated hand."""
+    imu = dataclasses.replace(sim_settings.imu, quaternion_imus=tuple(IMU_NAMES.index(name) for name in fused))
+    firmware = build_firmware(dataclasses.replace(sim_settings, imu=imu))
+    server = PtyServer(firmware)
+    stop = threading.Event()
+    thread = threading.Thread(target=server.run, args=(stop,), daemon=True)
+    thread.start()
+    samples = Samples()
+    driver = HandDriver(ControllerLink(server.device_path), kinematics, sink=samples, clock_ns=time.monotonic_ns)
+    try:
+        assert driver.connect().quaternion_imu_mask == sum(1 << IMU_NAMES.index(name) for name in fused)
+        driver.start_reading()
+        driver.command(np.full(12, 80e3))
+        plant = firmware.plant
+        assert samples.wait_for(lambda s: np.abs(s.pressure_pa - 80e3).max() < 3e3, 5.0)
+        assert samples.wait_for(lambda s: np.abs(s.angle_rad - plant.angle_rad).max() < np.deg2rad(1.5), 3.0)
+        assert samples.items[-1].imu_valid.all()
+    finally:
+        driver.vent_and_close()
+        stop.set()
+        thread.join(timeout=2.0)
+        server.close()

@@ -176,3 +176,42 @@ def test_an_hour_of_motion_shows_no_growth_of_error(kinematics, hand_model):
         assert (estimator.bias_std_rad_s < np.deg2rad(0.2)).all()
     assert max(window_rms) < 0.7
     assert window_rms[-1] < 1.5 * window_rms[0] + 0.1, window_rms
+
+
+@pytest.mark.parametrize(("fused_imus", "rms_deg", "max_deg"), [(list(range(13)), 0.4, 2.0), ([0, 11, 12], 1.0, 5.0)])
+def test_imus_that_send_quaternions_are_fused_too(kinematics, hand_model, fused_imus, rms_deg, max_deg):
+    """IMUs reporting an on-board fusion's orientation (0.2 deg noise, heading drifting at 1 deg/s): a hand of
+    them only is as accurate as one of raw IMUs; mixed with raw ones, a joint compares fused gravity
+    with gravity plus the wrist's acceleration, which costs accuracy (measured: 0.9 deg RMS)."""
+    from osor_estimator import quaternion as quat
+    from osor_estimator.quaternion_imus import QuaternionImus
+    from osor_kinematics.rotations import from_yaw_pitch_roll
+
+    rate = 200.0
+    scenario = _scenario(kinematics, hand_model, 12, rate)
+    chunk = scenario.chunk(int(20 * rate))
+    mask = np.zeros(13, dtype=bool)
+    mask[fused_imus] = True
+    world = kinematics.segment_orientations(chunk.angle_rad, chunk.palm_base_in_world) @ scenario.imus.mounting
+    heading = from_yaw_pitch_roll(np.stack([np.deg2rad(1.0) * chunk.time_s, 0 * chunk.time_s, 0 * chunk.time_s], 1))
+    fused = quat.from_matrix(heading[:, None] @ world[:, mask])
+    wobble = np.random.default_rng(3).normal(0.0, np.deg2rad(0.2), (*fused.shape[:-1], 3))  # the fusion's own noise
+    fused = quat.multiply(fused, quat.from_rotation_vector(wobble))
+    fused = np.round(fused * 32767) / 32767  # the wire's resolution
+    adapter = QuaternionImus(mask)
+    estimator = HingeFilter(
+        JointFrames.from_kinematics(kinematics), TOLD, hand_model.rest_angle_rad, gravity_only_imus=mask
+    )
+    estimate = np.empty_like(chunk.angle_rad)
+    for k in range(chunk.time_s.size):
+        accel, gyro = chunk.accel_m_s2[k].copy(), chunk.gyro_rad_s[k].copy()
+        accel[mask], gyro[mask] = adapter.convert(fused[k], chunk.valid[k, mask], chunk.dt_s[k])
+        estimator.update(accel, gyro, chunk.valid[k], chunk.dt_s[k])
+        estimate[k] = estimator.angle_rad
+    error = np.rad2deg(estimate - chunk.angle_rad)[int(rate) :]
+    print("QUAT", fused_imus, np.sqrt(np.mean(error**2)), np.abs(error).max())
+    assert np.sqrt(np.mean(error**2)) < rms_deg
+    assert np.abs(error).max() < max_deg
+    # Garbage (a non-unit quaternion) is rejected, not fused.
+    accel, gyro = adapter.convert(np.array([[0.5, 0.0, 0.0, 0.0]] * mask.sum()), np.ones(mask.sum(), dtype=bool), 0.005)
+    assert np.isnan(accel).all() and np.isnan(gyro).all()

@@ -33,9 +33,11 @@ import numpy as np
 import serial
 
 from osor_estimator import EstimatorSettings, HingeFilter, JointFrames
+from osor_estimator.quaternion_imus import QuaternionImus
 from osor_kinematics import HandKinematics
 from osor_msgs_py.layout import NUM_CHAMBERS, NUM_IMUS
 from osor_protocol.messages import (
+    QUATERNION_LSB,
     STANDARD_GRAVITY_M_S2,
     ClearFaults,
     Heartbeat,
@@ -142,6 +144,7 @@ class HandDriver:
         self.settings = settings
         self.frames = JointFrames.from_kinematics(kinematics)
         self._scale: TelemetryScale | None = None
+        self._quaternion_imus: QuaternionImus | None = None  # IMUs that fuse on board, from HELLO_ACK
         self.estimator = self._new_estimator()
         self.counters = DriverCounters()
         self._slew = SlewLimiter(np.full(NUM_CHAMBERS, settings.slew_pa_per_s))
@@ -181,6 +184,8 @@ class HandDriver:
         """Open the port and handshake; the controller vents on HELLO, so the hand starts safe."""
         self.hello = self.link.open(self.settings.handshake_timeout_s)
         self._scale = TelemetryScale.from_hello(self.hello)
+        mask = (self.hello.quaternion_imu_mask >> np.arange(NUM_IMUS)) & 1 == 1
+        self._quaternion_imus = QuaternionImus(mask) if mask.any() else None
         self._check_limits(self.hello)
         self._start_session()
         return self.hello
@@ -198,7 +203,8 @@ class HandDriver:
         if self._scale is None:
             return HingeFilter(self.frames, self.settings.estimator)
         full_scale = (32767 * self._scale.accel_lsb_m_s2, 32767 * self._scale.gyro_lsb_rad_s)
-        return HingeFilter(self.frames, self.settings.estimator, full_scale=full_scale)
+        fused = None if self._quaternion_imus is None else self._quaternion_imus.mask
+        return HingeFilter(self.frames, self.settings.estimator, full_scale=full_scale, gravity_only_imus=fused)
 
     def _check_limits(self, ack: HelloAck) -> None:
         limits = self.settings.limits
@@ -411,6 +417,10 @@ class HandDriver:
         self._last_telemetry = read_time
         accel = scale.accel_m_s2(telemetry.imu_raw)
         gyro = scale.gyro_rad_s(telemetry.imu_raw)
+        fused = self._quaternion_imus
+        if fused is not None:  # these rows hold quaternions: gravity and the rate between samples
+            quaternion = telemetry.imu_raw[fused.mask, :4] * QUATERNION_LSB
+            accel[fused.mask], gyro[fused.mask] = fused.convert(quaternion, telemetry.imu_valid[fused.mask], dt_s)
         valid = self._check_imus(telemetry, accel, gyro)
         self.estimator.update(accel, gyro, valid, dt_s)
         sample = HandSample(
@@ -439,6 +449,8 @@ class HandDriver:
     def _check_imus(self, telemetry: Telemetry, accel: np.ndarray, gyro: np.ndarray) -> np.ndarray:
         """Valid = flagged valid by the controller and physically plausible (not saturated, not absurd)."""
         saturated = np.abs(telemetry.imu_raw).max(axis=1) >= 32767
+        if self._quaternion_imus is not None:
+            saturated &= ~self._quaternion_imus.mask  # a unit quaternion may well reach full scale
         plausible = ~saturated & (np.einsum("ij,ij->i", accel, accel) < MAX_PLAUSIBLE_ACCEL_M_S2**2)
         plausible &= np.einsum("ij,ij->i", gyro, gyro) < MAX_PLAUSIBLE_RATE_RAD_S**2
         self.counters.invalid_imu_samples += ~telemetry.imu_valid

@@ -85,8 +85,6 @@ class ControllerLink:
                 f"controller reports {ack.num_channels} channels and {ack.num_imus} IMUs; "
                 f"the OSOR hand has {NUM_CHAMBERS} and {NUM_IMUS}"
             )
-        if ack.quaternion_imu_mask:
-            raise LinkError("quaternion IMUs are not supported by this driver version (issue 4 adds them)")
 
     def read(self) -> list[Message]:
         """Messages from whatever bytes are waiting (waits up to READ_TIMEOUT_S for the first byte)."""

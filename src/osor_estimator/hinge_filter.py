@@ -66,7 +66,9 @@ class HingeFilter:
     """State per joint: angle, joint-rate bias, their 2x2 covariance, and what the last step used.
 
     ``initial_angle_rad`` is the prior (for example the vented hand's rest angles);
-    ``full_scale`` is (accelerometer m/s^2, gyroscope rad/s), for saturation checks.
+    ``full_scale`` is (accelerometer m/s^2, gyroscope rad/s), for saturation checks;
+    ``gravity_only_imus`` (13,) marks IMUs whose "specific force" is fused gravity
+    (``QuaternionImus``), so no lever-arm acceleration is removed from them.
     """
 
     def __init__(
@@ -75,6 +77,7 @@ class HingeFilter:
         settings: EstimatorSettings = EstimatorSettings(),
         initial_angle_rad: np.ndarray | None = None,
         full_scale: tuple[float, float] = (16.0 * STANDARD_GRAVITY_M_S2, np.deg2rad(2000.0)),
+        gravity_only_imus: np.ndarray | None = None,
     ) -> None:
         self.settings = settings
         # Rows 0..11: each joint's parent IMU, rows 12..23: its child IMU.
@@ -97,6 +100,8 @@ class HingeFilter:
         self._rejecting_s = np.zeros(NUM_JOINTS)  # how long each joint has rejected every measurement
         self.reacquisitions = np.zeros(NUM_JOINTS, dtype=np.int64)  # observable: times each lost track
         self._lever_m = np.concatenate([frames.parent_lever_m, frames.child_lever_m])  # (24, 3) chip frames
+        if gravity_only_imus is not None:  # IMUs reporting fused gravity feel no lever-arm acceleration
+            self._lever_m[np.asarray(gravity_only_imus, dtype=bool)[self._pair_imus]] = 0.0
         self._previous_rate: np.ndarray | None = None
         # Projection rows (24, 2, 3): the hinge plane as a complex row and the hinge axis, then the
         # same rows times [r]x (so that row . (w' x r) = (row [r]x) . w') and times the lever arm.

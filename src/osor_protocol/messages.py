@@ -19,6 +19,7 @@ from .errors import MessageError
 PROTOCOL_VERSION = 1
 STANDARD_GRAVITY_M_S2 = 9.80665
 TELEMETRY_PRESSURE_LSB_PA = 10.0
+QUATERNION_LSB = 1.0 / 32767.0  # quaternion components of IMUs that fuse on board
 IMU_AXES = 6  # accel xyz, gyro xyz (or quaternion wxyz + 2 zero words)
 
 

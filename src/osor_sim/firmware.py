@@ -25,6 +25,7 @@ from osor_protocol.errors import MessageError
 from osor_protocol.frames import FrameDecoder, encode_frame
 from osor_protocol.messages import (
     PROTOCOL_VERSION,
+    QUATERNION_LSB,
     ClearFaults,
     Codec,
     Heartbeat,
@@ -71,7 +72,7 @@ class ControllerFirmware:
             firmware_version=settings.firmware_version,
             num_channels=NUM_CHAMBERS,
             num_imus=NUM_IMUS,
-            quaternion_imu_mask=0,
+            quaternion_imu_mask=int(np.sum(1 << np.flatnonzero(plant.imus.fused))),
             telemetry_rate_hz=settings.telemetry_rate_hz,
             accel_range_g=settings.imu.accel_range_g,
             gyro_range_dps=settings.imu.gyro_range_dps,
@@ -211,6 +212,11 @@ class ControllerFirmware:
     def _telemetry(self) -> Telemetry:
         accel, gyro, valid = self.plant.imu_samples()
         raw = self.scale.raw_from_si(accel, gyro)
+        fused = self.plant.imus.fused
+        if fused.any():
+            quaternion = self.plant.imus.fused_orientations(self.plant.world_from_segment, self.plant.time_s)
+            raw[fused, :4] = np.rint(quaternion / QUATERNION_LSB).astype(np.int16)
+            raw[fused, 4:] = 0
         faults = self.faults
         if self._now_s >= faults.imu_fault_at_s:
             if faults.imu_stop is not None:

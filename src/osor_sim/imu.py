@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from osor_estimator import quaternion as quat
 from osor_kinematics import HandKinematics
 from osor_kinematics.hand import GRAVITY_WORLD_M_S2
 from osor_kinematics.rotations import from_yaw_pitch_roll
@@ -37,6 +38,9 @@ class ImuSettings:
     accel_bias_std_m_s2: float = 0.0  # constant, per IMU and axis
     mounting_error_std_rad: float = 0.0  # the chips sit this far (per axis) from the configured mounting
     drop_probability: float = 0.0  # each IMU sample is lost with this probability
+    quaternion_imus: tuple[int, ...] = ()  # IMUs that fuse on board and send orientation quaternions
+    fusion_noise_rad: float = np.deg2rad(0.2)  # their orientation noise, 1 sigma per axis
+    fusion_heading_drift_rad_s: float = np.deg2rad(0.5)  # 1 sigma of each one's heading drift rate
 
 
 class ImuBank:
@@ -50,6 +54,9 @@ class ImuBank:
         self.gyro_bias_constant_rad_s = rng.normal(0.0, settings.gyro_bias_std_rad_s, (NUM_IMUS, 3))
         self.gyro_bias_drift_rad_s = rng.normal(0.0, settings.gyro_bias_drift_std_rad_s, (NUM_IMUS, 3))
         self.accel_bias_m_s2 = rng.normal(0.0, settings.accel_bias_std_m_s2, (NUM_IMUS, 3))
+        self.fused = np.zeros(NUM_IMUS, dtype=bool)
+        self.fused[list(settings.quaternion_imus)] = True
+        self._heading_rate_rad_s = rng.normal(0.0, settings.fusion_heading_drift_rad_s, int(self.fused.sum()))
 
     def advance_bias(self, dt_s: np.ndarray) -> np.ndarray:
         """Gyro bias after each of the intervals ``dt_s`` (shape (T,)): (T, 13, 3), state advanced.
@@ -98,6 +105,16 @@ class ImuBank:
         if s.drop_probability > 0.0:
             valid = self.rng.random(valid.shape) >= s.drop_probability
         return accel, gyro, valid
+
+    def fused_orientations(self, world_from_segment: np.ndarray, time_s: float) -> np.ndarray:
+        """What the on-board fusion of each quaternion IMU reports now: world-from-sensor (k, 4)
+        wxyz, off by its own drifting heading (about world z) and a little noise."""
+        heading = self._heading_rate_rad_s * time_s
+        c, s = np.cos(0.5 * heading), np.sin(0.5 * heading)
+        drift = np.stack([c, np.zeros_like(c), np.zeros_like(c), s], axis=1)
+        sensor = quat.from_matrix(world_from_segment[self.fused] @ self.mounting[self.fused])
+        noise = quat.from_rotation_vector(self.rng.normal(0.0, self.settings.fusion_noise_rad, (sensor.shape[0], 3)))
+        return quat.multiply(quat.multiply(drift, sensor), noise)
 
 
 class PointAccelerations:

@@ -78,6 +78,7 @@ class HandPlant:
         self.wrist = WristMotion(settings.wrist, rng)
         self._accelerations = PointAccelerations()
         self._resting: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self.world_from_segment = kinematics.segment_orientations(self.angle_rad)  # as of the last IMU samples
         self.time_s = 0.0
         self._dt_s = np.array([1.0 / settings.telemetry_rate_hz])  # the last step's length
 
@@ -143,6 +144,7 @@ class HandPlant:
         else:
             self._resting = None
             world, omega, accel_world = self._segment_motion()
+        self.world_from_segment = world
         return self.imus.sample(world, omega, accel_world, self.imus.advance_bias(self._dt_s)[0])
 
     def _segment_motion(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -9,6 +9,7 @@ import numpy as np
 
 from osor_actuator.model_config import ManufacturingSpread
 from osor_config import ConfigNode, load_config
+from osor_msgs_py.layout import IMU_NAMES
 
 from .faults import LITRE_PER_S_BAR, FaultSettings, load_faults
 from .imu import ImuSettings
@@ -78,7 +79,18 @@ def _imu(node: ConfigNode) -> ImuSettings:
         accel_bias_std_m_s2=node.number("accel_bias_std_m_s2", low=0.0, high=2.0),
         mounting_error_std_rad=float(np.deg2rad(node.number("mounting_error_std_deg", low=0.0, high=20.0))),
         drop_probability=node.number("drop_probability", low=0.0, high=1.0),
+        quaternion_imus=_imu_indices(node, "quaternion_imus"),
     )
+
+
+def _imu_indices(node: ConfigNode, key: str) -> tuple[int, ...]:
+    names = node.raw(key)
+    if not isinstance(names, list) or not all(isinstance(name, str) for name in names):
+        raise node.error(key, f"expected a list of IMU names, got {names!r}")
+    unknown = [name for name in names if name not in IMU_NAMES]
+    if unknown:
+        raise node.error(key, f"unknown IMU {unknown[0]!r}; valid: {', '.join(IMU_NAMES)}")
+    return tuple(IMU_NAMES.index(name) for name in names)
 
 
 def _wrist(node: ConfigNode) -> WristMotionSettings:
