@@ -15,6 +15,8 @@ from osor_msgs_py.layout import IMU_NAMES
 from osor_sim.firmware import build_firmware
 from osor_sim.pty_server import PtyServer
 
+from .tolerances import LIVE_ANGLE_TOLERANCE_RAD
+
 
 class Samples:
     """A sink that keeps what it is given and lets a test wait for a condition."""
@@ -69,7 +71,7 @@ def test_commanded_pressures_move_the_joints_and_vent_on_close(connected, sim_se
     assert samples.wait_for(lambda s: np.abs(s.pressure_pa - target).max() < 3e3, 5.0)
     # Every joint flexed, and the estimate follows the simulated hand's true joint angles.
     assert np.all(plant.angle_rad - plant.actuators.model.rest_angle_rad > np.deg2rad(10))
-    assert samples.wait_for(lambda s: np.abs(s.angle_rad - plant.angle_rad).max() < np.deg2rad(1.5), 3.0)
+    assert samples.wait_for(lambda s: np.abs(s.angle_rad - plant.angle_rad).max() < LIVE_ANGLE_TOLERANCE_RAD, 3.0)
     assert driver.vent_and_close()
     assert driver.state is LinkState.CLOSED
     assert np.abs(samples.items[-1].pressure_pa).max() < 2e3
@@ -153,7 +155,7 @@ def test_imus_that_fuse_on_board_are_understood(sim_settings, kinematics, fused)
         driver.command(np.full(12, 80e3))
         plant = firmware.plant
         assert samples.wait_for(lambda s: np.abs(s.pressure_pa - 80e3).max() < 3e3, 5.0)
-        assert samples.wait_for(lambda s: np.abs(s.angle_rad - plant.angle_rad).max() < np.deg2rad(1.5), 3.0)
+        assert samples.wait_for(lambda s: np.abs(s.angle_rad - plant.angle_rad).max() < LIVE_ANGLE_TOLERANCE_RAD, 3.0)
         assert samples.items[-1].imu_valid.all()
     finally:
         driver.vent_and_close()

@@ -18,6 +18,8 @@ from osor_sim.faults import FaultSettings
 from osor_sim.firmware import build_firmware
 from osor_sim.pty_server import PtyServer
 
+from .tolerances import LIVE_ANGLE_TOLERANCE_RAD
+
 COMMAND_PA = np.full(12, 60e3)
 
 
@@ -138,7 +140,7 @@ def test_an_imu_that_stops_is_counted_and_its_joints_hold(rig):
     held = joint_index("pinky_distal")
     moving = [j for j in range(12) if imu not in (JOINT_CHILD_IMU[j], JOINT_PARENT_IMU[j])]
     plant = hand.firmware.plant
-    assert np.rad2deg(np.abs(hand.samples[-1].angle_rad[moving] - plant.angle_rad[moving])).max() < 1.5
+    assert np.abs(hand.samples[-1].angle_rad[moving] - plant.angle_rad[moving]).max() < LIVE_ANGLE_TOLERANCE_RAD
     assert np.rad2deg(abs(hand.samples[-1].angle_rad[held] - plant.angle_rad[held])) > 5  # held, not guessed
 
 
@@ -151,7 +153,7 @@ def test_an_imu_sending_garbage_is_rejected_and_corrupts_nothing(rig):
     assert np.all(np.isfinite(hand.samples[-1].angle_rad))
     others = [j for j in range(12) if imu not in (JOINT_CHILD_IMU[j], JOINT_PARENT_IMU[j])]
     error = np.abs(hand.samples[-1].angle_rad[others] - hand.firmware.plant.angle_rad[others])
-    assert np.rad2deg(error).max() < 1.5
+    assert error.max() < LIVE_ANGLE_TOLERANCE_RAD
 
 
 def test_a_controller_reset_is_detected_and_the_session_restored(rig):
