@@ -12,7 +12,7 @@ filter gets neither: it starts from the vented hand's rest angles and learns its
 Errors exclude the first second (every method converging). Costs are per tick for 13 IMUs,
 including angle extraction. Prints Markdown for docs/BENCHMARKS.md.
 
-    .venv/bin/python bench/bench_estimator.py [--seconds 60] [--seeds 1 2 3] [--hour]
+    .venv/bin/python bench/bench_estimator.py [--seconds 60] [--seeds 1 2 3] [--sections compare noise pareto hour]
 """
 
 from __future__ import annotations
@@ -228,18 +228,8 @@ def fmt(e: dict[str, float]) -> str:
     return f"{e['rms']:.2f} | {e['max']:.2f} | {e['rms_0']:.2f} | {e['rms_30']:.2f} | {e['rms_60']:.2f}"
 
 
-def main() -> None:
-    warnings.simplefilter("ignore")
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=60.0)
-    parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
-    parser.add_argument(
-        "--sweep-seconds", type=float, help="length of the anchors' settings sweep (default: --seconds)"
-    )
-    args = parser.parse_args()
-    print(f"Machine: {platform.machine()}, Python {platform.python_version()}, numpy {np.__version__}\n")
-
-    # Best settings of each anchor: a sweep on seed 1 at 200 Hz.
+def sweep_anchors(args: argparse.Namespace) -> dict[str, object]:
+    """Best settings of each anchor: a sweep on seed 1 at 200 Hz."""
     sweep_run = make_run(1, 200.0, args.sweep_seconds or args.seconds)
     best: dict[str, object] = {}
     print("### Anchor settings sweep (seed 1, 200 Hz, rest calibration)\n")
@@ -252,7 +242,10 @@ def main() -> None:
             print(f"| {name} | {value} | {e['rms']:.2f} | {e['max']:.2f} |")
         best[name] = min(scores, key=lambda row: row[0])[1]
     print()
+    return best
 
+
+def compare(args: argparse.Namespace, best: dict[str, object]) -> None:
     print("### Joint-angle error and cost, all methods on the same data\n")
     print(
         "| rate | seed | method | RMS deg | max deg | RMS, hinge < 30 deg up | 30-60 | > 60 | us/tick | x imufusion |"
@@ -270,36 +263,98 @@ def main() -> None:
             fusion_us = next(cost for label, _, cost in rows if label.startswith("imufusion"))
             for label, e, cost in rows:
                 print(f"| {rate:.0f} Hz | {seed} | {label} | {fmt(e)} | {cost:.1f} | {cost / fusion_us:.2f} |")
+    print()
 
-    print("\n### Noise levels (200 Hz): hinge filter vs imufusion\n")
+
+def noise_levels(args: argparse.Namespace, best: dict[str, object]) -> None:
+    print("### Noise levels (200 Hz): hinge filter vs imufusion\n")
     print("| accel noise | seed | hinge RMS / max deg | imufusion RMS / max deg |\n|---|---|---|---|")
     for noise_g in (0.005, 0.02, 0.05):
         for seed in args.seeds:
             run = make_run(seed, 200.0, args.seconds, noise_g)
-            settings = hinge_settings(accel_noise_m_s2=noise_g * G)
-            ours = errors(run, run_hinge(run, settings)[0])
-            theirs, _ = evaluate_library(run, "imufusion", best["imufusion"])
+            ours = errors(run, run_hinge(run, hinge_settings(accel_noise_m_s2=noise_g * G))[0])
+            theirs, _ = evaluate_library(run, "imufusion", best.get("imufusion", 0.5))
             print(
                 f"| {noise_g} g | {seed} | {ours['rms']:.2f} / {ours['max']:.2f} | "
                 f"{theirs['rms']:.2f} / {theirs['max']:.2f} |"
             )
+    print()
 
-    print("\n### Pareto: the hinge filter's own settings (seed 1, 1 kHz)\n")
+
+def pareto(args: argparse.Namespace) -> None:
+    print("### Pareto: the hinge filter's own settings (seed 1, 1 kHz)\n")
     print("| settings | us/tick | RMS deg | max deg |\n|---|---|---|---|")
     run = make_run(args.seeds[0], 1000.0, args.seconds)
     variants = {
-        "default": {},
-        "gravity every 2nd sample": {"gravity_every": 2},
-        "gravity every 5th sample": {"gravity_every": 5},
-        "gravity every 20th sample": {"gravity_every": 20},
-        "no online bias (complementary filter)": {"initial_bias_std_rad_s": 0.0, "bias_drift_rad_s_per_sqrt_s": 0.0},
-        "no dynamic rejection": {"dynamic_noise_gain": 0.0},
+        "angle measurement on every sample": {"gravity_every": 1},
+        "every 2nd sample (default)": {},
+        "every 5th sample": {"gravity_every": 5},
+        "every 20th sample": {"gravity_every": 20},
+        "no online bias (a complementary filter)": {"initial_bias_std_rad_s": 0.0, "bias_drift_rad_s_per_sqrt_s": 0.0},
+        "no disagreement-based noise inflation": {"dynamic_noise_gain": 0.0},
         "accel noise assumed 4x too low": {"accel_noise_m_s2": BENCHMARK_IMU.accel_noise_m_s2 / 4},
     }
     for label, changes in variants.items():
         settings = hinge_settings(**changes)
         e, cost = errors(run, run_hinge(run, settings)[0]), hinge_cost_us(run, settings)
         print(f"| {label} | {cost:.1f} | {e['rms']:.2f} | {e['max']:.2f} |")
+    print()
+
+
+def hour(args: argparse.Namespace) -> None:
+    """One simulated hour at 200 Hz, chunk by chunk: error per 10 minutes, and the filter's state."""
+    print("### Stability: one simulated hour (seed 1, 200 Hz, drifting biases, turning wrist)\n")
+    print("| minutes | RMS deg | max deg | largest angle std deg | largest bias std deg/s | reacquisitions |")
+    print("|---|---|---|---|---|---|")
+    rate = 200.0
+    start = np.random.default_rng(1001).uniform(REACH[:, 0], REACH[:, 1])
+    scenario = Scenario(ScenarioSettings(seed=1, rate_hz=rate), KINEMATICS, REACH, start)
+    estimator = HingeFilter(JointFrames.from_kinematics(KINEMATICS), hinge_settings(), MODEL.rest_angle_rad)
+    for window in range(6):
+        squared, count, worst = 0.0, 0, 0.0
+        for minute in range(10):
+            chunk = scenario.chunk(int(60 * rate))
+            estimate = np.empty_like(chunk.angle_rad)
+            for k in range(chunk.time_s.size):
+                estimator.update(chunk.accel_m_s2[k], chunk.gyro_rad_s[k], chunk.valid[k], chunk.dt_s[k])
+                estimate[k] = estimator.angle_rad
+            error = np.rad2deg(estimate - chunk.angle_rad)[int(SETTLE_S * rate) if window == minute == 0 else 0 :]
+            squared, count, worst = (
+                squared + float(np.sum(error**2)),
+                count + error.size,
+                max(worst, np.abs(error).max()),
+            )
+        print(
+            f"| {10 * window}-{10 * window + 10} | {np.sqrt(squared / count):.2f} | {worst:.2f} | "
+            f"{np.rad2deg(estimator.angle_std_rad.max()):.3f} | {np.rad2deg(estimator.bias_std_rad_s.max()):.3f} | "
+            f"{int(estimator.reacquisitions.sum())} |"
+        )
+    print()
+
+
+SECTIONS = ("compare", "noise", "pareto", "hour")
+
+
+def main() -> None:
+    warnings.simplefilter("ignore")
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
+    parser.add_argument(
+        "--sweep-seconds", type=float, help="length of the anchors' settings sweep (default: --seconds)"
+    )
+    parser.add_argument("--sections", nargs="+", choices=SECTIONS, default=list(SECTIONS))
+    args = parser.parse_args()
+    print(f"Machine: {platform.machine()}, Python {platform.python_version()}, numpy {np.__version__}\n")
+    best = sweep_anchors(args) if {"compare", "noise"} & set(args.sections) else {}
+    if "compare" in args.sections:
+        compare(args, best)
+    if "noise" in args.sections:
+        noise_levels(args, best)
+    if "pareto" in args.sections:
+        pareto(args)
+    if "hour" in args.sections:
+        hour(args)
 
 
 if __name__ == "__main__":
