@@ -129,11 +129,14 @@ class PointAccelerations:
         """Accelerations (T, 13, 3) at positions (T, 13, 3) sampled ``dt_s`` (T,) after each previous one."""
         known = self._previous.shape[0]
         if known == 2 and positions_m.shape[0] == 1:  # the live simulator's case: one new sample
-            (before, last), (dt_last,), dt_now = self._previous, self._previous_dt_s[1:], float(dt_s[0])
+            before, last = self._previous
+            dt_last, dt_now = float(self._previous_dt_s[1]), float(dt_s[0])
             now = positions_m[0]
-            accel = 2.0 * ((now - last) / dt_now - (last - before) / dt_last) / (dt_now + dt_last)
-            self._previous = np.stack([last, now])
-            self._previous_dt_s = np.array([dt_last, dt_now])
+            accel = ((now - last) * (2.0 / (dt_now * (dt_now + dt_last)))) - (last - before) * (
+                2.0 / (dt_last * (dt_now + dt_last))
+            )
+            self._previous[0], self._previous[1] = last, now
+            self._previous_dt_s[0], self._previous_dt_s[1] = dt_last, dt_now
             return accel[None]
         history = np.concatenate([self._previous, positions_m])
         dts = np.concatenate([self._previous_dt_s, dt_s])

@@ -149,11 +149,15 @@ class HandPlant:
 
     def _segment_motion(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Segment orientations, body rates and the IMU points' world accelerations now."""
+        kinematics = self.kinematics
+        if not self.wrist.settings.enabled:
+            world, omega = kinematics.segment_motion(self.angle_rad, self.velocity_rad_s)
+            return world, omega, self._accelerations.update(kinematics.imu_positions(world)[None], self._dt_s)[0]
         time_s = np.array(self.time_s)
         wrist, wrist_rate = self.wrist.orientation(time_s)
-        palm = self.kinematics.palm_base_in_world @ wrist
-        world, omega = self.kinematics.segment_motion(self.angle_rad, self.velocity_rad_s, palm, wrist_rate)
-        accel_world = self._accelerations.update(self.kinematics.imu_positions(world)[None], self._dt_s)[0]
+        palm = kinematics.palm_base_in_world @ wrist
+        world, omega = kinematics.segment_motion(self.angle_rad, self.velocity_rad_s, palm, wrist_rate)
+        accel_world = self._accelerations.update(kinematics.imu_positions(world)[None], self._dt_s)[0]
         return world, omega, accel_world + self.wrist.acceleration_m_s2(time_s)
 
 
