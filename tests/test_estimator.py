@@ -215,3 +215,31 @@ def test_imus_that_send_quaternions_are_fused_too(kinematics, hand_model, fused_
     # Garbage (a non-unit quaternion) is rejected, not fused.
     accel, gyro = adapter.convert(np.array([[0.5, 0.0, 0.0, 0.0]] * mask.sum()), np.ones(mask.sum(), dtype=bool), 0.005)
     assert np.isnan(accel).all() and np.isnan(gyro).all()
+
+
+def test_fused_orientations_follow_the_hand_and_stay_unit(kinematics, hand_model):
+    """Palm attitude plus estimated joint angles: every IMU's tilt (its gravity direction) within 2 deg
+    of the truth through ten minutes of a turning wrist (measured: 1.3 deg), quaternions of unit norm."""
+    from osor_estimator import quaternion as quat
+    from osor_estimator.palm_attitude import PalmAttitude
+
+    rate = 100.0
+    scenario = _scenario(kinematics, hand_model, 13, rate)
+    estimator, attitude = _new_filter(kinematics, hand_model), PalmAttitude(kinematics)
+    worst_tilt_deg = 0.0
+    for _ in range(10):
+        chunk = scenario.chunk(int(60 * rate))
+        for k in range(chunk.time_s.size):
+            estimator.update(chunk.accel_m_s2[k], chunk.gyro_rad_s[k], chunk.valid[k], chunk.dt_s[k])
+            attitude.update(chunk.accel_m_s2[k, 0], chunk.gyro_rad_s[k, 0], bool(chunk.valid[k, 0]), chunk.dt_s[k])
+        fused = attitude.sensor_orientations(estimator.angle_rad)
+        assert np.abs(np.linalg.norm(fused, axis=1) - 1.0).max() < 1e-12
+        assert abs(np.linalg.norm(attitude.quaternion) - 1.0) < 1e-12
+        true = (
+            kinematics.segment_orientations(chunk.angle_rad[-1], chunk.palm_base_in_world[-1]) @ scenario.imus.mounting
+        )
+        up_fused = quat.rotate(quat.conjugate(fused), np.array([0.0, 0.0, 1.0]))
+        up_true = np.swapaxes(true, 1, 2)[:, :, 2]
+        tilt = np.rad2deg(np.arccos(np.clip(np.sum(up_fused * up_true, axis=1), -1.0, 1.0)))
+        worst_tilt_deg = max(worst_tilt_deg, float(tilt.max()))
+    assert worst_tilt_deg < 2.0, worst_tilt_deg

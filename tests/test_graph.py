@@ -164,3 +164,35 @@ def test_a_gesture_without_a_driver_is_refused_with_the_reason(hand_model):
         for node in (gestures, user):
             node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def test_fused_orientations_are_published_when_asked(sim_server, kinematics):
+    from sensor_msgs.msg import Imu
+
+    context = Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    driver = DriverNode(
+        kinematics,
+        context=context,
+        parameter_overrides=[
+            Parameter("port", value=sim_server.device_path),
+            Parameter("publish_orientations", value=True),
+        ],
+    )
+    user = rclpy.create_node("orientation_user", context=context)
+    for node in (driver, user):
+        executor.add_node(node)
+    try:
+        received: list[Imu] = []
+        user.create_subscription(Imu, "/osor/imu/index_distal", received.append, STATE_QOS)
+        assert spin_until(executor, lambda: len(received) > 5, 10.0)
+        q = received[-1].orientation
+        assert received[-1].orientation_covariance[0] != -1.0
+        assert abs(np.linalg.norm([q.w, q.x, q.y, q.z]) - 1.0) < 1e-9
+    finally:
+        driver.shutdown()
+        executor.shutdown()
+        for node in (driver, user):
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)

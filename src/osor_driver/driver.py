@@ -33,6 +33,7 @@ import numpy as np
 import serial
 
 from osor_estimator import EstimatorSettings, HingeFilter, JointFrames
+from osor_estimator.palm_attitude import PalmAttitude
 from osor_estimator.quaternion_imus import QuaternionImus
 from osor_kinematics import HandKinematics
 from osor_msgs_py.layout import NUM_CHAMBERS, NUM_IMUS
@@ -91,6 +92,7 @@ class HandSample:
     gyro_rad_s: np.ndarray
     imu_valid: np.ndarray
     status: StatusFlag
+    palm_quaternion: np.ndarray | None = None  # world from palm-base sensor, if orientations are fused
 
 
 @dataclass(frozen=True)
@@ -109,6 +111,7 @@ class DriverSettings:
     tracking_fault_s: float = 1.0  # ... for this long, with the setpoint steady, has a hardware fault
     limits: PressureLimits = field(default_factory=PressureLimits.uniform)
     estimator: EstimatorSettings = field(default_factory=EstimatorSettings)
+    fuse_orientations: bool = False  # also track the palm's attitude, for every IMU's orientation
 
 
 @dataclass
@@ -146,6 +149,7 @@ class HandDriver:
         self._scale: TelemetryScale | None = None
         self._quaternion_imus: QuaternionImus | None = None  # IMUs that fuse on board, from HELLO_ACK
         self.estimator = self._new_estimator()
+        self.attitude = PalmAttitude(kinematics) if settings.fuse_orientations else None
         self.counters = DriverCounters()
         self._slew = SlewLimiter(np.full(NUM_CHAMBERS, settings.slew_pa_per_s))
         self._sink = sink
@@ -196,7 +200,15 @@ class HandDriver:
         self.setpoint_pa = np.zeros(NUM_CHAMBERS)
         self.last_command = validate_command(np.zeros(NUM_CHAMBERS), self.settings.limits)
         self.estimator = self._new_estimator()
+        if self.attitude is not None:
+            self.attitude = PalmAttitude(self.attitude.kinematics)
         self._reset_session_clocks()
+
+    def sensor_orientations(self, sample: HandSample) -> np.ndarray | None:
+        """World-from-sensor quaternions (13, 4) of every IMU at ``sample``, if orientations are fused."""
+        if self.attitude is None or sample.palm_quaternion is None:
+            return None
+        return self.attitude.sensor_orientations(sample.angle_rad, sample.palm_quaternion)
 
     def _new_estimator(self) -> HingeFilter:
         """A fresh estimator; with a session, its saturation limits are the controller's full scales."""
@@ -423,6 +435,9 @@ class HandDriver:
             accel[fused.mask], gyro[fused.mask] = fused.convert(quaternion, telemetry.imu_valid[fused.mask], dt_s)
         valid = self._check_imus(telemetry, accel, gyro)
         self.estimator.update(accel, gyro, valid, dt_s)
+        attitude = self.attitude
+        if attitude is not None:
+            attitude.update(accel[0], gyro[0], bool(valid[0]), dt_s)
         sample = HandSample(
             receive_time_ns=self._clock_ns(),
             read_time_s=read_time,
@@ -435,6 +450,7 @@ class HandDriver:
             gyro_rad_s=gyro,
             imu_valid=valid,
             status=telemetry.status,
+            palm_quaternion=None if attitude is None else attitude.quaternion,
         )
         self.last_sample = sample
         self.samples_received += 1

@@ -245,6 +245,12 @@ class DriverNode(Node):
                 read_only=False,
             )
             * 1e3,
+            fuse_orientations=declare_bool(
+                self,
+                "publish_orientations",
+                defaults.fuse_orientations,
+                "fill each Imu message's orientation (palm attitude + estimated joint angles; relative heading)",
+            ),
             start_enabled=declare_bool(
                 self,
                 "start_enabled",
@@ -331,11 +337,16 @@ class DriverNode(Node):
         if self._every_pressure and n % self._every_pressure == 0:
             self._pressure_pub.publish(chamber_array_msg(sample.pressure_pa))
         if self._every_imu and n % self._every_imu == 0:
+            orientations = self.driver.sensor_orientations(sample)
             for index, publisher in enumerate(self._imu_pubs):
                 if sample.imu_valid[index]:
                     publisher.publish(
                         imu_msg(
-                            sample.receive_time_ns, IMU_NAMES[index], sample.accel_m_s2[index], sample.gyro_rad_s[index]
+                            sample.receive_time_ns,
+                            IMU_NAMES[index],
+                            sample.accel_m_s2[index],
+                            sample.gyro_rad_s[index],
+                            None if orientations is None else orientations[index],
                         )
                     )
 

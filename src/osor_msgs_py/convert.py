@@ -90,12 +90,18 @@ def imu_msg(
     frame_id: str,
     linear_acceleration_m_s2: np.ndarray,
     angular_velocity_rad_s: np.ndarray,
+    orientation_wxyz: np.ndarray | None = None,
 ) -> Imu:
-    """sensor_msgs/Imu for a raw 6-axis sample: orientation unknown (covariance[0] = -1, REP 145)."""
+    """sensor_msgs/Imu for a raw 6-axis sample; without ``orientation_wxyz`` (a fused world-from-sensor
+    quaternion) the orientation is unknown (covariance[0] = -1, REP 145)."""
     msg = Imu()
     msg.header.stamp = stamp_from_ns(stamp_ns)
     msg.header.frame_id = frame_id
-    msg.orientation_covariance[0] = -1.0
+    if orientation_wxyz is None:
+        msg.orientation_covariance[0] = -1.0
+    else:
+        w, x, y, z = (float(v) for v in orientation_wxyz)
+        msg.orientation.w, msg.orientation.x, msg.orientation.y, msg.orientation.z = w, x, y, z
     ax, ay, az = (float(v) for v in linear_acceleration_m_s2)
     gx, gy, gz = (float(v) for v in angular_velocity_rad_s)
     msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z = ax, ay, az
