@@ -40,6 +40,7 @@ imu:
   accel_bias_std_m_s2: 0.02     # constant per-axis accelerometer bias (2 mg)
   mounting_error_std_deg: 0.0   # chips sit this far (per axis) from kinematics.yaml's mounting
   drop_probability: 0.0         # each IMU sample is lost (flagged invalid) with this probability
+  timestamp_jitter_us: 0.0      # 1 sigma of each frame's timestamp around its true sampling time
   quaternion_imus: []           # IMUs (names) that fuse on board and send orientation quaternions
 
 wrist_motion:                   # the palm base turning and moving (gravity changes direction)

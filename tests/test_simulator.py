@@ -168,3 +168,26 @@ def test_recorded_pressure_angle_curves_show_loops_and_spread(firmware):
     assert np.rad2deg(abs(angles[-1, index] - angles[0, index])) < 1.0
     proximal = angles[40, [0, 2, 5, 7, 9]]  # every proximal joint at the 100 kPa peak
     assert np.rad2deg(np.ptp(proximal)) > 0.2  # a print is not the nominal design
+
+
+def test_timestamps_jitter_around_the_sampling_times_and_never_go_back(sim_settings):
+    imu = dataclasses.replace(sim_settings.imu, timestamp_jitter_s=50e-6)
+    host = Host(build_firmware(dataclasses.replace(sim_settings, imu=imu)))
+    host.send(Hello())
+    host.run(1.0)
+    stamps_us = np.array([m.device_time_us for m in host.received if isinstance(m, Telemetry)], dtype=np.int64)
+    assert np.all(np.diff(stamps_us) > 0)
+    offsets_us = stamps_us - np.round(np.arange(1, stamps_us.size + 1) * DT * 1e6)
+    assert 30.0 < np.std(offsets_us) < 70.0 and abs(np.mean(offsets_us)) < 10.0
+
+
+def test_imus_that_fuse_on_board_send_unit_quaternions(sim_settings):
+    imu = dataclasses.replace(sim_settings.imu, quaternion_imus=(0, 12))
+    host = Host(build_firmware(dataclasses.replace(sim_settings, imu=imu)))
+    host.send(Hello())
+    assert host.last(HelloAck).quaternion_imu_mask == (1 << 0) | (1 << 12)
+    host.run(0.1)
+    raw = host.last(Telemetry).imu_raw
+    norms = np.linalg.norm(raw[[0, 12], :4] / 32767.0, axis=1)
+    np.testing.assert_allclose(norms, 1.0, atol=1e-3)
+    assert (raw[[0, 12], 4:] == 0).all()

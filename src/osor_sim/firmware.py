@@ -97,6 +97,8 @@ class ControllerFirmware:
         self.faults = settings.faults
         self.resets = 0
         self._fault_rng = np.random.default_rng([settings.seed, 2])  # faults never perturb the plant's draws
+        self._jitter_rng = np.random.default_rng([settings.seed, 3])
+        self._last_stamp_us = -1
 
     # -- host -> controller --
 
@@ -224,7 +226,7 @@ class ControllerFirmware:
             if faults.imu_garbage is not None:
                 raw[faults.imu_garbage] = self._fault_rng.integers(-32768, 32768, 6)
         return Telemetry(
-            device_time_us=round(self._now_s * 1e6),
+            device_time_us=self._timestamp_us(),
             status=self.status_flags(),
             imu_valid=valid,
             pressure_pa=self._measured_pa,
@@ -232,6 +234,14 @@ class ControllerFirmware:
             exhaust_open=self.exhaust_open,
             imu_raw=raw,
         )
+
+    def _timestamp_us(self) -> int:
+        """The frame's timestamp: the tick's time, jittered as a real IMU's sampling instant is
+        (never going backwards, so the host's unwrapping stays sound)."""
+        jitter_s = self.settings.imu.timestamp_jitter_s
+        stamp_us = round((self._now_s + (self._jitter_rng.normal(0.0, jitter_s) if jitter_s else 0.0)) * 1e6)
+        self._last_stamp_us = stamp_us = max(stamp_us, self._last_stamp_us + 1)
+        return stamp_us
 
     def _status(self) -> Status:
         stats = self.decoder.stats

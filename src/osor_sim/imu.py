@@ -38,6 +38,7 @@ class ImuSettings:
     accel_bias_std_m_s2: float = 0.0  # constant, per IMU and axis
     mounting_error_std_rad: float = 0.0  # the chips sit this far (per axis) from the configured mounting
     drop_probability: float = 0.0  # each IMU sample is lost with this probability
+    timestamp_jitter_s: float = 0.0  # 1 sigma of each frame's timestamp around its true sampling time
     quaternion_imus: tuple[int, ...] = ()  # IMUs that fuse on board and send orientation quaternions
     fusion_noise_rad: float = np.deg2rad(0.2)  # their orientation noise, 1 sigma per axis
     fusion_heading_drift_rad_s: float = np.deg2rad(0.5)  # 1 sigma of each one's heading drift rate

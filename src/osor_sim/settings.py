@@ -79,6 +79,7 @@ def _imu(node: ConfigNode) -> ImuSettings:
         accel_bias_std_m_s2=node.number("accel_bias_std_m_s2", low=0.0, high=2.0),
         mounting_error_std_rad=float(np.deg2rad(node.number("mounting_error_std_deg", low=0.0, high=20.0))),
         drop_probability=node.number("drop_probability", low=0.0, high=1.0),
+        timestamp_jitter_s=node.number("timestamp_jitter_us", low=0.0, high=1e5) * 1e-6,
         quaternion_imus=_imu_indices(node, "quaternion_imus"),
     )
 
