@@ -10,6 +10,7 @@ osor_driver:
     max_pressure_kpa: [140.0, 140.0, 140.0, 140.0, 140.0, 140.0, 140.0, 140.0, 140.0, 140.0, 140.0, 140.0]
     slew_kpa_per_s: 1000.0         # fastest setpoint change per chamber (run-time changeable)
     start_enabled: true            # false: refuse commands until /osor/enable is called with true
+    joint_frames_file: ""           # frames fitted by `osor calibrate`; empty: kinematics.yaml
     publish_orientations: false    # true: fused orientations in every Imu message (relative heading)
     joint_state_rate_hz: 200.0     # decimated from the telemetry rate (1 kHz on the simulated hand)
     pressure_rate_hz: 100.0

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from osor_estimator import HingeFilter, JointFrames
 from osor_estimator.calibration import calibrate
+from osor_sim.scenario import BENCHMARK_IMU, Scenario, ScenarioSettings, hand_reach_rad
 
 from .test_estimator import TOLD, _scenario, _track
 
@@ -60,3 +63,75 @@ def test_calibration_without_a_reference_is_refused(kinematics):
         assert "reference" in str(error)
     else:
         raise AssertionError("accepted a calibration without reference samples")
+
+
+def test_osor_calibrate_fits_a_recording_and_the_driver_can_load_the_result(kinematics, hand_model, tmp_path):
+    """A recorded motion (Imu topics at 100 Hz in an MCAP file, as the recorder writes them) in,
+    a joint-frames file out that load_joint_frames accepts and that matches the true mountings."""
+    from rclpy.serialization import serialize_message
+
+    from osor_cli.main import main
+    from osor_estimator.frames_file import load_joint_frames
+    from osor_msgs_py.convert import imu_msg
+    from osor_msgs_py.layout import IMU_NAMES
+    from osor_msgs_py.names import imu_topic
+    from osor_record.writer import QosSpec, Ros2McapWriter
+
+    rate = 100.0
+    imu = dataclasses.replace(BENCHMARK_IMU, mounting_error_std_rad=np.deg2rad(3.0))
+    # The recording starts with the vented hand resting at its (nominal) printed rest angles.
+    reach, rest = hand_reach_rad(hand_model), hand_model.rest_angle_rad
+    scenario = Scenario(ScenarioSettings(seed=14, rate_hz=rate, imu=imu), kinematics, reach, rest)
+    chunks = [scenario.rest_chunk(int(2.5 * rate)), scenario.chunk(int(30 * rate))]
+    recording = tmp_path / "calibration.mcap"
+    writer = Ros2McapWriter(recording)
+    for name in IMU_NAMES:
+        writer.add_topic(imu_topic(name), "sensor_msgs/msg/Imu", [QosSpec()])
+    stamp_ns = 1_000_000_000
+    for chunk in chunks:
+        for k in range(chunk.time_s.size):
+            stamp_ns += round(chunk.dt_s[k] * 1e9)
+            for i, name in enumerate(IMU_NAMES):
+                msg = imu_msg(stamp_ns, name, chunk.accel_m_s2[k, i], chunk.gyro_rad_s[k, i])
+                writer.write(imu_topic(name), serialize_message(msg), stamp_ns)
+    writer.close()
+
+    output = tmp_path / "joint_frames.yaml"
+    assert main(["calibrate", str(recording), "--output", str(output)]) == 0
+    frames = load_joint_frames(output, JointFrames.from_kinematics(kinematics))
+    true = JointFrames.from_kinematics(kinematics, scenario.imus.mounting)
+    axis_error = np.arccos(
+        np.clip(np.sum(frames.child_from_sensor[:, 1] * true.child_from_sensor[:, 1], axis=1), -1, 1)
+    )
+    assert np.rad2deg(axis_error).max() < 0.5
+    check = scenario.chunk(int(20 * rate))
+    assert _rms_deg(HingeFilter(frames, TOLD, hand_model.rest_angle_rad), check) < 0.7
+
+
+def test_osor_calibrate_reports_a_recording_it_cannot_use(tmp_path, capsys):
+    from osor_cli.main import main
+
+    broken = tmp_path / "broken.mcap"
+    broken.write_bytes(b"\x89MCAP0\r\n" + b"\x00" * 40)
+    assert main(["calibrate", str(broken), "--output", str(tmp_path / "out.yaml")]) == 1
+    assert "not a readable MCAP file" in capsys.readouterr().err
+    assert not (tmp_path / "out.yaml").exists()
+
+
+def test_a_damaged_frames_file_is_refused_with_the_key(kinematics, tmp_path):
+    import pytest
+
+    from osor_config import ConfigError
+    from osor_estimator.frames_file import load_joint_frames, save_joint_frames
+
+    nominal = JointFrames.from_kinematics(kinematics)
+    path = tmp_path / "frames.yaml"
+    save_joint_frames(nominal, path, "round trip")
+    loaded = load_joint_frames(path, nominal)
+    np.testing.assert_allclose(loaded.child_from_sensor, nominal.child_from_sensor, atol=1e-6)
+    path.write_text(path.read_text().replace("thumb_distal:", "thumb_tip:"))
+    with pytest.raises(ConfigError, match="thumb_distal"):
+        load_joint_frames(path, nominal)
+    path.write_text("joints: [1, 2")
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        load_joint_frames(path, nominal)

@@ -3,6 +3,8 @@
 osor up     start the graph (simulated hand by default) and run it
 osor sim    run only the simulated hand on a pseudo-terminal
 osor info   summarise an MCAP recording
+osor calibrate  fit the joints' hinge axes and zero offsets to a recorded motion
+osor model  pressure-angle curves of the AOB model
 """
 
 from __future__ import annotations
@@ -62,6 +64,13 @@ def build_parser() -> argparse.ArgumentParser:
     info = commands.add_parser("info", help="summarise an MCAP recording")
     info.add_argument("path", type=Path)
 
+    calibration = commands.add_parser("calibrate", help="fit hinge axes and zero offsets to a recorded motion")
+    calibration.add_argument("recording", type=Path, help="MCAP file with the /osor/imu/* topics")
+    calibration.add_argument("--output", type=Path, required=True, help="YAML file for the fitted joint frames")
+    calibration.add_argument(
+        "--rest-seconds", type=_positive, default=2.0, help="the hand rests vented this long at the start (default 2)"
+    )
+
     model = commands.add_parser("model", help="pressure-angle curves and inverse values of the AOB model")
     model.add_argument("--joint", help="pressurise only this joint's chamber (default: all chambers together)")
     model.add_argument(
@@ -91,6 +100,10 @@ def main(argv: list[str] | None = None) -> int:
             from .model import run_model
 
             return run_model(args.joint, args.pressures, args.angles, args.json, args.plot)
+        if args.command == "calibrate":
+            from .calibrate import run_calibrate
+
+            return run_calibrate(args.recording, args.output, args.rest_seconds)
         if args.command == "info":
             from osor_record.summary import RecordingReadError, format_summary, summarize
 

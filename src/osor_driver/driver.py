@@ -138,6 +138,7 @@ class HandDriver:
         link: ControllerLink,
         kinematics: HandKinematics,
         *,
+        frames: JointFrames | None = None,
         sink: Callable[[HandSample], None],
         clock_ns: Callable[[], int],
         settings: DriverSettings = DriverSettings(),
@@ -145,7 +146,7 @@ class HandDriver:
     ) -> None:
         self.link = link
         self.settings = settings
-        self.frames = JointFrames.from_kinematics(kinematics)
+        self.frames = JointFrames.from_kinematics(kinematics) if frames is None else frames
         self._scale: TelemetryScale | None = None
         self._quaternion_imus: QuaternionImus | None = None  # IMUs that fuse on board, from HELLO_ACK
         self.estimator = self._new_estimator()

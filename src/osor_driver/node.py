@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
@@ -18,7 +19,8 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
-from osor_estimator import EstimatorSettings
+from osor_estimator import EstimatorSettings, JointFrames
+from osor_estimator.frames_file import load_joint_frames
 from osor_kinematics import HandKinematics
 from osor_msgs_py.convert import (
     ContractError,
@@ -127,6 +129,13 @@ class DriverNode(Node):
             if self._imu_rate_hz > 0
             else []
         )
+        frames_file = declare_string(
+            self, "joint_frames_file", "", "joint frames fitted by osor calibrate (empty: from kinematics.yaml)"
+        )
+        frames = JointFrames.from_kinematics(kinematics)
+        if frames_file:
+            frames = load_joint_frames(Path(frames_file), frames)
+            self.get_logger().info(f"joint frames from {frames_file}")
         self._sample_count = 0
         self._vented_on_close = False
         self._latency = LatencyWindow()
@@ -134,6 +143,7 @@ class DriverNode(Node):
         self.driver = HandDriver(
             ControllerLink(port, baudrate),
             kinematics,
+            frames=frames,
             sink=self._publish_sample,
             clock_ns=lambda: self.get_clock().now().nanoseconds,
             settings=settings,
