@@ -1,7 +1,7 @@
 """Cost of each stage a telemetry frame goes through, against a reference run in the same process.
 
 Stages: deframe (COBS + CRC), decode (numpy structured view -> SI arrays), joint-angle estimation
-for 12 joints from 13 IMUs, JointState construction, and the simulated controller's tick.
+for 12 joints from 13 IMUs (the hinge filter), JointState construction, and the simulated controller's tick.
 References: ``struct.unpack`` of the same payload (the least any decoder must do), a per-joint
 pure-Python implementation of the same estimator (its error against ours is reported too), and a
 JointState filled from Python lists. Prints a Markdown table for docs/BENCHMARKS.md.
@@ -12,7 +12,7 @@ JointState filled from Python lists. Prints a Markdown table for docs/BENCHMARKS
 from __future__ import annotations
 
 import argparse
-import math
+import cmath
 import platform
 import struct
 import time
@@ -20,7 +20,7 @@ import time
 import numpy as np
 from sensor_msgs.msg import JointState
 
-from osor_driver.estimator import JointAngleEstimator
+from osor_estimator import EstimatorSettings, HingeFilter, JointFrames
 from osor_kinematics import load_hand_kinematics
 from osor_msgs_py.convert import joint_state_msg, stamp_from_ns
 from osor_msgs_py.layout import JOINT_CHILD_IMU, JOINT_NAMES, JOINT_PARENT_IMU, NUM_IMUS
@@ -33,36 +33,73 @@ from timing import per_call_us
 DT = 1e-3
 
 
-class LoopEstimator:
-    """The same filter as JointAngleEstimator, written joint by joint in plain Python (the reference)."""
+class LoopHingeFilter:
+    """The same filter as osor_estimator.HingeFilter, joint by joint in plain Python (the reference).
 
-    def __init__(self, attach: np.ndarray, gain: float = 2.0, rejection: float = 2.0, visibility: float = 0.25):
-        self.attach_t = [a.T.tolist() for a in attach]
-        self.gain, self.rejection, self.visibility = gain, rejection, visibility
-        self.angle = [0.0] * 12
-        self.initialised = [False] * 12
+    Clean samples only (the recorded stream has no invalid or saturated ones)."""
+
+    def __init__(self, frames: JointFrames, settings: EstimatorSettings, initial: np.ndarray) -> None:
+        self.s = settings
+        self.sides = [
+            (int(JOINT_PARENT_IMU[j]), frames.parent_from_sensor[j].tolist(), frames.parent_lever_m[j].tolist(),
+             int(JOINT_CHILD_IMU[j]), frames.child_from_sensor[j].tolist(), frames.child_lever_m[j].tolist())
+            for j in range(12)
+        ]  # fmt: skip
+        self.angle, self.bias = [float(a) for a in initial], [0.0] * 12
+        self.p_aa = [settings.initial_angle_std_rad**2] * 12
+        self.p_ab, self.p_bb = [0.0] * 12, [settings.initial_bias_std_rad_s**2] * 12
+        self.rejecting, self.previous, self.ticks = [0.0] * 12, None, 0
+
+    @staticmethod
+    def _hinge_force(accel, w, previous, lever, rotation, *, dt):
+        """The hinge point's specific force in the joint frame: (plane as complex, axis component)."""
+        wd = [(w[k] - previous[k]) / dt for k in range(3)]
+        along = sum(w[k] * lever[k] for k in range(3))
+        spin = sum(w[k] * w[k] for k in range(3))
+        cross = [
+            wd[1] * lever[2] - wd[2] * lever[1],
+            wd[2] * lever[0] - wd[0] * lever[2],
+            wd[0] * lever[1] - wd[1] * lever[0],
+        ]
+        f = [accel[k] - cross[k] - w[k] * along + lever[k] * spin for k in range(3)]
+        v = [sum(rotation[r][k] * f[k] for k in range(3)) for r in range(3)]
+        return complex(v[0], -v[2]), v[1]
 
     def update(self, accel: list[list[float]], gyro: list[list[float]], dt: float) -> None:
-        g = 9.80665
-        norms = [math.sqrt(a[0] ** 2 + a[1] ** 2 + a[2] ** 2) for a in accel]
-        for j in range(12):
-            p, c = JOINT_PARENT_IMU[j], JOINT_CHILD_IMU[j]
-            at = self.attach_t[j]
-            up = [sum(at[r][k] * accel[p][k] for k in range(3)) for r in range(3)]
-            cu = accel[c]
-            rate = gyro[c][1] - sum(at[1][k] * gyro[p][k] for k in range(3))
-            measured = math.atan2(-up[2], up[0]) - math.atan2(-cu[2], cu[0])
-            seen = min(math.hypot(up[0], up[2]), math.hypot(cu[0], cu[2]))
-            usable = abs(norms[p] - g) < self.rejection and abs(norms[c] - g) < self.rejection
-            usable = usable and seen > self.visibility * g
-            if usable and not self.initialised[j]:
-                self.angle[j] = math.pi - (math.pi - measured) % (2 * math.pi)
-                self.initialised[j] = True
+        s = self.s
+        previous = gyro if self.previous is None else self.previous
+        self.ticks += 1
+        measure = self.ticks % s.gravity_every == 0
+        for j, (p, rot_p, lever_p, c, rot_c, lever_c) in enumerate(self.sides):
+            rate = sum(rot_c[1][k] * gyro[c][k] for k in range(3)) - sum(rot_p[1][k] * gyro[p][k] for k in range(3))
+            self.angle[j] += (rate - self.bias[j]) * dt
+            p_aa = self.p_aa[j] - 2 * dt * self.p_ab[j] + dt * dt * self.p_bb[j] + 2 * s.gyro_noise_rad_s**2 * dt * dt
+            p_ab = self.p_ab[j] - dt * self.p_bb[j]
+            p_bb = self.p_bb[j] + s.bias_drift_rad_s_per_sqrt_s**2 * dt
+            self.p_aa[j], self.p_ab[j], self.p_bb[j] = p_aa, p_ab, p_bb
+            if not measure:
                 continue
-            self.angle[j] += rate * dt
-            if usable:
-                innovation = math.pi - (math.pi - (measured - self.angle[j])) % (2 * math.pi)
-                self.angle[j] += min(1.0, self.gain * dt) * innovation
+            zp, fy_p = self._hinge_force(accel[p], gyro[p], previous[p], lever_p, rot_p, dt=dt)
+            zc, fy_c = self._hinge_force(accel[c], gyro[c], previous[c], lever_c, rot_c, dt=dt)
+            innovation = cmath.phase(zp * zc.conjugate() * cmath.exp(-1j * self.angle[j]))
+            rho_p, rho_c = max(abs(zp) ** 2, 1e-12), max(abs(zc) ** 2, 1e-12)
+            disagreement = (fy_c - fy_p) ** 2 + (abs(zc) - abs(zp)) ** 2
+            noise = s.accel_noise_m_s2**2
+            noise_var = noise * (1 / rho_p + 1 / rho_c) + s.dynamic_noise_gain * max(disagreement - 4 * noise, 0) / min(
+                rho_p, rho_c
+            )
+            variance = p_aa + noise_var
+            if innovation**2 > s.gate_sigma**2 * variance and p_aa < 0.25:
+                self.rejecting[j] += dt * s.gravity_every
+                if self.rejecting[j] > s.reacquire_after_s:
+                    self.p_aa[j], self.p_ab[j], self.rejecting[j] = s.initial_angle_std_rad**2, 0.0, 0.0
+                continue
+            self.rejecting[j] = 0.0
+            gain_a, gain_b = p_aa / variance, p_ab / variance
+            self.angle[j] += gain_a * innovation
+            self.bias[j] += gain_b * innovation
+            self.p_aa[j], self.p_ab[j], self.p_bb[j] = (1 - gain_a) * p_aa, (1 - gain_a) * p_ab, p_bb - gain_b * p_ab
+        self.previous = gyro
 
 
 def recorded_stream(firmware: ControllerFirmware, codec: Codec) -> list[Telemetry]:
@@ -91,12 +128,13 @@ def codec_rows(codec: Codec, sample: Telemetry, n: int) -> list[tuple[str, float
     ]
 
 
-def estimator_row(stream: list[Telemetry], scale: TelemetryScale, n: int) -> tuple[tuple, JointAngleEstimator]:
+def estimator_row(stream: list[Telemetry], scale: TelemetryScale, n: int) -> tuple[tuple, HingeFilter]:
     kinematics = load_hand_kinematics()
     accel = [scale.accel_m_s2(t.imu_raw) for t in stream]
     gyro = [scale.gyro_rad_s(t.imu_raw) for t in stream]
     valid = np.ones(NUM_IMUS, bool)
-    vectorised, looped = JointAngleEstimator(kinematics), LoopEstimator(kinematics.attach)
+    frames, settings, initial = JointFrames.from_kinematics(kinematics), EstimatorSettings(), np.full(12, 0.8)
+    vectorised, looped = HingeFilter(frames, settings, initial), LoopHingeFilter(frames, settings, initial)
     worst = 0.0
     for a, g in zip(accel, gyro, strict=True):
         vectorised.update(a, g, valid, DT)

@@ -13,9 +13,11 @@ vertical. A joint is one rotational DOF about a known axis, and everything it ne
   ``sigma_f^2 (1/rho_p^2 + 1/rho_c^2)`` with ``rho`` the in-plane magnitudes, so the filter weighs
   it by how much of the common vector lies in the hinge plane: a vertical hinge gets no weight,
   and the bias learnt before keeps the gyro path accurate until it turns back.
-* **Dynamics.** Lever-arm accelerations of turning segments differ between the two IMUs. Their
-  out-of-plane and radial parts show as ``|f_c[y] - f_p[y]|`` and ``|rho_c - rho_p|`` and inflate
-  the measurement noise (acceleration rejection by evidence, not by a threshold on |f| - g);
+* **Dynamics.** Turning segments accelerate their IMUs differently: each IMU's lever-arm
+  acceleration ``w' x r + w x (w x r)`` (gyro rates, the kinematics' IMU positions) is removed, so
+  both forces are the hinge point's. What remains shows in its out-of-plane and radial parts,
+  ``|f_c[y] - f_p[y]|`` and ``|rho_c - rho_p|``, which inflate the measurement noise (acceleration
+  rejection by evidence, not by a threshold on |f| - g);
   innovations beyond ``gate_sigma`` are rejected, and a joint that rejects everything for
   ``reacquire_after_s`` forgets its angle and re-acquires it (a wrong first lock cannot persist).
 * **Continuity.** Innovations are wrapped to (-pi, pi]; the angle itself never is.
@@ -103,6 +105,7 @@ class HingeFilter:
         if gravity_only_imus is not None:  # IMUs reporting fused gravity feel no lever-arm acceleration
             self._lever_m[np.asarray(gravity_only_imus, dtype=bool)[self._pair_imus]] = 0.0
         self._previous_rate: np.ndarray | None = None
+        self._previous_known = self._all_usable
         # Projection rows (24, 2, 3): the hinge plane as a complex row and the hinge axis, then the
         # same rows times [r]x (so that row . (w' x r) = (row [r]x) . w') and times the lever arm.
         self._rows = np.stack([self._plane_row, self._axis_row.astype(complex)], axis=1)
@@ -149,7 +152,10 @@ class HingeFilter:
         rate_y = np.einsum("ib,ib->i", self._axis_row, rate)
         self._predict(rate_y[NUM_JOINTS:] - rate_y[:NUM_JOINTS], rate_known, dt_s)
         previous_rate = rate if self._previous_rate is None else self._previous_rate
-        self._previous_rate = rate
+        # The lever-arm term needs this and the previous gyro pair (w and w'): without them, no measurement.
+        if not (rate_known is self._all_usable and self._previous_known is self._all_usable):
+            usable = usable & rate_known & self._previous_known
+        self._previous_rate, self._previous_known = rate, rate_known
         self._ticks += 1
         if self._ticks % self.settings.gravity_every == 0:
             # The specific force at the hinge, common to both segments: the IMU's minus the
