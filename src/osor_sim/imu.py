@@ -40,7 +40,8 @@ class ImuSettings:
     drop_probability: float = 0.0  # each IMU sample is lost with this probability
     timestamp_jitter_s: float = 0.0  # 1 sigma of each frame's timestamp around its true sampling time
     quaternion_imus: tuple[int, ...] = ()  # IMUs that fuse on board and send orientation quaternions
-    fusion_noise_rad: float = np.deg2rad(0.2)  # their orientation noise, 1 sigma per axis
+    fusion_noise_rad: float = np.deg2rad(0.2)  # their orientation error, 1 sigma per axis ...
+    fusion_noise_time_s: float = 1.0  # ... slowly varying (an on-board filter's output is smooth)
     fusion_heading_drift_rad_s: float = np.deg2rad(0.5)  # 1 sigma of each one's heading drift rate
 
 
@@ -58,6 +59,8 @@ class ImuBank:
         self.fused = np.zeros(NUM_IMUS, dtype=bool)
         self.fused[list(settings.quaternion_imus)] = True
         self._heading_rate_rad_s = rng.normal(0.0, settings.fusion_heading_drift_rad_s, int(self.fused.sum()))
+        self._fusion_error_rad = rng.normal(0.0, settings.fusion_noise_rad, (int(self.fused.sum()), 3))
+        self._fusion_time_s = 0.0
 
     def advance_bias(self, dt_s: np.ndarray) -> np.ndarray:
         """Gyro bias after each of the intervals ``dt_s`` (shape (T,)): (T, 13, 3), state advanced.
@@ -109,13 +112,17 @@ class ImuBank:
 
     def fused_orientations(self, world_from_segment: np.ndarray, time_s: float) -> np.ndarray:
         """What the on-board fusion of each quaternion IMU reports now: world-from-sensor (k, 4)
-        wxyz, off by its own drifting heading (about world z) and a little noise."""
+        wxyz, off by its own drifting heading (about world z) and a slowly varying error."""
+        s = self.settings
+        phi = np.exp(-max(time_s - self._fusion_time_s, 0.0) / s.fusion_noise_time_s)
+        kick = np.sqrt(1.0 - phi**2) * s.fusion_noise_rad * self.rng.normal(0.0, 1.0, self._fusion_error_rad.shape)
+        self._fusion_error_rad = phi * self._fusion_error_rad + kick
+        self._fusion_time_s = time_s
         heading = self._heading_rate_rad_s * time_s
         c, s = np.cos(0.5 * heading), np.sin(0.5 * heading)
         drift = np.stack([c, np.zeros_like(c), np.zeros_like(c), s], axis=1)
         sensor = quat.from_matrix(world_from_segment[self.fused] @ self.mounting[self.fused])
-        noise = quat.from_rotation_vector(self.rng.normal(0.0, self.settings.fusion_noise_rad, (sensor.shape[0], 3)))
-        return quat.multiply(quat.multiply(drift, sensor), noise)
+        return quat.multiply(quat.multiply(drift, sensor), quat.from_rotation_vector(self._fusion_error_rad))
 
 
 class PointAccelerations:

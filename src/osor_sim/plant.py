@@ -33,6 +33,8 @@ from .wrist import WristMotion
 
 #: Joints closer than this to their quasi-static angles count as settled.
 SETTLED_RAD = 1e-9
+#: Longer steps are integrated in sub-steps of at most this length.
+MAX_SUBSTEP_S = 2e-3
 
 
 def valve_flow(
@@ -94,17 +96,25 @@ class HandPlant:
             # Closed lines, joints at rest: pressures, hysteresis and angles are stationary (exactly,
             # as long as no leak is modelled), so there is nothing to integrate.
             return
-        self._step_pneumatics(dt_s, fill_open, exhaust_open, self.settings.pneumatics)
-        effective = self.hysteresis.update(self.pressure_pa)
-        target, self.saturated = self.actuators.angles(effective)
-        blend = 1.0 - np.exp(-dt_s / self.settings.mechanical_time_constant_s)
-        previous = self.angle_rad
-        self.angle_rad = previous + blend * (target - previous)
-        self.velocity_rad_s = (self.angle_rad - previous) / dt_s
+        start = self.angle_rad
+        # A long step (a simulator starved of CPU catching up with wall time) is integrated in
+        # sub-steps; the velocity is the step's mean, so integrating the gyros over it is exact.
+        substeps = max(1, int(np.ceil(dt_s / MAX_SUBSTEP_S)))
+        for _ in range(substeps):
+            target = self._advance(dt_s / substeps, fill_open, exhaust_open)
+        self.velocity_rad_s = (self.angle_rad - start) / dt_s
         self._settled = valves_closed and float(np.abs(target - self.angle_rad).max()) < SETTLED_RAD
         if self._settled:
             self.angle_rad = target
             self.velocity_rad_s = np.zeros(NUM_CHAMBERS)
+
+    def _advance(self, dt_s: float, fill_open: np.ndarray, exhaust_open: np.ndarray) -> np.ndarray:
+        """One sub-step of pneumatics, hysteresis and joint lag; returns the quasi-static angles."""
+        self._step_pneumatics(dt_s, fill_open, exhaust_open, self.settings.pneumatics)
+        target, self.saturated = self.actuators.angles(self.hysteresis.update(self.pressure_pa))
+        blend = 1.0 - np.exp(-dt_s / self.settings.mechanical_time_constant_s)
+        self.angle_rad = self.angle_rad + blend * (target - self.angle_rad)
+        return target
 
     def _step_pneumatics(self, dt_s: float, fill: np.ndarray, exhaust: np.ndarray, p: PneumaticSettings) -> None:
         line = self.pressure_pa + p.atmosphere_pa

@@ -69,24 +69,27 @@ class PtyServer:
         deadline = time.monotonic()
         loss_at = self._faults.port_loss_at_s
         rng = self._byte_faults.rng
+        step_s = period_s
         while not stop.is_set():
             if loss_at is not None and self.port_losses == 0 and sim_time_s >= loss_at:
                 self._lose_port(stop)
                 deadline = time.monotonic()
             self._send(self.firmware.receive(self._read_available(), sim_time_s), sim_time_s)
-            sim_time_s += period_s
+            sim_time_s += step_s
             if self._faults.latency_spike_probability and rng.random() < self._faults.latency_spike_probability:
                 self._stalled_until_s = sim_time_s + self._faults.latency_spike_s
-            self._send(self.firmware.tick(sim_time_s, period_s), sim_time_s)
+            self._send(self.firmware.tick(sim_time_s, step_s), sim_time_s)
+            step_s = period_s
             deadline += period_s
             delay = deadline - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
             elif delay < -MAX_LAG_S:
-                # Starved of CPU: skip ahead. The device clock keeps wall time, as a real
-                # controller's does; only the skipped frames are missing.
+                # Starved of CPU: skip ahead. The device clock and the physics keep wall time, as
+                # a real controller's do (the next tick covers the gap); only the skipped frames
+                # are missing.
                 self.overruns += 1
-                sim_time_s += -delay
+                step_s = period_s - delay
                 deadline = time.monotonic()
 
     def _lose_port(self, stop: threading.Event) -> None:
