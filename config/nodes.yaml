@@ -23,7 +23,7 @@ osor_driver:
     link_timeout_s: 1.0            # no telemetry this long: link lost, vent attempt, reconnect
     max_frame_lag_s: 0.05          # frames older than the freshest by this much are not published
     tracking_fault_kpa: 15.0       # a chamber this far from a steady setpoint ...
-    tracking_fault_s: 1.0          # ... this long is a hardware fault: vent everything, latch the e-stop
+    tracking_fault_s: 1.0          # ... this long without getting closer is a hardware fault: vent, latch the e-stop
     estimator:                     # the hinge filter (README: "Joint-angle estimator")
       gyro_noise_rad_s: 0.005        # tell it the IMUs' noise (here: the simulated hand's, sim.yaml)
       accel_noise_m_s2: 0.05

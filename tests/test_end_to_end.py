@@ -93,6 +93,8 @@ def test_the_demo_runs_to_the_end_and_leaves_a_complete_recording(tmp_path, doma
     output, _ = process.communicate(timeout=120)
     assert process.returncode == 0, output
     assert output.count("[osor_demo]: showing number_") == 10
+    # ... and every gesture reached the hand: no fault latched, no command refused.
+    assert "do not follow their setpoints" not in output and "command rejected" not in output, output
     rows = {row.topic: row for row in summarize(recording)}
     assert rows["/osor/joint_states"].rate_hz == pytest.approx(200.0, rel=0.1)
     assert len([t for t in rows if t.startswith("/osor/imu/")]) == 13

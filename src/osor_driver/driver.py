@@ -62,6 +62,7 @@ DEVICE_CLOCK_WRAP_US = 1 << 32
 VENTED_BELOW_PA = 2_000.0  # twice the controller's regulation deadband
 VENT_SETTLE_S = 0.1  # the chambers must stay vented this long before the port closes
 OVERPRESSURE_MARGIN_PA = 5_000.0  # above a chamber's limit by this much is a fault, not regulation ripple
+TRACKING_PROGRESS_PA = 1_000.0  # a chamber this much closer to its setpoint than before is still following it
 MAX_PLAUSIBLE_ACCEL_M_S2 = 4 * STANDARD_GRAVITY_M_S2  # a hand on a robot arm; beyond is a broken sample
 MAX_PLAUSIBLE_RATE_RAD_S = 20.0  # ~1150 deg/s: beyond what the pneumatic joints (or a wrist) reach
 VALVE_ACTIVITY_TIME_CONSTANT_S = 1.0  # averaging of each channel's valve-open fraction
@@ -108,7 +109,7 @@ class DriverSettings:
     slew_pa_per_s: float = 1_000_000.0  # per chamber; 1 MPa/s lets a gesture ramp through unhindered
     start_enabled: bool = True  # False: refuse commands until enable(True)
     tracking_fault_pa: float = 15_000.0  # a chamber this far from its setpoint ...
-    tracking_fault_s: float = 1.0  # ... for this long, with the setpoint steady, has a hardware fault
+    tracking_fault_s: float = 1.0  # ... for this long, with the setpoint steady and no progress, has a hardware fault
     limits: PressureLimits = field(default_factory=PressureLimits.uniform)
     estimator: EstimatorSettings = field(default_factory=EstimatorSettings)
     fuse_orientations: bool = False  # also track the palm's attitude, for every IMU's orientation
@@ -168,7 +169,9 @@ class HandDriver:
         self.setpoint_pa = np.zeros(NUM_CHAMBERS)  # what was last sent (slew-limited)
         self.valve_activity = np.zeros(NUM_CHAMBERS)  # recent fraction of time each channel's valves were open
         self.fault = ""  # the last hardware fault that latched the e-stop
-        self._off_setpoint_s = np.zeros(NUM_CHAMBERS)
+        self._off_setpoint_s = np.zeros(NUM_CHAMBERS)  # time far from the setpoint without getting closer
+        self._closest_pa = np.full(NUM_CHAMBERS, np.inf)  # closest a chamber has come since it went off
+        self._guarded_setpoint_pa = np.zeros(NUM_CHAMBERS)  # the setpoints the last check compared against
         self._stop = threading.Event()
         self._closing = False
         self._thread: threading.Thread | None = None
@@ -483,9 +486,16 @@ class HandDriver:
             self.counters.overpressure_vents += 1
             self._latch_fault(f"overpressure on channels {np.flatnonzero(over).tolist()}")
             return
-        steady = np.array_equal(self.setpoint_pa, self.target_pa)
-        off = steady & (np.abs(telemetry.pressure_pa - self.setpoint_pa) > self.settings.tracking_fault_pa)
-        self._off_setpoint_s = np.where(off, self._off_setpoint_s + dt_s, 0.0)
+        # Far from a steady setpoint and not getting closer: a line that is merely slow (a large
+        # volume venting toward vacuum) keeps improving, a stuck valve does not. A channel whose
+        # setpoint moved (a ramp, the slew limiter) starts over.
+        steady = self.setpoint_pa == self._guarded_setpoint_pa
+        self._guarded_setpoint_pa = self.setpoint_pa.copy()
+        error = np.abs(telemetry.pressure_pa - self.setpoint_pa)
+        off = steady & (error > self.settings.tracking_fault_pa)
+        closer = error < self._closest_pa - TRACKING_PROGRESS_PA
+        self._closest_pa = np.where(off, np.where(closer, error, self._closest_pa), np.inf)
+        self._off_setpoint_s = np.where(off & ~closer, self._off_setpoint_s + dt_s, 0.0)
         stuck = self._off_setpoint_s > self.settings.tracking_fault_s
         if stuck.any():
             self.counters.tracking_faults += 1

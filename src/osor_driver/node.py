@@ -280,7 +280,7 @@ class DriverNode(Node):
                 self,
                 "tracking_fault_s",
                 defaults.tracking_fault_s,
-                "... for this long is a hardware fault (vent, latch)",
+                "... for this long without getting closer is a hardware fault (vent, latch)",
                 low=0.05,
                 high=60.0,
             ),
