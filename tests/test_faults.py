@@ -81,7 +81,13 @@ def test_dropped_bytes_are_counted_and_the_stream_goes_on(rig):
     stats = hand.driver.link.decoder_stats
     assert stats.crc_errors + stats.framing_errors > 5
     assert hand.driver.link.stats.frames_lost > 5
-    assert len(hand.samples) > 2000 and hand.driver.state is LinkState.CONNECTED
+    # Every frame the dropped bytes did not destroy reached the outputs (a few may be in flight);
+    # how many the simulator produced depends on the CPU it got, so no rate is asserted.
+    received = len(hand.samples)
+    accounted = received + hand.driver.link.stats.frames_lost + hand.driver.counters.late_frames
+    produced = hand.firmware.telemetry_frames  # read last: anything counted above was produced before
+    assert produced - 20 <= accounted <= produced and received > 1000
+    assert hand.driver.state is LinkState.CONNECTED
     assert _device_times_increase(hand.samples)
     assert np.abs(hand.samples[-1].pressure_pa - COMMAND_PA).max() < 3e3
 

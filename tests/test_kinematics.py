@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from osor_kinematics.rotations import from_yaw_pitch_roll, rot_y
+from osor_kinematics.rotations import from_yaw_pitch_roll, rot_y, rotation_between
 from osor_msgs_py.layout import JOINT_CHILD_IMU, JOINT_PARENT_IMU, joint_index
 
 
@@ -53,3 +53,17 @@ def test_angular_velocity_matches_finite_differences(kinematics, rng):
     skew = np.swapaxes(before, 1, 2) @ (after - before) / dt  # R^T dR/dt = [w]x, in the body frame
     numeric = np.stack([skew[:, 2, 1], skew[:, 0, 2], skew[:, 1, 0]], axis=1)
     np.testing.assert_allclose(kinematics.segment_angular_velocities(q, rate), numeric, atol=1e-5)
+
+
+unit_vectors = st.tuples(angles, st.floats(-1.0, 1.0)).map(
+    lambda a: np.array([np.cos(a[0]) * np.sqrt(1 - a[1] ** 2), np.sin(a[0]) * np.sqrt(1 - a[1] ** 2), a[1]])
+)
+
+
+@given(unit_vectors, unit_vectors)
+def test_rotation_between_takes_one_vector_onto_the_other(source, target):
+    for goal in (target, -source):  # any pair, and the opposite case
+        rotation = rotation_between(source, goal)
+        np.testing.assert_allclose(rotation @ source, goal, atol=1e-9)
+        np.testing.assert_allclose(rotation @ rotation.T, np.eye(3), atol=1e-9)
+        assert abs(np.linalg.det(rotation) - 1.0) < 1e-9

@@ -19,7 +19,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import rclpy
-import yaml
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -27,7 +26,7 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from osor_actuator import load_hand_model
-from osor_config import ConfigError, config_dir
+from osor_config import config_dir, read_config
 from osor_driver.link import LinkError
 from osor_kinematics import load_hand_kinematics
 
@@ -79,17 +78,11 @@ class SimulatorProcess:
 
 def _check_params_file(path: Path) -> None:
     """Reject an unreadable or malformed ros__parameters file before rcl parses it."""
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as error:
-        raise ConfigError(f"cannot read {path}: {error.strerror}") from None
-    except yaml.YAMLError as error:
-        raise ConfigError(f"{path}: not valid YAML: {error}") from None
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: must map node names to {{ros__parameters: ...}}")
-    for node_name, entry in data.items():
+    nodes = read_config(path)
+    for node_name in nodes:
+        entry = nodes.raw(node_name)
         if not isinstance(entry, dict) or not isinstance(entry.get("ros__parameters"), dict):
-            raise ConfigError(f"{path}: {node_name}: expected a 'ros__parameters' mapping")
+            raise nodes.error(node_name, "expected a 'ros__parameters' mapping")
 
 
 def run_up(options: UpOptions) -> int:

@@ -108,7 +108,11 @@ class ConfigNode:
 
 def load_config(name: str, directory: Path | None = None) -> ConfigNode:
     """Read ``<directory>/<name>`` (default: :func:`config_dir`) as a ConfigNode."""
-    path = (directory or config_dir()) / name
+    return read_config(Path(directory or config_dir()) / name)
+
+
+def read_config(path: Path) -> ConfigNode:
+    """Read the YAML file at ``path`` as a ConfigNode; unreadable or invalid YAML is a ConfigError."""
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as error:

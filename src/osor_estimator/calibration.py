@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from osor_kinematics.rotations import rotation_between
 from osor_msgs_py.layout import JOINT_CHILD_IMU, JOINT_PARENT_IMU, NUM_JOINTS
 
 from .angles import wrap
@@ -56,16 +57,6 @@ def _perpendicular_basis(axis: np.ndarray) -> np.ndarray:
     first = np.cross(helper, axis)
     first /= np.linalg.norm(first, axis=-1, keepdims=True)
     return np.stack([first, np.cross(axis, first)], axis=-1)
-
-
-def _rotation_onto(source: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """The smallest rotations (..., 3, 3) taking unit vectors ``source`` to ``target`` (not opposite)."""
-    v = np.cross(source, target)
-    c = np.sum(source * target, axis=-1)
-    skew = np.zeros((*v.shape[:-1], 3, 3))
-    skew[..., 0, 1], skew[..., 0, 2], skew[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
-    skew = skew - np.swapaxes(skew, -1, -2)
-    return np.eye(3) + skew + skew @ skew / (1.0 + c)[..., None, None]
 
 
 def _perpendicular_rate(rate: np.ndarray, axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -123,9 +114,9 @@ def calibrate(
     parent_axis, child_axis, residual = fit_hinge_axes(
         gyro_rad_s, finite, nominal.parent_from_sensor[:, 1, :], nominal.child_from_sensor[:, 1, :]
     )
-    parent = _rotation_onto((nominal.parent_from_sensor @ parent_axis[..., None])[..., 0], _AXIS_Y)
+    parent = rotation_between((nominal.parent_from_sensor @ parent_axis[..., None])[..., 0], _AXIS_Y)
     parent = parent @ nominal.parent_from_sensor
-    child = _rotation_onto((nominal.child_from_sensor @ child_axis[..., None])[..., 0], _AXIS_Y)
+    child = rotation_between((nominal.child_from_sensor @ child_axis[..., None])[..., 0], _AXIS_Y)
     child = child @ nominal.child_from_sensor
     # Zero offsets: the mean in-plane force directions over the reference span.
     at_rest = reference & finite[:, JOINT_PARENT_IMU].all(axis=1) & finite[:, JOINT_CHILD_IMU].all(axis=1)

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from osor_config import ConfigError, ConfigNode
+from osor_config import read_config
 from osor_msgs_py.layout import JOINT_NAMES
 
 from . import quaternion as quat
@@ -33,13 +33,7 @@ def save_joint_frames(frames: JointFrames, path: Path, note: str) -> None:
 
 def load_joint_frames(path: Path, nominal: JointFrames) -> JointFrames:
     """Frames from ``path``; the lever arms stay the configured ones. Errors name the key."""
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as error:
-        raise ConfigError(f"cannot read {path}: {error.strerror}") from None
-    except yaml.YAMLError as error:
-        raise ConfigError(f"{path}: not valid YAML: {error}") from None
-    joints = ConfigNode(data, str(path)).node("joints")
+    joints = read_config(path).node("joints")
     missing = [name for name in JOINT_NAMES if name not in joints]
     if missing:
         raise joints.error(missing[0], "missing")

@@ -86,7 +86,7 @@ class HingeFilter:
         self._pair_imus = np.concatenate([JOINT_PARENT_IMU, JOINT_CHILD_IMU])
         rotation = np.concatenate([frames.parent_from_sensor, frames.child_from_sensor])  # (24, 3, 3)
         # The hinge plane as a complex number x - i z (its argument is psi), and the hinge axis y.
-        self._plane_row = rotation[:, 0, :] - 1j * rotation[:, 2, :]
+        plane_row = rotation[:, 0, :] - 1j * rotation[:, 2, :]
         self._axis_row = np.ascontiguousarray(rotation[:, 1, :])
         self._full_scale = np.array([full_scale[0]] * 3 + [full_scale[1]] * 3) * _SATURATION_FRACTION
         self.angle_rad = np.zeros(NUM_JOINTS) if initial_angle_rad is None else np.array(initial_angle_rad, float)
@@ -108,7 +108,7 @@ class HingeFilter:
         self._previous_known = self._all_usable
         # Projection rows (24, 2, 3): the hinge plane as a complex row and the hinge axis, then the
         # same rows times [r]x (so that row . (w' x r) = (row [r]x) . w') and times the lever arm.
-        self._rows = np.stack([self._plane_row, self._axis_row.astype(complex)], axis=1)
+        self._rows = np.stack([plane_row, self._axis_row.astype(complex)], axis=1)
         r = self._lever_m
         lever_cross = np.zeros((2 * NUM_JOINTS, 3, 3))  # lever_cross @ w = w x r
         lever_cross[:, 0, 1], lever_cross[:, 0, 2], lever_cross[:, 1, 2] = r[:, 2], -r[:, 1], r[:, 0]

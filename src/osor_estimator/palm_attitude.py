@@ -13,6 +13,7 @@ import numpy as np
 
 from osor_kinematics import HandKinematics
 from osor_kinematics.hand import STANDARD_GRAVITY_M_S2
+from osor_kinematics.rotations import rotation_between
 
 from . import quaternion as quat
 
@@ -40,7 +41,7 @@ class PalmAttitude:
         if not self._aligned:  # start level with gravity: the tilt is known at once
             if norm > 0.5 * STANDARD_GRAVITY_M_S2:
                 # R^T e_z = up, i.e. R takes the measured up onto the world's z.
-                self.quaternion = quat.from_matrix(_rotation_taking(accel_m_s2 / norm, np.array([0.0, 0.0, 1.0])))
+                self.quaternion = quat.from_matrix(rotation_between(accel_m_s2 / norm, np.array([0.0, 0.0, 1.0])))
                 self._aligned = True
             return
         rate = gyro_rad_s - self.gyro_bias_rad_s
@@ -59,13 +60,3 @@ class PalmAttitude:
         palm_segment = quat.to_matrix(palm) @ k.imu_mounting[0].T
         world = k.segment_orientations(angle_rad, palm_segment)
         return quat.from_matrix(world @ k.imu_mounting)
-
-
-def _rotation_taking(source: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """The smallest rotation taking unit ``source`` onto unit ``target`` (a half turn if opposite)."""
-    v, c = np.cross(source, target), float(source @ target)
-    if c < -1.0 + 1e-9:
-        axis = np.cross(source, [1.0, 0.0, 0.0] if abs(source[0]) < 0.9 else [0.0, 1.0, 0.0])
-        return quat.to_matrix(quat.from_rotation_vector(np.pi * axis / np.linalg.norm(axis)))
-    skew = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-    return np.eye(3) + skew + skew @ skew / (1.0 + c)

@@ -18,6 +18,7 @@ from . import quaternion as quat
 
 #: A wire quaternion whose norm is further than this from 1 is garbage, not rounding.
 MAX_NORM_ERROR = 0.05
+_WORLD_UP = np.array([0.0, 0.0, 1.0])
 
 
 class QuaternionImus:
@@ -34,9 +35,8 @@ class QuaternionImus:
         norm = np.linalg.norm(quaternion, axis=1)
         good = valid & (np.abs(norm - 1.0) < MAX_NORM_ERROR)
         q = quaternion / np.where(good, norm, 1.0)[:, None]
-        w, x, y, z = q.T
-        down = np.stack([2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)], axis=1)
-        accel = np.where(good[:, None], STANDARD_GRAVITY_M_S2 * down, np.nan)
+        up = quat.rotate(quat.conjugate(q), _WORLD_UP)  # R^T e_z: where the sensor sees "up"
+        accel = np.where(good[:, None], STANDARD_GRAVITY_M_S2 * up, np.nan)
         step = quat.to_rotation_vector(quat.multiply(quat.conjugate(self._previous), q))
         gyro = np.where(good[:, None] & (dt_s > 0.0), step / dt_s if dt_s > 0.0 else np.nan, np.nan)
         self._previous = np.where(good[:, None], q, np.nan)

@@ -36,3 +36,23 @@ def from_yaw_pitch_roll(yaw_pitch_roll_rad: np.ndarray) -> np.ndarray:
     out[..., 2, 1] = cp * sr
     out[..., 2, 2] = cp * cr
     return out
+
+
+def rotation_between(source: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """The smallest rotations (..., 3, 3) taking unit vectors ``source`` onto unit ``target``
+    (Rodrigues' formula; a half turn about a perpendicular axis where they are opposite)."""
+    source, target = np.broadcast_arrays(np.asarray(source, float), np.asarray(target, float))
+    v = np.cross(source, target)
+    c = np.sum(source * target, axis=-1)
+    opposite = c < -1.0 + 1e-9
+    skew = np.zeros((*v.shape[:-1], 3, 3))
+    skew[..., 0, 1], skew[..., 0, 2], skew[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
+    skew = skew - np.swapaxes(skew, -1, -2)
+    turn = np.eye(3) + skew + skew @ skew / np.where(opposite, 1.0, 1.0 + c)[..., None, None]
+    if not np.any(opposite):
+        return turn
+    helper = np.where(np.abs(source[..., :1]) < 0.9, np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
+    axis = np.cross(source, helper)
+    axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
+    half_turn = 2.0 * axis[..., :, None] * axis[..., None, :] - np.eye(3)  # pi about axis
+    return np.where(opposite[..., None, None], half_turn, turn)

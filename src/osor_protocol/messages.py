@@ -127,14 +127,6 @@ class HelloAck:
     max_pressure_pa: int
     watchdog_timeout_ms: int
 
-    @property
-    def accel_lsb_m_s2(self) -> float:
-        return self.accel_range_g * STANDARD_GRAVITY_M_S2 / 32768.0
-
-    @property
-    def gyro_lsb_rad_s(self) -> float:
-        return np.deg2rad(self.gyro_range_dps) / 32768.0
-
 
 @dataclass(frozen=True)
 class Telemetry:
@@ -356,8 +348,13 @@ class TelemetryScale:
     gyro_lsb_rad_s: float
 
     @classmethod
+    def for_ranges(cls, accel_range_g: int, gyro_range_dps: int) -> TelemetryScale:
+        """int16 counts of the given full scales (LSB = range / 32768)."""
+        return cls(accel_range_g * STANDARD_GRAVITY_M_S2 / 32768.0, float(np.deg2rad(gyro_range_dps)) / 32768.0)
+
+    @classmethod
     def from_hello(cls, ack: HelloAck) -> TelemetryScale:
-        return cls(ack.accel_lsb_m_s2, ack.gyro_lsb_rad_s)
+        return cls.for_ranges(ack.accel_range_g, ack.gyro_range_dps)
 
     def accel_m_s2(self, imu_raw: np.ndarray) -> np.ndarray:
         """(num_imus, 3) specific force in each IMU's frame."""

@@ -89,6 +89,7 @@ class ControllerFirmware:
         self.watchdog_vented = False
         self.watchdog_trips = 0
         self.tx_frames_dropped = 0
+        self.telemetry_frames = 0  # TELEMETRY frames produced (before any injected byte fault)
         self._last_host_message_s = 0.0
         self._tx_seq = 0
         self._ticks = 0
@@ -172,6 +173,7 @@ class ControllerFirmware:
         if not self.session_active:
             return b""
         out = self._frame(self._telemetry())
+        self.telemetry_frames += 1
         if self._ticks % max(1, self.settings.telemetry_rate_hz // self.settings.status_rate_hz) == 0:
             out += self._frame(self._status())
         return out

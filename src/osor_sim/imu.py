@@ -119,8 +119,7 @@ class ImuBank:
         self._fusion_error_rad = phi * self._fusion_error_rad + kick
         self._fusion_time_s = time_s
         heading = self._heading_rate_rad_s * time_s
-        c, s = np.cos(0.5 * heading), np.sin(0.5 * heading)
-        drift = np.stack([c, np.zeros_like(c), np.zeros_like(c), s], axis=1)
+        drift = quat.from_rotation_vector(heading[:, None] * np.array([0.0, 0.0, 1.0]))  # about world z
         sensor = quat.from_matrix(world_from_segment[self.fused] @ self.mounting[self.fused])
         return quat.multiply(quat.multiply(drift, sensor), quat.from_rotation_vector(self._fusion_error_rad))
 

@@ -15,13 +15,14 @@ import numpy as np
 
 from osor_actuator import HandModel
 from osor_kinematics import HandKinematics
+from osor_kinematics.hand import STANDARD_GRAVITY_M_S2
 from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA, NUM_IMUS, NUM_JOINTS
 from osor_protocol.messages import TelemetryScale
 
 from .imu import ImuBank, ImuSettings, PointAccelerations
 from .wrist import WristMotion, WristMotionSettings
 
-G = 9.80665
+G = STANDARD_GRAVITY_M_S2  # m/s^2 per g, for the specifications below
 
 
 @dataclass(frozen=True)
@@ -77,9 +78,7 @@ class Scenario:
         self.rng = np.random.default_rng(settings.seed)
         self.imus = ImuBank(settings.imu, kinematics, self.rng)
         self.wrist = WristMotion(settings.wrist, self.rng)
-        self.scale = TelemetryScale(
-            settings.imu.accel_range_g * G / 32768.0, np.deg2rad(settings.imu.gyro_range_dps) / 32768.0
-        )
+        self.scale = TelemetryScale.for_ranges(settings.imu.accel_range_g, settings.imu.gyro_range_dps)
         self.reach_rad = np.asarray(reach_rad, dtype=np.float64)  # (12, 2) low, high
         self._stage = np.array([start_rad, start_rad], dtype=np.float64)  # the two lag states
         self._angle = np.array(start_rad, dtype=np.float64)
