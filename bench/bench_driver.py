@@ -7,11 +7,14 @@ the gesture node and calls a gesture service every 0.5 s, timestamping each call
 is system wide, so the joins (on device time, and call -> next setpoint write) are exact.
 
 Measured per configuration: telemetry frame written -> JointState publish() returned (p50, p99,
-p99.9, JointState at 1 kHz), gesture service call -> first setpoint frame on the wire, the driver
-process's CPU (all its threads), frames lost. Configurations: the reader thread publishes (the
-design) on the SingleThreaded, MultiThreaded and experimental Events executor; the reader thread
-hands samples to the executor, which publishes from a 1 kHz timer (the alternative); the design
-under a competing load (two busy processes, one per core). Then a soak of the design.
+p99.9, for every JointState published: 200 Hz by default, every frame at 1 kHz), gesture service
+call -> first setpoint frame on the wire that changes a channel, the driver process's CPU (all its
+threads), frames lost.
+Configurations: the reader thread publishes (the design) on the SingleThreaded, MultiThreaded and
+experimental Events executor; the reader thread hands samples to the executor, which publishes
+from a 1 kHz timer (the alternative); the design with JointState at 1 kHz; the design under a
+competing load (two busy processes, one per core), with and without SCHED_FIFO for the driver
+(as ``chrt -f 50`` would run it). Then a soak of the design.
 
     .venv/bin/python bench/bench_driver.py [--seconds 20] [--soak-seconds 600]
 """
@@ -28,6 +31,7 @@ import tempfile
 import threading
 import time
 from collections import deque
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +40,7 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 # Children inherit the parent's domain (they re-import this module, so it must not be re-drawn there).
 os.environ.setdefault("ROS_DOMAIN_ID", str(60 + os.getpid() % 30))
 
+REALTIME_PRIORITY = 50
 LOAD = "import time\nend = time.monotonic() + {seconds}\nwhile time.monotonic() < end: pass"
 
 
@@ -89,19 +94,22 @@ def user(record: str, stop: mp.Event) -> None:
         node.create_subscription(
             message_class(type_name), topic, lambda _m, t=topic: received.__setitem__(t, received[t] + 1), 100, raw=True
         )
-    clients = [node.create_client(Trigger, gesture_service(name)) for name in ("number_5", "relax")]
+    # Two gestures that differ in every finger, so each accepted call changes the command (a call
+    # that changes nothing puts nothing on the wire, and would time the next call instead).
+    clients = [node.create_client(Trigger, gesture_service(name)) for name in ("number_5", "number_0")]
     executor = SingleThreadedExecutor()
     executor.add_node(gestures)
     executor.add_node(node)
-    calls: list[float] = []
+    calls: list[tuple[float, object]] = []
     next_call = time.monotonic() + 3.0  # let discovery settle
     while not stop.is_set():
         executor.spin_once(timeout_sec=0.01)
         if time.monotonic() >= next_call and all(c.service_is_ready() for c in clients):
-            calls.append(time.monotonic())
-            clients[len(calls) % 2].call_async(Trigger.Request())
-            next_call = calls[-1] + 0.5
-    np.savez(record, calls=np.array(calls), received=np.array(list(received.values())))
+            calls.append((time.monotonic(), clients[len(calls) % 2].call_async(Trigger.Request())))
+            next_call = calls[-1][0] + 0.5
+    # Refused calls (the driver not matched yet) moved nothing: only accepted ones are timed.
+    accepted = [t for t, future in calls if future.done() and future.result().success]
+    np.savez(record, calls=np.array(accepted), received=np.array(list(received.values())))
     executor.shutdown()
     rclpy.try_shutdown()
 
@@ -116,7 +124,17 @@ def _rss_mb() -> float:
     return float("nan")
 
 
-def run_driver(link: str, seconds: float, design: str, executor_kind: str) -> dict:
+@dataclass(frozen=True)
+class Configuration:
+    name: str
+    design: str = "thread"  # the reader thread publishes, or "executor": a 1 kHz timer does
+    executor: str = "single"  # "single", "multi" or "events"
+    load: bool = False  # one busy process per core competes
+    joint_state_rate_hz: float = 200.0  # the default (config/nodes.yaml); 1000 times every frame
+    realtime: bool = False  # the driver process runs SCHED_FIFO (as under `chrt -f 50`)
+
+
+def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
@@ -126,6 +144,9 @@ def run_driver(link: str, seconds: float, design: str, executor_kind: str) -> di
     from osor_kinematics import load_hand_kinematics
     from osor_protocol.messages import Setpoints
 
+    design, executor_kind = configuration.design, configuration.executor
+    if configuration.realtime:  # before any thread starts: DDS, reader and executor threads inherit it
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(REALTIME_PRIORITY))
     context = Context()
     rclpy.init(context=context)
     if executor_kind == "events":
@@ -136,7 +157,10 @@ def run_driver(link: str, seconds: float, design: str, executor_kind: str) -> di
         executor = MultiThreadedExecutor(context=context)
     else:
         executor = SingleThreadedExecutor(context=context)
-    overrides = [Parameter("port", value=link), Parameter("joint_state_rate_hz", value=1000.0)]
+    overrides = [
+        Parameter("port", value=link),
+        Parameter("joint_state_rate_hz", value=configuration.joint_state_rate_hz),
+    ]
     # Preallocated, so the driver's memory, not the benchmark's record, shows in the RSS figures.
     capacity = int((seconds + 10) * 1100)
     published_keys, published_at = np.zeros(capacity, np.int64), np.zeros(capacity)
@@ -150,25 +174,46 @@ def run_driver(link: str, seconds: float, design: str, executor_kind: str) -> di
 
     node = DriverNode(load_hand_kinematics(), context=context, parameter_overrides=overrides)
     publish = node._publish_sample
+    current: list = [None]  # the sample being published
+
+    class TimedJointPublisher:  # timestamps the moment JointState's publish() returns
+        def __init__(self, publisher: object) -> None:
+            self._publisher = publisher
+
+        def publish(self, msg: object) -> None:
+            self._publisher.publish(msg)
+            record(current[0])
+
+    node._joint_pub = TimedJointPublisher(node._joint_pub)
+
+    def publish_timed(sample: object) -> None:
+        current[0] = sample
+        publish(sample)
+
     if design == "thread":
-        node.driver._sink = lambda sample: (publish(sample), record(sample))
+        node.driver._sink = publish_timed
     else:  # hand samples to the executor, which publishes them from a 1 kHz timer
         queue: deque = deque(maxlen=10_000)
         node.driver._sink = queue.append
 
         def drain() -> None:
             while queue:
-                sample = queue.popleft()
-                publish(sample)
-                record(sample)
+                publish_timed(queue.popleft())
 
         node.create_timer(0.001, drain)
-    writes: list[float] = []
+    writes: list[float] = []  # when a setpoint frame that changed some channel was written
+    last_written = [np.zeros(12)]
     send = node.driver.link.send
-    node.driver.link.send = lambda message: (
-        send(message),
-        isinstance(message, Setpoints) and writes.append(time.monotonic()),
-    )
+
+    def send_timed(message: object) -> None:
+        send(message)
+        if isinstance(message, Setpoints):
+            pressure_pa = np.rint(message.pressure_pa)  # the wire carries integer Pa
+            if np.any(pressure_pa != last_written[0]):
+                writes.append(time.monotonic())
+            last_written[0] = pressure_pa
+
+    node.driver.link.send = send_timed
     executor.add_node(node)
     spinning = threading.Event()
     spinning.set()
@@ -201,10 +246,12 @@ def run_driver(link: str, seconds: float, design: str, executor_kind: str) -> di
     executor.shutdown()
     node.destroy_node()
     rclpy.try_shutdown(context=context)
+    if configuration.realtime:
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
     return result
 
 
-def measure(seconds: float, design: str, executor_kind: str, load: bool) -> dict:
+def measure(seconds: float, configuration: Configuration) -> dict:
     spawn = mp.get_context("spawn")  # never fork a process that has started DDS threads
     with tempfile.TemporaryDirectory() as tmp:
         link, sim_record, user_record = f"{tmp}/hand", f"{tmp}/sim.npz", f"{tmp}/user.npz"
@@ -216,10 +263,10 @@ def measure(seconds: float, design: str, executor_kind: str, load: bool) -> dict
         person = spawn.Process(target=user, args=(user_record, stop))
         person.start()
         hogs = []
-        if load:
+        if configuration.load:
             code = LOAD.format(seconds=seconds + 10)
             hogs = [subprocess.Popen([sys.executable, "-c", code]) for _ in range(os.cpu_count() or 2)]
-        result = run_driver(link, seconds, design, executor_kind)
+        result = run_driver(link, seconds, configuration)
         stop.set()
         for process in (person, sim):
             process.join(timeout=20)
@@ -245,6 +292,9 @@ def _summarise(result: dict, sent: np.lib.npyio.NpzFile, used: np.lib.npyio.NpzF
         if after.size:
             wire.append(after[0] - call)
     wire = np.array(wire)
+    print(f"  service -> wire, slowest (ms): {np.round(np.sort(wire)[-3:] * 1e3, 1).tolist()}", file=sys.stderr)
+    print(f"  calls at (s into the window): {np.round(calls - start, 2).tolist()}", file=sys.stderr)
+    print(f"  wire (ms): {np.round(wire * 1e3, 1).tolist()}", file=sys.stderr)
     pct = lambda values, q: float(np.percentile(values, q) * 1e3) if values.size else float("nan")  # noqa: E731
     return {
         "frames": latency.size,
@@ -260,26 +310,34 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=20.0, help="measurement window per configuration")
     parser.add_argument("--soak-seconds", type=float, default=600.0, help="soak duration (0 skips it)")
     parser.add_argument("--soak-only", action="store_true", help="skip the configuration comparison")
+    parser.add_argument("--only", default="", help="run only the configurations whose name contains this")
     args = parser.parse_args()
     configurations = [
-        ("reader thread publishes, SingleThreadedExecutor", "thread", "single", False),
-        ("reader thread publishes, MultiThreadedExecutor", "thread", "multi", False),
-        ("reader thread publishes, EventsExecutor (experimental)", "thread", "events", False),
-        ("executor publishes from a 1 kHz timer, SingleThreadedExecutor", "executor", "single", False),
-        ("reader thread publishes, SingleThreaded, 2 busy processes competing", "thread", "single", True),
+        Configuration("reader thread publishes, SingleThreadedExecutor"),
+        Configuration("reader thread publishes, MultiThreadedExecutor", executor="multi"),
+        Configuration("reader thread publishes, EventsExecutor (experimental)", executor="events"),
+        Configuration("executor publishes from a 1 kHz timer, SingleThreadedExecutor", design="executor"),
+        Configuration("reader thread publishes, JointState at 1 kHz (every frame)", joint_state_rate_hz=1000.0),
+        Configuration("reader thread publishes, 2 busy processes competing", load=True),
+        Configuration(
+            "reader thread publishes, 2 busy processes competing, driver SCHED_FIFO", load=True, realtime=True
+        ),
     ]
     print(
         f"Measured {time.strftime('%Y-%m-%d')} on {os.cpu_count()} cores, {args.seconds:.0f} s per configuration, "
-        "1 kHz telemetry, JointState at 1 kHz, every topic subscribed from another process.\n"
+        "1 kHz telemetry, the default output rates (JointState 200 Hz, pressures 100 Hz, 13 Imu at 50 Hz) unless "
+        "stated, every topic subscribed from another process.\n"
     )
     print(
         "| configuration | telemetry -> publish p50 / p99 / p99.9 / max (ms) | service -> wire p50 / p99 (ms) "
         "| driver CPU (% of a core) | frames lost | late, not published |"
     )
     print("|---|---|---|---:|---:|---:|")
-    for name, design, executor_kind, load in [] if args.soak_only else configurations:
+    chosen = [c for c in configurations if args.only in c.name and not args.soak_only]
+    for configuration in chosen:
+        name = configuration.name
         try:
-            r = measure(args.seconds, design, executor_kind, load)
+            r = measure(args.seconds, configuration)
         except Exception as error:  # a configuration that cannot run is reported, not hidden
             print(f"| {name} | failed: {type(error).__name__}: {error} | | | | |")
             continue
@@ -287,7 +345,7 @@ def main() -> None:
         wire = f"{r['wire_p50']:.2f} / {r['wire_p99']:.2f} ({r['calls']} calls)"
         print(f"| {name} | {latency} | {wire} | {r['cpu']:.0f} | {r['lost']} | {r['late']} |", flush=True)
     if args.soak_seconds > 0:
-        r = measure(args.soak_seconds, "thread", "single", False)
+        r = measure(args.soak_seconds, Configuration("soak"))
         growth = r["rss"][1] - r["rss"][0]
         print(
             f"\nSoak, {args.soak_seconds:.0f} s at 1 kHz (the design): {r['frames']} JointStates, frames lost "

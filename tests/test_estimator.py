@@ -47,6 +47,39 @@ def test_tracks_fast_motion_and_a_turning_wrist_within_the_targets(kinematics, h
     assert np.abs(error).max() < 3.0
 
 
+def _track_in_batches(estimator: HingeFilter, chunk, size: int) -> np.ndarray:
+    """The estimate after each batch of ``size`` samples (the driver's way: one batch per output)."""
+    out = []
+    for k in range(0, chunk.time_s.size, size):
+        batch = slice(k, k + size)
+        estimator.update_batch(chunk.accel_m_s2[batch], chunk.gyro_rad_s[batch], chunk.valid[batch], chunk.dt_s[batch])
+        out.append(estimator.angle_rad)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("every", [1, 2, 5])
+def test_a_batch_of_gravity_every_samples_equals_as_many_single_updates(kinematics, hand_model, every):
+    """The closed-form prediction and the once-per-batch measurement are the sequential filter."""
+    chunk = _scenario(kinematics, hand_model, 8, 1000.0).chunk(3000)
+    settings = dataclasses.replace(TOLD, gravity_every=every)
+    single, batched = _new_filter(kinematics, hand_model, settings), _new_filter(kinematics, hand_model, settings)
+    expected = _track(single, chunk)[every - 1 :: every]
+    np.testing.assert_allclose(_track_in_batches(batched, chunk, every), expected, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(batched.angle_std_rad, single.angle_std_rad, rtol=1e-9)
+    np.testing.assert_allclose(batched.bias_rad_s, single.bias_rad_s, rtol=0, atol=1e-12)
+
+
+def test_batches_with_bad_samples_fall_back_to_single_updates(kinematics, hand_model):
+    """5 % dropped samples: batches of 5 track as well as the targets demand, and no state is corrupted."""
+    rate = 1000.0
+    chunk = _scenario(kinematics, hand_model, 6, rate, drop_probability=0.05).chunk(int(15 * rate))
+    estimator = _new_filter(kinematics, hand_model)
+    error = np.rad2deg(_track_in_batches(estimator, chunk, 5) - chunk.angle_rad[4::5])[int(rate / 5) :]
+    assert np.sqrt(np.mean(error**2)) < 0.8
+    assert np.abs(error).max() < 5.0
+    assert np.isfinite(estimator.angle_std_rad).all()
+
+
 def test_dropped_samples_and_jittered_timestamps_are_survived(kinematics, hand_model):
     """5 % of samples lost per IMU (a joint misses 10 %): measured here about 0.6 deg RMS, 3.3 deg max."""
     rate = 200.0

@@ -30,6 +30,31 @@ from osor_protocol.messages import (
 CODEC = Codec(12, 13)
 
 
+def _reference_cobs_decode(encoded: bytes) -> bytes | None:
+    """COBS decoding straight from the paper's definition, block by block (None: not valid COBS)."""
+    out, index = bytearray(), 0
+    while index < len(encoded):
+        code = encoded[index]
+        block = encoded[index + 1 : index + code]
+        if code == 0 or index + code > len(encoded) or 0 in block:
+            return None
+        out += block
+        index += code
+        if code != 255 and index < len(encoded):
+            out.append(0)
+    return bytes(out)
+
+
+@given(st.one_of(st.binary(max_size=600), st.binary(min_size=1, max_size=600).map(cobs.encode)))
+def test_cobs_decode_agrees_with_the_definition_on_any_input(encoded):
+    expected = _reference_cobs_decode(encoded)
+    if expected is None:
+        with pytest.raises(FramingError):
+            cobs.decode(encoded)
+    else:
+        assert cobs.decode(encoded) == expected
+
+
 @given(st.binary(max_size=2000))
 def test_cobs_round_trip_and_no_zero_bytes(data):
     encoded = cobs.encode(data)

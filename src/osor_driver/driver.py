@@ -49,7 +49,8 @@ from osor_protocol.messages import (
     Setpoints,
     Status,
     StatusFlag,
-    Telemetry,
+    TelemetryBatch,
+    TelemetryPayload,
     TelemetryScale,
     Vent,
 )
@@ -69,6 +70,9 @@ VALVE_ACTIVITY_TIME_CONSTANT_S = 1.0  # averaging of each channel's valve-open f
 # The freshest-delay baseline may rise this fast (s per s): a backlog after a stall drains far faster,
 # so its frames still count as late, while a device clock that drifts or steps is absorbed in ~1 s.
 BASELINE_RECOVERY = 0.05
+# Frames are decoded and fused in batches, at most this long, ending at each sample the sink is
+# given: numpy's per-call cost dominates at one frame, so a batch costs about what one frame does.
+MAX_BATCH_S = 0.005
 
 
 class LinkState(StrEnum):
@@ -82,6 +86,7 @@ class LinkState(StrEnum):
 class HandSample:
     """Everything one telemetry frame tells, in SI units and contract order."""
 
+    index: int  # the frame's number among all received (HandDriver.samples_received), for decimation
     receive_time_ns: int  # host clock (the sink's clock) when the frame was decoded
     read_time_s: float  # monotonic time the bytes were read, for latency measurement
     device_time_s: float  # controller clock, unwrapped
@@ -165,6 +170,10 @@ class HandDriver:
         self.last_sample: HandSample | None = None
         self.last_command: ValidatedCommand | None = None
         self.samples_received = 0
+        self.output_every = 1  # every n-th sample goes to the sink (set_output_every)
+        self._max_batch = 1  # frames per batch at most, from the telemetry rate
+        self._pending: list[bytes] = []  # telemetry payloads not decoded yet ...
+        self._pending_read_s: list[float] = []  # ... and when each was read
         self.target_pa = np.zeros(NUM_CHAMBERS)  # what the user asked for (clamped)
         self.setpoint_pa = np.zeros(NUM_CHAMBERS)  # what was last sent (slew-limited)
         self.valve_activity = np.zeros(NUM_CHAMBERS)  # recent fraction of time each channel's valves were open
@@ -185,18 +194,23 @@ class HandDriver:
         self._next_heartbeat = 0.0
         self._next_setpoint = 0.0
         self._resync = False
+        self._pending, self._pending_read_s = [], []
 
     # ---- connection ---------------------------------------------------------------------------------
 
     def connect(self) -> HelloAck:
         """Open the port and handshake; the controller vents on HELLO, so the hand starts safe."""
-        self.hello = self.link.open(self.settings.handshake_timeout_s)
-        self._scale = TelemetryScale.from_hello(self.hello)
-        mask = (self.hello.quaternion_imu_mask >> np.arange(NUM_IMUS)) & 1 == 1
-        self._quaternion_imus = QuaternionImus(mask) if mask.any() else None
+        self._adopt(self.link.open(self.settings.handshake_timeout_s))
         self._check_limits(self.hello)
         self._start_session()
         return self.hello
+
+    def _adopt(self, ack: HelloAck) -> None:
+        """Take the telemetry's scales, quaternion IMUs and rate from the controller's HELLO_ACK."""
+        self.hello, self._scale = ack, TelemetryScale.from_hello(ack)
+        mask = (ack.quaternion_imu_mask >> np.arange(NUM_IMUS)) & 1 == 1
+        self._quaternion_imus = QuaternionImus(mask) if mask.any() else None
+        self._max_batch = max(1, round(ack.telemetry_rate_hz * MAX_BATCH_S))
 
     def _start_session(self) -> None:
         self.state = LinkState.CONNECTED
@@ -236,6 +250,13 @@ class HandDriver:
         self._slew = SlewLimiter(np.full(NUM_CHAMBERS, settings.slew_pa_per_s))
         self.settings = settings
         self.target_pa = np.clip(self.target_pa, settings.limits.min_pa, settings.limits.max_pa)
+
+    def set_output_every(self, every: int) -> None:
+        """Give the sink every ``every``-th sample only (the fastest output's decimation); between
+        them frames are fused in batches, which is most of what makes 1 kHz telemetry cheap."""
+        if every < 1:
+            raise ValueError(f"output_every must be >= 1, got {every}")
+        self.output_every = every
 
     def start_reading(self) -> None:
         """Start the read thread: samples reach the sink from now on."""
@@ -368,9 +389,15 @@ class HandDriver:
             self.link.send(Heartbeat())
             self._next_heartbeat = now + self.settings.heartbeat_period_s
 
-    def _handle(self, message: Message, read_time: float) -> None:
-        if isinstance(message, Telemetry):
-            self._on_telemetry(message, read_time)
+    def _handle(self, message: Message | TelemetryPayload, read_time: float) -> None:
+        if isinstance(message, TelemetryPayload):
+            self._pending.append(message.payload)
+            self._pending_read_s.append(read_time)
+            self._last_telemetry = read_time
+            self.samples_received += 1
+            if self.samples_received % self.output_every == 0 or len(self._pending) >= self._max_batch:
+                self._on_telemetry(self.link.codec.decode_telemetry_batch(self._pending), self._pending_read_s)
+                self._pending, self._pending_read_s = [], []
         elif isinstance(message, Status):
             self.last_status = message
         elif isinstance(message, Nack) and message.reason is NackReason.NO_SESSION:
@@ -396,93 +423,112 @@ class HandDriver:
             if self.counters.reconnect_failures == 1 or self.counters.reconnect_failures % 10 == 0:
                 self._on_error(f"reconnect failed ({self.counters.reconnect_failures}x): {error}")
             return
-        self.hello, self._scale = ack, TelemetryScale.from_hello(ack)
+        self._adopt(ack)
         self.counters.reconnects += 1
         self._start_session()
         self._on_error("reconnected; the controller vented on the handshake and holds 0 Pa until the next command")
 
     # ---- telemetry -----------------------------------------------------------------------------------
 
-    def _unwrap_device_time(self, device_time_us: int) -> float:
-        if self._device_clock_us is None:
-            self._device_clock_us = device_time_us
-            return 0.0
-        step_us = (device_time_us - self._device_clock_us) % DEVICE_CLOCK_WRAP_US
-        self._device_clock_us = device_time_us
-        return step_us * 1e-6
+    def _unwrap_device_times(self, device_time_us: list[int]) -> list[float]:
+        """Seconds since each frame's predecessor (0 for a session's first), from the wrapping clock.
 
-    def _is_late(self, read_time: float, dt_s: float) -> bool:
+        Python integers: for the few frames of a batch they are several times cheaper than numpy."""
+        previous = device_time_us[0] if self._device_clock_us is None else self._device_clock_us
+        steps = []
+        for time_us in device_time_us:
+            steps.append(((time_us - previous) % DEVICE_CLOCK_WRAP_US) * 1e-6)
+            previous = time_us
+        self._device_clock_us = previous
+        return steps
+
+    def _is_late(self, read_time: float, device_time_s: float, dt_s: float) -> bool:
         """Frames read long after the freshest ever seen (a backlog after a stall) are not published.
 
         read time - device time is the frame's transport delay plus a clock offset; its running
         minimum (allowed to rise at BASELINE_RECOVERY) is the freshest delay, and a frame whose delay
         exceeds it by max_frame_lag_s is old news.
         """
-        offset = read_time - self._device_time_s
+        offset = read_time - device_time_s
         if self._clock_offset_s is None or offset < self._clock_offset_s:
             self._clock_offset_s = offset
         else:
             self._clock_offset_s += BASELINE_RECOVERY * dt_s
         return offset - self._clock_offset_s > self.settings.max_frame_lag_s
 
-    def _on_telemetry(self, telemetry: Telemetry, read_time: float) -> None:
+    def _on_telemetry(self, batch: TelemetryBatch, read_s: list[float]) -> None:
+        """Fuse a batch of consecutive frames; its last is the sample the sink may be given."""
         scale = self._scale
         assert scale is not None
-        dt_s = self._unwrap_device_time(telemetry.device_time_us)
-        self._device_time_s += dt_s
-        self._last_telemetry = read_time
-        accel = scale.accel_m_s2(telemetry.imu_raw)
-        gyro = scale.gyro_rad_s(telemetry.imu_raw)
+        steps_s = self._unwrap_device_times(batch.device_time_us.tolist())
+        late = False
+        for read, step in zip(read_s, steps_s, strict=True):
+            self._device_time_s += step
+            late = self._is_late(read, self._device_time_s, step)
+            self.counters.late_frames += late
+        dt_s = np.array(steps_s)
+        total_s = sum(steps_s)
+        accel = batch.imu_raw[..., :3] * scale.accel_lsb_m_s2
+        gyro = batch.imu_raw[..., 3:] * scale.gyro_lsb_rad_s
         fused = self._quaternion_imus
         if fused is not None:  # these rows hold quaternions: gravity and the rate between samples
-            quaternion = telemetry.imu_raw[fused.mask, :4] * QUATERNION_LSB
-            accel[fused.mask], gyro[fused.mask] = fused.convert(quaternion, telemetry.imu_valid[fused.mask], dt_s)
-        valid = self._check_imus(telemetry, accel, gyro)
-        self.estimator.update(accel, gyro, valid, dt_s)
+            quaternion = batch.imu_raw[:, fused.mask, :4] * QUATERNION_LSB
+            for k in range(len(batch)):
+                accel[k, fused.mask], gyro[k, fused.mask] = fused.convert(
+                    quaternion[k], batch.imu_valid[k, fused.mask], steps_s[k]
+                )
+        valid = self._check_imus(batch, accel, gyro)
+        self.estimator.update_batch(accel, gyro, valid, dt_s)
         attitude = self.attitude
         if attitude is not None:
-            attitude.update(accel[0], gyro[0], bool(valid[0]), dt_s)
+            for k in range(len(batch)):
+                attitude.update(accel[k, 0], gyro[k, 0], bool(valid[k, 0]), steps_s[k])
         sample = HandSample(
+            index=self.samples_received,
             receive_time_ns=self._clock_ns(),
-            read_time_s=read_time,
+            read_time_s=read_s[-1],
             device_time_s=self._device_time_s,
-            device_time_us=telemetry.device_time_us,
-            pressure_pa=telemetry.pressure_pa,
+            device_time_us=int(batch.device_time_us[-1]),
+            pressure_pa=batch.pressure_pa[-1],
             angle_rad=self.estimator.angle_rad,
             velocity_rad_s=self.estimator.velocity_rad_s,
-            accel_m_s2=accel,
-            gyro_rad_s=gyro,
-            imu_valid=valid,
-            status=telemetry.status,
+            accel_m_s2=accel[-1],
+            gyro_rad_s=gyro[-1],
+            imu_valid=valid[-1],
+            status=StatusFlag(int(batch.status[-1])),
             palm_quaternion=None if attitude is None else attitude.quaternion,
         )
         self.last_sample = sample
-        self.samples_received += 1
-        open_ = telemetry.fill_open | telemetry.exhaust_open
-        self.valve_activity += (open_ - self.valve_activity) * min(1.0, dt_s / VALVE_ACTIVITY_TIME_CONSTANT_S)
-        self._guard_hardware(telemetry, dt_s)
-        if self._is_late(read_time, dt_s):
-            self.counters.late_frames += 1
-            return
-        self._sink(sample)
+        # Each channel's open fraction over the batch, into an average over ~1 s.
+        open_ = (batch.fill_open | batch.exhaust_open).mean(axis=0)
+        self.valve_activity += (open_ - self.valve_activity) * min(1.0, total_s / VALVE_ACTIVITY_TIME_CONSTANT_S)
+        self._guard_hardware(batch, total_s)
+        if sample.index % self.output_every == 0 and not late:
+            self._sink(sample)
 
-    def _check_imus(self, telemetry: Telemetry, accel: np.ndarray, gyro: np.ndarray) -> np.ndarray:
+    def _check_imus(self, batch: TelemetryBatch, accel: np.ndarray, gyro: np.ndarray) -> np.ndarray:
         """Valid = flagged valid by the controller and physically plausible (not saturated, not absurd)."""
-        saturated = np.abs(telemetry.imu_raw).max(axis=1) >= 32767
-        if self._quaternion_imus is not None:
-            saturated &= ~self._quaternion_imus.mask  # a unit quaternion may well reach full scale
-        plausible = ~saturated & (np.einsum("ij,ij->i", accel, accel) < MAX_PLAUSIBLE_ACCEL_M_S2**2)
-        plausible &= np.einsum("ij,ij->i", gyro, gyro) < MAX_PLAUSIBLE_RATE_RAD_S**2
-        self.counters.invalid_imu_samples += ~telemetry.imu_valid
-        self.counters.implausible_imu_samples += telemetry.imu_valid & ~plausible
-        return telemetry.imu_valid & plausible
+        raw = batch.imu_raw
+        plausible = (np.einsum("nij,nij->ni", accel, accel) < MAX_PLAUSIBLE_ACCEL_M_S2**2) & (
+            np.einsum("nij,nij->ni", gyro, gyro) < MAX_PLAUSIBLE_RATE_RAD_S**2
+        )
+        if raw.max() >= 32767 or raw.min() <= -32767:  # rare: find the saturated samples
+            saturated = ((raw >= 32767) | (raw <= -32767)).any(axis=2)
+            if self._quaternion_imus is not None:
+                saturated &= ~self._quaternion_imus.mask  # a unit quaternion may well reach full scale
+            plausible &= ~saturated
+        valid = batch.imu_valid & plausible
+        if not valid.all():
+            self.counters.invalid_imu_samples += (~batch.imu_valid).sum(axis=0)
+            self.counters.implausible_imu_samples += (batch.imu_valid & ~plausible).sum(axis=0)
+        return valid
 
-    def _guard_hardware(self, telemetry: Telemetry, dt_s: float) -> None:
-        """Overpressure, or a chamber that does not follow a steady setpoint, is a hardware fault."""
+    def _guard_hardware(self, batch: TelemetryBatch, dt_s: float) -> None:
+        """Overpressure in any frame, or a chamber that does not follow a steady setpoint, is a hardware fault."""
         if not self.enabled:
             return
-        over = telemetry.pressure_pa > self.settings.limits.max_pa + OVERPRESSURE_MARGIN_PA
-        if over.any() or StatusFlag.OVERPRESSURE in telemetry.status:
+        over = (batch.pressure_pa > self.settings.limits.max_pa + OVERPRESSURE_MARGIN_PA).any(axis=0)
+        if over.any() or StatusFlag.OVERPRESSURE in batch.status_any():
             self.counters.overpressure_vents += 1
             self._latch_fault(f"overpressure on channels {np.flatnonzero(over).tolist()}")
             return
@@ -491,7 +537,7 @@ class HandDriver:
         # setpoint moved (a ramp, the slew limiter) starts over.
         steady = self.setpoint_pa == self._guarded_setpoint_pa
         self._guarded_setpoint_pa = self.setpoint_pa.copy()
-        error = np.abs(telemetry.pressure_pa - self.setpoint_pa)
+        error = np.abs(batch.pressure_pa[-1] - self.setpoint_pa)
         off = steady & (error > self.settings.tracking_fault_pa)
         closer = error < self._closest_pa - TRACKING_PROGRESS_PA
         self._closest_pa = np.where(off, np.where(closer, error, self._closest_pa), np.inf)

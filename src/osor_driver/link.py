@@ -8,6 +8,9 @@ count, which would wait for the timeout), writes are serialised by a lock so the
 
 from __future__ import annotations
 
+import io
+import os
+import select
 import threading
 import time
 from dataclasses import dataclass
@@ -17,7 +20,7 @@ import serial
 from osor_msgs_py.layout import NUM_CHAMBERS, NUM_IMUS
 from osor_protocol.errors import MessageError
 from osor_protocol.frames import SEQ_MODULO, DecoderStats, FrameDecoder, encode_frame
-from osor_protocol.messages import PROTOCOL_VERSION, Codec, Hello, HelloAck, Message, Nack
+from osor_protocol.messages import PROTOCOL_VERSION, Codec, Hello, HelloAck, Message, Nack, TelemetryPayload
 
 READ_TIMEOUT_S = 0.02
 
@@ -47,6 +50,7 @@ class ControllerLink:
         self.stats = LinkStats()
         self.last_nack: Nack | None = None
         self._port: serial.SerialBase | None = None
+        self._fd: int | None = None  # the port's file descriptor, where it has one (pty, tty)
         self._write_lock = threading.Lock()
         self._tx_seq = 0
         self._rx_seq: int | None = None
@@ -64,6 +68,10 @@ class ControllerLink:
         except (serial.SerialException, ValueError) as error:
             raise LinkError(f"cannot open {self.url!r}: {error}") from None
         self._port.reset_input_buffer()
+        try:
+            self._fd = self._port.fileno()
+        except (AttributeError, io.UnsupportedOperation):  # loop:// and other URL handlers
+            self._fd = None
         deadline = time.monotonic() + handshake_timeout_s
         next_hello = 0.0
         while time.monotonic() < deadline:
@@ -86,17 +94,18 @@ class ControllerLink:
                 f"the OSOR hand has {NUM_CHAMBERS} and {NUM_IMUS}"
             )
 
-    def read(self) -> list[Message]:
-        """Messages from whatever bytes are waiting (waits up to READ_TIMEOUT_S for the first byte)."""
-        port = self._require_port()
-        data = port.read(port.in_waiting or 1)
-        messages = []
+    def read(self) -> list[Message | TelemetryPayload]:
+        """Messages from whatever bytes are waiting (waits up to READ_TIMEOUT_S for the first byte).
+
+        Telemetry comes length-checked but undecoded, for ``Codec.decode_telemetry_batch``."""
+        data = self._read_waiting()
+        messages: list[Message | TelemetryPayload] = []
         for frame in self.decoder.feed(data):
             if self._rx_seq is not None:
                 self.stats.frames_lost += (frame.seq - self._rx_seq - 1) % SEQ_MODULO
             self._rx_seq = frame.seq
             try:
-                message = self.codec.decode(frame.msg_type, frame.payload)
+                message = self.codec.decode_lazily(frame.msg_type, frame.payload)
             except MessageError:
                 self.stats.message_errors += 1
                 continue
@@ -105,6 +114,27 @@ class ControllerLink:
                 self.last_nack = message
             messages.append(message)
         return messages
+
+    def _read_waiting(self) -> bytes:
+        """Every byte waiting, once the first has arrived: one pass per frame written at once.
+
+        A port with a file descriptor is read as pyserial itself reads it (select, then os.read),
+        without its per-call overhead, which at 1 kHz was a fifth of the driver's CPU; asking for a
+        fixed count would wait for the timeout, asking byte by byte would cost a pass per byte."""
+        port = self._require_port()
+        if self._fd is None:
+            data = port.read(1)
+            waiting = port.in_waiting
+            return data + port.read(waiting) if waiting else data
+        if not select.select([self._fd], [], [], READ_TIMEOUT_S)[0]:
+            return b""
+        try:
+            data = os.read(self._fd, 65536)
+        except BlockingIOError:  # a spurious wake-up (the port is non-blocking)
+            return b""
+        if not data:  # readable but empty: the other end is gone (pyserial raises the same)
+            raise LinkError(f"{self.url!r} reports data but returned none (device disconnected?)")
+        return data
 
     def send(self, message: Message) -> None:
         """Encode and write one message; thread safe."""
@@ -119,7 +149,7 @@ class ControllerLink:
         with self._write_lock:
             if self._port is not None:
                 self._port.close()
-                self._port = None
+                self._port, self._fd = None, None
 
     def _require_port(self) -> serial.SerialBase:
         if self._port is None:

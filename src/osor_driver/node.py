@@ -8,6 +8,7 @@ telemetry rate to each topic's configured rate. Nothing here computes anything t
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from pathlib import Path
 
@@ -136,7 +137,6 @@ class DriverNode(Node):
         if frames_file:
             frames = load_joint_frames(Path(frames_file), frames)
             self.get_logger().info(f"joint frames from {frames_file}")
-        self._sample_count = 0
         self._vented_on_close = False
         self._latency = LatencyWindow()
         self._rate_window: tuple[float, int] = (0.0, 0)
@@ -298,9 +298,11 @@ class DriverNode(Node):
         return EstimatorSettings(**values)
 
     def _set_decimation(self) -> None:
+        """Each topic's decimation, and the driver's: it hands over only the samples some topic needs."""
         self._every_joint = _every(self._telemetry_rate_hz, self._joint_state_rate_hz)
         self._every_pressure = _every(self._telemetry_rate_hz, self._pressure_rate_hz)
         self._every_imu = _every(self._telemetry_rate_hz, self._imu_rate_hz)
+        self.driver.set_output_every(math.gcd(self._every_joint, self._every_pressure, self._every_imu))
 
     # -- runtime parameter changes --
 
@@ -340,7 +342,7 @@ class DriverNode(Node):
     # -- read thread --
 
     def _publish_sample(self, sample: HandSample) -> None:
-        n = self._sample_count = self._sample_count + 1
+        n = sample.index
         if n % self._every_joint == 0:
             self._joint_pub.publish(joint_state_msg(sample.receive_time_ns, sample.angle_rad, sample.velocity_rad_s))
             self._latency.add(time.monotonic() - sample.read_time_s)

@@ -106,6 +106,7 @@ class HingeFilter:
             self._lever_m[np.asarray(gravity_only_imus, dtype=bool)[self._pair_imus]] = 0.0
         self._previous_rate: np.ndarray | None = None
         self._previous_known = self._all_usable
+        self._since_measurement_s = 0.0  # time since the last angle measurement was fused
         # Projection rows (24, 2, 3): the hinge plane as a complex row and the hinge axis, then the
         # same rows times [r]x (so that row . (w' x r) = (row [r]x) . w') and times the lever arm.
         self._rows = np.stack([plane_row, self._axis_row.astype(complex)], axis=1)
@@ -138,6 +139,7 @@ class HingeFilter:
         """Fuse one sample of all 13 IMUs (sensor frames) taken ``dt_s`` after the previous one."""
         if not (np.isfinite(dt_s) and dt_s > 0.0):
             return  # no time has passed that could be integrated; nothing is fused
+        self._since_measurement_s += dt_s
         sample = np.concatenate((accel_m_s2, gyro_rad_s), axis=1)  # (13, 6)
         good = np.abs(sample) < self._full_scale  # False for NaN and inf too
         if good.all() and imu_valid.all():
@@ -158,21 +160,92 @@ class HingeFilter:
         self._previous_rate, self._previous_known = rate, rate_known
         self._ticks += 1
         if self._ticks % self.settings.gravity_every == 0:
-            # The specific force at the hinge, common to both segments: the IMU's minus the
-            # rotation-induced acceleration of its lever arm r, w' x r + w (w . r) - r |w|^2,
-            # taken straight onto the two rows needed (the hinge plane and the hinge axis).
-            lever, rows = self._lever_m, self._rows
-            along = np.einsum("ij,ij->i", rate, lever)[:, None]
-            spin = np.einsum("ij,ij->i", rate, rate)[:, None]
-            projected = (
-                np.einsum("ikb,ib->ik", rows, pair[:, :3])
-                - np.einsum("ikb,ib->ik", self._rows_lever_cross, rate - previous_rate) * (1.0 / dt_s)
-                - np.einsum("ikb,ib->ik", rows, rate) * along
-                + self._rows_lever * spin
-            )
-            self._measure(projected[:, 0], projected[:, 1].real, usable, dt_s * self.settings.gravity_every)
+            self._measure_hinge_force(pair[:, :3], rate, previous_rate, usable, dt_s)
         else:
             self.gravity_used = self.rejected = self._none
+
+    def update_batch(
+        self, accel_m_s2: np.ndarray, gyro_rad_s: np.ndarray, imu_valid: np.ndarray, dt_s: np.ndarray
+    ) -> None:
+        """Fuse ``n`` consecutive samples, (n, 13, 3), (n, 13, 3), (n, 13) and (n,), in one step.
+
+        Every gyro sample is integrated (the prediction through n steps has a closed form); the
+        angle is measured at most once, on the last sample, if the batch reaches a multiple of
+        ``gravity_every``. A batch of ``gravity_every`` clean samples therefore gives exactly what
+        as many :meth:`update` calls give, for about the cost of two. A batch with any bad sample
+        (invalid, saturated, non-finite, or a dt that is not positive) is fused sample by sample.
+        """
+        if len(dt_s) == 1:
+            self.update(accel_m_s2[0], gyro_rad_s[0], imu_valid[0], float(dt_s[0]))
+            return
+        sample = np.concatenate((accel_m_s2, gyro_rad_s), axis=2)  # (n, 13, 6)
+        clean = (
+            self._previous_known is self._all_usable
+            and self._previous_rate is not None
+            and imu_valid.all()
+            and (np.abs(sample) < self._full_scale).all()
+            and bool(np.all(dt_s > 0.0) and np.all(np.isfinite(dt_s)))
+        )
+        if not clean:
+            for k in range(len(dt_s)):
+                self.update(accel_m_s2[k], gyro_rad_s[k], imu_valid[k], float(dt_s[k]))
+            return
+        pair = sample[:, self._pair_imus]  # (n, 24, 6)
+        rate = pair[:, :, 3:]
+        rate_y = np.einsum("ib,nib->ni", self._axis_row, rate)
+        self._predict_clean(rate_y[:, NUM_JOINTS:] - rate_y[:, :NUM_JOINTS], dt_s)
+        previous_rate, self._previous_rate = rate[-2], rate[-1]
+        self._since_measurement_s += float(dt_s.sum())
+        ticks_before, self._ticks = self._ticks, self._ticks + len(dt_s)
+        every = self.settings.gravity_every
+        if self._ticks // every > ticks_before // every:
+            self._measure_hinge_force(pair[-1, :, :3], rate[-1], previous_rate, self._all_usable, float(dt_s[-1]))
+        else:
+            self.gravity_used = self.rejected = self._none
+
+    def _measure_hinge_force(
+        self, force: np.ndarray, rate: np.ndarray, previous_rate: np.ndarray, usable: np.ndarray, dt_s: float
+    ) -> None:
+        """Fuse the specific force at each hinge, (24, 3) IMU force and rate rows, parent then child.
+
+        The force common to both segments is the IMU's minus the rotation-induced acceleration of
+        its lever arm r, w' x r + w (w . r) - r |w|^2, taken straight onto the two rows needed (the
+        hinge plane and the hinge axis)."""
+        lever, rows = self._lever_m, self._rows
+        along = np.einsum("ij,ij->i", rate, lever)[:, None]
+        spin = np.einsum("ij,ij->i", rate, rate)[:, None]
+        projected = (
+            np.einsum("ikb,ib->ik", rows, force)
+            - np.einsum("ikb,ib->ik", self._rows_lever_cross, rate - previous_rate) * (1.0 / dt_s)
+            - np.einsum("ikb,ib->ik", rows, rate) * along
+            + self._rows_lever * spin
+        )
+        self._measure(projected[:, 0], projected[:, 1].real, usable, self._since_measurement_s)
+        self._since_measurement_s = 0.0
+
+    def _predict_clean(self, gyro_rate: np.ndarray, dt_s: np.ndarray) -> None:
+        """n prediction steps with every rate known, (n, 12) joint rates: :meth:`_predict` in closed form.
+
+        The shears F_k = [[1, -dt_k], [0, 1]] compose to [[1, -T], [0, 1]]; each step's noise
+        diag(2 sigma_g^2 dt_k^2, q dt_k) is sheared by the time S_k still to come."""
+        s = self.settings
+        total_s = float(dt_s.sum())
+        remaining_s = total_s - np.cumsum(dt_s)
+        drift = s.bias_drift_rad_s_per_sqrt_s**2
+        self.angle_rad = self.angle_rad + dt_s @ gyro_rate - self.bias_rad_s * total_s
+        p_ab, p_bb = self._p_ab, self._p_bb
+        self._p_aa = (
+            self._p_aa
+            - 2.0 * total_s * p_ab
+            + total_s**2 * p_bb
+            + 2.0 * s.gyro_noise_rad_s**2 * float(dt_s @ dt_s)
+            + drift * float(dt_s @ remaining_s**2)
+        )
+        self._p_ab = p_ab - total_s * p_bb - drift * float(dt_s @ remaining_s)
+        self._p_bb = p_bb + drift * total_s
+        self.velocity_rad_s = gyro_rate[-1] - self.bias_rad_s
+        self.rate_known = self._all_usable
+        self._outage_s[:] = 0.0
 
     def _predict(self, gyro_rate: np.ndarray, rate_known: np.ndarray, dt_s: float) -> None:
         """angle += (r - b) dt, and the covariance through F = [[1, -dt], [0, 1]]."""

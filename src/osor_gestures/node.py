@@ -33,6 +33,7 @@ class GestureNode(Node):
         command_rate_hz = declare_float(
             self, "command_rate_hz", 50.0, "pressure command rate during a transition", low=1.0, high=500.0
         )
+        self._command_period_s = 1.0 / command_rate_hz
         self._library = library
         self._plans: dict[str, PressurePlan] = {name: plan_gesture(g, model) for name, g in library.gestures.items()}
         for plan in self._plans.values():
@@ -41,7 +42,7 @@ class GestureNode(Node):
         self._publisher = self.create_publisher(Float64MultiArray, PRESSURE_COMMAND_TOPIC, COMMAND_QOS)
         self._commanded_pa = np.zeros(NUM_CHAMBERS)
         self._ramp: PressureRamp | None = None
-        self._timer = self.create_timer(1.0 / command_rate_hz, self._step_ramp)
+        self._timer = self.create_timer(self._command_period_s, self._step_ramp)
         self._timer.cancel()
         for name in library.names:
             self.create_service(Trigger, gesture_service(name), self._handler(name))
@@ -66,8 +67,12 @@ class GestureNode(Node):
         return handle
 
     def move_to(self, plan: PressurePlan) -> None:
-        """Start ramping from the current command to ``plan``'s pressures."""
-        self._ramp = PressureRamp(self._commanded_pa.copy(), plan.pressure_pa, self._now_s(), self._transition_s)
+        """Ramp from the current command to ``plan``'s pressures; the first step goes out at once.
+
+        The ramp counts as started one command period ago, so the call's first command already
+        moves the hand (a smoothstep evaluated at its start would repeat the current command)."""
+        start_s = self._now_s() - self._command_period_s
+        self._ramp = PressureRamp(self._commanded_pa.copy(), plan.pressure_pa, start_s, self._transition_s)
         self._step_ramp()
         self._timer.reset()
 

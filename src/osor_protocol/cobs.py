@@ -34,20 +34,34 @@ def encode(data: bytes) -> bytes:
 
 def decode(encoded: bytes) -> bytes:
     """Invert :func:`encode`; raises FramingError for a 0x00 inside or a code overrunning the end."""
+    if 0 in encoded:
+        raise FramingError(f"COBS: zero byte at offset {encoded.index(0)}")
+    # Each code byte marks where a 0x00 was; with no full 254-byte block (every frame this protocol
+    # sends is shorter) decoding only puts the zeros back: one pass over the code chain, no copying.
+    out = bytearray(encoded)
+    index, length = 0, len(out)
+    while index < length:
+        code = out[index]
+        if code == _MAX_BLOCK + 1:
+            return _decode_long_blocks(encoded)
+        out[index] = 0
+        index += code
+    if index > length:
+        raise FramingError(f"COBS: the last block overruns the {length}-byte frame by {index - length} bytes")
+    return bytes(out[1:])
+
+
+def _decode_long_blocks(encoded: bytes) -> bytes:
+    """The general decoder, for frames with full 254-byte blocks (no zero follows those)."""
     out = bytearray()
     index = 0
     length = len(encoded)
     while index < length:
         code = encoded[index]
-        if code == 0:
-            raise FramingError(f"COBS: zero byte at offset {index}")
         end = index + code
         if end > length:
             raise FramingError(f"COBS: block of {code - 1} bytes at offset {index} overruns the {length}-byte frame")
-        block = encoded[index + 1 : end]
-        if 0 in block:
-            raise FramingError(f"COBS: zero byte inside the block at offset {index}")
-        out += block
+        out += encoded[index + 1 : end]
         index = end
         if code != _MAX_BLOCK + 1 and index < length:
             out.append(0)

@@ -86,31 +86,30 @@ class FrameDecoder:
         """Add received bytes; return the complete, valid frames they finish."""
         self.stats.bytes_received += len(data)
         frames: list[Frame] = []
-        chunks = data.split(DELIMITER)
-        for position, chunk in enumerate(chunks):
-            complete = position < len(chunks) - 1
-            if self._discarding:
-                if complete:
-                    self._discarding = False
+        *complete, tail = data.split(DELIMITER)
+        for chunk in complete:
+            if self._discarding:  # the end of an oversize run: resynchronised from here
+                self._discarding = False
                 continue
-            self._pending += chunk
-            if len(self._pending) > _MAX_ENCODED_BYTES:
+            encoded = bytes(self._pending) + chunk if self._pending else chunk
+            self._pending.clear()
+            if len(encoded) > _MAX_ENCODED_BYTES:
                 self.stats.oversize_dropped += 1
-                self._pending.clear()
-                self._discarding = not complete
-                continue
-            if not complete:
-                continue
-            if self._pending:
-                frame = self._decode_pending()
+            elif encoded:
+                frame = self._decode(encoded)
                 if frame is not None:
                     frames.append(frame)
-            self._pending.clear()
+        if not self._discarding:
+            self._pending += tail
+            if len(self._pending) > _MAX_ENCODED_BYTES:  # no delimiter in sight: drop up to the next
+                self.stats.oversize_dropped += 1
+                self._pending.clear()
+                self._discarding = True
         return frames
 
-    def _decode_pending(self) -> Frame | None:
+    def _decode(self, encoded: bytes) -> Frame | None:
         try:
-            frame = decode_frame(bytes(self._pending))
+            frame = decode_frame(encoded)
         except CrcError:
             self.stats.crc_errors += 1
             return None

@@ -142,6 +142,36 @@ class Telemetry:
 
 
 @dataclass(frozen=True)
+class TelemetryPayload:
+    """A telemetry payload of the right length, not decoded yet (``Codec.decode_lazily``).
+
+    A driver decodes these in batches with ``Codec.decode_telemetry_batch``: numpy's per-call cost
+    dominates at one 200-byte frame, so n frames cost about what one does."""
+
+    payload: bytes
+
+
+@dataclass(frozen=True)
+class TelemetryBatch:
+    """Consecutive telemetry samples, SI units: one row per sample, columns in contract order."""
+
+    device_time_us: np.ndarray  # int64 (n,), wraps at 2**32
+    status: np.ndarray  # int64 (n,) of StatusFlag bits
+    imu_valid: np.ndarray  # bool (n, num_imus)
+    pressure_pa: np.ndarray  # float (n, num_channels), gauge
+    fill_open: np.ndarray  # bool (n, num_channels)
+    exhaust_open: np.ndarray  # bool (n, num_channels)
+    imu_raw: np.ndarray  # int16 (n, num_imus, 6) counts, scaled by TelemetryScale
+
+    def __len__(self) -> int:
+        return len(self.device_time_us)
+
+    def status_any(self) -> StatusFlag:
+        """Every status bit set in any of the samples."""
+        return StatusFlag(int(np.bitwise_or.reduce(self.status)))
+
+
+@dataclass(frozen=True)
 class Status:
     """Slow (10 Hz) controller health report."""
 
@@ -320,6 +350,27 @@ class Codec:
             return Nack(seq, rejected, NackReason(reason))
         except ValueError:
             raise MessageError(f"NACK with unknown reason {reason}") from None
+
+    def decode_lazily(self, msg_type: int, payload: bytes) -> Message | TelemetryPayload:
+        """As :meth:`decode`, but a telemetry payload is only length-checked, for batch decoding."""
+        if msg_type == MsgType.TELEMETRY:
+            _expect_length(MsgType.TELEMETRY, payload, self._telemetry.itemsize)
+            return TelemetryPayload(payload)
+        return self.decode(msg_type, payload)
+
+    def decode_telemetry_batch(self, payloads: list[bytes]) -> TelemetryBatch:
+        """Decode consecutive telemetry payloads (each of the right length) in one structured view."""
+        record = np.frombuffer(b"".join(payloads), self._telemetry)
+        valves = record["valve_bits"].astype(np.int64)[:, None]
+        return TelemetryBatch(
+            device_time_us=record["device_time_us"].astype(np.int64),
+            status=record["status"].astype(np.int64),
+            imu_valid=(record["imu_valid_mask"][:, None] >> self._imu_bits) & 1 == 1,
+            pressure_pa=record["pressure_10pa"] * TELEMETRY_PRESSURE_LSB_PA,
+            fill_open=(valves >> self._fill_bits) & 1 == 1,
+            exhaust_open=(valves >> self._exhaust_bits) & 1 == 1,
+            imu_raw=record["imu"],
+        )
 
     def _decode_telemetry(self, payload: bytes) -> Telemetry:
         # struct for the scalars and zero-copy int16 views for the arrays: a structured numpy
