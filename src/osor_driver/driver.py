@@ -73,6 +73,10 @@ BASELINE_RECOVERY = 0.05
 # Frames are decoded and fused in batches, at most this long, ending at each sample the sink is
 # given: numpy's per-call cost dominates at one frame, so a batch costs about what one frame does.
 MAX_BATCH_S = 0.005
+# After an output the read thread sleeps through the frames before the next one and wakes this many
+# frame periods ahead of it: one wake-up per few frames instead of one per frame (each costs tens
+# of microseconds of cold caches), while the output frame is still read the moment it arrives.
+REST_MARGIN_FRAMES = 1.5
 
 
 class LinkState(StrEnum):
@@ -182,6 +186,8 @@ class HandDriver:
         self._closest_pa = np.full(NUM_CHAMBERS, np.inf)  # closest a chamber has come since it went off
         self._guarded_setpoint_pa = np.zeros(NUM_CHAMBERS)  # the setpoints the last check compared against
         self._stop = threading.Event()
+        self._wake = threading.Event()  # ends the read thread's rest: a command, a stop
+        self._frame_period_s = 0.001  # the controller's telemetry period, from HELLO_ACK
         self._closing = False
         self._thread: threading.Thread | None = None
         self._reset_session_clocks()
@@ -195,6 +201,7 @@ class HandDriver:
         self._next_setpoint = 0.0
         self._resync = False
         self._pending, self._pending_read_s = [], []
+        self._output_read_s: float | None = None  # when the last output frame was read, until the rest
 
     # ---- connection ---------------------------------------------------------------------------------
 
@@ -211,6 +218,7 @@ class HandDriver:
         mask = (ack.quaternion_imu_mask >> np.arange(NUM_IMUS)) & 1 == 1
         self._quaternion_imus = QuaternionImus(mask) if mask.any() else None
         self._max_batch = max(1, round(ack.telemetry_rate_hz * MAX_BATCH_S))
+        self._frame_period_s = 1.0 / max(ack.telemetry_rate_hz, 1)
 
     def _start_session(self) -> None:
         self.state = LinkState.CONNECTED
@@ -284,7 +292,8 @@ class HandDriver:
             self.link.send(ClearFaults())
         self.target_pa = command.pressure_pa
         self.last_command = command
-        self._next_setpoint = 0.0  # stream the first step now
+        self._next_setpoint = 0.0  # stream the first step now ...
+        self._wake.set()  # ... even if the read thread rests
         return command
 
     def vent(self) -> None:
@@ -326,6 +335,7 @@ class HandDriver:
             except (serial.SerialException, LinkError, OSError) as error:
                 self._on_error(f"could not vent on close: {error}")
         self._stop.set()
+        self._wake.set()
         if self._thread is not None:
             self._thread.join(timeout=2.0)
         self.link.close()
@@ -388,6 +398,19 @@ class HandDriver:
         elif now >= self._next_heartbeat:
             self.link.send(Heartbeat())
             self._next_heartbeat = now + self.settings.heartbeat_period_s
+        self._rest(now)
+
+    def _rest(self, now: float) -> None:
+        """After an output, sleep until REST_MARGIN_FRAMES before the next one is due (or a command,
+        a setpoint step or a heartbeat is); the frames in between are read at once on waking."""
+        read_s, self._output_read_s = self._output_read_s, None
+        if read_s is None or self.output_every <= REST_MARGIN_FRAMES + 1:
+            return
+        wake_s = min(read_s + (self.output_every - REST_MARGIN_FRAMES) * self._frame_period_s, self._next_heartbeat)
+        if not np.array_equal(self.setpoint_pa, self.target_pa):
+            wake_s = min(wake_s, self._next_setpoint)
+        if wake_s > now and self._wake.wait(wake_s - now):
+            self._wake.clear()
 
     def _handle(self, message: Message | TelemetryPayload, read_time: float) -> None:
         if isinstance(message, TelemetryPayload):
@@ -395,7 +418,10 @@ class HandDriver:
             self._pending_read_s.append(read_time)
             self._last_telemetry = read_time
             self.samples_received += 1
-            if self.samples_received % self.output_every == 0 or len(self._pending) >= self._max_batch:
+            output = self.samples_received % self.output_every == 0
+            if output:
+                self._output_read_s = read_time
+            if output or len(self._pending) >= self._max_batch:
                 self._on_telemetry(self.link.codec.decode_telemetry_batch(self._pending), self._pending_read_s)
                 self._pending, self._pending_read_s = [], []
         elif isinstance(message, Status):

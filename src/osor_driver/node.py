@@ -12,6 +12,7 @@ import math
 import time
 from pathlib import Path
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
@@ -23,14 +24,8 @@ from std_srvs.srv import SetBool, Trigger
 from osor_estimator import EstimatorSettings, JointFrames
 from osor_estimator.frames_file import load_joint_frames
 from osor_kinematics import HandKinematics
-from osor_msgs_py.convert import (
-    ContractError,
-    chamber_array_from_msg,
-    chamber_array_msg,
-    imu_msg,
-    joint_state_msg,
-    stamp_from_ns,
-)
+from osor_msgs_py.cdr import ChamberArrayCdr, ImuCdr, JointStateCdr
+from osor_msgs_py.convert import ContractError, chamber_array_from_msg, chamber_array_msg, stamp_from_ns
 from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA, IMU_NAMES, NUM_CHAMBERS
 from osor_msgs_py.names import (
     CHAMBER_PRESSURES_TOPIC,
@@ -130,6 +125,8 @@ class DriverNode(Node):
             if self._imu_rate_hz > 0
             else []
         )
+        self._joint_cdr, self._chamber_cdr = JointStateCdr(), ChamberArrayCdr()
+        self._imu_cdr = [ImuCdr(name) for name in IMU_NAMES]
         frames_file = declare_string(
             self, "joint_frames_file", "", "joint frames fitted by osor calibrate (empty: from kinematics.yaml)"
         )
@@ -342,25 +339,25 @@ class DriverNode(Node):
     # -- read thread --
 
     def _publish_sample(self, sample: HandSample) -> None:
+        """Publish what is due at this sample, as CDR bytes from templates (osor_msgs_py.cdr)."""
         n = sample.index
         if n % self._every_joint == 0:
-            self._joint_pub.publish(joint_state_msg(sample.receive_time_ns, sample.angle_rad, sample.velocity_rad_s))
+            joint_state = self._joint_cdr.encode(sample.receive_time_ns, sample.angle_rad, sample.velocity_rad_s)
+            self._joint_pub.publish(joint_state)
             self._latency.add(time.monotonic() - sample.read_time_s)
         if self._every_pressure and n % self._every_pressure == 0:
-            self._pressure_pub.publish(chamber_array_msg(sample.pressure_pa))
+            self._pressure_pub.publish(self._chamber_cdr.encode(sample.pressure_pa))
         if self._every_imu and n % self._every_imu == 0:
             orientations = self.driver.sensor_orientations(sample)
-            for index, publisher in enumerate(self._imu_pubs):
-                if sample.imu_valid[index]:
-                    publisher.publish(
-                        imu_msg(
-                            sample.receive_time_ns,
-                            IMU_NAMES[index],
-                            sample.accel_m_s2[index],
-                            sample.gyro_rad_s[index],
-                            None if orientations is None else orientations[index],
-                        )
+            for index in np.flatnonzero(sample.imu_valid).tolist():
+                self._imu_pubs[index].publish(
+                    self._imu_cdr[index].encode(
+                        sample.receive_time_ns,
+                        sample.accel_m_s2[index],
+                        sample.gyro_rad_s[index],
+                        None if orientations is None else orientations[index],
                     )
+                )
 
     # -- executor --
 

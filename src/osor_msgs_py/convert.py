@@ -13,10 +13,8 @@ from builtin_interfaces.msg import Time
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from .layout import CHAMBER_NAMES, JOINT_NAMES, NUM_CHAMBERS
+from .layout import CHAMBER_DIMENSION_LABEL, CHAMBER_NAMES, JOINT_NAMES, NUM_CHAMBERS
 from .names import HAND_FRAME
-
-CHAMBER_DIMENSION_LABEL = "chamber"
 
 
 class ContractError(ValueError):

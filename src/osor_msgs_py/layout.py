@@ -105,6 +105,8 @@ JOINT_NAMES: tuple[str, ...] = tuple(j.name for j in JOINTS)
 CHAMBER_NAMES: tuple[str, ...] = tuple(j.chamber for j in JOINTS)
 NUM_JOINTS = len(JOINTS)
 NUM_CHAMBERS = NUM_JOINTS
+#: The label of the one dimension of a chamber Float64MultiArray's layout.
+CHAMBER_DIMENSION_LABEL = "chamber"
 
 #: The 13 IMUs, one per rigid segment, in telemetry order. The palm base is the root segment.
 IMU_NAMES: tuple[str, ...] = (
