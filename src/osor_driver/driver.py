@@ -74,9 +74,9 @@ BASELINE_RECOVERY = 0.05
 # given: numpy's per-call cost dominates at one frame, so a batch costs about what one frame does.
 MAX_BATCH_S = 0.005
 # After an output the read thread sleeps through the frames before the next one and wakes this many
-# frame periods ahead of it: one wake-up per few frames instead of one per frame (each costs tens
-# of microseconds of cold caches), while the output frame is still read the moment it arrives.
-REST_MARGIN_FRAMES = 1.5
+# frame periods ahead of it: two wake-ups per output instead of one per frame (each costs tens of
+# microseconds of cold caches), while the output frame is still read the moment it arrives.
+REST_MARGIN_FRAMES = 0.6
 
 
 class LinkState(StrEnum):

@@ -28,6 +28,7 @@ vertical. A joint is one rotational DOF about a known axis, and everything it ne
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -107,15 +108,15 @@ class HingeFilter:
         self._previous_rate: np.ndarray | None = None
         self._previous_known = self._all_usable
         self._since_measurement_s = 0.0  # time since the last angle measurement was fused
-        # Projection rows (24, 2, 3): the hinge plane as a complex row and the hinge axis, then the
-        # same rows times [r]x (so that row . (w' x r) = (row [r]x) . w') and times the lever arm.
-        self._rows = np.stack([plane_row, self._axis_row.astype(complex)], axis=1)
+        # Projection rows (24, 2, 6): the hinge plane as a complex row and the hinge axis, next to
+        # the same rows times [r]x (so that row . (w' x r) = (row [r]x) . w'): one product projects
+        # both the force part and the angular-acceleration part of the hinge point's force.
+        rows = np.stack([plane_row, self._axis_row.astype(complex)], axis=1)
         r = self._lever_m
         lever_cross = np.zeros((2 * NUM_JOINTS, 3, 3))  # lever_cross @ w = w x r
         lever_cross[:, 0, 1], lever_cross[:, 0, 2], lever_cross[:, 1, 2] = r[:, 2], -r[:, 1], r[:, 0]
         lever_cross -= np.swapaxes(lever_cross, 1, 2)
-        self._rows_lever_cross = self._rows @ lever_cross
-        self._rows_lever = np.einsum("ikb,ib->ik", self._rows, r)
+        self._rows = np.concatenate([rows, rows @ lever_cross], axis=2)
         # Observable per-step state:
         self.gravity_used = np.zeros(NUM_JOINTS, dtype=bool)  # an angle measurement was fused
         self.rate_known = np.zeros(NUM_JOINTS, dtype=bool)  # both gyros gave a usable sample
@@ -184,7 +185,8 @@ class HingeFilter:
             and self._previous_rate is not None
             and imu_valid.all()
             and (np.abs(sample) < self._full_scale).all()
-            and bool(np.all(dt_s > 0.0) and np.all(np.isfinite(dt_s)))
+            and dt_s.min() > 0.0
+            and math.isfinite(total_s := float(dt_s.sum()))
         )
         if not clean:
             for k in range(len(dt_s)):
@@ -193,9 +195,9 @@ class HingeFilter:
         pair = sample[:, self._pair_imus]  # (n, 24, 6)
         rate = pair[:, :, 3:]
         rate_y = np.einsum("ib,nib->ni", self._axis_row, rate)
-        self._predict_clean(rate_y[:, NUM_JOINTS:] - rate_y[:, :NUM_JOINTS], dt_s)
+        self._predict_clean(rate_y[:, NUM_JOINTS:] - rate_y[:, :NUM_JOINTS], dt_s, total_s)
         previous_rate, self._previous_rate = rate[-2], rate[-1]
-        self._since_measurement_s += float(dt_s.sum())
+        self._since_measurement_s += total_s
         ticks_before, self._ticks = self._ticks, self._ticks + len(dt_s)
         every = self.settings.gravity_every
         if self._ticks // every > ticks_before // every:
@@ -211,25 +213,23 @@ class HingeFilter:
         The force common to both segments is the IMU's minus the rotation-induced acceleration of
         its lever arm r, w' x r + w (w . r) - r |w|^2, taken straight onto the two rows needed (the
         hinge plane and the hinge axis)."""
-        lever, rows = self._lever_m, self._rows
+        lever = self._lever_m
         along = np.einsum("ij,ij->i", rate, lever)[:, None]
         spin = np.einsum("ij,ij->i", rate, rate)[:, None]
-        projected = (
-            np.einsum("ikb,ib->ik", rows, force)
-            - np.einsum("ikb,ib->ik", self._rows_lever_cross, rate - previous_rate) * (1.0 / dt_s)
-            - np.einsum("ikb,ib->ik", rows, rate) * along
-            + self._rows_lever * spin
+        # [f - w (w . r) + r |w|^2, -w'] against the rows [R, R [r]x]: R (f - w' x r - ...).
+        force_and_turn = np.concatenate(
+            (force - along * rate + spin * lever, (previous_rate - rate) * (1.0 / dt_s)), axis=1
         )
+        projected = np.einsum("ikb,ib->ik", self._rows, force_and_turn)
         self._measure(projected[:, 0], projected[:, 1].real, usable, self._since_measurement_s)
         self._since_measurement_s = 0.0
 
-    def _predict_clean(self, gyro_rate: np.ndarray, dt_s: np.ndarray) -> None:
+    def _predict_clean(self, gyro_rate: np.ndarray, dt_s: np.ndarray, total_s: float) -> None:
         """n prediction steps with every rate known, (n, 12) joint rates: :meth:`_predict` in closed form.
 
         The shears F_k = [[1, -dt_k], [0, 1]] compose to [[1, -T], [0, 1]]; each step's noise
         diag(2 sigma_g^2 dt_k^2, q dt_k) is sheared by the time S_k still to come."""
         s = self.settings
-        total_s = float(dt_s.sum())
         remaining_s = total_s - np.cumsum(dt_s)
         drift = s.bias_drift_rad_s_per_sqrt_s**2
         self.angle_rad = self.angle_rad + dt_s @ gyro_rate - self.bias_rad_s * total_s
@@ -278,21 +278,24 @@ class HingeFilter:
         parent, child = plane[:NUM_JOINTS], plane[NUM_JOINTS:]
         innovation = np.angle(parent * child.conj() * np.exp(-1j * self.angle_rad))
         rho = np.abs(plane)
-        rho_sq = np.maximum(rho * rho, 1e-12)
+        inverse_rho_sq = 1.0 / np.maximum(rho * rho, 1e-12)
         disagreement = (force_y[NUM_JOINTS:] - force_y[:NUM_JOINTS]) ** 2 + (rho[NUM_JOINTS:] - rho[:NUM_JOINTS]) ** 2
-        weakest_sq = np.minimum(rho_sq[:NUM_JOINTS], rho_sq[NUM_JOINTS:])
         noise_sq = s.accel_noise_m_s2**2
         noise_var = (
-            noise_sq * (1.0 / rho_sq[:NUM_JOINTS] + 1.0 / rho_sq[NUM_JOINTS:])
-            + s.dynamic_noise_gain * np.maximum(disagreement - 4.0 * noise_sq, 0.0) / weakest_sq
+            noise_sq * (inverse_rho_sq[:NUM_JOINTS] + inverse_rho_sq[NUM_JOINTS:])
+            + (
+                s.dynamic_noise_gain  # the disagreement relative to the weaker in-plane force
+                * np.maximum(disagreement - 4.0 * noise_sq, 0.0)
+                * np.maximum(inverse_rho_sq[:NUM_JOINTS], inverse_rho_sq[NUM_JOINTS:])
+            )
         )
         p_aa, p_ab = self._p_aa, self._p_ab
         variance = p_aa + noise_var
         # Gate outliers, except while an angle is still unknown (its first measurement decides).
         gated = (innovation * innovation > s.gate_sigma**2 * variance) & (p_aa < 0.25)
         fuse = usable & ~gated
-        gain_a = np.where(fuse, p_aa / variance, 0.0)
-        gain_b = np.where(fuse, p_ab / variance, 0.0)
+        weight = fuse / variance  # 0 where nothing is fused
+        gain_a, gain_b = p_aa * weight, p_ab * weight
         self.angle_rad = self.angle_rad + gain_a * innovation
         self.bias_rad_s = self.bias_rad_s + gain_b * innovation
         self._p_aa = (1.0 - gain_a) * p_aa
