@@ -1,10 +1,12 @@
 """Cost of each stage a telemetry frame goes through, against a reference run in the same process.
 
-Stages: deframe (COBS + CRC), decode (numpy structured view -> SI arrays), joint-angle estimation
-for 12 joints from 13 IMUs (the hinge filter), JointState construction, and the simulated controller's tick.
-References: ``struct.unpack`` of the same payload (the least any decoder must do), a per-joint
-pure-Python implementation of the same estimator (its error against ours is reported too), and a
-JointState filled from Python lists. Prints a Markdown table for docs/BENCHMARKS.md.
+Stages: deframe (COBS + CRC), decode (struct + int16 views for one frame, one structured view for a
+batch), joint-angle estimation for 12 joints from 13 IMUs (the hinge filter, one frame at a time
+and in batches as the driver runs it), the JointState's CDR bytes, and the simulated controller's
+tick. References: ``struct.unpack`` of the same payload (the least any decoder must do), a
+per-joint pure-Python implementation of the same estimator (its error against ours is reported
+too), and rclpy building and serialising the JointState. Prints a Markdown table for
+docs/BENCHMARKS.md.
 
     .venv/bin/python bench/bench_telemetry_path.py [--frames N]
 """
@@ -18,12 +20,13 @@ import struct
 import time
 
 import numpy as np
-from sensor_msgs.msg import JointState
+from rclpy.serialization import serialize_message
 
 from osor_estimator import EstimatorSettings, HingeFilter, JointFrames
 from osor_kinematics import load_hand_kinematics
-from osor_msgs_py.convert import joint_state_msg, stamp_from_ns
-from osor_msgs_py.layout import JOINT_CHILD_IMU, JOINT_NAMES, JOINT_PARENT_IMU, NUM_IMUS
+from osor_msgs_py.cdr import JointStateCdr
+from osor_msgs_py.convert import joint_state_msg
+from osor_msgs_py.layout import JOINT_CHILD_IMU, JOINT_PARENT_IMU, NUM_IMUS
 from osor_protocol.frames import FrameDecoder, encode_frame
 from osor_protocol.messages import Codec, MsgType, Telemetry, TelemetryScale
 from osor_sim.firmware import ControllerFirmware, build_firmware
@@ -102,69 +105,97 @@ class LoopHingeFilter:
         self.previous = gyro
 
 
-def recorded_stream(firmware: ControllerFirmware, codec: Codec) -> list[Telemetry]:
-    """Two seconds of real simulator telemetry, chambers moving toward varied setpoints."""
+def recorded_stream(firmware: ControllerFirmware, codec: Codec) -> tuple[list[Telemetry], np.ndarray]:
+    """Two seconds of real simulator telemetry, chambers moving toward varied setpoints, and the
+    simulated hand's true joint angles at each frame."""
     firmware.session_active = True
     firmware.setpoint_pa = np.linspace(-40e3, 130e3, 12)
-    stream = []
+    stream, truth = [], []
     for tick in range(2000):
         for frame in FrameDecoder().feed(firmware.tick((tick + 1) * DT, DT)):
             if frame.msg_type == MsgType.TELEMETRY:
                 stream.append(codec.decode(frame.msg_type, frame.payload))
-    return stream
+                truth.append(firmware.plant.angle_rad.copy())
+    return stream, np.array(truth)
 
 
-def codec_rows(codec: Codec, sample: Telemetry, n: int) -> list[tuple[str, float, str, str]]:
-    payload = codec.encode(sample)[1]
-    wire = encode_frame(MsgType.TELEMETRY, 1, payload)
+BATCH = 5  # frames per batch at the default JointState rate (200 Hz from 1 kHz telemetry)
+
+
+def codec_rows(codec: Codec, stream: list[Telemetry], n: int) -> list[tuple[str, float, str, str]]:
+    payloads = [codec.encode(t)[1] for t in stream[-BATCH:]]
+    wire = encode_frame(MsgType.TELEMETRY, 1, payloads[-1])
     layout = struct.Struct("<IHH12hI78h")
     decoder = FrameDecoder()
     deframe = per_call_us(lambda: decoder.feed(wire), n)
-    decode = per_call_us(lambda: codec.decode(MsgType.TELEMETRY, payload), n)
-    unpack = per_call_us(lambda: layout.unpack(payload), n)
+    single = per_call_us(lambda: codec.decode(MsgType.TELEMETRY, payloads[-1]), n)
+    batched = per_call_us(lambda: codec.decode_telemetry_batch(payloads), n) / BATCH
+    unpack = per_call_us(lambda: layout.unpack(payloads[-1]), n)
     return [
         ("deframe: COBS + CRC-16", deframe, "—", "—"),
-        ("decode to SI arrays", decode, f"{decode / unpack:.1f}× `struct.unpack` ({unpack:.1f} µs)", "—"),
+        ("decode to SI arrays, one frame", single, f"{single / unpack:.1f}× `struct.unpack` ({unpack:.1f} µs)", "—"),
+        (f"decode to SI arrays, batches of {BATCH}", batched, f"{batched / single:.2f}× one frame", "—"),
     ]
 
 
-def estimator_row(stream: list[Telemetry], scale: TelemetryScale, n: int) -> tuple[tuple, HingeFilter]:
+def estimator_rows(
+    stream: list[Telemetry], truth: np.ndarray, scale: TelemetryScale, n: int
+) -> tuple[list[tuple], HingeFilter]:
+    """The filter one frame at a time against the per-joint reference, then in batches; both
+    against the simulated hand's true angles over the second second (after convergence)."""
     kinematics = load_hand_kinematics()
-    accel = [scale.accel_m_s2(t.imu_raw) for t in stream]
-    gyro = [scale.gyro_rad_s(t.imu_raw) for t in stream]
+    accel = np.array([scale.accel_m_s2(t.imu_raw) for t in stream])
+    gyro = np.array([scale.gyro_rad_s(t.imu_raw) for t in stream])
     valid = np.ones(NUM_IMUS, bool)
     frames, settings, initial = JointFrames.from_kinematics(kinematics), EstimatorSettings(), np.full(12, 0.8)
     vectorised, looped = HingeFilter(frames, settings, initial), LoopHingeFilter(frames, settings, initial)
+    batched = HingeFilter(frames, settings, initial)
     worst = 0.0
-    for a, g in zip(accel, gyro, strict=True):
+    single_error, batch_error = [], []
+    valid_batch, dt_batch = np.ones((BATCH, NUM_IMUS), bool), np.full(BATCH, DT)
+    for k, (a, g) in enumerate(zip(accel, gyro, strict=True)):
         vectorised.update(a, g, valid, DT)
         looped.update(a.tolist(), g.tolist(), DT)
         worst = max(worst, float(np.max(np.abs(vectorised.angle_rad - np.array(looped.angle)))))
+        if (k + 1) % BATCH == 0:
+            batched.update_batch(accel[k + 1 - BATCH : k + 1], gyro[k + 1 - BATCH : k + 1], valid_batch, dt_batch)
+            if k >= len(stream) // 2:
+                single_error.append(vectorised.angle_rad - truth[k])
+                batch_error.append(batched.angle_rad - truth[k])
+    rms_deg = [float(np.rad2deg(np.sqrt(np.mean(np.square(e))))) for e in (single_error, batch_error)]
     a0, g0, a0_list, g0_list = accel[-1], gyro[-1], accel[-1].tolist(), gyro[-1].tolist()
     estimate = per_call_us(lambda: vectorised.update(a0, g0, valid, DT), n)
     loop = per_call_us(lambda: looped.update(a0_list, g0_list, DT), n)
-    row = (
-        "estimator, 12 joints / 13 IMUs",
-        estimate,
-        f"{estimate / loop:.2f}× per-joint Python ({loop:.1f} µs)",
-        f"{worst:.1e} rad",
-    )
-    return row, vectorised
+    a5, g5 = accel[-BATCH:], gyro[-BATCH:]
+    batch = per_call_us(lambda: batched.update_batch(a5, g5, valid_batch, dt_batch), n) / BATCH
+    rows = [
+        (
+            "estimator, 12 joints / 13 IMUs, one frame",
+            estimate,
+            f"{estimate / loop:.2f}× per-joint Python ({loop:.1f} µs)",
+            f"{worst:.1e} rad",
+        ),
+        (
+            f"estimator, batches of {BATCH} (one angle measurement each)",
+            batch,
+            f"{batch / estimate:.2f}× one frame",
+            f"{rms_deg[1]:.2f}° RMS from the true angles (one frame at a time: {rms_deg[0]:.2f}°)",
+        ),
+    ]
+    return rows, vectorised
 
 
 def message_row(angles: np.ndarray, rates: np.ndarray, n: int) -> tuple[str, float, str, str]:
-    def from_lists() -> JointState:
-        msg = JointState()
-        msg.header.stamp = stamp_from_ns(123)
-        msg.header.frame_id = "palm_base"
-        msg.name = list(JOINT_NAMES)
-        msg.position = angles.tolist()
-        msg.velocity = rates.tolist()
-        return msg
-
-    build = per_call_us(lambda: joint_state_msg(123, angles, rates), n)
-    lists = per_call_us(from_lists, n)
-    return ("JointState message", build, f"{build / lists:.2f}× filled from lists ({lists:.1f} µs)", "—")
+    """The JointState's bytes from the template, against rclpy building and serialising the message."""
+    encoder = JointStateCdr()
+    template = per_call_us(lambda: encoder.encode(123, angles, rates), n)
+    rclpy_way = per_call_us(lambda: serialize_message(joint_state_msg(123, angles, rates)), n)
+    return (
+        "JointState CDR bytes (template)",
+        template,
+        f"{template / rclpy_way:.2f}× message + `serialize_message` ({rclpy_way:.1f} µs)",
+        "—",
+    )
 
 
 def main() -> None:
@@ -174,25 +205,27 @@ def main() -> None:
 
     firmware = build_firmware(load_sim_settings())
     codec = Codec(12, 13)
-    stream = recorded_stream(firmware, codec)
-    rows = codec_rows(codec, stream[-1], n)
-    row, estimator = estimator_row(stream, TelemetryScale.from_hello(firmware.hello_ack), n)
-    rows += [row, message_row(estimator.angle_rad, estimator.velocity_rad_s, n)]
+    stream, truth = recorded_stream(firmware, codec)
+    rows = codec_rows(codec, stream, n)
+    estimate_rows, estimator = estimator_rows(stream, truth, TelemetryScale.from_hello(firmware.hello_ack), n)
+    rows += [*estimate_rows, message_row(estimator.angle_rad, estimator.velocity_rad_s, n)]
     tick_us = per_call_us(lambda: firmware.tick(1.0, DT), n)
     rows.append(("simulated controller tick (1 kHz)", tick_us, f"{1e3 / tick_us:.1f}× real time", "—"))
-    driver_us = sum(cost for _, cost, _, _ in rows[:4])
+    one_by_one = sum(cost for _, cost, _, _ in rows[:2]) + rows[3][1] + rows[5][1]
+    batched = rows[0][1] + rows[2][1] + rows[4][1] + rows[5][1] / BATCH
 
     print(
         f"Measured {time.strftime('%Y-%m-%d')} on {platform.machine()}, Python {platform.python_version()}, "
         f"numpy {np.__version__}; fastest of 5 batches of {n}.\n"
     )
-    print("| stage | µs per frame | against the reference | max difference |")
+    print("| stage | µs per frame | against the reference | difference |")
     print("|---|---:|---|---:|")
     for name, cost, reference, error in rows:
         print(f"| {name} | {cost:.1f} | {reference} | {error} |")
     print(
-        f"\nDriver work per frame (deframe + decode + estimate + JointState): {driver_us:.1f} µs, "
-        f"{driver_us / 10:.1f} % of a core at 1 kHz before ROS publishing."
+        f"\nDriver work per frame (deframe + decode + estimate + JointState), before ROS publishing: "
+        f"{one_by_one:.1f} µs one frame at a time (JointState at 1 kHz), {batched:.1f} µs in batches of {BATCH} "
+        f"(JointState at the default 200 Hz): {one_by_one / 10:.1f} and {batched / 10:.1f} % of a core at 1 kHz."
     )
 
 

@@ -77,6 +77,28 @@ def test_commanded_pressures_move_the_joints_and_vent_on_close(connected, sim_se
     assert np.abs(samples.items[-1].pressure_pa).max() < 2e3
 
 
+def test_with_decimated_outputs_every_frame_is_still_fused_and_commands_still_act(connected, sim_server):
+    """Outputs every 5th frame: the read thread rests and fuses in batches, but it sees every frame
+    (no sequence gap), hands over every 5th sample, and a command moves the hand (it wakes the
+    resting thread)."""
+    driver, samples, _ = connected
+    driver.set_output_every(5)
+    assert samples.wait_for(lambda s: s.index % 5 == 0, 2.0)
+    first = len(samples.items)
+    target = np.full(12, 60e3)
+    driver.command(target)
+    assert samples.wait_for(lambda s: np.abs(s.pressure_pa - target).max() < 3e3, 5.0)
+    delivered = samples.items[first:]
+    steps = np.diff([s.index for s in delivered])
+    assert {s.index % 5 for s in delivered} == {0} and np.all(steps % 5 == 0)
+    if np.any(steps > 5):  # an output is skipped only if it came late (a stall of this machine)
+        assert driver.counters.late_frames > 0
+    assert np.all(np.diff([s.device_time_s for s in delivered]) > 0)
+    assert driver.link.stats.frames_lost == 0
+    plant = sim_server.firmware.plant
+    assert samples.wait_for(lambda s: np.abs(s.angle_rad - plant.angle_rad).max() < LIVE_ANGLE_TOLERANCE_RAD, 3.0)
+
+
 def test_bad_commands_never_reach_the_wire(connected):
     driver, _, _ = connected
     sent = driver.link.stats.frames_sent

@@ -201,7 +201,7 @@ class HandDriver:
         self._next_setpoint = 0.0
         self._resync = False
         self._pending, self._pending_read_s = [], []
-        self._output_read_s: float | None = None  # when the last output frame was read, until the rest
+        self._next_output_s: float | None = None  # earliest the next output frame can be read, until the rest
 
     # ---- connection ---------------------------------------------------------------------------------
 
@@ -401,12 +401,12 @@ class HandDriver:
         self._rest(now)
 
     def _rest(self, now: float) -> None:
-        """After an output, sleep until REST_MARGIN_FRAMES before the next one is due (or a command,
-        a setpoint step or a heartbeat is); the frames in between are read at once on waking."""
-        read_s, self._output_read_s = self._output_read_s, None
-        if read_s is None or self.output_every <= REST_MARGIN_FRAMES + 1:
+        """After an output, sleep until REST_MARGIN_FRAMES before the next one can arrive (or a
+        command, a setpoint step or a heartbeat is due); the frames in between are read at once on waking."""
+        due_s, self._next_output_s = self._next_output_s, None
+        if due_s is None or self.output_every <= REST_MARGIN_FRAMES + 1:
             return
-        wake_s = min(read_s + (self.output_every - REST_MARGIN_FRAMES) * self._frame_period_s, self._next_heartbeat)
+        wake_s = min(due_s - REST_MARGIN_FRAMES * self._frame_period_s, self._next_heartbeat)
         if not np.array_equal(self.setpoint_pa, self.target_pa):
             wake_s = min(wake_s, self._next_setpoint)
         if wake_s > now and self._wake.wait(wake_s - now):
@@ -418,10 +418,7 @@ class HandDriver:
             self._pending_read_s.append(read_time)
             self._last_telemetry = read_time
             self.samples_received += 1
-            output = self.samples_received % self.output_every == 0
-            if output:
-                self._output_read_s = read_time
-            if output or len(self._pending) >= self._max_batch:
+            if self.samples_received % self.output_every == 0 or len(self._pending) >= self._max_batch:
                 self._on_telemetry(self.link.codec.decode_telemetry_batch(self._pending), self._pending_read_s)
                 self._pending, self._pending_read_s = [], []
         elif isinstance(message, Status):
@@ -529,8 +526,14 @@ class HandDriver:
         open_ = (batch.fill_open | batch.exhaust_open).mean(axis=0)
         self.valve_activity += (open_ - self.valve_activity) * min(1.0, total_s / VALVE_ACTIVITY_TIME_CONSTANT_S)
         self._guard_hardware(batch, total_s)
-        if sample.index % self.output_every == 0 and not late:
-            self._sink(sample)
+        if sample.index % self.output_every == 0:
+            # The next output frame is sent output_every periods later and can be read no sooner
+            # than the freshest transport delay after that (device time + the offset baseline):
+            # a frame read late must not push the wake-up past it.
+            assert self._clock_offset_s is not None
+            self._next_output_s = self._device_time_s + self._clock_offset_s + self.output_every * self._frame_period_s
+            if not late:
+                self._sink(sample)
 
     def _check_imus(self, batch: TelemetryBatch, accel: np.ndarray, gyro: np.ndarray) -> np.ndarray:
         """Valid = flagged valid by the controller and physically plausible (not saturated, not absurd)."""
