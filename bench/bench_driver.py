@@ -128,10 +128,16 @@ def _rss_mb() -> float:
 class Configuration:
     name: str
     design: str = "thread"  # the reader thread publishes, or "executor": a 1 kHz timer does
-    executor: str = "single"  # "single", "multi" or "events"
+    executor: str = "events"  # "events" (the default of `osor up`), "single" or "multi"
     load: bool = False  # one busy process per core competes
     joint_state_rate_hz: float = 200.0  # the default (config/nodes.yaml); 1000 times every frame
     realtime: bool = False  # the driver process runs SCHED_FIFO (as under `chrt -f 50`)
+
+
+def _thread_cpu_s(native_id: int) -> float:
+    """CPU time (user + system) of one thread of this process, from /proc."""
+    fields = Path(f"/proc/self/task/{native_id}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
@@ -225,16 +231,20 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
     spinner = threading.Thread(target=spin, daemon=True)
     spinner.start()
     time.sleep(2.0)  # warm up, let the user process discover us
+    reader = node.driver._thread.native_id
     usage0, wall0, rss0 = resource.getrusage(resource.RUSAGE_SELF), time.monotonic(), _rss_mb()
+    reader0 = _thread_cpu_s(reader)
     lost0 = node.driver.link.stats.frames_lost
     count[0] = 0
     time.sleep(seconds)
     usage1, wall1, rss1 = resource.getrusage(resource.RUSAGE_SELF), time.monotonic(), _rss_mb()
+    reader1 = _thread_cpu_s(reader)
     recorded = count[0]  # one snapshot: the reader thread keeps recording
     result = {
         "published": list(zip(published_keys[:recorded].tolist(), published_at[:recorded].tolist(), strict=True)),
         "writes": list(writes),
         "cpu": ((usage1.ru_utime + usage1.ru_stime) - (usage0.ru_utime + usage0.ru_stime)) / (wall1 - wall0),
+        "reader_cpu": (reader1 - reader0) / (wall1 - wall0),
         "frames_lost": node.driver.link.stats.frames_lost - lost0,
         "late": node.driver.counters.late_frames,
         "rss_mb": (rss0, rss1),
@@ -300,7 +310,8 @@ def _summarise(result: dict, sent: np.lib.npyio.NpzFile, used: np.lib.npyio.NpzF
         "frames": latency.size,
         "p50": pct(latency, 50), "p99": pct(latency, 99), "p999": pct(latency, 99.9), "max": pct(latency, 100),
         "wire_p50": pct(wire, 50), "wire_p99": pct(wire, 99), "calls": wire.size,
-        "cpu": result["cpu"] * 100, "lost": result["frames_lost"], "late": result["late"],
+        "cpu": result["cpu"] * 100, "reader_cpu": result["reader_cpu"] * 100,
+        "lost": result["frames_lost"], "late": result["late"],
         "rss": result["rss_mb"], "overruns": int(sent["overruns"]),
     }  # fmt: skip
 
@@ -313,15 +324,15 @@ def main() -> None:
     parser.add_argument("--only", default="", help="run only the configurations whose name contains this")
     args = parser.parse_args()
     configurations = [
-        Configuration("reader thread publishes, SingleThreadedExecutor"),
+        Configuration("the design: reader thread publishes, EventsExecutor (osor up's default)"),
+        Configuration("reader thread publishes, SingleThreadedExecutor", executor="single"),
         Configuration("reader thread publishes, MultiThreadedExecutor", executor="multi"),
-        Configuration("reader thread publishes, EventsExecutor (experimental)", executor="events"),
-        Configuration("executor publishes from a 1 kHz timer, SingleThreadedExecutor", design="executor"),
-        Configuration("reader thread publishes, JointState at 1 kHz (every frame)", joint_state_rate_hz=1000.0),
-        Configuration("reader thread publishes, 2 busy processes competing", load=True),
         Configuration(
-            "reader thread publishes, 2 busy processes competing, driver SCHED_FIFO", load=True, realtime=True
+            "executor publishes from a 1 kHz timer, SingleThreadedExecutor", design="executor", executor="single"
         ),
+        Configuration("the design, JointState at 1 kHz (every frame)", joint_state_rate_hz=1000.0),
+        Configuration("the design, 2 busy processes competing", load=True),
+        Configuration("the design, 2 busy processes competing, driver SCHED_FIFO", load=True, realtime=True),
     ]
     print(
         f"Measured {time.strftime('%Y-%m-%d')} on {os.cpu_count()} cores, {args.seconds:.0f} s per configuration, "
@@ -330,7 +341,7 @@ def main() -> None:
     )
     print(
         "| configuration | telemetry -> publish p50 / p99 / p99.9 / max (ms) | service -> wire p50 / p99 (ms) "
-        "| driver CPU (% of a core) | frames lost | late, not published |"
+        "| driver CPU (% of a core): all threads / read thread | frames lost | late, not published |"
     )
     print("|---|---|---|---:|---:|---:|")
     chosen = [c for c in configurations if args.only in c.name and not args.soak_only]
@@ -343,14 +354,16 @@ def main() -> None:
             continue
         latency = f"{r['p50']:.2f} / {r['p99']:.2f} / {r['p999']:.2f} / {r['max']:.1f}"
         wire = f"{r['wire_p50']:.2f} / {r['wire_p99']:.2f} ({r['calls']} calls)"
-        print(f"| {name} | {latency} | {wire} | {r['cpu']:.0f} | {r['lost']} | {r['late']} |", flush=True)
+        cpu = f"{r['cpu']:.0f} / {r['reader_cpu']:.0f}"
+        print(f"| {name} | {latency} | {wire} | {cpu} | {r['lost']} | {r['late']} |", flush=True)
     if args.soak_seconds > 0:
         r = measure(args.soak_seconds, Configuration("soak"))
         growth = r["rss"][1] - r["rss"][0]
         print(
             f"\nSoak, {args.soak_seconds:.0f} s at 1 kHz (the design): {r['frames']} JointStates, frames lost "
             f"{r['lost']}, late {r['late']}, simulator overruns {r['overruns']}; latency p50 / p99 / p99.9 / max "
-            f"{r['p50']:.2f} / {r['p99']:.2f} / {r['p999']:.2f} / {r['max']:.1f} ms; driver CPU {r['cpu']:.0f} %; "
+            f"{r['p50']:.2f} / {r['p99']:.2f} / {r['p999']:.2f} / {r['max']:.1f} ms; driver CPU {r['cpu']:.0f} % "
+            f"(read thread {r['reader_cpu']:.0f} %); "
             f"RSS {r['rss'][0]:.1f} -> {r['rss'][1]:.1f} MB ({growth:+.1f} MB)."
         )
 

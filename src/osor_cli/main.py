@@ -56,6 +56,13 @@ def build_parser() -> argparse.ArgumentParser:
     up.add_argument("--record", type=Path, metavar="PATH", help="record every OSOR topic to this MCAP file")
     up.add_argument("--params", type=Path, help="ros__parameters YAML (default: <config>/nodes.yaml)")
     up.add_argument("--sim-link", type=Path, help="also expose the simulated hand's pty at this symlink")
+    up.add_argument(
+        "--executor",
+        choices=("events", "single"),
+        default="events",
+        help="events: rclpy's experimental EventsExecutor, the cheapest measured (default); "
+        "single: the SingleThreadedExecutor",
+    )
 
     sim = commands.add_parser("sim", help="run the simulated hand on a pseudo-terminal until Ctrl-C")
     sim.add_argument("--link", type=Path, help="create a stable symlink to the pty at this path")
@@ -121,7 +128,10 @@ def main(argv: list[str] | None = None) -> int:
         if "recorder" in nodes and args.record is None:
             print("osor up: the recorder needs --record PATH", file=sys.stderr)
             return 2
-        return run_up(UpOptions(nodes, args.port, args.demo, args.duration, args.record, args.params, args.sim_link))
+        options = UpOptions(
+            nodes, args.port, args.demo, args.duration, args.record, args.params, args.sim_link, args.executor
+        )
+        return run_up(options)
     except ConfigError as error:
         print(f"osor: configuration error: {error}", file=sys.stderr)
         return 2

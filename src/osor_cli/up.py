@@ -3,8 +3,11 @@
 Shutdown is always the same, whatever ends the run (Ctrl-C, SIGTERM, ``--duration``, end of the
 demo): stop commanding (demo, gestures), vent every chamber and wait until the pressures read near
 zero while the recorder still records, close the port, finalise the MCAP file, shut ROS down and
-stop the simulator. Nodes run in this process on one SingleThreadedExecutor; the simulated hand
-runs as its own process so it behaves like a device (and uses the other core).
+stop the simulator. Nodes run in this process on one executor: rclpy's experimental
+EventsExecutor by default (in the driver benchmark it used 4-5 points less of a core than the
+SingleThreadedExecutor and had the shortest latency tail; docs/BENCHMARKS.md), or the
+SingleThreadedExecutor with ``--executor single``. The simulated hand runs as its own process so it
+behaves like a device (and uses the other core).
 """
 
 from __future__ import annotations
@@ -20,7 +23,8 @@ from pathlib import Path
 
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import Executor, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
@@ -45,6 +49,7 @@ class UpOptions:
     record: Path | None
     params: Path | None
     sim_link: Path | None
+    executor: str = "events"  # or "single"
 
 
 class SimulatorProcess:
@@ -114,7 +119,8 @@ def _run_graph(options: UpOptions, params: Path, stop: threading.Event, cleanup:
         signal_handler_options=SignalHandlerOptions.NO,
     )
     cleanup.callback(rclpy.try_shutdown, context=context)
-    executor = SingleThreadedExecutor(context=context)
+    executor_class = EventsExecutor if options.executor == "events" else SingleThreadedExecutor
+    executor = executor_class(context=context)
     cleanup.callback(executor.shutdown)
     nodes: dict[str, Node] = {}
     cleanup.callback(lambda: [node.destroy_node() for node in nodes.values()])
@@ -151,9 +157,7 @@ def _create_nodes(options: UpOptions, port: str | None, context: Context, nodes:
         nodes["demo"] = DemoNode(context=context)
 
 
-def _spin_until_done(
-    executor: SingleThreadedExecutor, nodes: dict[str, Node], options: UpOptions, stop: threading.Event
-) -> None:
+def _spin_until_done(executor: Executor, nodes: dict[str, Node], options: UpOptions, stop: threading.Event) -> None:
     start = time.monotonic()
     demo = nodes.get("demo")
     while not stop.is_set():
@@ -164,7 +168,7 @@ def _spin_until_done(
             break
 
 
-def _shut_down(executor: SingleThreadedExecutor, nodes: dict[str, Node]) -> None:
+def _shut_down(executor: Executor, nodes: dict[str, Node]) -> None:
     """Stop commanding, vent (recording it), close the port, finalise the recording."""
     for name in ("demo", "gestures"):
         if name in nodes and nodes[name] in executor.get_nodes():
