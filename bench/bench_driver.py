@@ -47,6 +47,11 @@ LOAD = "import time\nend = time.monotonic() + {seconds}\nwhile time.monotonic() 
 # ---- process A: the simulated hand, timestamping what it writes ------------------------------------
 
 
+def _process_cpu_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
+
+
 def simulator(link: str, record: str, stop: mp.Event) -> None:
     from osor_sim.firmware import build_firmware
     from osor_sim.pty_server import PtyServer
@@ -66,16 +71,20 @@ def simulator(link: str, record: str, stop: mp.Event) -> None:
     server = TimestampingServer(build_firmware(load_sim_settings()), Path(link))
     stopper = threading.Event()
     threading.Thread(target=lambda: (stop.wait(), stopper.set()), daemon=True).start()
+    started_s, cpu0 = time.monotonic(), _process_cpu_s()
     server.run(stopper)
     keys = np.fromiter(server.sent.keys(), np.int64)
-    np.savez(record, device_time_us=keys, sent_s=np.fromiter(server.sent.values(), float), overruns=server.overruns)
+    cpu = (_process_cpu_s() - cpu0) / (time.monotonic() - started_s)
+    np.savez(
+        record, device_time_us=keys, sent_s=np.fromiter(server.sent.values(), float), overruns=server.overruns, cpu=cpu
+    )
     server.close()
 
 
 # ---- process C: a user of the graph ----------------------------------------------------------------
 
 
-def user(record: str, stop: mp.Event) -> None:
+def user(record: str, stop: mp.Event, executor_kind: str) -> None:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from std_srvs.srv import Trigger
@@ -97,11 +106,17 @@ def user(record: str, stop: mp.Event) -> None:
     # Two gestures that differ in every finger, so each accepted call changes the command (a call
     # that changes nothing puts nothing on the wire, and would time the next call instead).
     clients = [node.create_client(Trigger, gesture_service(name)) for name in ("number_5", "number_0")]
-    executor = SingleThreadedExecutor()
+    if executor_kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        executor = EventsExecutor()
+    else:
+        executor = SingleThreadedExecutor()
     executor.add_node(gestures)
     executor.add_node(node)
     calls: list[tuple[float, object]] = []
-    next_call = time.monotonic() + 3.0  # let discovery settle
+    started_s, cpu0 = time.monotonic(), _process_cpu_s()
+    next_call = started_s + 3.0  # let discovery settle
     while not stop.is_set():
         executor.spin_once(timeout_sec=0.01)
         if time.monotonic() >= next_call and all(c.service_is_ready() for c in clients):
@@ -109,7 +124,8 @@ def user(record: str, stop: mp.Event) -> None:
             next_call = calls[-1][0] + 0.5
     # Refused calls (the driver not matched yet) moved nothing: only accepted ones are timed.
     accepted = [t for t, future in calls if future.done() and future.result().success]
-    np.savez(record, calls=np.array(accepted), received=np.array(list(received.values())))
+    cpu = (_process_cpu_s() - cpu0) / (time.monotonic() - started_s)
+    np.savez(record, calls=np.array(accepted), received=np.array(list(received.values())), cpu=cpu)
     executor.shutdown()
     rclpy.try_shutdown()
 
@@ -132,6 +148,7 @@ class Configuration:
     load: bool = False  # one busy process per core competes
     joint_state_rate_hz: float = 200.0  # the default (config/nodes.yaml); 1000 times every frame
     realtime: bool = False  # the driver process runs SCHED_FIFO (as under `chrt -f 50`)
+    user_executor: str = "single"  # the user process's executor; "events" makes it a lighter load
 
 
 def _thread_cpu_s(native_id: int) -> float:
@@ -270,7 +287,7 @@ def measure(seconds: float, configuration: Configuration) -> dict:
         sim.start()
         while not Path(link).exists():
             time.sleep(0.01)
-        person = spawn.Process(target=user, args=(user_record, stop))
+        person = spawn.Process(target=user, args=(user_record, stop, configuration.user_executor))
         person.start()
         hogs = []
         if configuration.load:
@@ -293,7 +310,8 @@ def _summarise(result: dict, sent: np.lib.npyio.NpzFile, used: np.lib.npyio.NpzF
     start, end = result["window"]
     calls = used["calls"][(used["calls"] > start) & (used["calls"] < end - 0.5)]
     print(
-        f"  ({used['calls'].size} calls in total, {calls.size} in the window, {writes.size} setpoint writes)",
+        f"  ({used['calls'].size} calls in total, {calls.size} in the window, {writes.size} setpoint writes; "
+        f"user process {used['cpu'] * 100:.0f} % of a core, simulated hand {sent['cpu'] * 100:.0f} %)",
         file=sys.stderr,
     )
     wire = []
@@ -331,6 +349,7 @@ def main() -> None:
             "executor publishes from a 1 kHz timer, SingleThreadedExecutor", design="executor", executor="single"
         ),
         Configuration("the design, JointState at 1 kHz (every frame)", joint_state_rate_hz=1000.0),
+        Configuration("the design, the user process on the EventsExecutor (a lighter load)", user_executor="events"),
         Configuration("the design, 2 busy processes competing", load=True),
         Configuration("the design, 2 busy processes competing, driver SCHED_FIFO", load=True, realtime=True),
     ]
