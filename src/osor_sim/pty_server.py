@@ -63,8 +63,14 @@ class PtyServer:
         self._pending.clear()
 
     def run(self, stop: threading.Event) -> None:
-        """Serve until ``stop`` is set, one firmware tick per telemetry period."""
+        """Serve until ``stop`` is set: ``ticks_per_wake`` firmware ticks computed back to back,
+        each tick's frames written at the start of its own telemetry period.
+
+        Computing several ticks per wake-up keeps numpy's working set warm (a tick costs about
+        twice as much after a 1-ms sleep); host messages are read once per wake-up, so they take
+        effect up to ``ticks_per_wake`` periods later, like a controller that polls its UART."""
         period_s = 1.0 / self.firmware.settings.telemetry_rate_hz
+        ticks_per_wake = self.firmware.settings.ticks_per_wake
         sim_time_s = 0.0
         deadline = time.monotonic()
         loss_at = self._faults.port_loss_at_s
@@ -75,12 +81,20 @@ class PtyServer:
                 self._lose_port(stop)
                 deadline = time.monotonic()
             self._send(self.firmware.receive(self._read_available(), sim_time_s), sim_time_s)
-            sim_time_s += step_s
-            if self._faults.latency_spike_probability and rng.random() < self._faults.latency_spike_probability:
-                self._stalled_until_s = sim_time_s + self._faults.latency_spike_s
-            self._send(self.firmware.tick(sim_time_s, step_s), sim_time_s)
-            step_s = period_s
-            deadline += period_s
+            ticks = []
+            for _ in range(ticks_per_wake):
+                sim_time_s += step_s
+                ticks.append((sim_time_s, self.firmware.tick(sim_time_s, step_s)))
+                step_s = period_s
+            for index, (tick_time_s, frames) in enumerate(ticks):
+                if index:  # the first tick's frames go out now, as with one tick per wake-up
+                    delay = deadline - time.monotonic()
+                    if delay > 0:
+                        time.sleep(delay)
+                if self._faults.latency_spike_probability and rng.random() < self._faults.latency_spike_probability:
+                    self._stalled_until_s = tick_time_s + self._faults.latency_spike_s
+                self._send(frames, tick_time_s)
+                deadline += period_s
             delay = deadline - time.monotonic()
             if delay > 0:
                 time.sleep(delay)

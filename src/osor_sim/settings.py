@@ -31,6 +31,7 @@ class PneumaticSettings:
 class SimSettings:
     seed: int = 1
     telemetry_rate_hz: int = 1000
+    ticks_per_wake: int = 1  # ticks computed per wake-up of the pty server (each written at its time)
     status_rate_hz: int = 10
     firmware_version: int = 1
     watchdog_timeout_s: float = 0.5
@@ -114,6 +115,7 @@ def load_sim_settings(directory: Path | None = None) -> SimSettings:
     settings = SimSettings(
         seed=config.integer("seed", low=0),
         telemetry_rate_hz=config.integer("telemetry_rate_hz", low=50, high=2000),
+        ticks_per_wake=config.integer("ticks_per_wake", low=1, high=20),
         status_rate_hz=config.integer("status_rate_hz", low=1, high=100),
         firmware_version=config.integer("firmware_version", low=0, high=65535),
         watchdog_timeout_s=config.number("watchdog_timeout_s", low=0.05, high=60.0),
