@@ -350,6 +350,7 @@ def main() -> None:
         ),
         Configuration("the design, JointState at 1 kHz (every frame)", joint_state_rate_hz=1000.0),
         Configuration("the design, the user process on the EventsExecutor (a lighter load)", user_executor="events"),
+        Configuration("the design, driver SCHED_FIFO", realtime=True),
         Configuration("the design, 2 busy processes competing", load=True),
         Configuration("the design, 2 busy processes competing, driver SCHED_FIFO", load=True, realtime=True),
     ]
