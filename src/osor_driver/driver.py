@@ -3,8 +3,12 @@ the link and the hand safe.
 
 Measured on this machine (issue 5): a reader thread that decodes and publishes itself keeps the
 telemetry -> publish latency lowest, so the thread calls ``sink`` directly; the ROS node's sink
-only builds messages. The same thread streams setpoints and heartbeats, so a stalled driver lets
-the controller's watchdog vent the hand, which is the safe outcome.
+only builds messages. The thread does only the work an output needs: it decodes and fuses frames
+in batches that end at each sample the sink is given (``set_output_every``; at most MAX_BATCH_S),
+and sleeps through the frames in between, waking just before the next output is due (every
+wake-up costs tens of microseconds of cold caches). The same thread streams setpoints and
+heartbeats, so a stalled driver lets the controller's watchdog vent the hand, which is the safe
+outcome.
 
 Safety, in depth:
 
