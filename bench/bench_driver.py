@@ -187,12 +187,13 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
     # Preallocated, so the driver's memory, not the benchmark's record, shows in the RSS figures.
     capacity = int((seconds + 10) * 1100)
     published_keys, published_at = np.zeros(capacity, np.int64), np.zeros(capacity)
+    read_at = np.zeros(capacity)  # when the driver read the frame's bytes
     count = [0]
 
     def record(sample: object) -> None:
         i = count[0]
         if i < capacity:
-            published_keys[i], published_at[i] = sample.device_time_us, time.monotonic()
+            published_keys[i], published_at[i], read_at[i] = sample.device_time_us, time.monotonic(), sample.read_time_s
             count[0] = i + 1
 
     node = DriverNode(load_hand_kinematics(), context=context, parameter_overrides=overrides)
@@ -259,6 +260,7 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
     recorded = count[0]  # one snapshot: the reader thread keeps recording
     result = {
         "published": list(zip(published_keys[:recorded].tolist(), published_at[:recorded].tolist(), strict=True)),
+        "read_at": read_at[:recorded].tolist(),
         "writes": list(writes),
         "cpu": ((usage1.ru_utime + usage1.ru_stime) - (usage0.ru_utime + usage0.ru_stime)) / (wall1 - wall0),
         "reader_cpu": (reader1 - reader0) / (wall1 - wall0),
@@ -305,7 +307,18 @@ def measure(seconds: float, configuration: Configuration) -> dict:
 
 def _summarise(result: dict, sent: np.lib.npyio.NpzFile, used: np.lib.npyio.NpzFile) -> dict:
     sent_at = dict(zip(sent["device_time_us"].tolist(), sent["sent_s"].tolist(), strict=True))
-    latency = np.array([t - sent_at[k] for k, t in result["published"] if k in sent_at])
+    pairs = zip(result["published"], result["read_at"], strict=True)
+    joined = [(t - sent_at[k], t - r) for (k, t), r in pairs if k in sent_at]
+    latency, processing = (np.array(part) for part in zip(*joined, strict=True))
+    waiting = latency - processing
+    print(
+        "  frame written -> read (waiting for the read) p50 / p99 / p99.9: "
+        f"{np.percentile(waiting, 50) * 1e3:.2f} / {np.percentile(waiting, 99) * 1e3:.2f} / "
+        f"{np.percentile(waiting, 99.9) * 1e3:.2f} ms; read -> published (the work) "
+        f"{np.percentile(processing, 50) * 1e3:.2f} / {np.percentile(processing, 99) * 1e3:.2f} / "
+        f"{np.percentile(processing, 99.9) * 1e3:.2f} ms",
+        file=sys.stderr,
+    )
     writes = np.array(result["writes"])
     start, end = result["window"]
     calls = used["calls"][(used["calls"] > start) & (used["calls"] < end - 0.5)]
