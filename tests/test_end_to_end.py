@@ -137,7 +137,8 @@ def test_the_graph_can_be_split_across_processes(tmp_path, domain, monkeypatch, 
     """Driver and recorder in one process, gestures in another: DDS connects them."""
     recording = tmp_path / "split.mcap"
     hand_side = _osor("up", "--nodes", "driver,recorder", "--record", str(recording), domain=domain + 5)
-    planner_side = _osor("up", "--nodes", "gestures", domain=domain + 5)
+    # The planner side on the SingleThreadedExecutor, the hand side on the default EventsExecutor.
+    planner_side = _osor("up", "--nodes", "gestures", "--executor", "single", domain=domain + 5)
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain + 5))
     try:
         with user_node("split_user") as (executor, node):
