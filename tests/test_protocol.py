@@ -21,6 +21,7 @@ from osor_protocol.messages import (
     Status,
     StatusFlag,
     Telemetry,
+    TelemetryPayload,
     TelemetryScale,
     ValveMode,
     ValveOverride,
@@ -103,6 +104,32 @@ def test_every_message_type_round_trips(rng):
     assert decoded.status == telemetry.status
     for field in ("imu_valid", "pressure_pa", "fill_open", "exhaust_open", "imu_raw"):
         np.testing.assert_array_equal(getattr(decoded, field), getattr(telemetry, field))
+
+
+@pytest.mark.parametrize("count", [1, 2, 5, 17])
+def test_a_batch_of_telemetry_decodes_as_each_frame_alone(rng, count):
+    """decode_lazily + decode_telemetry_batch (the driver's way) against decode, field by field."""
+    samples = [_telemetry(rng) for _ in range(count)]
+    payloads = []
+    for sample in samples:
+        lazy = CODEC.decode_lazily(*CODEC.encode(sample))
+        assert isinstance(lazy, TelemetryPayload)
+        payloads.append(lazy.payload)
+    batch = CODEC.decode_telemetry_batch(payloads)
+    assert len(batch) == count
+    singles = [CODEC.decode(MsgType.TELEMETRY, payload) for payload in payloads]
+    assert batch.device_time_us.tolist() == [t.device_time_us for t in singles]
+    assert batch.status.tolist() == [int(t.status) for t in singles]
+    assert batch.status_any() == StatusFlag.SESSION_ACTIVE | StatusFlag.VENTING
+    for field in ("imu_valid", "pressure_pa", "fill_open", "exhaust_open", "imu_raw"):
+        np.testing.assert_array_equal(getattr(batch, field), np.stack([getattr(t, field) for t in singles]))
+
+
+def test_a_telemetry_payload_of_the_wrong_length_is_refused_before_batching(rng):
+    _, payload = CODEC.encode(_telemetry(rng))
+    with pytest.raises(MessageError, match=f"TELEMETRY payload is {len(payload) - 1} bytes, expected {len(payload)}"):
+        CODEC.decode_lazily(MsgType.TELEMETRY, payload[:-1])
+    assert CODEC.decode_lazily(MsgType.HEARTBEAT, b"") == Heartbeat()
 
 
 def test_telemetry_frame_is_about_200_bytes(rng):
