@@ -14,7 +14,7 @@ from osor_driver.commands import CommandError, PressureLimits, validate_command
 from osor_msgs_py.layout import NUM_CHAMBERS, NUM_IMUS
 from osor_protocol.errors import MessageError
 from osor_protocol.frames import FrameDecoder
-from osor_protocol.messages import Codec
+from osor_protocol.messages import Codec, MsgType, TelemetryPayload
 
 CODEC = Codec(NUM_CHAMBERS, NUM_IMUS)
 LIMITS = PressureLimits.uniform()
@@ -28,13 +28,21 @@ def decode_stream(data: bytes) -> int:
     decoder = FrameDecoder()
     chunk = 1 + (data[0] if data else 0)
     decoded = 0
+    telemetry: list[bytes] = []
     for start in range(0, len(data), chunk):
         for frame in decoder.feed(data[start : start + chunk]):
             try:
-                CODEC.decode(frame.msg_type, frame.payload)
+                message = CODEC.decode_lazily(frame.msg_type, frame.payload)  # the driver's way
             except MessageError:
                 continue
+            if isinstance(message, TelemetryPayload):
+                telemetry.append(message.payload)
             decoded += 1
+    if telemetry:  # as the driver decodes them: in one batch, which must agree with one by one
+        batch = CODEC.decode_telemetry_batch(telemetry)
+        singles = [CODEC.decode(MsgType.TELEMETRY, payload) for payload in telemetry]
+        assert batch.device_time_us.tolist() == [t.device_time_us for t in singles]
+        assert np.array_equal(batch.imu_raw, np.stack([t.imu_raw for t in singles]))
     stats = decoder.stats
     assert stats.frames_ok >= decoded and stats.bytes_received == len(data)
     return decoded
