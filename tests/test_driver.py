@@ -2,6 +2,9 @@
 
 import dataclasses
 import re
+import shutil
+import subprocess
+import sys
 import threading
 import time
 
@@ -184,3 +187,30 @@ def test_imus_that_fuse_on_board_are_understood(sim_settings, kinematics, fused)
         stop.set()
         thread.join(timeout=2.0)
         server.close()
+
+
+_PRIORITY_PROBE = """
+import os, threading
+from osor_driver.driver import _above_the_other_threads_if_realtime
+seen = []
+def probe():
+    _above_the_other_threads_if_realtime()
+    seen.append(os.sched_getparam(0).sched_priority)
+thread = threading.Thread(target=probe)
+thread.start()
+thread.join()
+print(os.sched_getparam(0).sched_priority, seen[0])
+"""
+
+
+def test_under_a_real_time_process_the_read_thread_runs_one_level_above_the_others():
+    """What `chrt -f 10 osor up` gives the driver: the calling thread 11, the rest of the process 10;
+    an ordinary process stays as it is."""
+    ordinary = subprocess.run([sys.executable, "-c", _PRIORITY_PROBE], capture_output=True, text=True, check=True)
+    assert ordinary.stdout.split() == ["0", "0"]
+    if shutil.which("chrt") is None or subprocess.run(["chrt", "-f", "10", "true"], check=False).returncode:
+        pytest.skip("real-time scheduling is not permitted here")
+    realtime = subprocess.run(
+        ["chrt", "-f", "10", sys.executable, "-c", _PRIORITY_PROBE], capture_output=True, text=True, check=True
+    )
+    assert realtime.stdout.split() == ["10", "11"]

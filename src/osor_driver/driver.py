@@ -27,6 +27,7 @@ Nothing raises out of the read loop: link errors become a state and a message to
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 from collections.abc import Callable
@@ -363,6 +364,7 @@ class HandDriver:
     # ---- the read thread ------------------------------------------------------------------------------
 
     def _run(self) -> None:
+        _above_the_other_threads_if_realtime()
         backoff = self.settings.reconnect_backoff_s[0]
         while not self._stop.is_set():
             if self.state is not LinkState.CONNECTED:
@@ -585,3 +587,13 @@ class HandDriver:
         self.fault = reason
         self._on_error(f"{reason}: venting every chamber; commands refused until the enable service is called")
         self.estop()
+
+
+def _above_the_other_threads_if_realtime() -> None:
+    """Under a real-time process (``chrt -f``), run the calling thread one priority level above the
+    process's other threads, so the executor's and DDS's threads never hold it off a core. They
+    still cannot be preempted by ordinary processes while they hold the GIL it waits for."""
+    policy = os.sched_getscheduler(0)
+    if policy in (os.SCHED_FIFO, os.SCHED_RR):
+        priority = min(os.sched_getparam(0).sched_priority + 1, os.sched_get_priority_max(policy))
+        os.sched_setscheduler(0, policy, os.sched_param(priority))
