@@ -12,7 +12,7 @@ from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray
 
-from osor_msgs_py.cdr import ChamberArrayCdr, ImuCdr, JointStateCdr
+from osor_msgs_py.cdr import ChamberArrayCdr, ImuCdr, ImuDecodeError, JointStateCdr, decode_imu
 from osor_msgs_py.convert import chamber_array_msg, imu_msg, joint_state_msg
 from osor_msgs_py.layout import IMU_NAMES
 
@@ -77,3 +77,23 @@ def test_templates_are_not_changed_by_encoding():
     assert isinstance(deserialize_message(first, JointState), JointState)
     assert isinstance(deserialize_message(ChamberArrayCdr().encode(np.ones(12)), Float64MultiArray), Float64MultiArray)
     assert isinstance(deserialize_message(ImuCdr("palm_base").encode(0, np.ones(3), np.ones(3)), Imu), Imu)
+
+
+@settings(max_examples=50)
+@given(st.sampled_from(IMU_NAMES), STAMPS, three(), three(), st.none() | arrays(np.float64, 4, elements=FINITE))
+def test_an_imu_reads_back_as_it_was_written(name, stamp_ns, accel, gyro, orientation):
+    sample = decode_imu(ImuCdr(name).encode(stamp_ns, accel, gyro, orientation))
+    assert (sample.stamp_ns, sample.frame_id) == (stamp_ns, name)
+    np.testing.assert_array_equal(sample.linear_acceleration_m_s2, accel)
+    np.testing.assert_array_equal(sample.angular_velocity_rad_s, gyro)
+    if orientation is None:
+        assert sample.orientation_wxyz is None
+    else:
+        np.testing.assert_array_equal(sample.orientation_wxyz, orientation)
+
+
+@pytest.mark.parametrize("cut", [0, 3, 20, 60])
+def test_a_truncated_imu_is_a_clear_error(cut):
+    cdr = ImuCdr("palm_base").encode(1, np.ones(3), np.ones(3))
+    with pytest.raises(ImuDecodeError):
+        decode_imu(cdr[:cut])

@@ -394,7 +394,8 @@ class HandDriver:
         self.stale = silent_s > self.settings.stale_after_s
         if silent_s > self.settings.link_timeout_s:
             raise LinkError(f"no telemetry for {silent_s:.2f} s")
-        if not np.array_equal(self.setpoint_pa, self.target_pa):
+        slewing = not np.array_equal(self.setpoint_pa, self.target_pa)
+        if slewing:
             if now >= self._next_setpoint:
                 dt = self.settings.setpoint_period_s
                 self.setpoint_pa = self._slew.step(self.setpoint_pa, self.target_pa, dt)
@@ -404,16 +405,16 @@ class HandDriver:
         elif now >= self._next_heartbeat:
             self.link.send(Heartbeat())
             self._next_heartbeat = now + self.settings.heartbeat_period_s
-        self._rest(now)
+        self._rest(now, slewing)
 
-    def _rest(self, now: float) -> None:
+    def _rest(self, now: float, slewing: bool) -> None:
         """After an output, sleep until REST_MARGIN_FRAMES before the next one can arrive (or a
         command, a setpoint step or a heartbeat is due); the frames in between are read at once on waking."""
         due_s, self._next_output_s = self._next_output_s, None
         if due_s is None or self.output_every <= REST_MARGIN_FRAMES + 1:
             return
         wake_s = min(due_s - REST_MARGIN_FRAMES * self._frame_period_s, self._next_heartbeat)
-        if not np.array_equal(self.setpoint_pa, self.target_pa):
+        if slewing:
             wake_s = min(wake_s, self._next_setpoint)
         if wake_s > now and self._wake.wait(wake_s - now):
             self._wake.clear()
@@ -497,8 +498,7 @@ class HandDriver:
             self.counters.late_frames += late
         dt_s = np.array(steps_s)
         total_s = sum(steps_s)
-        accel = batch.imu_raw[..., :3] * scale.accel_lsb_m_s2
-        gyro = batch.imu_raw[..., 3:] * scale.gyro_lsb_rad_s
+        accel, gyro = scale.accel_m_s2(batch.imu_raw), scale.gyro_rad_s(batch.imu_raw)
         fused = self._quaternion_imus
         if fused is not None:  # these rows hold quaternions: gravity and the rate between samples
             quaternion = batch.imu_raw[:, fused.mask, :4] * QUATERNION_LSB

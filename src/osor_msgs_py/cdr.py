@@ -1,4 +1,4 @@
-"""The driver's outgoing messages as CDR bytes, from templates patched in place (no rclpy).
+"""The driver's messages as CDR bytes, from templates patched in place, and Imu read back (no rclpy).
 
 Why: at 1 kHz telemetry the driver publishes ~1000 messages a second, and rclpy's per-message work
 (building the Python message, converting every field to C, the 12 joint names among them) cost
@@ -10,11 +10,13 @@ Format: XCDR1 little endian (encapsulation header 00 01 00 00); alignment is rel
 after that header; strings are a uint32 length including the NUL, then the bytes and the NUL;
 sequences a uint32 count, then the elements, each aligned to its size. No trailing padding, which
 strict readers (rosbags) reject. The tests check every template against rclpy's own serializer.
+A recorded Imu is read back with :func:`decode_imu` (calibration and analysis of recordings).
 """
 
 from __future__ import annotations
 
 import struct
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -156,3 +158,46 @@ class ImuCdr:
         _put_doubles(buffer, self._angular_velocity, angular_velocity_rad_s)
         _put_doubles(buffer, self._linear_acceleration, linear_acceleration_m_s2)
         return bytes(buffer)
+
+
+class ImuDecodeError(ValueError):
+    """Bytes that are not a little-endian CDR sensor_msgs/Imu."""
+
+
+@dataclass(frozen=True)
+class ImuSample:
+    stamp_ns: int
+    frame_id: str
+    orientation_wxyz: np.ndarray | None  # None when the covariance marks it unknown
+    angular_velocity_rad_s: np.ndarray
+    linear_acceleration_m_s2: np.ndarray
+
+
+#: After the header: orientation (4), its covariance (9), angular velocity (3), its covariance (9),
+#: linear acceleration (3), its covariance (9), all float64 from the first 8-aligned offset.
+_IMU_DOUBLES = 4 + 9 + 3 + 9 + 3 + 9
+
+
+def decode_imu(cdr: bytes) -> ImuSample:
+    """One sensor_msgs/Imu from CDR bytes (any frame_id); raises ImuDecodeError for anything else."""
+    if len(cdr) < 12 or cdr[:2] != ENCAPSULATION[:2]:
+        raise ImuDecodeError("not little-endian CDR")
+    body = memoryview(cdr)[len(ENCAPSULATION) :]
+    sec, nanosec, length = struct.unpack_from("<iII", body, 0)
+    end = 12 + length
+    if length == 0 or end > len(body):
+        raise ImuDecodeError("frame_id runs past the end")
+    frame_id = bytes(body[12 : end - 1]).decode("utf-8", errors="replace")
+    offset = (end + 7) & ~7
+    if offset + 8 * _IMU_DOUBLES > len(body):
+        raise ImuDecodeError(f"{len(cdr)} bytes are too few for an Imu")
+    values = np.frombuffer(body, "<f8", _IMU_DOUBLES, offset)
+    x, y, z, w = values[:4]
+    known = values[4] != -1.0
+    return ImuSample(
+        stamp_ns=sec * 1_000_000_000 + nanosec,
+        frame_id=frame_id,
+        orientation_wxyz=np.array([w, x, y, z]) if known else None,
+        angular_velocity_rad_s=values[13:16].copy(),
+        linear_acceleration_m_s2=values[25:28].copy(),
+    )

@@ -408,12 +408,12 @@ class TelemetryScale:
         return cls.for_ranges(ack.accel_range_g, ack.gyro_range_dps)
 
     def accel_m_s2(self, imu_raw: np.ndarray) -> np.ndarray:
-        """(num_imus, 3) specific force in each IMU's frame."""
-        return imu_raw[:, :3] * self.accel_lsb_m_s2
+        """(..., num_imus, 3) specific force in each IMU's frame, for one frame or a batch."""
+        return imu_raw[..., :3] * self.accel_lsb_m_s2
 
     def gyro_rad_s(self, imu_raw: np.ndarray) -> np.ndarray:
-        """(num_imus, 3) angular rate in each IMU's frame."""
-        return imu_raw[:, 3:] * self.gyro_lsb_rad_s
+        """(..., num_imus, 3) angular rate in each IMU's frame, for one frame or a batch."""
+        return imu_raw[..., 3:] * self.gyro_lsb_rad_s
 
     def raw_from_si(self, accel_m_s2: np.ndarray, gyro_rad_s: np.ndarray) -> np.ndarray:
         """Quantise and saturate SI samples to int16 counts, as the IMU hardware does."""

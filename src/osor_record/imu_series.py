@@ -9,10 +9,10 @@ import numpy as np
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
+from osor_msgs_py.cdr import ImuDecodeError, decode_imu
 from osor_msgs_py.layout import IMU_NAMES, NUM_IMUS
 from osor_msgs_py.names import IMU_TOPICS
 
-from .imu_cdr import ImuDecodeError, decode_imu
 from .summary import RecordingReadError
 
 
