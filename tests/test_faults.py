@@ -81,12 +81,16 @@ def test_dropped_bytes_are_counted_and_the_stream_goes_on(rig):
     stats = hand.driver.link.decoder_stats
     assert stats.crc_errors + stats.framing_errors > 5
     assert hand.driver.link.stats.frames_lost > 5
-    # Every frame the dropped bytes did not destroy reached the outputs (a few may be in flight);
-    # how many the simulator produced depends on the CPU it got, so no rate is asserted.
+    # Every frame the dropped bytes did not destroy reached the outputs, except those still in
+    # flight: produced after the newest sample (computed ahead, buffered, being decoded, or
+    # destroyed with no later frame to show the gap yet). How many the simulator produced depends
+    # on the CPU it got, so no rate is asserted.
     received = len(hand.samples)
     accounted = received + hand.driver.link.stats.frames_lost + hand.driver.counters.late_frames
+    newest_us = hand.samples[-1].device_time_us
     produced = hand.firmware.telemetry_frames  # read last: anything counted above was produced before
-    assert produced - 20 <= accounted <= produced and received > 1000
+    in_flight = round((hand.firmware.time_s * 1e6 - newest_us) * hand.firmware.settings.telemetry_rate_hz * 1e-6)
+    assert produced - in_flight - 3 <= accounted <= produced and received > 1000
     assert hand.driver.state is LinkState.CONNECTED
     assert _device_times_increase(hand.samples)
     assert np.abs(hand.samples[-1].pressure_pa - COMMAND_PA).max() < 3e3

@@ -103,6 +103,11 @@ class ControllerFirmware:
 
     # -- host -> controller --
 
+    @property
+    def time_s(self) -> float:
+        """The device clock at the last tick (the newest frame's time, before timestamp jitter)."""
+        return self._now_s
+
     def receive(self, data: bytes, now_s: float) -> bytes:
         """Handle received bytes; returns the reply frames to send (HELLO_ACK, NACK)."""
         replies = bytearray()
