@@ -141,8 +141,9 @@ def codec_rows(codec: Codec, stream: list[Telemetry], n: int) -> list[tuple[str,
 def estimator_rows(
     stream: list[Telemetry], truth: np.ndarray, scale: TelemetryScale, n: int
 ) -> tuple[list[tuple], HingeFilter]:
-    """The filter one frame at a time against the per-joint reference, then in batches; both
-    against the simulated hand's true angles over the second second (after convergence)."""
+    """The filter one frame at a time against the per-joint reference, then in batches (also as
+    published: the prediction before each batch's measurement); all against the simulated hand's
+    true angles over the second second (after convergence)."""
     kinematics = load_hand_kinematics()
     accel = np.array([scale.accel_m_s2(t.imu_raw) for t in stream])
     gyro = np.array([scale.gyro_rad_s(t.imu_raw) for t in stream])
@@ -151,18 +152,22 @@ def estimator_rows(
     vectorised, looped = HingeFilter(frames, settings, initial), LoopHingeFilter(frames, settings, initial)
     batched = HingeFilter(frames, settings, initial)
     worst = 0.0
-    single_error, batch_error = [], []
+    single_error, batch_error, published_error = [], [], []
     valid_batch, dt_batch = np.ones((BATCH, NUM_IMUS), bool), np.full(BATCH, DT)
     for k, (a, g) in enumerate(zip(accel, gyro, strict=True)):
         vectorised.update(a, g, valid, DT)
         looped.update(a.tolist(), g.tolist(), DT)
         worst = max(worst, float(np.max(np.abs(vectorised.angle_rad - np.array(looped.angle)))))
         if (k + 1) % BATCH == 0:
-            batched.update_batch(accel[k + 1 - BATCH : k + 1], gyro[k + 1 - BATCH : k + 1], valid_batch, dt_batch)
+            # As the driver runs it: the prediction is published, then the measurement is fused.
+            batched.predict_batch(accel[k + 1 - BATCH : k + 1], gyro[k + 1 - BATCH : k + 1], valid_batch, dt_batch)
+            published = batched.angle_rad
+            batched.measure_pending()
             if k >= len(stream) // 2:
                 single_error.append(vectorised.angle_rad - truth[k])
                 batch_error.append(batched.angle_rad - truth[k])
-    rms_deg = [float(np.rad2deg(np.sqrt(np.mean(np.square(e))))) for e in (single_error, batch_error)]
+                published_error.append(published - truth[k])
+    rms_deg = [float(np.rad2deg(np.sqrt(np.mean(np.square(e))))) for e in (single_error, batch_error, published_error)]
     a0, g0, a0_list, g0_list = accel[-1], gyro[-1], accel[-1].tolist(), gyro[-1].tolist()
     estimate = per_call_us(lambda: vectorised.update(a0, g0, valid, DT), n)
     loop = per_call_us(lambda: looped.update(a0_list, g0_list, DT), n)
@@ -179,7 +184,8 @@ def estimator_rows(
             f"estimator, batches of {BATCH} (one angle measurement each)",
             batch,
             f"{batch / estimate:.2f}× one frame",
-            f"{rms_deg[1]:.2f}° RMS from the true angles (one frame at a time: {rms_deg[0]:.2f}°)",
+            f"{rms_deg[1]:.2f}° RMS from the true angles (as published, before the batch's measurement: "
+            f"{rms_deg[2]:.2f}°; one frame at a time: {rms_deg[0]:.2f}°)",
         ),
     ]
     return rows, vectorised

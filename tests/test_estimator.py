@@ -69,6 +69,31 @@ def test_a_batch_of_gravity_every_samples_equals_as_many_single_updates(kinemati
     np.testing.assert_allclose(batched.bias_rad_s, single.bias_rad_s, rtol=0, atol=1e-12)
 
 
+def test_a_held_back_measurement_is_fused_later_exactly_and_dropped_if_never_fused(kinematics, hand_model):
+    """predict_batch + measure_pending is update_batch (the driver publishes in between); the
+    prediction is the state before the measurement; a measurement left pending is not fused into a
+    later step, where it would be stale."""
+    chunk = _scenario(kinematics, hand_model, 9, 1000.0).chunk(500)
+    whole, halves = _new_filter(kinematics, hand_model), _new_filter(kinematics, hand_model)
+    moved = []
+    for k in range(0, 500, 5):
+        rows = slice(k, k + 5)
+        batch = (chunk.accel_m_s2[rows], chunk.gyro_rad_s[rows], chunk.valid[rows], chunk.dt_s[rows])
+        whole.update_batch(*batch)
+        halves.predict_batch(*batch)
+        predicted = halves.angle_rad
+        halves.measure_pending()
+        moved.append(np.abs(halves.angle_rad - predicted).max())
+        np.testing.assert_array_equal(halves.angle_rad, whole.angle_rad)
+    assert max(moved) > 0.0  # the measurement did happen after the prediction was read
+    stale = _new_filter(kinematics, hand_model)
+    stale.predict_batch(chunk.accel_m_s2[:5], chunk.gyro_rad_s[:5], chunk.valid[:5], chunk.dt_s[:5])
+    stale.update(chunk.accel_m_s2[5], chunk.gyro_rad_s[5], chunk.valid[5], chunk.dt_s[5])  # not due a measurement
+    after_the_step = stale.angle_rad
+    stale.measure_pending()
+    assert stale.angle_rad is after_the_step  # the first batch's measurement is gone, not fused late
+
+
 def test_batches_with_bad_samples_fall_back_to_single_updates(kinematics, hand_model):
     """5 % dropped samples: batches of 5 track as well as the targets demand, and no state is corrupted."""
     rate = 1000.0

@@ -6,9 +6,10 @@ telemetry -> publish latency lowest, so the thread calls ``sink`` directly; the 
 only builds messages. The thread does only the work an output needs: it decodes and fuses frames
 in batches that end at each sample the sink is given (``set_output_every``; at most MAX_BATCH_S),
 and sleeps through the frames in between, waking just before the next output is due (every
-wake-up costs tens of microseconds of cold caches). The same thread streams setpoints and
-heartbeats, so a stalled driver lets the controller's watchdog vent the hand, which is the safe
-outcome.
+wake-up costs tens of microseconds of cold caches). The sink gets the estimator's prediction; the
+batch's angle measurement and the hardware guard run after it, off the latency path. The same
+thread streams setpoints and heartbeats, so a stalled driver lets the controller's watchdog vent
+the hand, which is the safe outcome.
 
 Safety, in depth:
 
@@ -73,8 +74,10 @@ MAX_PLAUSIBLE_ACCEL_M_S2 = 4 * STANDARD_GRAVITY_M_S2  # a hand on a robot arm; b
 MAX_PLAUSIBLE_RATE_RAD_S = 20.0  # ~1150 deg/s: beyond what the pneumatic joints (or a wrist) reach
 VALVE_ACTIVITY_TIME_CONSTANT_S = 1.0  # averaging of each channel's valve-open fraction
 # The freshest-delay baseline may rise this fast (s per s): a backlog after a stall drains far faster,
-# so its frames still count as late, while a device clock that drifts or steps is absorbed in ~1 s.
-BASELINE_RECOVERY = 0.05
+# so its frames still count as late, while a device clock drifting by 100 ppm is absorbed 100 times
+# over. It also times the read thread's rest: rising 50 us per 5-ms output cycle, it predicts the next
+# output at most that much late (0.05 woke the thread after the output in ~1 % of cycles).
+BASELINE_RECOVERY = 0.01
 # Frames are decoded and fused in batches, at most this long, ending at each sample the sink is
 # given: numpy's per-call cost dominates at one frame, so a batch costs about what one frame does.
 MAX_BATCH_S = 0.005
@@ -426,12 +429,16 @@ class HandDriver:
             self._last_telemetry = read_time
             self.samples_received += 1
             if self.samples_received % self.output_every == 0 or len(self._pending) >= self._max_batch:
-                self._on_telemetry(self.link.codec.decode_telemetry_batch(self._pending), self._pending_read_s)
-                self._pending, self._pending_read_s = [], []
+                self._fuse_pending()
         elif isinstance(message, Status):
             self.last_status = message
         elif isinstance(message, Nack) and message.reason is NackReason.NO_SESSION:
             self._resync = True
+
+    def _fuse_pending(self) -> None:
+        batch, read_s = self.link.codec.decode_telemetry_batch(self._pending), self._pending_read_s
+        self._pending, self._pending_read_s = [], []
+        self._on_telemetry(batch, read_s)
 
     def _lose(self, reason: str) -> None:
         self.state = LinkState.LOST
@@ -507,7 +514,7 @@ class HandDriver:
                     quaternion[k], batch.imu_valid[k, fused.mask], steps_s[k]
                 )
         valid = self._check_imus(batch, accel, gyro)
-        self.estimator.update_batch(accel, gyro, valid, dt_s)
+        self.estimator.predict_batch(accel, gyro, valid, dt_s)  # its measurement: after the sink
         attitude = self.attitude
         if attitude is not None:
             for k in range(len(batch)):
@@ -528,10 +535,6 @@ class HandDriver:
             palm_quaternion=None if attitude is None else attitude.quaternion,
         )
         self.last_sample = sample
-        # Each channel's open fraction over the batch, into an average over ~1 s.
-        open_ = (batch.fill_open | batch.exhaust_open).mean(axis=0)
-        self.valve_activity += (open_ - self.valve_activity) * min(1.0, total_s / VALVE_ACTIVITY_TIME_CONSTANT_S)
-        self._guard_hardware(batch, total_s)
         if sample.index % self.output_every == 0:
             # The next output frame is sent output_every periods later and can be read no sooner
             # than the freshest transport delay after that (device time + the offset baseline):
@@ -540,6 +543,13 @@ class HandDriver:
             self._next_output_s = self._device_time_s + self._clock_offset_s + self.output_every * self._frame_period_s
             if not late:
                 self._sink(sample)
+        # After the sink, which waits for none of this: the batch's angle measurement (most of the
+        # estimator's cost; the next sample has it) and the guard (a fault's vent goes out ~0.1 ms later).
+        self.estimator.measure_pending()
+        # Each channel's open fraction over the batch, into an average over ~1 s.
+        open_ = (batch.fill_open | batch.exhaust_open).mean(axis=0)
+        self.valve_activity += (open_ - self.valve_activity) * min(1.0, total_s / VALVE_ACTIVITY_TIME_CONSTANT_S)
+        self._guard_hardware(batch, total_s)
 
     def _check_imus(self, batch: TelemetryBatch, accel: np.ndarray, gyro: np.ndarray) -> np.ndarray:
         """Valid = flagged valid by the controller and physically plausible (not saturated, not absurd)."""

@@ -98,7 +98,7 @@ class HingeFilter:
         self._p_bb = np.full(NUM_JOINTS, settings.initial_bias_std_rad_s**2)
         self._all_usable = np.ones(NUM_JOINTS, dtype=bool)
         self._none = np.zeros(NUM_JOINTS, dtype=bool)
-        self._ticks = 0
+        self._unmeasured = 0  # samples predicted since the last angle measurement
         self._outage_s = np.zeros(NUM_JOINTS)  # how long each joint's gyro rate has been unknown
         self._rejecting_s = np.zeros(NUM_JOINTS)  # how long each joint has rejected every measurement
         self.reacquisitions = np.zeros(NUM_JOINTS, dtype=np.int64)  # observable: times each lost track
@@ -108,6 +108,7 @@ class HingeFilter:
         self._previous_rate: np.ndarray | None = None
         self._previous_known = self._all_usable
         self._since_measurement_s = 0.0  # time since the last angle measurement was fused
+        self._measurement: tuple | None = None  # the arguments of a measurement held back (predict_batch)
         # Projection rows (24, 2, 6): the hinge plane as a complex row and the hinge axis, next to
         # the same rows times [r]x (so that row . (w' x r) = (row [r]x) . w'): one product projects
         # both the force part and the angular-acceleration part of the hinge point's force.
@@ -136,8 +137,18 @@ class HingeFilter:
         """1 sigma of the last angle measurement per joint (rad; large when the hinge is near vertical)."""
         return np.sqrt(self._noise_var)
 
-    def update(self, accel_m_s2: np.ndarray, gyro_rad_s: np.ndarray, imu_valid: np.ndarray, dt_s: float) -> None:
-        """Fuse one sample of all 13 IMUs (sensor frames) taken ``dt_s`` after the previous one."""
+    def update(
+        self,
+        accel_m_s2: np.ndarray,
+        gyro_rad_s: np.ndarray,
+        imu_valid: np.ndarray,
+        dt_s: float,
+        *,
+        defer_measurement: bool = False,
+    ) -> None:
+        """Fuse one sample of all 13 IMUs (sensor frames) taken ``dt_s`` after the previous one
+        (with ``defer_measurement``, its angle measurement waits for :meth:`measure_pending`)."""
+        self._measurement = None  # one held back and never fused is stale now
         if not (np.isfinite(dt_s) and dt_s > 0.0):
             return  # no time has passed that could be integrated; nothing is fused
         self._since_measurement_s += dt_s
@@ -159,25 +170,40 @@ class HingeFilter:
         if not (rate_known is self._all_usable and self._previous_known is self._all_usable):
             usable = usable & rate_known & self._previous_known
         self._previous_rate, self._previous_known = rate, rate_known
-        self._ticks += 1
-        if self._ticks % self.settings.gravity_every == 0:
-            self._measure_hinge_force(pair[:, :3], rate, previous_rate, usable, dt_s)
+        self._unmeasured += 1
+        if self._unmeasured >= self.settings.gravity_every:
+            self._unmeasured = 0
+            self._measurement = (pair[:, :3], rate, previous_rate, usable, dt_s)
+            if not defer_measurement:
+                self.measure_pending()
         else:
             self.gravity_used = self.rejected = self._none
 
     def update_batch(
         self, accel_m_s2: np.ndarray, gyro_rad_s: np.ndarray, imu_valid: np.ndarray, dt_s: np.ndarray
     ) -> None:
-        """Fuse ``n`` consecutive samples, (n, 13, 3), (n, 13, 3), (n, 13) and (n,), in one step.
+        """Fuse ``n`` consecutive samples, (n, 13, 3), (n, 13, 3), (n, 13) and (n,), in one step:
+        :meth:`predict_batch`, then :meth:`measure_pending`."""
+        self.predict_batch(accel_m_s2, gyro_rad_s, imu_valid, dt_s)
+        self.measure_pending()
+
+    def predict_batch(
+        self, accel_m_s2: np.ndarray, gyro_rad_s: np.ndarray, imu_valid: np.ndarray, dt_s: np.ndarray
+    ) -> None:
+        """Integrate ``n`` consecutive samples; hold back the angle measurement their batch is due.
 
         Every gyro sample is integrated (the prediction through n steps has a closed form); the
-        angle is measured at most once, on the last sample, if the batch reaches a multiple of
-        ``gravity_every``. A batch of ``gravity_every`` clean samples therefore gives exactly what
-        as many :meth:`update` calls give, for about the cost of two. A batch with any bad sample
-        (invalid, saturated, non-finite, or a dt that is not positive) is fused sample by sample.
+        angle is measured at most once, on the last sample, if ``gravity_every`` samples have been
+        predicted since the last measurement. That measurement waits for :meth:`measure_pending`,
+        so a caller can publish the prediction first: the measurement is most of a batch's cost,
+        and fusing it a moment later changes nothing else. A batch of ``gravity_every`` clean
+        samples, with its measurement, gives exactly what as many :meth:`update` calls give, for
+        about the cost of two. A batch with any bad sample (invalid, saturated, non-finite, or a dt
+        that is not positive) is fused sample by sample, measurements included.
         """
+        self._measurement = None  # one held back and never fused is stale now
         if len(dt_s) == 1:
-            self.update(accel_m_s2[0], gyro_rad_s[0], imu_valid[0], float(dt_s[0]))
+            self.update(accel_m_s2[0], gyro_rad_s[0], imu_valid[0], float(dt_s[0]), defer_measurement=True)
             return
         sample = np.concatenate((accel_m_s2, gyro_rad_s), axis=2)  # (n, 13, 6)
         clean = (
@@ -198,12 +224,18 @@ class HingeFilter:
         self._predict_clean(rate_y[:, NUM_JOINTS:] - rate_y[:, :NUM_JOINTS], dt_s, total_s)
         previous_rate, self._previous_rate = rate[-2], rate[-1]
         self._since_measurement_s += total_s
-        ticks_before, self._ticks = self._ticks, self._ticks + len(dt_s)
-        every = self.settings.gravity_every
-        if self._ticks // every > ticks_before // every:
-            self._measure_hinge_force(pair[-1, :, :3], rate[-1], previous_rate, self._all_usable, float(dt_s[-1]))
+        self._unmeasured += len(dt_s)
+        if self._unmeasured >= self.settings.gravity_every:
+            self._unmeasured = 0
+            self._measurement = (pair[-1, :, :3], rate[-1], previous_rate, self._all_usable, float(dt_s[-1]))
         else:
             self.gravity_used = self.rejected = self._none
+
+    def measure_pending(self) -> None:
+        """Fuse the angle measurement :meth:`predict_batch` held back, if it held one."""
+        if self._measurement is not None:
+            self._measure_hinge_force(*self._measurement)
+            self._measurement = None
 
     def _measure_hinge_force(
         self, force: np.ndarray, rate: np.ndarray, previous_rate: np.ndarray, usable: np.ndarray, dt_s: float
