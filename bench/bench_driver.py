@@ -9,12 +9,13 @@ is system wide, so the joins (on device time, and call -> next setpoint write) a
 Measured per configuration: telemetry frame written -> JointState publish() returned (p50, p99,
 p99.9, for every JointState published: 200 Hz by default, every frame at 1 kHz), gesture service
 call -> first setpoint frame on the wire that changes a channel, the driver process's CPU (all its
-threads), frames lost.
+threads, and the read thread alone), how often the read thread was preempted, frames lost.
 Configurations: the reader thread publishes (the design) on the SingleThreaded, MultiThreaded and
 experimental Events executor; the reader thread hands samples to the executor, which publishes
-from a 1 kHz timer (the alternative); the design with JointState at 1 kHz; the design under a
-competing load (two busy processes, one per core), with and without SCHED_FIFO for the driver
-(as ``chrt -f 50`` would run it). Then a soak of the design.
+from a 1 kHz timer (the alternative); the design with JointState at 1 kHz; the design with the DDS
+event thread left to preempt the read thread (osor_ros.dds_threads undone); with a lighter user
+process; with SCHED_FIFO for the driver (as ``chrt -f 50`` would run it); under a competing load
+(two busy processes, one per core), with and without SCHED_FIFO. Then a soak of the design.
 
     .venv/bin/python bench/bench_driver.py [--seconds 20] [--soak-seconds 600]
 """
@@ -149,12 +150,30 @@ class Configuration:
     joint_state_rate_hz: float = 200.0  # the default (config/nodes.yaml); 1000 times every frame
     realtime: bool = False  # the driver process runs SCHED_FIFO (as under `chrt -f 50`)
     user_executor: str = "single"  # the user process's executor; "events" makes it a lighter load
+    dds_events_batch: bool = True  # False: the DDS event threads stay SCHED_OTHER (osor_ros.dds_threads)
 
 
 def _thread_cpu_s(native_id: int) -> float:
     """CPU time (user + system) of one thread of this process, from /proc."""
     fields = Path(f"/proc/self/task/{native_id}/stat").read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _thread_preemptions(native_id: int) -> int:
+    """How often one thread of this process was switched out while it could still run."""
+    for line in Path(f"/proc/self/task/{native_id}/status").read_text().splitlines():
+        if line.startswith("nonvoluntary_ctxt_switches:"):
+            return int(line.split()[1])
+    return 0
+
+
+def _dds_event_threads_back_to_normal() -> None:
+    """Undo osor_ros.dds_threads, for the comparison."""
+    from osor_ros.dds_threads import EVENT_THREAD_PREFIX, TASKS
+
+    for task in TASKS.iterdir():
+        if (task / "comm").read_text().startswith(EVENT_THREAD_PREFIX):
+            os.sched_setscheduler(int(task.name), os.SCHED_OTHER, os.sched_param(0))
 
 
 def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
@@ -197,6 +216,8 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
             count[0] = i + 1
 
     node = DriverNode(load_hand_kinematics(), context=context, parameter_overrides=overrides)
+    if not configuration.dds_events_batch:
+        _dds_event_threads_back_to_normal()
     publish = node._publish_sample
     current: list = [None]  # the sample being published
 
@@ -251,12 +272,12 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
     time.sleep(2.0)  # warm up, let the user process discover us
     reader = node.driver._thread.native_id
     usage0, wall0, rss0 = resource.getrusage(resource.RUSAGE_SELF), time.monotonic(), _rss_mb()
-    reader0 = _thread_cpu_s(reader)
+    reader0, preempted0 = _thread_cpu_s(reader), _thread_preemptions(reader)
     lost0 = node.driver.link.stats.frames_lost
     count[0] = 0
     time.sleep(seconds)
     usage1, wall1, rss1 = resource.getrusage(resource.RUSAGE_SELF), time.monotonic(), _rss_mb()
-    reader1 = _thread_cpu_s(reader)
+    reader1, preempted1 = _thread_cpu_s(reader), _thread_preemptions(reader)
     recorded = count[0]  # one snapshot: the reader thread keeps recording
     result = {
         "published": list(zip(published_keys[:recorded].tolist(), published_at[:recorded].tolist(), strict=True)),
@@ -264,6 +285,7 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
         "writes": list(writes),
         "cpu": ((usage1.ru_utime + usage1.ru_stime) - (usage0.ru_utime + usage0.ru_stime)) / (wall1 - wall0),
         "reader_cpu": (reader1 - reader0) / (wall1 - wall0),
+        "preemptions_hz": (preempted1 - preempted0) / (wall1 - wall0),
         "frames_lost": node.driver.link.stats.frames_lost - lost0,
         "late": node.driver.counters.late_frames,
         "rss_mb": (rss0, rss1),
@@ -342,6 +364,7 @@ def _summarise(result: dict, sent: np.lib.npyio.NpzFile, used: np.lib.npyio.NpzF
         "p50": pct(latency, 50), "p99": pct(latency, 99), "p999": pct(latency, 99.9), "max": pct(latency, 100),
         "wire_p50": pct(wire, 50), "wire_p99": pct(wire, 99), "calls": wire.size,
         "cpu": result["cpu"] * 100, "reader_cpu": result["reader_cpu"] * 100,
+        "preemptions_hz": result["preemptions_hz"],
         "lost": result["frames_lost"], "late": result["late"],
         "rss": result["rss_mb"], "overruns": int(sent["overruns"]),
     }  # fmt: skip
@@ -362,6 +385,7 @@ def main() -> None:
             "executor publishes from a 1 kHz timer, SingleThreadedExecutor", design="executor", executor="single"
         ),
         Configuration("the design, JointState at 1 kHz (every frame)", joint_state_rate_hz=1000.0),
+        Configuration("the design, DDS event thread left SCHED_OTHER", dds_events_batch=False),
         Configuration("the design, the user process on the EventsExecutor (a lighter load)", user_executor="events"),
         Configuration("the design, driver SCHED_FIFO", realtime=True),
         Configuration("the design, 2 busy processes competing", load=True),
@@ -374,21 +398,23 @@ def main() -> None:
     )
     print(
         "| configuration | telemetry -> publish p50 / p99 / p99.9 / max (ms) | service -> wire p50 / p99 (ms) "
-        "| driver CPU (% of a core): all threads / read thread | frames lost | late, not published |"
+        "| driver CPU (% of a core): all threads / read thread | read thread preempted (/s) | frames lost "
+        "| late, not published |"
     )
-    print("|---|---|---|---:|---:|---:|")
+    print("|---|---|---|---:|---:|---:|---:|")
     chosen = [c for c in configurations if args.only in c.name and not args.soak_only]
     for configuration in chosen:
         name = configuration.name
         try:
             r = measure(args.seconds, configuration)
         except Exception as error:  # a configuration that cannot run is reported, not hidden
-            print(f"| {name} | failed: {type(error).__name__}: {error} | | | | |")
+            print(f"| {name} | failed: {type(error).__name__}: {error} | | | | | |")
             continue
         latency = f"{r['p50']:.2f} / {r['p99']:.2f} / {r['p999']:.2f} / {r['max']:.1f}"
         wire = f"{r['wire_p50']:.2f} / {r['wire_p99']:.2f} ({r['calls']} calls)"
         cpu = f"{r['cpu']:.0f} / {r['reader_cpu']:.0f}"
-        print(f"| {name} | {latency} | {wire} | {cpu} | {r['lost']} | {r['late']} |", flush=True)
+        preempted = f"{r['preemptions_hz']:.0f}"
+        print(f"| {name} | {latency} | {wire} | {cpu} | {preempted} | {r['lost']} | {r['late']} |", flush=True)
     if args.soak_seconds > 0:
         r = measure(args.soak_seconds, Configuration("soak"))
         growth = r["rss"][1] - r["rss"][0]

@@ -214,3 +214,33 @@ def test_under_a_real_time_process_the_read_thread_runs_one_level_above_the_othe
         ["chrt", "-f", "10", sys.executable, "-c", _PRIORITY_PROBE], capture_output=True, text=True, check=True
     )
     assert realtime.stdout.split() == ["10", "11"]
+
+
+_EVENT_THREAD_PROBE = """
+import os
+from pathlib import Path
+import rclpy
+from osor_ros.dds_threads import EVENT_THREAD_PREFIX, keep_dds_event_threads_from_preempting
+rclpy.init()
+node = rclpy.create_node("probe")
+moved = keep_dds_event_threads_from_preempting()
+tasks = Path("/proc/self/task").iterdir()
+events = [int(t.name) for t in tasks if (t / "comm").read_text().startswith(EVENT_THREAD_PREFIX)]
+batch = sum(os.sched_getscheduler(tid) == os.SCHED_BATCH for tid in events)
+print(len(events), moved, batch)
+node.destroy_node()
+rclpy.shutdown()
+"""
+
+
+def test_dds_event_threads_cannot_preempt_the_read_thread_and_a_real_time_process_is_left_alone():
+    """Fast DDS's event threads become SCHED_BATCH (no wake-up preemption); under `chrt -f` nothing moves."""
+    ordinary = subprocess.run([sys.executable, "-c", _EVENT_THREAD_PROBE], capture_output=True, text=True, check=True)
+    events, moved, batch = map(int, ordinary.stdout.split())
+    assert events >= 1 and moved == events and batch == events
+    if shutil.which("chrt") is None or subprocess.run(["chrt", "-f", "10", "true"], check=False).returncode:
+        pytest.skip("real-time scheduling is not permitted here")
+    realtime = subprocess.run(
+        ["chrt", "-f", "10", sys.executable, "-c", _EVENT_THREAD_PROBE], capture_output=True, text=True, check=True
+    )
+    assert realtime.stdout.split()[1:] == ["0", "0"]

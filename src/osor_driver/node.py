@@ -39,6 +39,7 @@ from osor_msgs_py.names import (
     imu_topic,
 )
 from osor_msgs_py.qos import COMMAND_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, STATE_QOS
+from osor_ros.dds_threads import keep_dds_event_threads_from_preempting
 from osor_ros.params import (
     declare_bool,
     declare_float,
@@ -153,6 +154,8 @@ class DriverNode(Node):
             self.driver.counters.invalid_imu_samples.copy(),
             self.driver.counters.implausible_imu_samples.copy(),
         )
+        moved = keep_dds_event_threads_from_preempting()
+        self.get_logger().debug(f"{moved} DDS event thread(s) moved to SCHED_BATCH, off the read thread's core time")
         self.driver.start_reading()
         self._publish_setpoints()
         self.add_on_set_parameters_callback(self._on_set_parameters)
