@@ -203,11 +203,20 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
         Parameter("port", value=link),
         Parameter("joint_state_rate_hz", value=configuration.joint_state_rate_hz),
     ]
-    # Preallocated, so the driver's memory, not the benchmark's record, shows in the RSS figures.
+    # Preallocated and written through (np.full touches every page), so the driver's memory, not the
+    # benchmark's record, shows in the RSS figures.
     capacity = int((seconds + 10) * 1100)
-    published_keys, published_at = np.zeros(capacity, np.int64), np.zeros(capacity)
-    read_at = np.zeros(capacity)  # when the driver read the frame's bytes
+    published_keys, published_at = np.full(capacity, -1, np.int64), np.full(capacity, np.nan)
+    read_at = np.full(capacity, np.nan)  # when the driver read the frame's bytes
     count = [0]
+    events = int((seconds + 10) * 150)  # setpoint writes and commands: at most 100 Hz each while slewing
+    writes, received = np.full(events, np.nan), np.full(events, np.nan)
+    counts = {"writes": 0, "received": 0}
+
+    def note(times: np.ndarray, name: str) -> None:
+        if counts[name] < times.size:
+            times[counts[name]] = time.monotonic()
+            counts[name] += 1
 
     def record(sample: object) -> None:
         i = count[0]
@@ -246,19 +255,22 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
                 publish_timed(queue.popleft())
 
         node.create_timer(0.001, drain)
-    writes: list[float] = []  # when a setpoint frame that changed some channel was written
     last_written = [np.zeros(12)]
-    send = node.driver.link.send
+    send, command = node.driver.link.send, node.driver.command
 
-    def send_timed(message: object) -> None:
+    def send_timed(message: object) -> None:  # when a setpoint frame that changed some channel was written
         send(message)
         if isinstance(message, Setpoints):
             pressure_pa = np.rint(message.pressure_pa)  # the wire carries integer Pa
             if np.any(pressure_pa != last_written[0]):
-                writes.append(time.monotonic())
+                note(writes, "writes")
             last_written[0] = pressure_pa
 
-    node.driver.link.send = send_timed
+    def command_timed(pressure_pa: np.ndarray) -> object:  # when the executor hands the driver a command
+        note(received, "received")
+        return command(pressure_pa)
+
+    node.driver.link.send, node.driver.command = send_timed, command_timed
     executor.add_node(node)
     spinning = threading.Event()
     spinning.set()
@@ -282,7 +294,8 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
     result = {
         "published": list(zip(published_keys[:recorded].tolist(), published_at[:recorded].tolist(), strict=True)),
         "read_at": read_at[:recorded].tolist(),
-        "writes": list(writes),
+        "writes": writes[: counts["writes"]].copy(),
+        "received": received[: counts["received"]].copy(),
         "cpu": ((usage1.ru_utime + usage1.ru_stime) - (usage0.ru_utime + usage0.ru_stime)) / (wall1 - wall0),
         "reader_cpu": (reader1 - reader0) / (wall1 - wall0),
         "preemptions_hz": (preempted1 - preempted0) / (wall1 - wall0),
@@ -349,12 +362,15 @@ def _summarise(result: dict, sent: np.lib.npyio.NpzFile, used: np.lib.npyio.NpzF
         f"user process {used['cpu'] * 100:.0f} % of a core, simulated hand {sent['cpu'] * 100:.0f} %)",
         file=sys.stderr,
     )
-    wire = []
+    wire, in_driver = [], []  # call -> wire, and of it: the driver has the command -> wire
+    received = result["received"]
     for call in calls:
-        after = writes[writes > call]
+        after, got = writes[writes > call], received[received > call]
         if after.size:
             wire.append(after[0] - call)
-    wire = np.array(wire)
+            if got.size and got[0] < after[0]:
+                in_driver.append(after[0] - got[0])
+    wire, in_driver = np.array(wire), np.array(in_driver)
     print(f"  service -> wire, slowest (ms): {np.round(np.sort(wire)[-3:] * 1e3, 1).tolist()}", file=sys.stderr)
     print(f"  calls at (s into the window): {np.round(calls - start, 2).tolist()}", file=sys.stderr)
     print(f"  wire (ms): {np.round(wire * 1e3, 1).tolist()}", file=sys.stderr)
@@ -363,6 +379,7 @@ def _summarise(result: dict, sent: np.lib.npyio.NpzFile, used: np.lib.npyio.NpzF
         "frames": latency.size,
         "p50": pct(latency, 50), "p99": pct(latency, 99), "p999": pct(latency, 99.9), "max": pct(latency, 100),
         "wire_p50": pct(wire, 50), "wire_p99": pct(wire, 99), "calls": wire.size,
+        "driver_wire_p50": pct(in_driver, 50), "driver_wire_p99": pct(in_driver, 99),
         "cpu": result["cpu"] * 100, "reader_cpu": result["reader_cpu"] * 100,
         "preemptions_hz": result["preemptions_hz"],
         "lost": result["frames_lost"], "late": result["late"],
@@ -398,23 +415,25 @@ def main() -> None:
     )
     print(
         "| configuration | telemetry -> publish p50 / p99 / p99.9 / max (ms) | service -> wire p50 / p99 (ms) "
-        "| driver CPU (% of a core): all threads / read thread | read thread preempted (/s) | frames lost "
-        "| late, not published |"
+        "| of which command received -> wire p50 / p99 (ms) | driver CPU (% of a core): all threads / read thread "
+        "| read thread preempted (/s) | frames lost | late, not published |"
     )
-    print("|---|---|---|---:|---:|---:|---:|")
+    print("|---|---|---|---|---:|---:|---:|---:|")
     chosen = [c for c in configurations if args.only in c.name and not args.soak_only]
     for configuration in chosen:
         name = configuration.name
         try:
             r = measure(args.seconds, configuration)
         except Exception as error:  # a configuration that cannot run is reported, not hidden
-            print(f"| {name} | failed: {type(error).__name__}: {error} | | | | | |")
+            print(f"| {name} | failed: {type(error).__name__}: {error} | | | | | | |")
             continue
         latency = f"{r['p50']:.2f} / {r['p99']:.2f} / {r['p999']:.2f} / {r['max']:.1f}"
         wire = f"{r['wire_p50']:.2f} / {r['wire_p99']:.2f} ({r['calls']} calls)"
+        in_driver = f"{r['driver_wire_p50']:.2f} / {r['driver_wire_p99']:.2f}"
         cpu = f"{r['cpu']:.0f} / {r['reader_cpu']:.0f}"
         preempted = f"{r['preemptions_hz']:.0f}"
-        print(f"| {name} | {latency} | {wire} | {cpu} | {preempted} | {r['lost']} | {r['late']} |", flush=True)
+        row = [name, latency, wire, in_driver, cpu, preempted, r["lost"], r["late"]]
+        print("| " + " | ".join(str(cell) for cell in row) + " |", flush=True)
     if args.soak_seconds > 0:
         r = measure(args.soak_seconds, Configuration("soak"))
         growth = r["rss"][1] - r["rss"][0]

@@ -102,6 +102,20 @@ def test_with_decimated_outputs_every_frame_is_still_fused_and_commands_still_ac
     assert samples.wait_for(lambda s: np.abs(s.angle_rad - plant.angle_rad).max() < LIVE_ANGLE_TOLERANCE_RAD, 3.0)
 
 
+def test_a_commands_first_setpoint_goes_out_from_the_calling_thread_at_once(connected):
+    """Even while the read thread rests between outputs, the first slew step is on the wire when
+    command() returns (the service -> wire latency); the read thread streams the steps after it."""
+    driver, samples, _ = connected
+    driver.set_output_every(20)  # long rests
+    assert samples.wait_for(lambda s: s.index % 20 == 0, 2.0)
+    sent = driver.link.stats.frames_sent
+    driver.command(np.full(12, 60e3))
+    assert driver.link.stats.frames_sent > sent
+    first_step = driver.setpoint_pa.copy()
+    assert 0.0 < first_step.min() < 60e3  # one slew step toward the target, not all of it
+    assert samples.wait_for(lambda s: np.array_equal(driver.setpoint_pa, driver.target_pa), 2.0)
+
+
 def test_bad_commands_never_reach_the_wire(connected):
     driver, _, _ = connected
     sent = driver.link.stats.frames_sent

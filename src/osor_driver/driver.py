@@ -9,7 +9,8 @@ and sleeps through the frames in between, waking just before the next output is 
 wake-up costs tens of microseconds of cold caches). The sink gets the estimator's prediction; the
 batch's angle measurement and the hardware guard run after it, off the latency path. The same
 thread streams setpoints and heartbeats, so a stalled driver lets the controller's watchdog vent
-the hand, which is the safe outcome.
+the hand, which is the safe outcome; only a new command's first step is written by the commanding
+thread, at once (waiting for the read thread cost ~1 ms at the median).
 
 Safety, in depth:
 
@@ -195,6 +196,9 @@ class HandDriver:
         self._guarded_setpoint_pa = np.zeros(NUM_CHAMBERS)  # the setpoints the last check compared against
         self._stop = threading.Event()
         self._wake = threading.Event()  # ends the read thread's rest: a command, a stop
+        # Setpoints go out from the read thread and from a commanding thread: target, setpoint, the
+        # step's timing and the send change together, so no step can slip in after a vent.
+        self._setpoints = threading.Lock()
         self._frame_period_s = 0.001  # the controller's telemetry period, from HELLO_ACK
         self._closing = False
         self._thread: threading.Thread | None = None
@@ -298,18 +302,35 @@ class HandDriver:
             # A fresh command after a watchdog vent means the host is back; release the latch.
             self._on_error("controller watchdog had vented the hand; clearing the fault for a new command")
             self.link.send(ClearFaults())
-        self.target_pa = command.pressure_pa
-        self.last_command = command
-        self._next_setpoint = 0.0  # stream the first step now ...
-        self._wake.set()  # ... even if the read thread rests
+        with self._setpoints:
+            self.target_pa = command.pressure_pa
+            self.last_command = command
+            self._next_setpoint = 0.0
+            try:  # the first step goes out from this thread, now: the read thread may be busy or resting
+                if not np.array_equal(self.setpoint_pa, self.target_pa):
+                    self._step_setpoint(time.monotonic())
+            except (serial.SerialException, LinkError, OSError):
+                pass  # the link is failing: the read thread finds out, and retries the step if it reconnects
+        self._wake.set()  # the read thread streams the rest: it must not sleep through the next step
         return command
 
+    def _step_setpoint(self, now: float) -> None:
+        """Send the next slew-limited step toward the target, if it is due (hold ``_setpoints``)."""
+        if now < self._next_setpoint:
+            return  # another thread just sent it
+        dt = self.settings.setpoint_period_s
+        self.setpoint_pa = self._slew.step(self.setpoint_pa, self.target_pa, dt)
+        self.link.send(Setpoints(self.setpoint_pa))
+        self._next_setpoint = now + dt
+        self._next_heartbeat = now + self.settings.heartbeat_period_s
+
     def vent(self) -> None:
-        """Command every chamber to 0 Pa gauge, at once (no slew limit)."""
-        self.target_pa = np.zeros(NUM_CHAMBERS)
-        self.setpoint_pa = np.zeros(NUM_CHAMBERS)
-        self.last_command = validate_command(np.zeros(NUM_CHAMBERS), self.settings.limits)
-        self.link.send(Vent(ALL_CHANNELS))
+        """Command every chamber to 0 Pa gauge, at once (no slew limit); no setpoint step can follow it."""
+        with self._setpoints:
+            self.target_pa = np.zeros(NUM_CHAMBERS)
+            self.setpoint_pa = np.zeros(NUM_CHAMBERS)
+            self.last_command = validate_command(np.zeros(NUM_CHAMBERS), self.settings.limits)
+            self.link.send(Vent(ALL_CHANNELS))
 
     def estop(self) -> None:
         """Vent everything and refuse commands until enable(True)."""
@@ -400,11 +421,8 @@ class HandDriver:
         slewing = not np.array_equal(self.setpoint_pa, self.target_pa)
         if slewing:
             if now >= self._next_setpoint:
-                dt = self.settings.setpoint_period_s
-                self.setpoint_pa = self._slew.step(self.setpoint_pa, self.target_pa, dt)
-                self.link.send(Setpoints(self.setpoint_pa))
-                self._next_setpoint = now + dt
-                self._next_heartbeat = now + self.settings.heartbeat_period_s
+                with self._setpoints:
+                    self._step_setpoint(now)
         elif now >= self._next_heartbeat:
             self.link.send(Heartbeat())
             self._next_heartbeat = now + self.settings.heartbeat_period_s
