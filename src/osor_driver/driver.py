@@ -310,7 +310,7 @@ class HandDriver:
                 if not np.array_equal(self.setpoint_pa, self.target_pa):
                     self._step_setpoint(time.monotonic())
             except (serial.SerialException, LinkError, OSError):
-                pass  # the link is failing: the read thread finds out, and retries the step if it reconnects
+                pass  # the link is failing: the read thread sends the step on its next pass, or finds it lost
         self._wake.set()  # the read thread streams the rest: it must not sleep through the next step
         return command
 
