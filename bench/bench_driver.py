@@ -14,8 +14,9 @@ Configurations: the reader thread publishes (the design) on the SingleThreaded, 
 experimental Events executor; the reader thread hands samples to the executor, which publishes
 from a 1 kHz timer (the alternative); the design with JointState at 1 kHz; the design with the DDS
 event thread left to preempt the read thread (osor_ros.dds_threads undone); with a lighter user
-process; with SCHED_FIFO for the driver (as ``chrt -f 50`` would run it); under a competing load
-(two busy processes, one per core), with and without SCHED_FIFO. Then a soak of the design.
+process; with the MCAP recorder in the driver's process (as ``osor up --record`` runs it); with
+SCHED_FIFO for the driver (as ``chrt -f 50`` would run it); under a competing load (two busy
+processes, one per core), with and without SCHED_FIFO. Then a soak of the design.
 
     .venv/bin/python bench/bench_driver.py [--seconds 20] [--soak-seconds 600]
 """
@@ -151,6 +152,7 @@ class Configuration:
     realtime: bool = False  # the driver process runs SCHED_FIFO (as under `chrt -f 50`)
     user_executor: str = "single"  # the user process's executor; "events" makes it a lighter load
     dds_events_batch: bool = True  # False: the DDS event threads stay SCHED_OTHER (osor_ros.dds_threads)
+    recorder: bool = False  # the MCAP recorder in the driver's process, as `osor up --record` runs it
 
 
 def _thread_cpu_s(native_id: int) -> float:
@@ -227,6 +229,14 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
     node = DriverNode(load_hand_kinematics(), context=context, parameter_overrides=overrides)
     if not configuration.dds_events_batch:
         _dds_event_threads_back_to_normal()
+    recorder = None
+    if configuration.recorder:
+        from osor_record.node import RecorderNode
+
+        recording = tempfile.TemporaryDirectory()
+        path = Parameter("path", value=f"{recording.name}/bench.mcap")
+        recorder = RecorderNode(context=context, parameter_overrides=[path])
+        executor.add_node(recorder)
     publish = node._publish_sample
     current: list = [None]  # the sample being published
 
@@ -309,6 +319,10 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
     spinner.join(timeout=5)
     executor.shutdown()
     node.destroy_node()
+    if recorder is not None:
+        recorder.close()
+        recorder.destroy_node()
+        recording.cleanup()
     rclpy.try_shutdown(context=context)
     if configuration.realtime:
         os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
@@ -404,6 +418,7 @@ def main() -> None:
         Configuration("the design, JointState at 1 kHz (every frame)", joint_state_rate_hz=1000.0),
         Configuration("the design, DDS event thread left SCHED_OTHER", dds_events_batch=False),
         Configuration("the design, the user process on the EventsExecutor (a lighter load)", user_executor="events"),
+        Configuration("the design, the MCAP recorder in the driver's process (as osor up --record)", recorder=True),
         Configuration("the design, driver SCHED_FIFO", realtime=True),
         Configuration("the design, 2 busy processes competing", load=True),
         Configuration("the design, 2 busy processes competing, driver SCHED_FIFO", load=True, realtime=True),
