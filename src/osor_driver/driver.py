@@ -420,9 +420,8 @@ class HandDriver:
             raise LinkError(f"no telemetry for {silent_s:.2f} s")
         slewing = not np.array_equal(self.setpoint_pa, self.target_pa)
         if slewing:
-            if now >= self._next_setpoint:
-                with self._setpoints:
-                    self._step_setpoint(now)
+            with self._setpoints:
+                self._step_setpoint(now)
         elif now >= self._next_heartbeat:
             self.link.send(Heartbeat())
             self._next_heartbeat = now + self.settings.heartbeat_period_s
