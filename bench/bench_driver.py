@@ -15,8 +15,10 @@ experimental Events executor; the reader thread hands samples to the executor, w
 from a 1 kHz timer (the alternative); the design with JointState at 1 kHz; the design with the DDS
 event thread left to preempt the read thread (osor_ros.dds_threads undone); with a lighter user
 process; with the MCAP recorder in the driver's process (as ``osor up --record`` runs it); with
-SCHED_FIFO for the driver (as ``chrt -f 50`` would run it); under a competing load (two busy
-processes, one per core), with and without SCHED_FIFO. Then a soak of the design.
+SCHED_FIFO for the driver (as ``chrt -f 50`` would run it); with the driver on a core of its own
+(the simulated hand and the user process on the other, as ``taskset`` would place them), with and
+without SCHED_FIFO; under a competing load (two busy processes, one per core), with and without
+SCHED_FIFO. Then a soak of the design.
 
     .venv/bin/python bench/bench_driver.py [--seconds 20] [--soak-seconds 600]
 """
@@ -43,6 +45,7 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("ROS_DOMAIN_ID", str(60 + os.getpid() % 30))
 
 REALTIME_PRIORITY = 50
+DRIVER_CPUS = {0}  # with own_core: the driver's core; the other processes get the rest
 LOAD = "import time\nend = time.monotonic() + {seconds}\nwhile time.monotonic() < end: pass"
 
 
@@ -153,6 +156,7 @@ class Configuration:
     user_executor: str = "single"  # the user process's executor; "events" makes it a lighter load
     dds_events_batch: bool = True  # False: the DDS event threads stay SCHED_OTHER (osor_ros.dds_threads)
     recorder: bool = False  # the MCAP recorder in the driver's process, as `osor up --record` runs it
+    own_core: bool = False  # the driver alone on the first core; the simulated hand and the user on the others
 
 
 def _thread_cpu_s(native_id: int) -> float:
@@ -189,6 +193,9 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
     from osor_protocol.messages import Setpoints
 
     design, executor_kind = configuration.design, configuration.executor
+    every_cpu = os.sched_getaffinity(0)
+    if configuration.own_core:  # before any thread starts: they inherit it
+        os.sched_setaffinity(0, DRIVER_CPUS)
     if configuration.realtime:  # before any thread starts: DDS, reader and executor threads inherit it
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(REALTIME_PRIORITY))
     context = Context()
@@ -326,20 +333,33 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
     rclpy.try_shutdown(context=context)
     if configuration.realtime:
         os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    os.sched_setaffinity(0, every_cpu)
     return result
+
+
+def _start_on(process: mp.Process, cpus: set[int] | None) -> None:
+    """Start a child on these CPUs (it inherits those of the thread that starts it)."""
+    every_cpu = os.sched_getaffinity(0)
+    if cpus:
+        os.sched_setaffinity(0, cpus)
+    try:
+        process.start()
+    finally:
+        os.sched_setaffinity(0, every_cpu)
 
 
 def measure(seconds: float, configuration: Configuration) -> dict:
     spawn = mp.get_context("spawn")  # never fork a process that has started DDS threads
+    others = os.sched_getaffinity(0) - DRIVER_CPUS if configuration.own_core else None
     with tempfile.TemporaryDirectory() as tmp:
         link, sim_record, user_record = f"{tmp}/hand", f"{tmp}/sim.npz", f"{tmp}/user.npz"
         stop = spawn.Event()
         sim = spawn.Process(target=simulator, args=(link, sim_record, stop))
-        sim.start()
+        _start_on(sim, others)
         while not Path(link).exists():
             time.sleep(0.01)
         person = spawn.Process(target=user, args=(user_record, stop, configuration.user_executor))
-        person.start()
+        _start_on(person, others)
         hogs = []
         if configuration.load:
             code = LOAD.format(seconds=seconds + 10)
@@ -420,6 +440,8 @@ def main() -> None:
         Configuration("the design, the user process on the EventsExecutor (a lighter load)", user_executor="events"),
         Configuration("the design, the MCAP recorder in the driver's process (as osor up --record)", recorder=True),
         Configuration("the design, driver SCHED_FIFO", realtime=True),
+        Configuration("the design, the driver on a core of its own (the other processes on the other)", own_core=True),
+        Configuration("the design, the driver on a core of its own and SCHED_FIFO", own_core=True, realtime=True),
         Configuration("the design, 2 busy processes competing", load=True),
         Configuration("the design, 2 busy processes competing, driver SCHED_FIFO", load=True, realtime=True),
     ]

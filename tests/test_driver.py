@@ -1,12 +1,14 @@
 """The driver core against the simulated hand on a real pty (no ROS)."""
 
 import dataclasses
+import os
 import re
 import shutil
 import subprocess
 import sys
 import threading
 import time
+import tty
 
 import numpy as np
 import pytest
@@ -15,6 +17,7 @@ from osor_driver.commands import CommandError, PressureLimits, validate_command
 from osor_driver.driver import DriverSettings, HandDriver, LinkState
 from osor_driver.link import ControllerLink, LinkError
 from osor_msgs_py.layout import IMU_NAMES
+from osor_protocol.messages import Heartbeat
 from osor_sim.firmware import build_firmware
 from osor_sim.pty_server import PtyServer
 
@@ -148,6 +151,34 @@ def test_a_silent_port_fails_the_handshake_clearly(kinematics):
 def test_an_unopenable_port_is_reported_with_its_name(kinematics):
     with pytest.raises(LinkError, match="cannot open '/dev/does-not-exist'"):
         ControllerLink("/dev/does-not-exist").open()
+
+
+def test_a_controller_that_stops_reading_fails_the_write_clearly_and_in_bounded_time(firmware):
+    """A controller that answers the handshake, then takes no more input: once the pty's buffers
+    are full, send() gives up after the write timeout with a reason instead of blocking forever."""
+    master, slave = os.openpty()
+    tty.setraw(slave)
+
+    def answer_the_handshake_only():
+        reply = b""
+        while not reply:
+            reply = firmware.receive(os.read(master, 4096), 0.0)
+        os.write(master, reply)
+
+    threading.Thread(target=answer_the_handshake_only, daemon=True).start()
+    link = ControllerLink(os.ttyname(slave), write_timeout_s=0.2)
+    try:
+        link.open(handshake_timeout_s=2.0)
+        started_s = time.monotonic()
+        with pytest.raises(LinkError, match=r"took no output for 0\.2 s .* the controller stopped reading"):
+            for _ in range(100_000):  # far more than the pty buffers hold
+                link.send(Heartbeat())
+        assert 0.2 <= time.monotonic() - started_s < 5.0
+        assert link.stats.frames_sent > 100  # the writes that fit went out whole, one frame each
+    finally:
+        link.close()
+        os.close(master)
+        os.close(slave)
 
 
 def test_limits_beyond_the_controllers_are_refused(sim_server, kinematics):

@@ -158,3 +158,48 @@ def test_the_graph_can_be_split_across_processes(tmp_path, domain, monkeypatch, 
     assert planner_side.returncode == 0 and hand_side.returncode == 0, outputs
     rows = {row.topic: row for row in summarize(recording)}
     assert rows["/osor/pressure_command"].message_count > 5  # published by the other process
+
+
+def _cpus_allowed(pid: int) -> set[int]:
+    """The CPUs a process may run on, from its Cpus_allowed_list ("0-1,3")."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("Cpus_allowed_list:"):
+            cpus = set()
+            for part in line.split(":", 1)[1].strip().split(","):
+                first, _, last = part.partition("-")
+                cpus.update(range(int(first), int(last or first) + 1))
+            return cpus
+    raise AssertionError(f"no Cpus_allowed_list for {pid}")
+
+
+def _children(pid: int) -> list[int]:
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                found.append(int(entry.name))
+    return found
+
+
+@pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="needs two CPUs")
+def test_a_graph_given_one_cpu_runs_the_simulated_hand_on_the_others(domain):
+    """As under ``taskset -c 0 osor up``: the simulated hand, a stand-in for a device, does not
+    compete with the driver for its core."""
+    graph_cpu = min(os.sched_getaffinity(0))
+    pinned = f"import os, sys; os.sched_setaffinity(0, {{{graph_cpu}}}); os.execv(sys.executable, sys.argv[1:])"
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain + 6), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    command = [sys.executable, "-c", pinned, sys.executable, "-m", "osor_cli.main", "up", "--nodes", "driver"]
+    process = subprocess.Popen(command, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        assert process.stdout.readline().startswith("osor up: simulated hand on"), "the simulated hand did not start"
+        (simulator,) = _children(process.pid)
+        assert _cpus_allowed(process.pid) == {graph_cpu}
+        assert _cpus_allowed(simulator) == set(range(os.cpu_count())) - {graph_cpu}
+    finally:
+        process.send_signal(signal.SIGTERM)
+        output = process.communicate(timeout=30)[0]
+    assert process.returncode == 0, output

@@ -13,6 +13,7 @@ behaves like a device (and uses the other core).
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 import subprocess
 import sys
@@ -53,12 +54,25 @@ class UpOptions:
 
 
 class SimulatorProcess:
-    """``osor sim`` as a child process; the device path is read from its first line."""
+    """``osor sim`` as a child process; the device path is read from its first line.
+
+    It stands in for a device, so it does not share the graph's CPUs when the graph was given only
+    some (``taskset -c 0 osor up``): a busy process on the driver's core is what lengthens its
+    latency tail (docs/BENCHMARKS.md). Otherwise it inherits them, as any child does."""
 
     def __init__(self, link: Path | None) -> None:
         command = [sys.executable, "-m", "osor_cli.main", "sim"] + (["--link", str(link)] if link else [])
         self.process = subprocess.Popen(command, stdout=subprocess.PIPE, text=True)
+        self._keep_off_the_graphs_cpus()
         self.device_path = self._read_device_path()
+
+    def _keep_off_the_graphs_cpus(self) -> None:
+        """Move the child to the CPUs this process was not given, if any. It is still starting
+        Python and has no other thread yet, so all it will run inherits this."""
+        others = set(range(os.cpu_count() or 1)) - os.sched_getaffinity(0)
+        if others:
+            with contextlib.suppress(OSError):  # CPUs a cpuset does not allow: stay on the inherited ones
+                os.sched_setaffinity(self.process.pid, others)
 
     def _read_device_path(self) -> str:
         found: list[str] = []

@@ -301,7 +301,11 @@ class HandDriver:
         if self.last_sample is not None and StatusFlag.WATCHDOG_VENTED in self.last_sample.status:
             # A fresh command after a watchdog vent means the host is back; release the latch.
             self._on_error("controller watchdog had vented the hand; clearing the fault for a new command")
-            self.link.send(ClearFaults())
+            try:
+                self.link.send(ClearFaults())
+            except (serial.SerialException, LinkError, OSError) as error:
+                self.counters.commands_rejected += 1
+                raise CommandError(f"the controller's fault could not be cleared ({error}): command refused") from None
         with self._setpoints:
             self.target_pa = command.pressure_pa
             self.last_command = command

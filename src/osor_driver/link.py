@@ -3,11 +3,13 @@
 ``serial.serial_for_url`` makes a pty path (the simulated hand), ``loop://`` and ``/dev/ttyUSB0``
 one code path; the link cannot tell which it talks to. Reads take what is waiting (never a fixed
 count, which would wait for the timeout), writes are serialised by a lock so the read thread
-(heartbeats) and ROS callbacks (setpoints) can both send.
+(heartbeats) and ROS callbacks (setpoints) can both send. Where the port has a file descriptor
+both go straight to it, as pyserial itself does, without its per-call overhead.
 """
 
 from __future__ import annotations
 
+import contextlib
 import io
 import os
 import select
@@ -23,6 +25,7 @@ from osor_protocol.frames import SEQ_MODULO, DecoderStats, FrameDecoder, encode_
 from osor_protocol.messages import PROTOCOL_VERSION, Codec, Hello, HelloAck, Message, Nack, TelemetryPayload
 
 READ_TIMEOUT_S = 0.02
+WRITE_TIMEOUT_S = 1.0
 
 
 class LinkError(RuntimeError):
@@ -42,9 +45,10 @@ class LinkStats:
 class ControllerLink:
     """An open serial port with a completed handshake."""
 
-    def __init__(self, url: str, baudrate: int = 2_000_000) -> None:
+    def __init__(self, url: str, baudrate: int = 2_000_000, write_timeout_s: float = WRITE_TIMEOUT_S) -> None:
         self.url = url
         self.baudrate = baudrate
+        self.write_timeout_s = write_timeout_s
         self.codec = Codec(NUM_CHAMBERS, NUM_IMUS)
         self.decoder = FrameDecoder()
         self.stats = LinkStats()
@@ -63,13 +67,14 @@ class ControllerLink:
         """Open the port, discard stale input, say HELLO and return the controller's HELLO_ACK."""
         try:
             self._port = serial.serial_for_url(
-                self.url, baudrate=self.baudrate, timeout=READ_TIMEOUT_S, write_timeout=1.0
+                self.url, baudrate=self.baudrate, timeout=READ_TIMEOUT_S, write_timeout=self.write_timeout_s
             )
         except (serial.SerialException, ValueError) as error:
             raise LinkError(f"cannot open {self.url!r}: {error}") from None
         self._port.reset_input_buffer()
         try:
             self._fd = self._port.fileno()
+            os.set_blocking(self._fd, False)  # pyserial opens it so; reads and writes rely on it
         except (AttributeError, io.UnsupportedOperation):  # loop:// and other URL handlers
             self._fd = None
         deadline = time.monotonic() + handshake_timeout_s
@@ -137,13 +142,40 @@ class ControllerLink:
         return data
 
     def send(self, message: Message) -> None:
-        """Encode and write one message; thread safe."""
+        """Encode and write one message; thread safe. Raises LinkError if the controller has not
+        taken it within the write timeout (it stopped reading), OSError if the port failed."""
         port = self._require_port()
         msg_type, payload = self.codec.encode(message)
         with self._write_lock:
             self._tx_seq = (self._tx_seq + 1) % SEQ_MODULO
-            port.write(encode_frame(msg_type, self._tx_seq, payload))
+            frame = encode_frame(msg_type, self._tx_seq, payload)
+            if self._fd is None:
+                port.write(frame)
+            else:
+                self._write_all(frame)
             self.stats.frames_sent += 1
+
+    def _write_all(self, frame: bytes) -> None:
+        """Every byte of a frame to the port's file descriptor (hold the write lock).
+
+        pyserial's write selects for writability after every write, a complete one too: at 100
+        setpoint steps a second that was half of what a step cost. Here a select happens only when
+        the output buffer is full."""
+        assert self._fd is not None
+        unsent = memoryview(frame)
+        deadline_s = None
+        while True:
+            with contextlib.suppress(BlockingIOError):
+                unsent = unsent[os.write(self._fd, unsent) :]
+            if not unsent:
+                return
+            now_s = time.monotonic()
+            deadline_s = now_s + self.write_timeout_s if deadline_s is None else deadline_s
+            if now_s >= deadline_s or not select.select([], [self._fd], [], deadline_s - now_s)[1]:
+                raise LinkError(
+                    f"{self.url!r} took no output for {self.write_timeout_s} s ({len(unsent)} bytes unsent): "
+                    "the controller stopped reading"
+                )
 
     def close(self) -> None:
         with self._write_lock:

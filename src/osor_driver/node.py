@@ -25,7 +25,7 @@ from osor_estimator import EstimatorSettings, JointFrames
 from osor_estimator.frames_file import load_joint_frames
 from osor_kinematics import HandKinematics
 from osor_msgs_py.cdr import ChamberArrayCdr, ImuCdr, JointStateCdr
-from osor_msgs_py.convert import ContractError, chamber_array_from_msg, chamber_array_msg, stamp_from_ns
+from osor_msgs_py.convert import ContractError, chamber_array_from_msg, stamp_from_ns
 from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA, IMU_NAMES, NUM_CHAMBERS
 from osor_msgs_py.names import (
     CHAMBER_PRESSURES_TOPIC,
@@ -394,7 +394,8 @@ class DriverNode(Node):
         return response
 
     def _publish_setpoints(self) -> None:
-        self._setpoint_pub.publish(chamber_array_msg(self.driver.target_pa))
+        # As CDR bytes: building and serialising the message cost 3x more, on every 50-Hz command.
+        self._setpoint_pub.publish(self._chamber_cdr.encode(self.driver.target_pa))
 
     def _publish_diagnostics(self) -> None:
         now_s = time.monotonic()

@@ -14,7 +14,7 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from osor_actuator import HandModel
-from osor_msgs_py.convert import chamber_array_msg
+from osor_msgs_py.cdr import ChamberArrayCdr
 from osor_msgs_py.layout import NUM_CHAMBERS
 from osor_msgs_py.names import GESTURE_LIST_SERVICE, GESTURES_NODE, PRESSURE_COMMAND_TOPIC, gesture_service
 from osor_msgs_py.qos import COMMAND_QOS
@@ -40,6 +40,7 @@ class GestureNode(Node):
             if plan.unreachable:
                 self.get_logger().warning(plan.summary())
         self._publisher = self.create_publisher(Float64MultiArray, PRESSURE_COMMAND_TOPIC, COMMAND_QOS)
+        self._command_cdr = ChamberArrayCdr()  # bytes: a third of a message's cost, at 50 Hz
         self._commanded_pa = np.zeros(NUM_CHAMBERS)
         self._ramp: PressureRamp | None = None
         self._timer = self.create_timer(self._command_period_s, self._step_ramp)
@@ -83,7 +84,7 @@ class GestureNode(Node):
             return
         now_s = self._now_s()
         self._commanded_pa = ramp.at(now_s)
-        self._publisher.publish(chamber_array_msg(self._commanded_pa))
+        self._publisher.publish(self._command_cdr.encode(self._commanded_pa))
         if ramp.finished(now_s):
             self._ramp = None
             self._timer.cancel()
