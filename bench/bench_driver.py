@@ -3,8 +3,9 @@
 Three processes, as in use: the simulated hand (A) timestamps every telemetry frame it writes; the
 driver (B, this process) runs alone on the executor under test and timestamps every JointState
 publish and every setpoint frame it writes; a user process (C) subscribes to every OSOR topic, runs
-the gesture node and calls a gesture service every 0.5 s, timestamping each call. CLOCK_MONOTONIC
-is system wide, so the joins (on device time, and call -> next setpoint write) are exact.
+the gesture node (or the driver's process does, as ``osor up`` runs it) and calls a gesture
+service every 0.5 s, timestamping each call. CLOCK_MONOTONIC is system wide, so the joins (on
+device time, and call -> next setpoint write) are exact.
 
 Measured per configuration: telemetry frame written -> JointState publish() returned (p50, p99,
 p99.9, for every JointState published: 200 Hz by default, every frame at 1 kHz), gesture service
@@ -14,11 +15,11 @@ Configurations: the reader thread publishes (the design) on the SingleThreaded, 
 experimental Events executor; the reader thread hands samples to the executor, which publishes
 from a 1 kHz timer (the alternative); the design with JointState at 1 kHz; the design with the DDS
 event thread left to preempt the read thread (osor_ros.dds_threads undone); with a lighter user
-process; with the MCAP recorder in the driver's process (as ``osor up --record`` runs it); with
-SCHED_FIFO for the driver (as ``chrt -f 50`` would run it); with the driver on a core of its own
-(the simulated hand and the user process on the other, as ``taskset`` would place them), with and
-without SCHED_FIFO; under a competing load (two busy processes, one per core), with and without
-SCHED_FIFO. Then a soak of the design.
+process; with the MCAP recorder or the gesture node in the driver's process (as ``osor up`` runs
+them); with SCHED_FIFO for the driver (as ``chrt -f 50`` would run it); with the driver on a core
+of its own (the simulated hand and the user process on the other, as ``taskset`` would place
+them), with and without SCHED_FIFO; under a competing load (two busy processes, one per core),
+with and without SCHED_FIFO. Then a soak of the design.
 
     .venv/bin/python bench/bench_driver.py [--seconds 20] [--soak-seconds 600]
 """
@@ -89,7 +90,7 @@ def simulator(link: str, record: str, stop: mp.Event) -> None:
 # ---- process C: a user of the graph ----------------------------------------------------------------
 
 
-def user(record: str, stop: mp.Event, executor_kind: str) -> None:
+def user(record: str, stop: mp.Event, executor_kind: str, with_gestures: bool) -> None:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from std_srvs.srv import Trigger
@@ -101,7 +102,6 @@ def user(record: str, stop: mp.Event, executor_kind: str) -> None:
     from osor_record.node import message_class
 
     rclpy.init()
-    gestures = GestureNode(load_gesture_library(), load_hand_model())
     node = rclpy.create_node("bench_user")
     received = {topic: 0 for topic in TOPIC_TYPES}
     for topic, type_name in TOPIC_TYPES.items():
@@ -117,7 +117,8 @@ def user(record: str, stop: mp.Event, executor_kind: str) -> None:
         executor = EventsExecutor()
     else:
         executor = SingleThreadedExecutor()
-    executor.add_node(gestures)
+    if with_gestures:
+        executor.add_node(GestureNode(load_gesture_library(), load_hand_model()))
     executor.add_node(node)
     calls: list[tuple[float, object]] = []
     started_s, cpu0 = time.monotonic(), _process_cpu_s()
@@ -157,6 +158,7 @@ class Configuration:
     dds_events_batch: bool = True  # False: the DDS event threads stay SCHED_OTHER (osor_ros.dds_threads)
     recorder: bool = False  # the MCAP recorder in the driver's process, as `osor up --record` runs it
     own_core: bool = False  # the driver alone on the first core; the simulated hand and the user on the others
+    gestures_in_driver: bool = False  # the gesture node on the driver's executor, as `osor up` runs it by default
 
 
 def _thread_cpu_s(native_id: int) -> float:
@@ -236,6 +238,13 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
     node = DriverNode(load_hand_kinematics(), context=context, parameter_overrides=overrides)
     if not configuration.dds_events_batch:
         _dds_event_threads_back_to_normal()
+    if configuration.gestures_in_driver:
+        from osor_actuator import load_hand_model
+        from osor_gestures.library import load_gesture_library
+        from osor_gestures.node import GestureNode
+
+        gestures = GestureNode(load_gesture_library(), load_hand_model(), context=context)
+        executor.add_node(gestures)
     recorder = None
     if configuration.recorder:
         from osor_record.node import RecorderNode
@@ -326,6 +335,8 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
     spinner.join(timeout=5)
     executor.shutdown()
     node.destroy_node()
+    if configuration.gestures_in_driver:
+        gestures.destroy_node()
     if recorder is not None:
         recorder.close()
         recorder.destroy_node()
@@ -358,7 +369,8 @@ def measure(seconds: float, configuration: Configuration) -> dict:
         _start_on(sim, others)
         while not Path(link).exists():
             time.sleep(0.01)
-        person = spawn.Process(target=user, args=(user_record, stop, configuration.user_executor))
+        user_args = (user_record, stop, configuration.user_executor, not configuration.gestures_in_driver)
+        person = spawn.Process(target=user, args=user_args)
         _start_on(person, others)
         hogs = []
         if configuration.load:
@@ -439,6 +451,7 @@ def main() -> None:
         Configuration("the design, DDS event thread left SCHED_OTHER", dds_events_batch=False),
         Configuration("the design, the user process on the EventsExecutor (a lighter load)", user_executor="events"),
         Configuration("the design, the MCAP recorder in the driver's process (as osor up --record)", recorder=True),
+        Configuration("the design, the gesture node in the driver's process (as osor up)", gestures_in_driver=True),
         Configuration("the design, driver SCHED_FIFO", realtime=True),
         Configuration("the design, the driver on a core of its own (the other processes on the other)", own_core=True),
         Configuration("the design, the driver on a core of its own and SCHED_FIFO", own_core=True, realtime=True),
