@@ -194,6 +194,18 @@ def test_limits_beyond_the_controllers_are_refused(sim_server, kinematics):
         driver.connect()
 
 
+def test_heartbeats_too_sparse_for_the_controllers_watchdog_are_refused(sim_server, kinematics):
+    driver = HandDriver(
+        ControllerLink(sim_server.device_path),
+        kinematics,
+        sink=lambda s: None,
+        clock_ns=time.monotonic_ns,
+        settings=DriverSettings(heartbeat_period_s=0.3),  # the simulated controller's watchdog: 0.5 s
+    )
+    with pytest.raises(LinkError, match=re.escape("more than half the controller's watchdog timeout (0.5 s)")):
+        driver.connect()
+
+
 def test_commands_are_refused_once_shutdown_has_begun(connected):
     driver, samples, _ = connected
     driver.command(np.full(12, 60e3))

@@ -198,7 +198,8 @@ def test_a_graph_given_one_cpu_runs_the_simulated_hand_on_the_others(domain):
         assert process.stdout.readline().startswith("osor up: simulated hand on"), "the simulated hand did not start"
         (simulator,) = _children(process.pid)
         assert _cpus_allowed(process.pid) == {graph_cpu}
-        assert _cpus_allowed(simulator) == set(range(os.cpu_count())) - {graph_cpu}
+        simulator_cpus = _cpus_allowed(simulator)  # what a cpuset allows of the others
+        assert simulator_cpus and graph_cpu not in simulator_cpus
     finally:
         process.send_signal(signal.SIGTERM)
         output = process.communicate(timeout=30)[0]

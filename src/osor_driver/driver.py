@@ -257,12 +257,21 @@ class HandDriver:
         return HingeFilter(self.frames, self.settings.estimator, full_scale=full_scale, gravity_only_imus=fused)
 
     def _check_limits(self, ack: HelloAck) -> None:
+        """Refuse settings the controller cannot honour: limits beyond its own, or heartbeats too
+        sparse for its watchdog (a late one would vent the hand)."""
         limits = self.settings.limits
         if np.any(limits.min_pa < ack.min_pressure_pa) or np.any(limits.max_pa > ack.max_pressure_pa):
             self.link.close()
             raise LinkError(
                 f"configured limits {limits.min_pa.min():.0f}..{limits.max_pa.max():.0f} Pa exceed the "
                 f"controller's {ack.min_pressure_pa}..{ack.max_pressure_pa} Pa"
+            )
+        watchdog_s = ack.watchdog_timeout_ms * 1e-3
+        if self.settings.heartbeat_period_s > watchdog_s / 2:
+            self.link.close()
+            raise LinkError(
+                f"heartbeat_period_s {self.settings.heartbeat_period_s} s is more than half the controller's "
+                f"watchdog timeout ({watchdog_s} s): one late heartbeat would vent the hand"
             )
 
     def reconfigure(self, settings: DriverSettings) -> None:

@@ -201,7 +201,7 @@ class DriverNode(Node):
                 self,
                 "heartbeat_period_s",
                 defaults.heartbeat_period_s,
-                "heartbeat period; must be well below the controller watchdog",
+                "heartbeat period; at most half the controller watchdog timeout (checked at connect)",
                 low=0.01,
                 high=1.0,
             ),
