@@ -11,12 +11,21 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from osor_msgs_py.convert import joint_positions_from_msg
-from osor_msgs_py.names import GESTURE_LIST_SERVICE, JOINT_STATES_TOPIC
+from osor_msgs_py.convert import chamber_array_from_msg, chamber_array_msg, joint_positions_from_msg
+from osor_msgs_py.names import (
+    CHAMBER_PRESSURES_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    GESTURE_LIST_SERVICE,
+    JOINT_STATES_TOPIC,
+    PRESSURE_COMMAND_TOPIC,
+)
+from osor_msgs_py.qos import COMMAND_QOS
 from osor_record.summary import summarize
 
 from .rosutil import call, call_gesture, reached, spin_until, user_node
@@ -204,3 +213,44 @@ def test_a_graph_given_one_cpu_runs_the_simulated_hand_on_the_others(domain):
         process.send_signal(signal.SIGTERM)
         output = process.communicate(timeout=30)[0]
     assert process.returncode == 0, output
+
+
+def test_a_frozen_driver_is_vented_by_the_controllers_watchdog_and_the_next_command_recovers(domain, monkeypatch):
+    """The safety net under the driver: frozen (SIGSTOP) with the chambers pressurised, it sends no
+    heartbeat and the controller vents and latches. Resumed, the driver says so on /diagnostics,
+    blames no valve, and a fresh command clears the latch and pressurises the hand again."""
+    process = _osor("up", "--nodes", "driver", domain=domain + 7)
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain + 7))
+    try:
+        with user_node("freeze_user") as (executor, node):
+            pressures: list[np.ndarray] = []
+            safety: list[str] = []
+            node.create_subscription(
+                Float64MultiArray, CHAMBER_PRESSURES_TOPIC, lambda m: pressures.append(chamber_array_from_msg(m)), 10
+            )
+            node.create_subscription(
+                DiagnosticArray,
+                DIAGNOSTICS_TOPIC,
+                lambda m: safety.extend(s.message for s in m.status if s.name.endswith("safety")),
+                10,
+            )
+            command = node.create_publisher(Float64MultiArray, PRESSURE_COMMAND_TOPIC, COMMAND_QOS)
+            assert spin_until(executor, lambda: bool(pressures) and command.get_subscription_count() > 0, 30.0)
+            command.publish(chamber_array_msg(np.full(12, 40e3)))
+            assert spin_until(executor, lambda: pressures[-1].min() > 30e3, 10.0), pressures[-1]
+            process.send_signal(signal.SIGSTOP)
+            spin_until(executor, lambda: False, 0.75)  # frozen past the 0.5-s watchdog, not the 1-s link timeout
+            process.send_signal(signal.SIGCONT)
+            assert spin_until(executor, lambda: pressures[-1].max() < 5e3, 10.0), pressures[-1]
+            assert spin_until(executor, lambda: "the controller watchdog vented the hand" in safety[-1:], 5.0), safety
+            spin_until(executor, lambda: False, 1.5)  # longer than tracking_fault_s: no valve is blamed
+            assert safety[-1] == "the controller watchdog vented the hand", safety
+            command.publish(chamber_array_msg(np.full(12, 40e3)))
+            assert spin_until(executor, lambda: pressures[-1].min() > 30e3, 10.0), pressures[-1]
+            assert spin_until(executor, lambda: safety[-1] == "enabled", 5.0), safety
+    finally:
+        process.send_signal(signal.SIGCONT)
+        process.send_signal(signal.SIGTERM)
+        output = process.communicate(timeout=30)[0]
+    assert process.returncode == 0, output
+    assert "controller watchdog had vented the hand; clearing the fault for a new command" in output

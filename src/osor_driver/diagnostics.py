@@ -14,6 +14,7 @@ from enum import IntEnum
 import numpy as np
 
 from osor_msgs_py.layout import CHAMBER_NAMES, IMU_NAMES
+from osor_protocol.messages import StatusFlag
 
 from .driver import HandDriver, LinkState
 
@@ -89,7 +90,7 @@ def link_report(driver: HandDriver, rate_hz: float, latency: LatencyWindow) -> R
 
 def safety_report(driver: HandDriver) -> Report:
     counters, status, sample = driver.counters, driver.last_status, driver.last_sample
-    watchdog_latched = sample is not None and "WATCHDOG_VENTED" in str(sample.status)
+    watchdog_latched = sample is not None and StatusFlag.WATCHDOG_VENTED in sample.status
     if driver.fault:
         level, message = Level.ERROR, f"fault latched: {driver.fault}"
     elif not driver.enabled:

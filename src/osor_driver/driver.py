@@ -308,13 +308,16 @@ class HandDriver:
             self.counters.commands_rejected += 1
             raise
         if self.last_sample is not None and StatusFlag.WATCHDOG_VENTED in self.last_sample.status:
-            # A fresh command after a watchdog vent means the host is back; release the latch.
+            # A fresh command after a watchdog vent means the host is back; release the latch. The
+            # controller vented to 0 Pa, so the slew to the new target starts there.
             self._on_error("controller watchdog had vented the hand; clearing the fault for a new command")
             try:
                 self.link.send(ClearFaults())
             except (serial.SerialException, LinkError, OSError) as error:
                 self.counters.commands_rejected += 1
                 raise CommandError(f"the controller's fault could not be cleared ({error}): command refused") from None
+            with self._setpoints:
+                self.setpoint_pa = np.zeros(NUM_CHAMBERS)
         with self._setpoints:
             self.target_pa = command.pressure_pa
             self.last_command = command
@@ -603,9 +606,14 @@ class HandDriver:
         if not self.enabled:
             return
         over = (batch.pressure_pa > self.settings.limits.max_pa + OVERPRESSURE_MARGIN_PA).any(axis=0)
-        if over.any() or StatusFlag.OVERPRESSURE in batch.status_any():
+        flags = batch.status_any()
+        if over.any() or StatusFlag.OVERPRESSURE in flags:
             self.counters.overpressure_vents += 1
             self._latch_fault(f"overpressure on channels {np.flatnonzero(over).tolist()}")
+            return
+        if StatusFlag.WATCHDOG_VENTED in flags:  # the controller holds 0 Pa until a command clears it:
+            self._closest_pa[:] = np.inf  # not following the setpoints is its doing, not a valve's
+            self._off_setpoint_s[:] = 0.0
             return
         # Far from a steady setpoint and not getting closer: a line that is merely slow (a large
         # volume venting toward vacuum) keeps improving, a stuck valve does not. A channel whose
