@@ -158,9 +158,9 @@ class ControllerLink:
     def _write_all(self, frame: bytes) -> None:
         """Every byte of a frame to the port's file descriptor (hold the write lock).
 
-        pyserial's write selects for writability after every write, a complete one too: at 100
-        setpoint steps a second that was half of what a step cost. Here a select happens only when
-        the output buffer is full."""
+        pyserial's write selects for writability after every write, a complete one too: a second
+        system call per frame (6-9 us per write against 1.6-2 here, hot). Here a select happens
+        only when the output buffer is full."""
         assert self._fd is not None
         unsent = memoryview(frame)
         deadline_s = None
