@@ -307,18 +307,17 @@ class HandDriver:
         except CommandError:
             self.counters.commands_rejected += 1
             raise
-        if self.last_sample is not None and StatusFlag.WATCHDOG_VENTED in self.last_sample.status:
-            # A fresh command after a watchdog vent means the host is back; release the latch. The
-            # controller vented to 0 Pa, so the slew to the new target starts there.
+        watchdog_vented = self.last_sample is not None and StatusFlag.WATCHDOG_VENTED in self.last_sample.status
+        if watchdog_vented:  # a fresh command after a watchdog vent means the host is back: release the latch
             self._on_error("controller watchdog had vented the hand; clearing the fault for a new command")
             try:
                 self.link.send(ClearFaults())
             except (serial.SerialException, LinkError, OSError) as error:
                 self.counters.commands_rejected += 1
                 raise CommandError(f"the controller's fault could not be cleared ({error}): command refused") from None
-            with self._setpoints:
-                self.setpoint_pa = np.zeros(NUM_CHAMBERS)
         with self._setpoints:
+            if watchdog_vented:  # the controller vented to 0 Pa: the slew to the new target starts there
+                self.setpoint_pa = np.zeros(NUM_CHAMBERS)
             self.target_pa = command.pressure_pa
             self.last_command = command
             self._next_setpoint = 0.0
