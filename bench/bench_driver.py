@@ -1,25 +1,26 @@
 """Driver latency, CPU and endurance at 1 kHz telemetry, across designs and executors.
 
-Three processes, as in use: the simulated hand (A) timestamps every telemetry frame it writes; the
-driver (B, this process) runs alone on the executor under test and timestamps every JointState
-publish and every setpoint frame it writes; a user process (C) subscribes to every OSOR topic, runs
-the gesture node (or the driver's process does, as ``osor up`` runs it) and calls a gesture
-service every 0.5 s, timestamping each call. CLOCK_MONOTONIC is system wide, so the joins (on
+Three processes, as ``osor up`` runs them: the simulated hand (A) timestamps every telemetry frame
+it writes; the driver (B, this process) runs alone on the executor under test, SCHED_FIFO at osor
+up's default priority unless stated, and timestamps every JointState publish and every setpoint
+frame it writes; a user process (C) subscribes to every OSOR topic, runs the gesture node (or the
+driver's process does, as ``osor up`` ran it before it gave the driver a process of its own) and
+calls a gesture service every 0.5 s, timestamping each call. CLOCK_MONOTONIC is system wide, so the joins (on
 device time, and call -> next setpoint write) are exact.
 
 Measured per configuration: telemetry frame written -> JointState publish() returned (p50, p99,
 p99.9, for every JointState published: 200 Hz by default, every frame at 1 kHz), gesture service
 call -> first setpoint frame on the wire that changes a channel, the driver process's CPU (all its
 threads, and the read thread alone), how often the read thread was preempted, frames lost.
-Configurations: the reader thread publishes (the design) on the SingleThreaded, MultiThreaded and
-experimental Events executor; the reader thread hands samples to the executor, which publishes
-from a 1 kHz timer (the alternative); the design with JointState at 1 kHz; the design with the DDS
-event thread left to preempt the read thread (osor_ros.dds_threads undone); with a lighter user
-process; with the MCAP recorder or the gesture node in the driver's process (as ``osor up`` runs
-them); with SCHED_FIFO for the driver (as ``chrt -f 50`` would run it); with the driver on a core
-of its own (the simulated hand and the user process on the other, as ``taskset`` would place
-them), with and without SCHED_FIFO; under a competing load (two busy processes, one per core),
-with and without SCHED_FIFO. Then a soak of the design.
+Configurations: the reader thread publishes (the design) on the experimental Events,
+SingleThreaded and MultiThreaded executor; the design at normal priority; the reader thread hands
+samples to the executor, which publishes from a 1 kHz timer (the alternative); the design with
+JointState at 1 kHz; the design with the DDS event thread left to preempt the read thread
+(osor_ros.dds_threads undone); with a lighter user process; with the MCAP recorder or the gesture
+node in the driver's process; with the driver on a core of its own (the simulated hand and the
+user process on the other, as ``taskset`` would place them), real-time and not; under a competing
+load (two busy processes, one per core), real-time and not. Then a soak of the design. Real-time
+scheduling must be permitted (root or CAP_SYS_NICE).
 
     .venv/bin/python bench/bench_driver.py [--seconds 20] [--soak-seconds 600]
 """
@@ -45,7 +46,6 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 # Children inherit the parent's domain (they re-import this module, so it must not be re-drawn there).
 os.environ.setdefault("ROS_DOMAIN_ID", str(60 + os.getpid() % 30))
 
-REALTIME_PRIORITY = 50
 DRIVER_CPUS = {0}  # with own_core: the driver's core; the other processes get the rest
 LOAD = "import time\nend = time.monotonic() + {seconds}\nwhile time.monotonic() < end: pass"
 
@@ -153,9 +153,9 @@ class Configuration:
     executor: str = "events"  # "events" (the default of `osor up`), "single" or "multi"
     load: bool = False  # one busy process per core competes
     joint_state_rate_hz: float = 200.0  # the default (config/nodes.yaml); 1000 times every frame
-    realtime: bool = False  # the driver process runs SCHED_FIFO (as under `chrt -f 50`)
+    realtime: bool = True  # the driver process runs SCHED_FIFO, as `osor up` runs it where permitted
     user_executor: str = "single"  # the user process's executor; "events" makes it a lighter load
-    dds_events_batch: bool = True  # False: the DDS event threads stay SCHED_OTHER (osor_ros.dds_threads)
+    dds_events_batch: bool = True  # False: the DDS event threads keep the process's policy (osor_ros.dds_threads)
     recorder: bool = False  # the MCAP recorder in the driver's process, as `osor up --record` runs it
     own_core: bool = False  # the driver alone on the first core; the simulated hand and the user on the others
     gestures_in_driver: bool = False  # the gesture node on the driver's executor, as `osor up` runs it by default
@@ -175,13 +175,14 @@ def _thread_preemptions(native_id: int) -> int:
     return 0
 
 
-def _dds_event_threads_back_to_normal() -> None:
-    """Undo osor_ros.dds_threads, for the comparison."""
+def _dds_event_threads_back_to_the_process_policy() -> None:
+    """Undo osor_ros.dds_threads, for the comparison: the event threads as they were started."""
     from osor_ros.dds_threads import EVENT_THREAD_PREFIX, TASKS
 
+    policy, param = os.sched_getscheduler(0), os.sched_getparam(0)
     for task in TASKS.iterdir():
         if (task / "comm").read_text().startswith(EVENT_THREAD_PREFIX):
-            os.sched_setscheduler(int(task.name), os.SCHED_OTHER, os.sched_param(0))
+            os.sched_setscheduler(int(task.name), policy, param)
 
 
 def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
@@ -190,6 +191,7 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
     from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
+    from osor_cli.priority import DEFAULT_REALTIME_PRIORITY, enter_realtime
     from osor_driver.node import DriverNode
     from osor_kinematics import load_hand_kinematics
     from osor_protocol.messages import Setpoints
@@ -198,8 +200,8 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
     every_cpu = os.sched_getaffinity(0)
     if configuration.own_core:  # before any thread starts: they inherit it
         os.sched_setaffinity(0, DRIVER_CPUS)
-    if configuration.realtime:  # before any thread starts: DDS, reader and executor threads inherit it
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(REALTIME_PRIORITY))
+    if configuration.realtime and not enter_realtime(DEFAULT_REALTIME_PRIORITY):  # before any thread starts
+        raise SystemExit("real-time scheduling is not permitted here: run the benchmark as root or with CAP_SYS_NICE")
     context = Context()
     rclpy.init(context=context)
     if executor_kind == "events":
@@ -237,7 +239,7 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
 
     node = DriverNode(load_hand_kinematics(), context=context, parameter_overrides=overrides)
     if not configuration.dds_events_batch:
-        _dds_event_threads_back_to_normal()
+        _dds_event_threads_back_to_the_process_policy()
     if configuration.gestures_in_driver:
         from osor_actuator import load_hand_model
         from osor_gestures.library import load_gesture_library
@@ -441,22 +443,22 @@ def main() -> None:
     parser.add_argument("--only", default="", help="run only the configurations whose name contains this")
     args = parser.parse_args()
     configurations = [
-        Configuration("the design: reader thread publishes, EventsExecutor (osor up's default)"),
+        Configuration("the design: reader thread publishes, EventsExecutor, SCHED_FIFO (osor up's default)"),
+        Configuration("the design at normal priority (osor up --realtime-priority 0)", realtime=False),
         Configuration("reader thread publishes, SingleThreadedExecutor", executor="single"),
         Configuration("reader thread publishes, MultiThreadedExecutor", executor="multi"),
         Configuration(
             "executor publishes from a 1 kHz timer, SingleThreadedExecutor", design="executor", executor="single"
         ),
         Configuration("the design, JointState at 1 kHz (every frame)", joint_state_rate_hz=1000.0),
-        Configuration("the design, DDS event thread left SCHED_OTHER", dds_events_batch=False),
+        Configuration("the design, DDS event thread left SCHED_FIFO", dds_events_batch=False),
         Configuration("the design, the user process on the EventsExecutor (a lighter load)", user_executor="events"),
-        Configuration("the design, the MCAP recorder in the driver's process (as osor up --record)", recorder=True),
-        Configuration("the design, the gesture node in the driver's process (as osor up)", gestures_in_driver=True),
-        Configuration("the design, driver SCHED_FIFO", realtime=True),
+        Configuration("the design, the MCAP recorder in the driver's process", recorder=True),
+        Configuration("the design, the gesture node in the driver's process", gestures_in_driver=True),
         Configuration("the design, the driver on a core of its own (the other processes on the other)", own_core=True),
-        Configuration("the design, the driver on a core of its own and SCHED_FIFO", own_core=True, realtime=True),
+        Configuration("the design on a core of its own, at normal priority", own_core=True, realtime=False),
         Configuration("the design, 2 busy processes competing", load=True),
-        Configuration("the design, 2 busy processes competing, driver SCHED_FIFO", load=True, realtime=True),
+        Configuration("the design, 2 busy processes competing, at normal priority", load=True, realtime=False),
     ]
     print(
         f"Measured {time.strftime('%Y-%m-%d')} on {os.cpu_count()} cores, {args.seconds:.0f} s per configuration, "

@@ -290,8 +290,8 @@ rclpy.shutdown()
 """
 
 
-def test_dds_event_threads_cannot_preempt_the_read_thread_and_a_real_time_process_is_left_alone():
-    """Fast DDS's event threads become SCHED_BATCH (no wake-up preemption); under `chrt -f` nothing moves."""
+def test_dds_event_threads_cannot_preempt_the_read_thread_in_an_ordinary_or_a_real_time_process():
+    """Fast DDS's event threads become SCHED_BATCH (no wake-up preemption), under `chrt -f` too."""
     ordinary = subprocess.run([sys.executable, "-c", _EVENT_THREAD_PROBE], capture_output=True, text=True, check=True)
     events, moved, batch = map(int, ordinary.stdout.split())
     assert events >= 1 and moved == events and batch == events
@@ -300,4 +300,5 @@ def test_dds_event_threads_cannot_preempt_the_read_thread_and_a_real_time_proces
     realtime = subprocess.run(
         ["chrt", "-f", "10", sys.executable, "-c", _EVENT_THREAD_PROBE], capture_output=True, text=True, check=True
     )
-    assert realtime.stdout.split()[1:] == ["0", "0"]
+    events, moved, batch = map(int, realtime.stdout.split())
+    assert events >= 1 and moved == events and batch == events

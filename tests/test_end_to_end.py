@@ -143,7 +143,8 @@ def test_an_unreachable_port_exits_cleanly_and_still_finalises_the_recording(tmp
 
 
 def test_the_graph_can_be_split_across_processes(tmp_path, domain, monkeypatch, hand_model):
-    """Driver and recorder in one process, gestures in another: DDS connects them."""
+    """Driver and recorder on one side (the driver in a child process), gestures on the other: DDS
+    connects them."""
     recording = tmp_path / "split.mcap"
     hand_side = _osor("up", "--nodes", "driver,recorder", "--record", str(recording), domain=domain + 5)
     # The planner side on the SingleThreadedExecutor, the hand side on the default EventsExecutor.
@@ -153,13 +154,18 @@ def test_the_graph_can_be_split_across_processes(tmp_path, domain, monkeypatch, 
         with user_node("split_user") as (executor, node):
             states: list[JointState] = []
             node.create_subscription(JointState, JOINT_STATES_TOPIC, states.append, 10)
-            assert spin_until(executor, lambda: bool(states), 30.0)
-            reply = call_gesture(executor, node, "fist", 30.0)
-            assert reply.success, reply.message
+            # The driver (a child process of the hand side) and the recorder discover the planner
+            # each on its own: wait until both have joined the command topic.
+            joined = lambda: bool(states) and node.count_subscribers(PRESSURE_COMMAND_TOPIC) >= 2  # noqa: E731
+            assert spin_until(executor, joined, 30.0)
             from osor_gestures.library import load_gesture_library
 
-            target = load_gesture_library()["fist"].resolved_targets(hand_model.rest_angle_rad)
-            assert spin_until(executor, lambda: reached(states, target), 8.0)
+            library = load_gesture_library()
+            for gesture in ("fist", "open"):
+                reply = call_gesture(executor, node, gesture, 30.0)
+                assert reply.success, reply.message
+                target = library[gesture].resolved_targets(hand_model.rest_angle_rad)
+                assert spin_until(executor, lambda t=target: reached(states, t), 8.0)
     finally:
         for process in (planner_side, hand_side):
             process.send_signal(signal.SIGTERM)
@@ -254,3 +260,56 @@ def test_a_frozen_driver_is_vented_by_the_controllers_watchdog_and_the_next_comm
         output = process.communicate(timeout=30)[0]
     assert process.returncode == 0, output
     assert "controller watchdog had vented the hand; clearing the fault for a new command" in output
+
+
+def _command_line(pid: int) -> list[str]:
+    return Path(f"/proc/{pid}/cmdline").read_bytes().decode().split("\0")
+
+
+def _gone(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] == "Z"  # exited, not reaped
+    except FileNotFoundError:
+        return True
+
+
+def test_the_driver_runs_in_a_process_of_its_own_and_stops_when_osor_up_is_killed(domain):
+    """Nothing shares the driver's interpreter; it runs real-time where permitted; and a killed
+    ``osor up`` (SIGKILL: no orderly shutdown) leaves neither the driver nor the simulator behind."""
+    process = _osor("up", "--duration", "60", domain=domain + 8)
+    try:
+        lines = []
+        while not any("[osor_driver]: connected to" in line for line in lines[-1:]):
+            lines.append(process.stdout.readline())
+            assert lines[-1], "".join(lines)  # osor up ended before the driver connected
+        children = _children(process.pid)
+        (driver,) = [pid for pid in children if _command_line(pid)[3:6] == ["up", "--nodes", "driver"]]
+        (simulator,) = [pid for pid in children if _command_line(pid)[3:4] == ["sim"]]
+        assert os.getpgid(driver) != os.getpgid(process.pid)  # a Ctrl-C reaches only osor up, which orders the stop
+        realtime = os.sched_getscheduler(driver) == os.SCHED_FIFO
+    finally:
+        process.kill()
+    output = "".join(lines) + process.communicate(timeout=60)[0]  # the pipe closes when the children have gone
+    assert _gone(driver) and _gone(simulator), output
+    assert realtime or "real-time scheduling (SCHED_FIFO 50) is not permitted here" in output, output
+    assert "osor up: the graph this driver served is gone; stopping" in output, output
+
+
+_NOT_PERMITTED_PROBE = """
+import os, resource
+from osor_cli.priority import enter_realtime
+resource.setrlimit(resource.RLIMIT_RTPRIO, (0, 0))
+if os.geteuid() == 0:  # root may always: drop to nobody, as an unprivileged user runs it
+    os.setgid(65534)
+    os.setuid(65534)
+print(enter_realtime(50), os.sched_getscheduler(0) == os.SCHED_OTHER)
+"""
+
+
+def test_real_time_scheduling_that_is_not_permitted_is_reported_and_skipped():
+    probe = subprocess.run(
+        [sys.executable, "-c", _NOT_PERMITTED_PROBE], check=False, capture_output=True, text=True, cwd=REPO
+    )
+    assert probe.returncode == 0, probe.stderr
+    assert probe.stdout.split() == ["False", "True"]
+    assert "real-time scheduling (SCHED_FIFO 50) is not permitted here" in probe.stderr

@@ -16,6 +16,8 @@ from pathlib import Path
 
 from osor_config import CONFIG_DIR_ENV, ConfigError
 
+from .priority import DEFAULT_REALTIME_PRIORITY
+
 NODE_CHOICES = ("driver", "gestures", "recorder", "demo")
 
 
@@ -31,6 +33,13 @@ def _positive(text: str) -> float:
     value = float(text)
     if not value > 0:
         raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return value
+
+
+def _priority(text: str) -> int:
+    value = int(text)
+    if not 0 <= value <= 99:
+        raise argparse.ArgumentTypeError(f"must be 0 (normal scheduling) or a SCHED_FIFO priority 1-99, got {text}")
     return value
 
 
@@ -63,6 +72,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="events: rclpy's experimental EventsExecutor, the cheapest measured (default); "
         "single: the SingleThreadedExecutor",
     )
+    up.add_argument(
+        "--realtime-priority",
+        type=_priority,
+        default=DEFAULT_REALTIME_PRIORITY,
+        metavar="N",
+        help=f"run the driver's process SCHED_FIFO at this priority where permitted; 0: normal scheduling "
+        f"(default {DEFAULT_REALTIME_PRIORITY})",
+    )
+    up.add_argument("--parent-pid", type=int, help=argparse.SUPPRESS)  # the driver's own process: stop with it
 
     sim = commands.add_parser("sim", help="run the simulated hand on a pseudo-terminal until Ctrl-C")
     sim.add_argument("--link", type=Path, help="create a stable symlink to the pty at this path")
@@ -129,7 +147,16 @@ def main(argv: list[str] | None = None) -> int:
             print("osor up: the recorder needs --record PATH", file=sys.stderr)
             return 2
         options = UpOptions(
-            nodes, args.port, args.demo, args.duration, args.record, args.params, args.sim_link, args.executor
+            nodes,
+            args.port,
+            args.demo,
+            args.duration,
+            args.record,
+            args.params,
+            args.sim_link,
+            args.executor,
+            args.realtime_priority,
+            args.parent_pid,
         )
         return run_up(options)
     except ConfigError as error:

@@ -1,13 +1,19 @@
-"""``osor up``: the simulated hand (or a real port), then driver, gestures, recorder and demo on one executor.
+"""``osor up``: the simulated hand (or a real port), the driver, and gestures, recorder and demo.
+
+Processes. The simulated hand runs as its own process so it behaves like a device. The driver runs
+in a process of its own whenever other nodes run too (``osor up --nodes driver`` as a child), so
+nothing else shares its interpreter lock: in the driver benchmark the gesture node in the driver's
+process lengthened its latency tail (docs/BENCHMARKS.md). The driver's process runs SCHED_FIFO at
+``--realtime-priority`` where the system permits it. The other nodes run in this process on one
+executor: rclpy's experimental EventsExecutor by default (the cheapest measured), or the
+SingleThreadedExecutor with ``--executor single``; the driver's process uses the same kind.
 
 Shutdown is always the same, whatever ends the run (Ctrl-C, SIGTERM, ``--duration``, end of the
-demo): stop commanding (demo, gestures), vent every chamber and wait until the pressures read near
-zero while the recorder still records, close the port, finalise the MCAP file, shut ROS down and
-stop the simulator. Nodes run in this process on one executor: rclpy's experimental
-EventsExecutor by default (in the driver benchmark it used 4-5 points less of a core than the
-SingleThreadedExecutor and had the shortest latency tail; docs/BENCHMARKS.md), or the
-SingleThreadedExecutor with ``--executor single``. The simulated hand runs as its own process so it
-behaves like a device (and uses the other core).
+demo, the driver's process ending): stop commanding (demo, gestures), stop the driver, which vents
+every chamber and waits until the pressures read near zero while the recorder still records, close
+the port, finalise the MCAP file, shut ROS down and stop the simulator. The driver's process is in
+a process group of its own, so a Ctrl-C at the terminal reaches only this process, which keeps that
+order; it stops (venting) by itself if this process disappears.
 """
 
 from __future__ import annotations
@@ -19,7 +25,8 @@ import subprocess
 import sys
 import threading
 import time
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import rclpy
@@ -35,10 +42,14 @@ from osor_config import config_dir, read_config
 from osor_driver.link import LinkError
 from osor_kinematics import load_hand_kinematics
 
+from .priority import DEFAULT_REALTIME_PRIORITY, enter_realtime
 from .sim import DEVICE_LINE_PREFIX
 
 SIM_START_TIMEOUT_S = 15.0
 FLUSH_S = 0.3
+#: How long the driver's process may take to vent and exit before it is killed (the controller's
+#: watchdog then vents the hand). Above the driver's own vent_timeout_s (config/nodes.yaml: 5 s).
+DRIVER_STOP_TIMEOUT_S = 30.0
 
 
 @dataclass(frozen=True)
@@ -51,6 +62,8 @@ class UpOptions:
     params: Path | None
     sim_link: Path | None
     executor: str = "events"  # or "single"
+    realtime_priority: int = DEFAULT_REALTIME_PRIORITY  # SCHED_FIFO of the driver's process; 0: normal
+    parent_pid: int | None = None  # stop (venting) when this process is gone: the driver's own process
 
 
 class SimulatorProcess:
@@ -95,6 +108,31 @@ class SimulatorProcess:
                 self.process.wait()
 
 
+class DriverProcess:
+    """``osor up --nodes driver`` as a child process, in a process group of its own."""
+
+    def __init__(self, port: str, params: Path, options: UpOptions) -> None:
+        command = [sys.executable, "-m", "osor_cli.main", "up", "--nodes", "driver", "--port", port]
+        command += ["--params", str(params), "--executor", options.executor]
+        command += ["--realtime-priority", str(options.realtime_priority), "--parent-pid", str(os.getpid())]
+        self.process = subprocess.Popen(command, process_group=0)
+
+    def ended(self) -> bool:
+        return self.process.poll() is not None
+
+    def stop(self, wait: Callable[[], None]) -> None:
+        """SIGTERM, then ``wait()`` until it has vented and exited (``wait`` keeps this process's
+        nodes running, so the recorder records the vent); killed after DRIVER_STOP_TIMEOUT_S."""
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGTERM)
+        deadline = time.monotonic() + DRIVER_STOP_TIMEOUT_S
+        while self.process.poll() is None and time.monotonic() < deadline:
+            wait()
+        if self.process.poll() is None:
+            self.process.kill()
+            self.process.wait()
+
+
 def _check_params_file(path: Path) -> None:
     """Reject an unreadable or malformed ros__parameters file before rcl parses it."""
     nodes = read_config(path)
@@ -112,20 +150,27 @@ def run_up(options: UpOptions) -> int:
         signal.signal(signum, lambda *_: stop.set())
     try:
         with contextlib.ExitStack() as cleanup:  # unwinds in reverse order, even when a step raises
-            _run_graph(options, params, stop, cleanup)
+            return _run_graph(options, params, stop, cleanup)
     except (LinkError, ValueError) as error:
         print(f"osor up: {error}", file=sys.stderr)
         return 1
-    return 0
 
 
-def _run_graph(options: UpOptions, params: Path, stop: threading.Event, cleanup: contextlib.ExitStack) -> None:
-    port = options.port
+def _run_graph(options: UpOptions, params: Path, stop: threading.Event, cleanup: contextlib.ExitStack) -> int:
+    port, simulator = options.port, None
     if "driver" in options.nodes and port is None:
         simulator = SimulatorProcess(options.sim_link)
         cleanup.callback(simulator.stop)  # registered first, so it stops last: after the vent
         port = simulator.device_path
         print(f"osor up: simulated hand on {port}", flush=True)
+    driver_process = None
+    if "driver" in options.nodes and len(options.nodes) > 1:
+        assert port is not None
+        driver_process = DriverProcess(port, params, options)
+        cleanup.callback(driver_process.stop, lambda: time.sleep(0.02))  # if the orderly stop never ran
+        options = replace(options, nodes=[name for name in options.nodes if name != "driver"])
+    elif "driver" in options.nodes:
+        enter_realtime(options.realtime_priority)  # after the simulator started: it must not inherit it
     context = Context()
     rclpy.init(
         args=["--ros-args", "--params-file", str(params)],
@@ -138,11 +183,15 @@ def _run_graph(options: UpOptions, params: Path, stop: threading.Event, cleanup:
     cleanup.callback(executor.shutdown)
     nodes: dict[str, Node] = {}
     cleanup.callback(lambda: [node.destroy_node() for node in nodes.values()])
-    cleanup.callback(_shut_down, executor, nodes)
+    cleanup.callback(_shut_down, executor, nodes, driver_process, simulator)
     _create_nodes(options, port, context, nodes)
     for node in nodes.values():
         executor.add_node(node)
-    _spin_until_done(executor, nodes, options, stop)
+    _spin_until_done(executor, nodes, options, stop, driver_process)
+    if driver_process is not None and driver_process.ended():
+        print(f"osor up: the driver's process ended (exit status {driver_process.process.returncode})", file=sys.stderr)
+        return 1
+    return 0
 
 
 def _create_nodes(options: UpOptions, port: str | None, context: Context, nodes: dict[str, Node]) -> None:
@@ -171,7 +220,13 @@ def _create_nodes(options: UpOptions, port: str | None, context: Context, nodes:
         nodes["demo"] = DemoNode(context=context)
 
 
-def _spin_until_done(executor: Executor, nodes: dict[str, Node], options: UpOptions, stop: threading.Event) -> None:
+def _spin_until_done(
+    executor: Executor,
+    nodes: dict[str, Node],
+    options: UpOptions,
+    stop: threading.Event,
+    driver_process: DriverProcess | None,
+) -> None:
     start = time.monotonic()
     demo = nodes.get("demo")
     while not stop.is_set():
@@ -180,13 +235,26 @@ def _spin_until_done(executor: Executor, nodes: dict[str, Node], options: UpOpti
             break
         if options.demo and demo is not None and demo.finished:
             break
+        if driver_process is not None and driver_process.ended():
+            break  # nothing works without it; its own output says why
+        if options.parent_pid is not None and os.getppid() != options.parent_pid:
+            print("osor up: the graph this driver served is gone; stopping", file=sys.stderr, flush=True)
+            break
 
 
-def _shut_down(executor: Executor, nodes: dict[str, Node]) -> None:
-    """Stop commanding, vent (recording it), close the port, finalise the recording."""
+def _shut_down(
+    executor: Executor,
+    nodes: dict[str, Node],
+    driver_process: DriverProcess | None,
+    simulator: SimulatorProcess | None,
+) -> None:
+    """Stop commanding, vent (recording it), close the port and stop the simulated hand (which would
+    otherwise stream into the closed port until its watchdog trips), finalise the recording."""
     for name in ("demo", "gestures"):
         if name in nodes and nodes[name] in executor.get_nodes():
             executor.remove_node(nodes[name])
+    if driver_process is not None:
+        driver_process.stop(lambda: executor.spin_once(timeout_sec=0.02))
     driver = nodes.get("driver")
     if driver is not None:
         vent_done = threading.Event()
@@ -194,6 +262,8 @@ def _shut_down(executor: Executor, nodes: dict[str, Node]) -> None:
         venting.start()
         while not vent_done.is_set():
             executor.spin_once(timeout_sec=0.02)
+    if simulator is not None:
+        simulator.stop()  # the port is closed
     flush_until = time.monotonic() + FLUSH_S
     while time.monotonic() < flush_until:
         executor.spin_once(timeout_sec=0.02)
