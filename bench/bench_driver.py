@@ -432,6 +432,7 @@ def _summarise(result: dict, sent: np.lib.npyio.NpzFile, used: np.lib.npyio.NpzF
         "preemptions_hz": result["preemptions_hz"],
         "lost": result["frames_lost"], "late": result["late"],
         "rss": result["rss_mb"], "overruns": int(sent["overruns"]),
+        "sim_cpu": float(sent["cpu"]) * 100, "user_cpu": float(used["cpu"]) * 100,
     }  # fmt: skip
 
 

@@ -17,6 +17,7 @@ from osor_protocol.messages import (
     Setpoints,
     StatusFlag,
     Telemetry,
+    TelemetryScale,
     Vent,
 )
 from osor_sim.firmware import build_firmware
@@ -145,6 +146,37 @@ def test_same_seed_same_bytes(sim_settings, seed):
         return bytes(out)
 
     assert run() == run()
+
+
+def test_ticks_computed_together_stream_what_ticks_one_by_one_do(sim_settings):
+    """The pty server computes several periods per wake-up. Valves, pressures, status and times come
+    out exactly as period by period (the pressure sensors draw from their own stream); the IMU
+    samples differ only by their noise draws."""
+
+    def telemetry(ticks_per_call: int) -> list[Telemetry]:
+        firmware = build_firmware(sim_settings)
+        host = Host(firmware)
+        host.send(Hello())
+        host.send(Setpoints(np.linspace(-40e3, 130e3, 12)))  # every joint moves, some valves switch
+        decoder, frames = FrameDecoder(), []
+        for start in range(0, 400, ticks_per_call):
+            times_s = (start + 1 + np.arange(ticks_per_call)) * DT
+            for data in firmware.ticks(times_s, np.full(ticks_per_call, DT)):
+                frames += [CODEC.decode(f.msg_type, f.payload) for f in decoder.feed(data)]
+        return [m for m in frames if isinstance(m, Telemetry)]
+
+    scale = TelemetryScale.for_ranges(sim_settings.imu.accel_range_g, sim_settings.imu.gyro_range_dps)
+    one_by_one, together = telemetry(1), telemetry(4)
+    assert len(one_by_one) == len(together) == 400
+    for single, batched in zip(one_by_one, together, strict=True):
+        assert single.device_time_us == batched.device_time_us and single.status == batched.status
+        np.testing.assert_array_equal(single.pressure_pa, batched.pressure_pa)
+        np.testing.assert_array_equal(single.fill_open, batched.fill_open)
+        np.testing.assert_array_equal(single.exhaust_open, batched.exhaust_open)
+        noise = np.abs(single.imu_raw.astype(int) - batched.imu_raw.astype(int))  # counts
+        assert noise[:, :3].max() * scale.accel_lsb_m_s2 < 0.6  # m/s^2: 12 sigma of the accelerometer noise
+        assert noise[:, 3:].max() * scale.gyro_lsb_rad_s < 0.06  # rad/s: 12 sigma of the gyro noise
+    assert any(not np.array_equal(a.imu_raw, b.imu_raw) for a, b in zip(one_by_one, together, strict=True))
 
 
 def test_recorded_pressure_angle_curves_show_loops_and_spread(firmware):

@@ -294,18 +294,43 @@ class Codec:
         raise MessageError(f"cannot encode {type(message).__name__}")
 
     def _encode_telemetry(self, message: Telemetry) -> bytes:
-        record = np.zeros((), dtype=self._telemetry)
-        record["device_time_us"] = message.device_time_us % (1 << 32)
-        record["status"] = int(message.status)
-        record["imu_valid_mask"] = int(np.sum(np.asarray(message.imu_valid, bool) << self._imu_bits))
-        pressure = np.rint(np.asarray(message.pressure_pa) / TELEMETRY_PRESSURE_LSB_PA)
-        record["pressure_10pa"] = np.clip(pressure, -32768, 32767)
-        bits = (np.asarray(message.fill_open, np.int64) << self._fill_bits) | (
-            np.asarray(message.exhaust_open, np.int64) << self._exhaust_bits
+        return self.encode_telemetry_batch(
+            device_time_us=np.array([message.device_time_us]),
+            status=np.array([int(message.status)]),
+            imu_valid=np.asarray(message.imu_valid, bool)[None],
+            pressure_pa=np.asarray(message.pressure_pa)[None],
+            fill_open=np.asarray(message.fill_open, bool)[None],
+            exhaust_open=np.asarray(message.exhaust_open, bool)[None],
+            imu_raw=np.asarray(message.imu_raw)[None],
+        )[0].tobytes()
+
+    def encode_telemetry_batch(
+        self,
+        *,
+        device_time_us: np.ndarray,
+        status: np.ndarray,
+        imu_valid: np.ndarray,
+        pressure_pa: np.ndarray,
+        fill_open: np.ndarray,
+        exhaust_open: np.ndarray,
+        imu_raw: np.ndarray,
+    ) -> np.ndarray:
+        """TELEMETRY payloads of T frames at once, as records (``[k].tobytes()`` is frame k's payload).
+
+        Shapes: (T,) times (us) and status flags, (T, imus) valid, (T, channels) pressures and
+        valves, (T, imus, 6) raw IMU counts."""
+        records = np.zeros(len(device_time_us), dtype=self._telemetry)
+        records["device_time_us"] = np.asarray(device_time_us, np.int64) % (1 << 32)
+        records["status"] = status
+        records["imu_valid_mask"] = np.sum(np.asarray(imu_valid, np.int64) << self._imu_bits, axis=1)
+        pressure = np.rint(np.asarray(pressure_pa) / TELEMETRY_PRESSURE_LSB_PA)
+        records["pressure_10pa"] = np.clip(pressure, -32768, 32767)
+        bits = (np.asarray(fill_open, np.int64) << self._fill_bits) | (
+            np.asarray(exhaust_open, np.int64) << self._exhaust_bits
         )
-        record["valve_bits"] = int(np.bitwise_or.reduce(bits))
-        record["imu"] = message.imu_raw
-        return record.tobytes()
+        records["valve_bits"] = np.bitwise_or.reduce(bits, axis=1)
+        records["imu"] = imu_raw
+        return records
 
     # -- decoding --
 
@@ -417,5 +442,5 @@ class TelemetryScale:
 
     def raw_from_si(self, accel_m_s2: np.ndarray, gyro_rad_s: np.ndarray) -> np.ndarray:
         """Quantise and saturate SI samples to int16 counts, as the IMU hardware does."""
-        counts = np.concatenate([accel_m_s2 / self.accel_lsb_m_s2, gyro_rad_s / self.gyro_lsb_rad_s], axis=1)
+        counts = np.concatenate([accel_m_s2 / self.accel_lsb_m_s2, gyro_rad_s / self.gyro_lsb_rad_s], axis=-1)
         return np.clip(np.rint(counts), -32768, 32767).astype(np.int16)

@@ -38,7 +38,6 @@ from osor_protocol.messages import (
     Setpoints,
     Status,
     StatusFlag,
-    Telemetry,
     TelemetryScale,
     ValveMode,
     ValveOverride,
@@ -49,6 +48,22 @@ from .plant import HandPlant, build_plant
 from .settings import SimSettings
 
 ALL_CHANNELS_MASK = (1 << NUM_CHAMBERS) - 1
+
+
+class _Periods:
+    """What each control period of one ``ticks`` call left for its telemetry frame."""
+
+    def __init__(self, count: int) -> None:
+        self.streaming = np.zeros(count, dtype=bool)  # a session was active: the period streams
+        self.status_due = np.zeros(count, dtype=bool)
+        self.watchdog_vented = np.zeros(count, dtype=bool)
+        self.setpoint_pa = np.empty((count, NUM_CHAMBERS))
+        self.settled = np.zeros(count, dtype=bool)
+        self.pressure_pa = np.empty((count, NUM_CHAMBERS))  # as measured
+        self.fill_open = np.empty((count, NUM_CHAMBERS), dtype=bool)
+        self.exhaust_open = np.empty((count, NUM_CHAMBERS), dtype=bool)
+        self.angle_rad = np.empty((count, NUM_CHAMBERS))
+        self.velocity_rad_s = np.empty((count, NUM_CHAMBERS))
 
 
 def _is_known_type(msg_type: int) -> bool:
@@ -93,6 +108,7 @@ class ControllerFirmware:
         self._last_host_message_s = 0.0
         self._tx_seq = 0
         self._ticks = 0
+        self._ticks_per_status = max(1, settings.telemetry_rate_hz // settings.status_rate_hz)
         self._now_s = 0.0
         self._measured_pa = np.zeros(NUM_CHAMBERS)
         self.faults = settings.faults
@@ -159,7 +175,22 @@ class ControllerFirmware:
     # -- controller loop --
 
     def tick(self, now_s: float, dt_s: float) -> bytes:
-        """One control period: watchdog, regulation, physics; returns the frames to stream."""
+        """One control period ending at ``now_s``; returns the frames to stream."""
+        return self.ticks(np.array([now_s]), np.array([dt_s]))[0]
+
+    def ticks(self, time_s: np.ndarray, dt_s: np.ndarray) -> list[bytes]:
+        """Control periods ending at ``time_s`` (T,), ``dt_s`` (T,) long; returns each one's frames.
+
+        Watchdog, regulation and physics run period by period, as the valves act on each period's
+        measurement; the IMU samples and telemetry payloads of all T are computed at once
+        (``HandPlant.imu_samples``): a wake-up of the pty server costs much less than T single ticks."""
+        count = time_s.size
+        periods = _Periods(count)
+        for k in range(count):
+            self._control_period(float(time_s[k]), float(dt_s[k]), periods, k)
+        return self._frames(time_s, dt_s, periods)
+
+    def _control_period(self, now_s: float, dt_s: float, periods: _Periods, k: int) -> None:
         self._now_s = now_s
         reset_at = self.faults.controller_reset_at_s
         if reset_at is not None and self.resets == 0 and now_s >= reset_at:
@@ -175,13 +206,58 @@ class ControllerFirmware:
         self._regulate()
         self.plant.step(dt_s, self.fill_open, self.exhaust_open)
         self._ticks += 1
-        if not self.session_active:
-            return b""
-        out = self._frame(self._telemetry())
-        self.telemetry_frames += 1
-        if self._ticks % max(1, self.settings.telemetry_rate_hz // self.settings.status_rate_hz) == 0:
-            out += self._frame(self._status())
-        return out
+        periods.streaming[k] = self.session_active
+        periods.watchdog_vented[k] = self.watchdog_vented
+        periods.setpoint_pa[k] = self.setpoint_pa
+        periods.status_due[k] = self._ticks % self._ticks_per_status == 0
+        periods.pressure_pa[k] = self._measured_pa
+        periods.fill_open[k] = self.fill_open
+        periods.exhaust_open[k] = self.exhaust_open
+        periods.angle_rad[k] = self.plant.angle_rad
+        periods.velocity_rad_s[k] = self.plant.velocity_rad_s
+        periods.settled[k] = self.plant.settled
+
+    def _frames(self, time_s: np.ndarray, dt_s: np.ndarray, periods: _Periods) -> list[bytes]:
+        frames = [b""] * time_s.size
+        if not periods.streaming.any():
+            return frames  # no session: nothing to sample, nothing to send
+        accel, gyro, valid = self.plant.imu_samples(
+            time_s, dt_s, periods.angle_rad, periods.velocity_rad_s, bool(periods.settled.all())
+        )
+        raw = self.scale.raw_from_si(accel, gyro)
+        fused = self.plant.imus.fused
+        if fused.any():  # on-board fusion, a recursive filter: period by period
+            for k, world in enumerate(self.plant.world_from_segment):
+                quaternion = self.plant.imus.fused_orientations(world, float(time_s[k]))
+                raw[k, fused, :4] = np.rint(quaternion / QUATERNION_LSB).astype(np.int16)
+            raw[:, fused, 4:] = 0
+        faults = self.faults
+        faulty = time_s >= faults.imu_fault_at_s
+        if faulty.any():
+            if faults.imu_stop is not None:
+                valid[faulty, faults.imu_stop] = False
+            if faults.imu_garbage is not None:
+                raw[faulty, faults.imu_garbage] = self._fault_rng.integers(-32768, 32768, (int(faulty.sum()), 6))
+        stamps_us = np.array([self._timestamp_us(float(t)) for t in time_s])
+        status = self._status_flags(periods)
+        payloads = self.codec.encode_telemetry_batch(
+            device_time_us=stamps_us,
+            status=status,
+            imu_valid=valid,
+            pressure_pa=periods.pressure_pa,
+            fill_open=periods.fill_open,
+            exhaust_open=periods.exhaust_open,
+            imu_raw=raw,
+        )
+        for k in range(time_s.size):
+            if not periods.streaming[k]:
+                continue
+            out = self._payload_frame(MsgType.TELEMETRY, payloads[k].tobytes())
+            self.telemetry_frames += 1
+            if periods.status_due[k]:
+                out += self._frame(self._status(int(status[k]), float(time_s[k])))
+            frames[k] = out
+        return frames
 
     def _reboot(self) -> None:
         """A brown-out reset: the session, setpoints and counters are gone; the valves close."""
@@ -207,66 +283,45 @@ class ControllerFirmware:
             valves = self.fill_open if self.faults.stuck_valve == "fill" else self.exhaust_open
             valves[stuck] = self.faults.stuck_open
 
-    def status_flags(self) -> StatusFlag:
-        # Plain int arithmetic, one StatusFlag at the end: IntFlag operators cost microseconds each.
-        measured = self._measured_pa
-        venting = bool(((self.setpoint_pa == 0.0) & (np.abs(measured) > self.settings.regulation_deadband_pa)).any())
-        return StatusFlag(
-            int(self.session_active) * StatusFlag.SESSION_ACTIVE.value
-            | int(self.watchdog_vented) * StatusFlag.WATCHDOG_VENTED.value
-            | int(venting) * StatusFlag.VENTING.value
-            | int(bool(measured.max() > self.settings.max_pressure_pa)) * StatusFlag.OVERPRESSURE.value
+    def _status_flags(self, periods: _Periods) -> np.ndarray:
+        """Each period's status word (T,), from what the period left."""
+        band, highest = self.settings.regulation_deadband_pa, self.settings.max_pressure_pa
+        measured = periods.pressure_pa
+        venting = ((periods.setpoint_pa == 0.0) & (np.abs(measured) > band)).any(axis=1)
+        return (
+            periods.streaming * StatusFlag.SESSION_ACTIVE.value
+            | periods.watchdog_vented * StatusFlag.WATCHDOG_VENTED.value
+            | venting * StatusFlag.VENTING.value
+            | (measured.max(axis=1) > highest) * StatusFlag.OVERPRESSURE.value
         )
 
-    def _telemetry(self) -> Telemetry:
-        accel, gyro, valid = self.plant.imu_samples()
-        raw = self.scale.raw_from_si(accel, gyro)
-        fused = self.plant.imus.fused
-        if fused.any():
-            quaternion = self.plant.imus.fused_orientations(self.plant.world_from_segment, self.plant.time_s)
-            raw[fused, :4] = np.rint(quaternion / QUATERNION_LSB).astype(np.int16)
-            raw[fused, 4:] = 0
-        faults = self.faults
-        if self._now_s >= faults.imu_fault_at_s:
-            if faults.imu_stop is not None:
-                valid[faults.imu_stop] = False
-            if faults.imu_garbage is not None:
-                raw[faults.imu_garbage] = self._fault_rng.integers(-32768, 32768, 6)
-        return Telemetry(
-            device_time_us=self._timestamp_us(),
-            status=self.status_flags(),
-            imu_valid=valid,
-            pressure_pa=self._measured_pa,
-            fill_open=self.fill_open,
-            exhaust_open=self.exhaust_open,
-            imu_raw=raw,
-        )
-
-    def _timestamp_us(self) -> int:
-        """The frame's timestamp: the tick's time, jittered as a real IMU's sampling instant is
+    def _timestamp_us(self, now_s: float) -> int:
+        """The frame's timestamp: the period's end, jittered as a real IMU's sampling instant is
         (never going backwards, so the host's unwrapping stays sound)."""
         jitter_s = self.settings.imu.timestamp_jitter_s
-        stamp_us = round((self._now_s + (self._jitter_rng.normal(0.0, jitter_s) if jitter_s else 0.0)) * 1e6)
+        stamp_us = round((now_s + (self._jitter_rng.normal(0.0, jitter_s) if jitter_s else 0.0)) * 1e6)
         self._last_stamp_us = stamp_us = max(stamp_us, self._last_stamp_us + 1)
         return stamp_us
 
-    def _status(self) -> Status:
+    def _status(self, fault_flags: int, now_s: float) -> Status:
         stats = self.decoder.stats
         return Status(
-            fault_flags=int(self.status_flags()),
+            fault_flags=fault_flags,
             watchdog_trips=self.watchdog_trips,
             rx_frames_ok=stats.frames_ok,
             rx_crc_errors=stats.crc_errors,
             rx_framing_errors=stats.framing_errors + stats.oversize_dropped,
             tx_frames_dropped=self.tx_frames_dropped,
-            uptime_ms=int(self._now_s * 1e3) % (1 << 32),
+            uptime_ms=int(now_s * 1e3) % (1 << 32),
         )
 
     def _nack(self, seq: int, msg_type: int, reason: NackReason) -> bytes:
         return self._frame(Nack(seq, msg_type, reason))
 
     def _frame(self, message: Message) -> bytes:
-        msg_type, payload = self.codec.encode(message)
+        return self._payload_frame(*self.codec.encode(message))
+
+    def _payload_frame(self, msg_type: int, payload: bytes) -> bytes:
         self._tx_seq = (self._tx_seq + 1) % (1 << 16)
         return encode_frame(msg_type, self._tx_seq, payload)
 

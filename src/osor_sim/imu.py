@@ -48,9 +48,17 @@ class ImuSettings:
 class ImuBank:
     """The 13 IMUs of one simulated hand: their mountings and biases, drawn from ``rng`` once."""
 
-    def __init__(self, settings: ImuSettings, kinematics: HandKinematics, rng: np.random.Generator) -> None:
+    def __init__(
+        self,
+        settings: ImuSettings,
+        kinematics: HandKinematics,
+        rng: np.random.Generator,
+        noise_rng: np.random.Generator | None = None,
+    ) -> None:
+        """Mountings and biases are drawn from ``rng``; each sample's noise, bias drift and drops
+        from ``noise_rng`` (default: ``rng`` too)."""
         self.settings = settings
-        self.rng = rng
+        self.rng = rng if noise_rng is None else noise_rng
         error = from_yaw_pitch_roll(rng.normal(0.0, settings.mounting_error_std_rad, (NUM_IMUS, 3)))
         self.mounting = kinematics.imu_mounting @ error  # true segment-from-sensor rotations
         self.gyro_bias_constant_rad_s = rng.normal(0.0, settings.gyro_bias_std_rad_s, (NUM_IMUS, 3))

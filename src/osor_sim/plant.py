@@ -25,7 +25,7 @@ import numpy as np
 from osor_actuator import FastHand, load_fast_path_settings, load_hand_model, load_hysteresis
 from osor_actuator.hysteresis import PlayHysteresis
 from osor_kinematics import HandKinematics
-from osor_msgs_py.layout import NUM_CHAMBERS
+from osor_msgs_py.layout import NUM_CHAMBERS, NUM_IMUS
 
 from .imu import ImuBank, PointAccelerations
 from .settings import PneumaticSettings, SimSettings
@@ -76,13 +76,20 @@ class HandPlant:
         self._settled = False
         faults = settings.faults
         self._leak = None if faults.leak_channel is None else (faults.leak_channel, faults.leak_conductance)
-        self.imus = ImuBank(settings.imu, kinematics, rng)
+        # The IMUs' noise has a stream of its own, so that the pressure sensors' draws, and with them
+        # every valve decision, do not depend on how many periods are computed per wake-up.
+        self.imus = ImuBank(settings.imu, kinematics, rng, noise_rng=np.random.default_rng([settings.seed, 4]))
         self.wrist = WristMotion(settings.wrist, rng)
         self._accelerations = PointAccelerations()
         self._resting: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-        self.world_from_segment = kinematics.segment_orientations(self.angle_rad)  # as of the last IMU samples
+        # (T, 13, 3, 3): the segment orientations at each of the last imu_samples call's T samples
+        self.world_from_segment = kinematics.segment_orientations(self.angle_rad)[None]
         self.time_s = 0.0
-        self._dt_s = np.array([1.0 / settings.telemetry_rate_hz])  # the last step's length
+
+    @property
+    def settled(self) -> bool:
+        """Joints at rest and valves closed after the last step: nothing moves until a valve opens."""
+        return self._settled
 
     def _line_volumes(self) -> np.ndarray:
         return self.actuators.line_volumes(self.angle_rad) + self.settings.pneumatics.tubing_volume_m3
@@ -90,7 +97,6 @@ class HandPlant:
     def step(self, dt_s: float, fill_open: np.ndarray, exhaust_open: np.ndarray) -> None:
         """Advance pneumatics and joints by ``dt_s`` with the given valve states."""
         self.time_s += dt_s
-        self._dt_s[0] = dt_s
         valves_closed = not (fill_open.any() or exhaust_open.any()) and self._leak is None
         if valves_closed and self._settled:
             # Closed lines, joints at rest: pressures, hysteresis and angles are stationary (exactly,
@@ -143,32 +149,41 @@ class HandPlant:
         resolution = self.settings.pressure_resolution_pa
         return np.round(noisy / resolution) * resolution if resolution > 0 else noisy
 
-    def imu_samples(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(specific force m/s^2, angular rate rad/s, valid) of the 13 IMUs now, in their sensor frames."""
-        if self._settled and not self.wrist.settings.enabled:
+    def imu_samples(
+        self, time_s: np.ndarray, dt_s: np.ndarray, angle_rad: np.ndarray, velocity_rad_s: np.ndarray, settled: bool
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(specific force m/s^2, angular rate rad/s, valid) of the 13 IMUs in their sensor frames, each
+        (T, 13, ...), after T steps that ended at ``time_s`` (T,) with these joint states (T, 12);
+        ``settled``: the joints were at rest through all of them.
+
+        One batched evaluation for all T: the controller steps its valves period by period, but
+        what the IMUs see depends only on the joint motion, so it is computed once per wake-up."""
+        if settled and not self.wrist.settings.enabled:
             # A hand at rest on a still wrist: the segment poses are constant, so is gravity in them.
             if self._resting is None:
-                world, omega, _ = self._segment_motion()
+                world, omega, _ = self._segment_motion(time_s[-1:], dt_s[-1:], angle_rad[-1:], velocity_rad_s[-1:])
                 self._resting = world, np.zeros_like(omega), np.zeros_like(omega)
-            world, omega, accel_world = self._resting
+            shape = (time_s.size, NUM_IMUS)
+            world, omega, accel_world = (np.broadcast_to(part, shape + part.shape[2:]) for part in self._resting)
         else:
             self._resting = None
-            world, omega, accel_world = self._segment_motion()
+            world, omega, accel_world = self._segment_motion(time_s, dt_s, angle_rad, velocity_rad_s)
         self.world_from_segment = world
-        return self.imus.sample(world, omega, accel_world, self.imus.advance_bias(self._dt_s)[0])
+        return self.imus.sample(world, omega, accel_world, self.imus.advance_bias(dt_s))
 
-    def _segment_motion(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Segment orientations, body rates and the IMU points' world accelerations now."""
+    def _segment_motion(
+        self, time_s: np.ndarray, dt_s: np.ndarray, angle_rad: np.ndarray, velocity_rad_s: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Segment orientations, body rates and the IMU points' world accelerations, each (T, 13, ...)."""
         kinematics = self.kinematics
         if not self.wrist.settings.enabled:
-            world, omega = kinematics.segment_motion(self.angle_rad, self.velocity_rad_s)
-            return world, omega, self._accelerations.update(kinematics.imu_positions(world)[None], self._dt_s)[0]
-        time_s = np.array(self.time_s)
+            world, omega = kinematics.segment_motion(angle_rad, velocity_rad_s)
+            return world, omega, self._accelerations.update(kinematics.imu_positions(world), dt_s)
         wrist, wrist_rate = self.wrist.orientation(time_s)
         palm = kinematics.palm_base_in_world @ wrist
-        world, omega = kinematics.segment_motion(self.angle_rad, self.velocity_rad_s, palm, wrist_rate)
-        accel_world = self._accelerations.update(kinematics.imu_positions(world)[None], self._dt_s)[0]
-        return world, omega, accel_world + self.wrist.acceleration_m_s2(time_s)
+        world, omega = kinematics.segment_motion(angle_rad, velocity_rad_s, palm, wrist_rate)
+        accel_world = self._accelerations.update(kinematics.imu_positions(world), dt_s)
+        return world, omega, accel_world + self.wrist.acceleration_m_s2(time_s)[:, None, :]
 
 
 def build_plant(settings: SimSettings, kinematics: HandKinematics, config_directory: Path | None = None) -> HandPlant:

@@ -63,12 +63,14 @@ class PtyServer:
         self._pending.clear()
 
     def run(self, stop: threading.Event) -> None:
-        """Serve until ``stop`` is set: ``ticks_per_wake`` firmware ticks computed back to back,
-        each tick's frames written at the start of its own telemetry period.
+        """Serve until ``stop`` is set: ``ticks_per_wake`` firmware ticks computed at once
+        (``ControllerFirmware.ticks``), each tick's frames written at the start of its own
+        telemetry period.
 
         Computing several ticks per wake-up keeps numpy's working set warm (a tick costs about
-        twice as much after a 1-ms sleep); host messages are read once per wake-up, so they take
-        effect up to ``ticks_per_wake`` periods later, like a controller that polls its UART."""
+        twice as much after a 1-ms sleep) and samples the IMUs of all of them in one batch; host
+        messages are read once per wake-up, so they take effect up to ``ticks_per_wake`` periods
+        later, like a controller that polls its UART."""
         period_s = 1.0 / self.firmware.settings.telemetry_rate_hz
         ticks_per_wake = self.firmware.settings.ticks_per_wake
         sim_time_s = 0.0
@@ -81,11 +83,11 @@ class PtyServer:
                 self._lose_port(stop)
                 deadline = time.monotonic()
             self._send(self.firmware.receive(self._read_available(), sim_time_s), sim_time_s)
-            ticks = []
-            for _ in range(ticks_per_wake):
-                sim_time_s += step_s
-                ticks.append((sim_time_s, self.firmware.tick(sim_time_s, step_s)))
-                step_s = period_s
+            dt_s = np.full(ticks_per_wake, period_s)
+            dt_s[0] = step_s
+            times_s = sim_time_s + np.cumsum(dt_s)
+            sim_time_s, step_s = float(times_s[-1]), period_s
+            ticks = zip(times_s.tolist(), self.firmware.ticks(times_s, dt_s), strict=True)
             for index, (tick_time_s, frames) in enumerate(ticks):
                 if index:  # the first tick's frames go out now, as with one tick per wake-up
                     delay = deadline - time.monotonic()
