@@ -94,7 +94,14 @@ def simulator_rows() -> list[tuple]:
                 firmware.setpoint_pa = rng.uniform(-50e3, 140e3, 12)
             firmware.tick(1.0 + tick * DT, DT)
         full = (time.perf_counter() - start) / steps
-        rows.append((scenario, physics * 1e6, DT / physics, full * 1e6, DT / full))
+        per_wake = load_sim_settings().ticks_per_wake
+        start = time.perf_counter()
+        for tick in range(0, steps, per_wake):
+            if period_s and tick % round(period_s / DT) < per_wake:
+                firmware.setpoint_pa = rng.uniform(-50e3, 140e3, 12)
+            firmware.ticks(2.0 + (tick + np.arange(per_wake)) * DT, np.full(per_wake, DT))
+        together = (time.perf_counter() - start) / steps
+        rows.append((scenario, physics * 1e6, DT / physics, full * 1e6, DT / full, together * 1e6, DT / together))
     return rows
 
 
@@ -144,13 +151,22 @@ def main() -> None:
     )
 
     print("### Simulated hand, per simulated millisecond (1 kHz)\n")
-    print("| scenario | physics µs | × real time | full controller tick µs | × real time |")
-    print("|---|---:|---:|---:|---:|")
-    for scenario, physics, physics_rt, full, full_rt in simulator_rows():
-        print(f"| {scenario} | {physics:.0f} | {physics_rt:.1f} | {full:.0f} | {full_rt:.1f} |")
+    per_wake = load_sim_settings().ticks_per_wake
+    print(
+        "| scenario | physics µs | × real time | full controller tick µs, one at a time | × real time "
+        f"| the same, {per_wake} ticks at once µs per tick | × real time |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    for scenario, physics, physics_rt, full, full_rt, together, together_rt in simulator_rows():
+        print(
+            f"| {scenario} | {physics:.0f} | {physics_rt:.1f} | {full:.0f} | {full_rt:.1f} | {together:.0f} "
+            f"| {together_rt:.1f} |"
+        )
     print(
         "\nPhysics = pneumatics, hysteresis, AOB fast path, joint lag and the firmware's regulation; the full tick "
-        "adds IMU synthesis for 13 IMUs, telemetry encoding and COBS framing."
+        "adds IMU synthesis for 13 IMUs, telemetry encoding and COBS framing. Ticks at once "
+        f"(`ControllerFirmware.ticks`, as the pty server runs {per_wake} per wake-up, `ticks_per_wake`) sample the "
+        "IMUs and encode the telemetry of all of them in one batch."
     )
 
 

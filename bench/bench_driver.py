@@ -69,10 +69,13 @@ def simulator(link: str, record: str, stop: mp.Event) -> None:
             self.sent: dict[int, float] = {}
 
         def _send(self, data: bytes, now_s: float) -> None:
+            # Timed before the write: a real-time driver on this core runs as soon as the bytes are
+            # in, and may publish before this process is back from the write.
+            written_at = time.monotonic()
             super()._send(data, now_s)
             key = round(now_s * 1e6)
             if data and key not in self.sent:  # the tick's own frames come first for a device time
-                self.sent[key] = time.monotonic()
+                self.sent[key] = written_at
 
     server = TimestampingServer(build_firmware(load_sim_settings()), Path(link))
     stopper = threading.Event()
