@@ -455,7 +455,9 @@ def main() -> None:
             "executor publishes from a 1 kHz timer, SingleThreadedExecutor", design="executor", executor="single"
         ),
         Configuration("the design, JointState at 1 kHz (every frame)", joint_state_rate_hz=1000.0),
-        Configuration("the design, DDS event thread left SCHED_FIFO", dds_events_batch=False),
+        Configuration(
+            "the design at normal priority, DDS event thread left SCHED_OTHER", realtime=False, dds_events_batch=False
+        ),
         Configuration("the design, the user process on the EventsExecutor (a lighter load)", user_executor="events"),
         Configuration("the design, the MCAP recorder in the driver's process", recorder=True),
         Configuration("the design, the gesture node in the driver's process", gestures_in_driver=True),

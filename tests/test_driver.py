@@ -290,8 +290,9 @@ rclpy.shutdown()
 """
 
 
-def test_dds_event_threads_cannot_preempt_the_read_thread_in_an_ordinary_or_a_real_time_process():
-    """Fast DDS's event threads become SCHED_BATCH (no wake-up preemption), under `chrt -f` too."""
+def test_dds_event_threads_cannot_preempt_the_read_thread_and_a_real_time_process_is_left_alone():
+    """Fast DDS's event threads become SCHED_BATCH (no wake-up preemption); under `chrt -f` nothing
+    moves (a real-time thread may wait for them in a sched_yield loop: osor_ros.dds_threads)."""
     ordinary = subprocess.run([sys.executable, "-c", _EVENT_THREAD_PROBE], capture_output=True, text=True, check=True)
     events, moved, batch = map(int, ordinary.stdout.split())
     assert events >= 1 and moved == events and batch == events
@@ -300,5 +301,4 @@ def test_dds_event_threads_cannot_preempt_the_read_thread_in_an_ordinary_or_a_re
     realtime = subprocess.run(
         ["chrt", "-f", "10", sys.executable, "-c", _EVENT_THREAD_PROBE], capture_output=True, text=True, check=True
     )
-    events, moved, batch = map(int, realtime.stdout.split())
-    assert events >= 1 and moved == events and batch == events
+    assert realtime.stdout.split()[1:] == ["0", "0"]
