@@ -34,6 +34,8 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def _osor(*args: str, domain: int) -> subprocess.Popen:
+    """``osor`` in a process group of its own, as a shell starts a command (``os.killpg`` then
+    signals what a Ctrl-C at the terminal would)."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     return subprocess.Popen(
         [sys.executable, "-m", "osor_cli.main", *args],
@@ -42,6 +44,7 @@ def _osor(*args: str, domain: int) -> subprocess.Popen:
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
+        process_group=0,
     )
 
 
@@ -52,6 +55,7 @@ def domain() -> int:
 
 
 def test_a_separate_process_reads_joint_states_and_calls_gestures(tmp_path, domain, monkeypatch, hand_model):
+    """... and a Ctrl-C vents the pressurised hand, recorded, before the recording is finalised."""
     recording = tmp_path / "up.mcap"
     process = _osor("up", "--duration", "60", "--record", str(recording), domain=domain)
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
@@ -80,10 +84,10 @@ def test_a_separate_process_reads_joint_states_and_calls_gestures(tmp_path, doma
             moved = spin_until(executor, lambda: reached(states, target), 5.0)
             assert moved, np.rad2deg(joint_positions_from_msg(states[-1]) - target)
     finally:
-        process.send_signal(signal.SIGTERM)
+        os.killpg(process.pid, signal.SIGINT)  # Ctrl-C: every process of the terminal's group gets it
         output, _ = process.communicate(timeout=30)
     assert process.returncode == 0, output
-    assert "chambers vented" in output
+    assert "[osor_driver]: chambers vented" in output, output
 
     rows = {row.topic: row for row in summarize(recording)}
     for topic in ("/osor/joint_states", "/osor/chamber_pressures", "/osor/imu/palm_base", "/osor/pressure_command"):

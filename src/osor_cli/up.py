@@ -11,9 +11,10 @@ SingleThreadedExecutor with ``--executor single``; the driver's process uses the
 Shutdown is always the same, whatever ends the run (Ctrl-C, SIGTERM, ``--duration``, end of the
 demo, the driver's process ending): stop commanding (demo, gestures), stop the driver, which vents
 every chamber and waits until the pressures read near zero while the recorder still records, close
-the port, finalise the MCAP file, shut ROS down and stop the simulator. The driver's process is in
-a process group of its own, so a Ctrl-C at the terminal reaches only this process, which keeps that
-order; it stops (venting) by itself if this process disappears.
+the port, finalise the MCAP file, shut ROS down and stop the simulator. The driver's and the
+simulated hand's processes are in process groups of their own, so a Ctrl-C at the terminal reaches
+only this process, which keeps that order; both stop by themselves (the driver venting) if this
+process disappears.
 """
 
 from __future__ import annotations
@@ -75,7 +76,9 @@ class SimulatorProcess:
 
     def __init__(self, link: Path | None) -> None:
         command = [sys.executable, "-m", "osor_cli.main", "sim"] + (["--link", str(link)] if link else [])
-        self.process = subprocess.Popen(command, stdout=subprocess.PIPE, text=True)
+        # A process group of its own, as a device has: a Ctrl-C at the terminal must not stop it
+        # before the driver has vented through it (this process stops it after the port is closed).
+        self.process = subprocess.Popen(command, stdout=subprocess.PIPE, text=True, process_group=0)
         self._keep_off_the_graphs_cpus()
         self.device_path = self._read_device_path()
 
