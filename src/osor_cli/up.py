@@ -267,9 +267,9 @@ def _shut_down(
             executor.spin_once(timeout_sec=0.02)
     if simulator is not None:
         simulator.stop()  # the port is closed
-    flush_until = time.monotonic() + FLUSH_S
-    while time.monotonic() < flush_until:
-        executor.spin_once(timeout_sec=0.02)
     recorder = nodes.get("recorder")
     if recorder is not None:
+        flush_until = time.monotonic() + FLUSH_S  # what is still in flight: the vent's last samples
+        while time.monotonic() < flush_until:
+            executor.spin_once(timeout_sec=0.02)
         recorder.close()
