@@ -144,7 +144,9 @@ def test_estop_latches_until_enabled_and_parameters_are_validated(graph):
     names = {status.name for status in reports[-1].status}
     assert names == {"osor_driver: link", "osor_driver: safety", "osor_driver: chambers", "osor_driver: imus"}
     link = next(s for s in reports[-1].status if s.name == "osor_driver: link")
-    assert float(dict((kv.key, kv.value) for kv in link.values)["latency_p99_ms"]) < 50
+    values = {kv.key: kv.value for kv in link.values}
+    assert float(values["latency_p99_ms"]) < 50
+    assert values["low_latency_mode"] == "not available on this port"  # a pty refuses ASYNC_LOW_LATENCY
 
 
 def test_a_gesture_without_a_driver_is_refused_with_the_reason(hand_model):

@@ -69,6 +69,7 @@ def link_report(driver: HandDriver, rate_hz: float, latency: LatencyWindow) -> R
         level, message = Level.OK, f"connected, {rate_hz:.0f} Hz"
     values = {
         "port": driver.link.url,
+        "low_latency_mode": "accepted" if driver.link.low_latency else "not available on this port",
         "state": driver.state.value,
         "stale": str(driver.stale),
         "telemetry_rate_hz": f"{rate_hz:.1f}",

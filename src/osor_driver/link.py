@@ -54,6 +54,7 @@ class ControllerLink:
         self.stats = LinkStats()
         self.last_nack: Nack | None = None
         self._port: serial.SerialBase | None = None
+        self.low_latency = False  # whether the open port accepted low-latency mode
         self._fd: int | None = None  # the port's file descriptor, where it has one (pty, tty)
         self._write_lock = threading.Lock()
         self._tx_seq = 0
@@ -72,6 +73,7 @@ class ControllerLink:
         except (serial.SerialException, ValueError) as error:
             raise LinkError(f"cannot open {self.url!r}: {error}") from None
         self._port.reset_input_buffer()
+        self.low_latency = self._request_low_latency()
         try:
             self._fd = self._port.fileno()
             os.set_blocking(self._fd, False)  # pyserial opens it so; reads and writes rely on it
@@ -89,6 +91,20 @@ class ControllerLink:
                     return message
         self.close()
         raise LinkError(f"no HELLO_ACK from {self.url!r} within {handshake_timeout_s} s")
+
+    def _request_low_latency(self) -> bool:
+        """Ask the serial driver for low-latency mode (ASYNC_LOW_LATENCY, as ``setserial low_latency``
+        does); returns whether the port accepted it. An FTDI adapter then forwards what it received
+        after 1 ms instead of its default 16-ms latency timer. A pty or ``loop://`` has no such
+        setting, and the link works the same without it."""
+        request = getattr(self._port, "set_low_latency_mode", None)
+        if request is None:
+            return False
+        try:
+            request(True)
+        except (ValueError, NotImplementedError, OSError):  # ENOTTY on a pty; no TIOCSSERIAL support
+            return False
+        return True
 
     def _check_identity(self, ack: HelloAck) -> None:
         if ack.protocol_version != PROTOCOL_VERSION:
