@@ -10,7 +10,7 @@ times a small seeded mounting error):
 
 Quantisation and saturation are the wire's (``TelemetryScale.raw_from_si``); a sample may be
 dropped (flagged invalid). Every function takes a leading time axis, so the live simulator
-(one sample per tick) and offline scenarios (a whole run at once) share this code.
+(the ticks of one wake-up at once) and offline scenarios (a whole run at once) share this code.
 """
 
 from __future__ import annotations
@@ -79,7 +79,7 @@ class ImuBank:
         if s.gyro_bias_drift_std_rad_s == 0.0:
             return np.broadcast_to(self.gyro_bias_constant_rad_s, (dt_s.size, NUM_IMUS, 3))
         phi = np.exp(-dt_s / s.gyro_bias_drift_time_s)
-        if dt_s.size == 1:  # the live simulator's case, without the recursion's bookkeeping
+        if dt_s.size == 1:  # a single tick (ticks_per_wake: 1), without the recursion's bookkeeping
             kick = np.sqrt(1.0 - phi[0] ** 2) * s.gyro_bias_drift_std_rad_s * self.rng.normal(0.0, 1.0, (NUM_IMUS, 3))
             self.gyro_bias_drift_rad_s = phi[0] * self.gyro_bias_drift_rad_s + kick
             return (self.gyro_bias_drift_rad_s + self.gyro_bias_constant_rad_s)[None]
@@ -143,7 +143,7 @@ class PointAccelerations:
     def update(self, positions_m: np.ndarray, dt_s: np.ndarray) -> np.ndarray:
         """Accelerations (T, 13, 3) at positions (T, 13, 3) sampled ``dt_s`` (T,) after each previous one."""
         known = self._previous.shape[0]
-        if known == 2 and positions_m.shape[0] == 1:  # the live simulator's case: one new sample
+        if known == 2 and positions_m.shape[0] == 1:  # a single tick (ticks_per_wake: 1): one new sample
             before, last = self._previous
             dt_last, dt_now = float(self._previous_dt_s[1]), float(dt_s[0])
             now = positions_m[0]

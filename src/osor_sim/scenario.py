@@ -1,7 +1,7 @@
 """Offline IMU scenarios: a whole run of true joint motion and raw samples, generated in chunks.
 
-Used by the estimator's tests and benchmark (the live simulator samples the same ``ImuBank`` one
-tick at a time). Joints move between random targets inside their reach, through a rate limit and
+Used by the estimator's tests and benchmark (the live simulator samples the same ``ImuBank`` a
+few ticks at a time). Joints move between random targets inside their reach, through a rate limit and
 two first-order lags, so the motion is as fast as a pneumatic finger's and its accelerations stay
 bounded; the wrist moves as ``WristMotion``; sample times jitter; samples may drop. Seeded: the
 same settings give the same run.
