@@ -317,3 +317,32 @@ def test_real_time_scheduling_that_is_not_permitted_is_reported_and_skipped():
     assert probe.returncode == 0, probe.stderr
     assert probe.stdout.split() == ["False", "True"]
     assert "real-time scheduling (SCHED_FIFO 50) is not permitted here" in probe.stderr
+
+
+@pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="needs two CPUs")
+def test_driver_cpus_gives_the_driver_its_cpus_and_everything_else_the_others(domain):
+    driver_cpu = max(os.sched_getaffinity(0))
+    process = _osor("up", "--duration", "60", "--driver-cpus", str(driver_cpu), domain=domain + 9)
+    try:
+        lines = []
+        while not any("[osor_driver]: connected to" in line for line in lines[-1:]):
+            lines.append(process.stdout.readline())
+            assert lines[-1], "".join(lines)
+        children = _children(process.pid)
+        (driver,) = [pid for pid in children if _command_line(pid)[3:6] == ["up", "--nodes", "driver"]]
+        (simulator,) = [pid for pid in children if _command_line(pid)[3:4] == ["sim"]]
+        assert _cpus_allowed(driver) == {driver_cpu}
+        for other in (process.pid, simulator):
+            assert _cpus_allowed(other) and driver_cpu not in _cpus_allowed(other)
+    finally:
+        process.send_signal(signal.SIGTERM)
+    output = "".join(lines) + process.communicate(timeout=60)[0]
+    assert process.returncode == 0, output
+
+
+def test_driver_cpus_outside_the_allowed_ones_are_refused(domain):
+    every_cpu = ",".join(str(cpu) for cpu in sorted(os.sched_getaffinity(0)))
+    process = _osor("up", "--driver-cpus", every_cpu, domain=domain + 10)
+    output = process.communicate(timeout=60)[0]
+    assert process.returncode == 1, output
+    assert "leaving at least one for the rest" in output, output

@@ -43,6 +43,16 @@ def _priority(text: str) -> int:
     return value
 
 
+def _cpu_list(text: str) -> frozenset[int]:
+    try:
+        cpus = frozenset(int(part) for part in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a comma list of CPU numbers, got {text!r}") from None
+    if not cpus or min(cpus) < 0:
+        raise argparse.ArgumentTypeError(f"must be a comma list of CPU numbers, got {text!r}")
+    return cpus
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="osor", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -79,6 +89,14 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="N",
         help=f"run the driver's process SCHED_FIFO at this priority where permitted; 0: normal scheduling "
         f"(default {DEFAULT_REALTIME_PRIORITY})",
+    )
+    up.add_argument(
+        "--driver-cpus",
+        type=_cpu_list,
+        default=frozenset(),
+        metavar="LIST",
+        help="run the driver alone on these CPUs (e.g. 1) and everything else, the simulated hand included, "
+        "on the others",
     )
     up.add_argument("--parent-pid", type=int, help=argparse.SUPPRESS)  # the driver's own process: stop with it
 
@@ -157,6 +175,7 @@ def main(argv: list[str] | None = None) -> int:
             args.executor,
             args.realtime_priority,
             args.parent_pid,
+            args.driver_cpus,
         )
         return run_up(options)
     except ConfigError as error:

@@ -4,9 +4,10 @@ Processes. The simulated hand runs as its own process so it behaves like a devic
 in a process of its own whenever other nodes run too (``osor up --nodes driver`` as a child), so
 nothing else shares its interpreter lock: in the driver benchmark the gesture node in the driver's
 process lengthened its latency tail (docs/BENCHMARKS.md). The driver's process runs SCHED_FIFO at
-``--realtime-priority`` where the system permits it. The other nodes run in this process on one
-executor: rclpy's experimental EventsExecutor by default (the cheapest measured), or the
-SingleThreadedExecutor with ``--executor single``; the driver's process uses the same kind.
+``--realtime-priority`` where the system permits it, and alone on ``--driver-cpus`` if given. The
+other nodes run in this process on one executor: rclpy's experimental EventsExecutor by default
+(the cheapest measured), or the SingleThreadedExecutor with ``--executor single``; the driver's
+process uses the same kind.
 
 Shutdown is always the same, whatever ends the run (Ctrl-C, SIGTERM, ``--duration``, end of the
 demo, the driver's process ending): stop commanding (demo, gestures), stop the driver, which vents
@@ -65,30 +66,28 @@ class UpOptions:
     executor: str = "events"  # or "single"
     realtime_priority: int = DEFAULT_REALTIME_PRIORITY  # SCHED_FIFO of the driver's process; 0: normal
     parent_pid: int | None = None  # stop (venting) when this process is gone: the driver's own process
+    driver_cpus: frozenset[int] = frozenset()  # the driver alone on these; everything else on the others
+
+
+def _place(pid: int, cpus: set[int] | frozenset[int]) -> None:
+    """Move a child that is still starting Python (no other thread yet, so all it will run inherits
+    this) to these CPUs; where a cpuset does not allow them, it stays on the inherited ones."""
+    if cpus:
+        with contextlib.suppress(OSError):
+            os.sched_setaffinity(pid, cpus)
 
 
 class SimulatorProcess:
-    """``osor sim`` as a child process; the device path is read from its first line.
+    """``osor sim`` as a child process on ``cpus`` (or the inherited ones); the device path is read
+    from its first line."""
 
-    It stands in for a device, so it does not share the graph's CPUs when the graph was given only
-    some (``taskset -c 0 osor up``): a busy process on the driver's core is what lengthens its
-    latency tail (docs/BENCHMARKS.md). Otherwise it inherits them, as any child does."""
-
-    def __init__(self, link: Path | None) -> None:
+    def __init__(self, link: Path | None, cpus: set[int]) -> None:
         command = [sys.executable, "-m", "osor_cli.main", "sim"] + (["--link", str(link)] if link else [])
         # A process group of its own, as a device has: a Ctrl-C at the terminal must not stop it
         # before the driver has vented through it (this process stops it after the port is closed).
         self.process = subprocess.Popen(command, stdout=subprocess.PIPE, text=True, process_group=0)
-        self._keep_off_the_graphs_cpus()
+        _place(self.process.pid, cpus)
         self.device_path = self._read_device_path()
-
-    def _keep_off_the_graphs_cpus(self) -> None:
-        """Move the child to the CPUs this process was not given, if any. It is still starting
-        Python and has no other thread yet, so all it will run inherits this."""
-        others = set(range(os.cpu_count() or 1)) - os.sched_getaffinity(0)
-        if others:
-            with contextlib.suppress(OSError):  # CPUs a cpuset does not allow: stay on the inherited ones
-                os.sched_setaffinity(self.process.pid, others)
 
     def _read_device_path(self) -> str:
         found: list[str] = []
@@ -119,6 +118,7 @@ class DriverProcess:
         command += ["--params", str(params), "--executor", options.executor]
         command += ["--realtime-priority", str(options.realtime_priority), "--parent-pid", str(os.getpid())]
         self.process = subprocess.Popen(command, process_group=0)
+        _place(self.process.pid, options.driver_cpus)
 
     def ended(self) -> bool:
         return self.process.poll() is not None
@@ -159,10 +159,29 @@ def run_up(options: UpOptions) -> int:
         return 1
 
 
+def _placement(driver_cpus: frozenset[int]) -> tuple[set[int], set[int]]:
+    """(the CPUs of this process's own nodes, of the simulated hand).
+
+    The simulated hand stands in for a device, so it does not share the driver's CPUs: a busy
+    process on the driver's core is what lengthens its latency tail (docs/BENCHMARKS.md). With
+    ``--driver-cpus`` everything but the driver goes to the other CPUs; a graph given only some
+    CPUs (``taskset -c 0 osor up``) starts the simulated hand on the rest, if any."""
+    allowed = os.sched_getaffinity(0)
+    if driver_cpus:
+        if not driver_cpus < allowed:
+            raise ValueError(
+                f"--driver-cpus {sorted(driver_cpus)} must be CPUs this process may use ({sorted(allowed)}), "
+                "leaving at least one for the rest"
+            )
+        return allowed - driver_cpus, allowed - driver_cpus
+    return allowed, set(range(os.cpu_count() or 1)) - allowed
+
+
 def _run_graph(options: UpOptions, params: Path, stop: threading.Event, cleanup: contextlib.ExitStack) -> int:
     port, simulator = options.port, None
+    own_cpus, simulator_cpus = _placement(options.driver_cpus)
     if "driver" in options.nodes and port is None:
-        simulator = SimulatorProcess(options.sim_link)
+        simulator = SimulatorProcess(options.sim_link, simulator_cpus)
         cleanup.callback(simulator.stop)  # registered first, so it stops last: after the vent
         port = simulator.device_path
         print(f"osor up: simulated hand on {port}", flush=True)
@@ -172,8 +191,12 @@ def _run_graph(options: UpOptions, params: Path, stop: threading.Event, cleanup:
         driver_process = DriverProcess(port, params, options)
         cleanup.callback(driver_process.stop, lambda: time.sleep(0.02))  # if the orderly stop never ran
         options = replace(options, nodes=[name for name in options.nodes if name != "driver"])
-    elif "driver" in options.nodes:
-        enter_realtime(options.realtime_priority)  # after the simulator started: it must not inherit it
+    if "driver" in options.nodes:  # alone in this process; the simulator, started, inherits neither
+        if options.driver_cpus:
+            os.sched_setaffinity(0, options.driver_cpus)
+        enter_realtime(options.realtime_priority)
+    else:
+        os.sched_setaffinity(0, own_cpus)
     context = Context()
     rclpy.init(
         args=["--ros-args", "--params-file", str(params)],
