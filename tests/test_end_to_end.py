@@ -293,7 +293,10 @@ def test_the_driver_runs_in_a_process_of_its_own_and_stops_when_osor_up_is_kille
         realtime = os.sched_getscheduler(driver) == os.SCHED_FIFO
     finally:
         process.kill()
-    output = "".join(lines) + process.communicate(timeout=60)[0]  # the pipe closes when the children have gone
+    output = "".join(lines) + process.communicate(timeout=60)[0]  # the pipe closes as the children exit
+    deadline = time.monotonic() + 10.0  # ... a moment before they are gone from /proc
+    while not (_gone(driver) and _gone(simulator)) and time.monotonic() < deadline:
+        time.sleep(0.05)
     assert _gone(driver) and _gone(simulator), output
     assert realtime or "real-time scheduling (SCHED_FIFO 50) is not permitted here" in output, output
     assert "osor up: the graph this driver served is gone; stopping" in output, output
