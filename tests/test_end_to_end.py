@@ -270,6 +270,19 @@ def _command_line(pid: int) -> list[str]:
     return Path(f"/proc/{pid}/cmdline").read_bytes().decode().split("\0")
 
 
+def _connected_graph(process: subprocess.Popen) -> tuple[list[str], int, int]:
+    """(the output so far, the driver's and the simulated hand's pids) of an ``osor up`` once its
+    driver has connected."""
+    lines: list[str] = []
+    while not any("[osor_driver]: connected to" in line for line in lines[-1:]):
+        lines.append(process.stdout.readline())
+        assert lines[-1], "".join(lines)  # osor up ended before the driver connected
+    children = _children(process.pid)
+    (driver,) = [pid for pid in children if _command_line(pid)[3:6] == ["up", "--nodes", "driver"]]
+    (simulator,) = [pid for pid in children if _command_line(pid)[3:4] == ["sim"]]
+    return lines, driver, simulator
+
+
 def _gone(pid: int) -> bool:
     try:
         return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] == "Z"  # exited, not reaped
@@ -282,13 +295,7 @@ def test_the_driver_runs_in_a_process_of_its_own_and_stops_when_osor_up_is_kille
     ``osor up`` (SIGKILL: no orderly shutdown) leaves neither the driver nor the simulator behind."""
     process = _osor("up", "--duration", "60", domain=domain + 8)
     try:
-        lines = []
-        while not any("[osor_driver]: connected to" in line for line in lines[-1:]):
-            lines.append(process.stdout.readline())
-            assert lines[-1], "".join(lines)  # osor up ended before the driver connected
-        children = _children(process.pid)
-        (driver,) = [pid for pid in children if _command_line(pid)[3:6] == ["up", "--nodes", "driver"]]
-        (simulator,) = [pid for pid in children if _command_line(pid)[3:4] == ["sim"]]
+        lines, driver, simulator = _connected_graph(process)
         assert os.getpgid(driver) != os.getpgid(process.pid)  # a Ctrl-C reaches only osor up, which orders the stop
         realtime = os.sched_getscheduler(driver) == os.SCHED_FIFO
     finally:
@@ -327,13 +334,7 @@ def test_driver_cpus_gives_the_driver_its_cpus_and_everything_else_the_others(do
     driver_cpu = max(os.sched_getaffinity(0))
     process = _osor("up", "--duration", "60", "--driver-cpus", str(driver_cpu), domain=domain + 9)
     try:
-        lines = []
-        while not any("[osor_driver]: connected to" in line for line in lines[-1:]):
-            lines.append(process.stdout.readline())
-            assert lines[-1], "".join(lines)
-        children = _children(process.pid)
-        (driver,) = [pid for pid in children if _command_line(pid)[3:6] == ["up", "--nodes", "driver"]]
-        (simulator,) = [pid for pid in children if _command_line(pid)[3:4] == ["sim"]]
+        lines, driver, simulator = _connected_graph(process)
         assert _cpus_allowed(driver) == {driver_cpu}
         for other in (process.pid, simulator):
             assert _cpus_allowed(other) and driver_cpu not in _cpus_allowed(other)

@@ -195,7 +195,7 @@ def _run_graph(options: UpOptions, params: Path, stop: threading.Event, cleanup:
         if options.driver_cpus:
             os.sched_setaffinity(0, options.driver_cpus)
         enter_realtime(options.realtime_priority)
-    else:
+    elif options.driver_cpus:
         os.sched_setaffinity(0, own_cpus)
     context = Context()
     rclpy.init(
