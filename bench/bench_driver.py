@@ -11,12 +11,14 @@ device time, and call -> next setpoint write) are exact.
 Measured per configuration: telemetry frame written -> JointState publish() returned (p50, p99,
 p99.9, for every JointState published: 200 Hz by default, every frame at 1 kHz), gesture service
 call -> first setpoint frame on the wire that changes a channel, the driver process's CPU (all its
-threads, and the read thread alone), how often the read thread was preempted, frames lost.
+threads, and the read thread alone), how often the read thread was preempted, frames lost, and the
+CPU time the hypervisor took from this virtual machine (steal, /proc/stat), which sets the tail here.
 Configurations: the reader thread publishes (the design) on the experimental Events,
 SingleThreaded and MultiThreaded executor; the design at normal priority; the reader thread hands
 samples to the executor, which publishes from a 1 kHz timer (the alternative); the design with
 JointState at 1 kHz; the design with the DDS event thread left to preempt the read thread
-(osor_ros.dds_threads undone); with a lighter user process; with the MCAP recorder or the gesture
+(osor_ros.dds_threads undone); with a lighter user process; with the user subscribing best effort
+(REP 2003's advice for sensor data); with the MCAP recorder or the gesture
 node in the driver's process; with the driver on a core of its own (the simulated hand and the
 user process on the other, as ``taskset`` would place them), real-time and not; under a competing
 load (two busy processes, one per core), real-time and not. Then a soak of the design. Real-time
@@ -93,7 +95,7 @@ def simulator(link: str, record: str, stop: mp.Event) -> None:
 # ---- process C: a user of the graph ----------------------------------------------------------------
 
 
-def user(record: str, stop: mp.Event, executor_kind: str, with_gestures: bool) -> None:
+def user(record: str, stop: mp.Event, executor_kind: str, with_gestures: bool, sensor_qos: bool) -> None:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from std_srvs.srv import Trigger
@@ -101,15 +103,17 @@ def user(record: str, stop: mp.Event, executor_kind: str, with_gestures: bool) -
     from osor_actuator import load_hand_model
     from osor_gestures.library import load_gesture_library
     from osor_gestures.node import GestureNode
-    from osor_msgs_py.names import TOPIC_TYPES, gesture_service
+    from osor_msgs_py.names import SENSOR_TOPICS, TOPIC_TYPES, gesture_service
+    from osor_msgs_py.qos import SENSOR_CONSUMER_QOS
     from osor_record.node import message_class
 
     rclpy.init()
     node = rclpy.create_node("bench_user")
     received = {topic: 0 for topic in TOPIC_TYPES}
     for topic, type_name in TOPIC_TYPES.items():
+        qos = SENSOR_CONSUMER_QOS if sensor_qos and topic in SENSOR_TOPICS else 100
         node.create_subscription(
-            message_class(type_name), topic, lambda _m, t=topic: received.__setitem__(t, received[t] + 1), 100, raw=True
+            message_class(type_name), topic, lambda _m, t=topic: received.__setitem__(t, received[t] + 1), qos, raw=True
         )
     # Two gestures that differ in every finger, so each accepted call changes the command (a call
     # that changes nothing puts nothing on the wire, and would time the next call instead).
@@ -162,6 +166,13 @@ class Configuration:
     recorder: bool = False  # the MCAP recorder in the driver's process, as `osor up --record` runs it
     own_core: bool = False  # the driver alone on the first core; the simulated hand and the user on the others
     gestures_in_driver: bool = False  # the gesture node on the driver's executor, as `osor up` runs it by default
+    user_sensor_qos: bool = False  # the user subscribes to the sensor streams best effort, as REP 2003 advises
+
+
+def _stolen_s() -> float:
+    """CPU time the hypervisor gave to others while this machine's CPUs wanted to run, all CPUs (/proc/stat)."""
+    fields = Path("/proc/stat").read_text().split("\n", 1)[0].split()
+    return int(fields[8]) / os.sysconf("SC_CLK_TCK")
 
 
 def _thread_cpu_s(native_id: int) -> float:
@@ -315,12 +326,12 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
     time.sleep(2.0)  # warm up, let the user process discover us
     reader = node.driver._thread.native_id
     usage0, wall0, rss0 = resource.getrusage(resource.RUSAGE_SELF), time.monotonic(), _rss_mb()
-    reader0, preempted0 = _thread_cpu_s(reader), _thread_preemptions(reader)
+    reader0, preempted0, stolen0 = _thread_cpu_s(reader), _thread_preemptions(reader), _stolen_s()
     lost0 = node.driver.link.stats.frames_lost
     count[0] = 0
     time.sleep(seconds)
     usage1, wall1, rss1 = resource.getrusage(resource.RUSAGE_SELF), time.monotonic(), _rss_mb()
-    reader1, preempted1 = _thread_cpu_s(reader), _thread_preemptions(reader)
+    reader1, preempted1, stolen1 = _thread_cpu_s(reader), _thread_preemptions(reader), _stolen_s()
     recorded = count[0]  # one snapshot: the reader thread keeps recording
     result = {
         "published": list(zip(published_keys[:recorded].tolist(), published_at[:recorded].tolist(), strict=True)),
@@ -330,6 +341,7 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
         "cpu": ((usage1.ru_utime + usage1.ru_stime) - (usage0.ru_utime + usage0.ru_stime)) / (wall1 - wall0),
         "reader_cpu": (reader1 - reader0) / (wall1 - wall0),
         "preemptions_hz": (preempted1 - preempted0) / (wall1 - wall0),
+        "stolen": (stolen1 - stolen0) / (wall1 - wall0) / (os.cpu_count() or 1),
         "frames_lost": node.driver.link.stats.frames_lost - lost0,
         "late": node.driver.counters.late_frames,
         "rss_mb": (rss0, rss1),
@@ -374,7 +386,13 @@ def measure(seconds: float, configuration: Configuration) -> dict:
         _start_on(sim, others)
         while not Path(link).exists():
             time.sleep(0.01)
-        user_args = (user_record, stop, configuration.user_executor, not configuration.gestures_in_driver)
+        user_args = (
+            user_record,
+            stop,
+            configuration.user_executor,
+            not configuration.gestures_in_driver,
+            configuration.user_sensor_qos,
+        )
         person = spawn.Process(target=user, args=user_args)
         _start_on(person, others)
         hogs = []
@@ -410,7 +428,8 @@ def _summarise(result: dict, sent: np.lib.npyio.NpzFile, used: np.lib.npyio.NpzF
     calls = used["calls"][(used["calls"] > start) & (used["calls"] < end - 0.5)]
     print(
         f"  ({used['calls'].size} calls in total, {calls.size} in the window, {writes.size} setpoint writes; "
-        f"user process {used['cpu'] * 100:.0f} % of a core, simulated hand {sent['cpu'] * 100:.0f} %)",
+        f"user process {used['cpu'] * 100:.0f} % of a core, received {int(used['received'].sum())} messages; "
+        f"simulated hand {sent['cpu'] * 100:.0f} %)",
         file=sys.stderr,
     )
     wire, in_driver = [], []  # call -> wire, and of it: the driver has the command -> wire
@@ -432,10 +451,11 @@ def _summarise(result: dict, sent: np.lib.npyio.NpzFile, used: np.lib.npyio.NpzF
         "wire_p50": pct(wire, 50), "wire_p99": pct(wire, 99), "calls": wire.size,
         "driver_wire_p50": pct(in_driver, 50), "driver_wire_p99": pct(in_driver, 99),
         "cpu": result["cpu"] * 100, "reader_cpu": result["reader_cpu"] * 100,
-        "preemptions_hz": result["preemptions_hz"],
+        "preemptions_hz": result["preemptions_hz"], "stolen": result["stolen"] * 100,
         "lost": result["frames_lost"], "late": result["late"],
         "rss": result["rss_mb"], "overruns": int(sent["overruns"]),
         "sim_cpu": float(sent["cpu"]) * 100, "user_cpu": float(used["cpu"]) * 100,
+        "user_received": int(used["received"].sum()),
     }  # fmt: skip
 
 
@@ -459,6 +479,9 @@ def main() -> None:
             "the design at normal priority, DDS event thread left SCHED_OTHER", realtime=False, dds_events_batch=False
         ),
         Configuration("the design, the user process on the EventsExecutor (a lighter load)", user_executor="events"),
+        Configuration(
+            "the design, the user subscribes best effort (SensorDataQoS, as REP 2003 advises)", user_sensor_qos=True
+        ),
         Configuration("the design, the MCAP recorder in the driver's process", recorder=True),
         Configuration("the design, the gesture node in the driver's process", gestures_in_driver=True),
         Configuration("the design, the driver on a core of its own (the other processes on the other)", own_core=True),
@@ -474,23 +497,23 @@ def main() -> None:
     print(
         "| configuration | telemetry -> publish p50 / p99 / p99.9 / max (ms) | service -> wire p50 / p99 (ms) "
         "| of which command received -> wire p50 / p99 (ms) | driver CPU (% of a core): all threads / read thread "
-        "| read thread preempted (/s) | frames lost | late, not published |"
+        "| read thread preempted (/s) | frames lost | late, not published | CPU time stolen by the host (%) |"
     )
-    print("|---|---|---|---|---:|---:|---:|---:|")
+    print("|---|---|---|---|---:|---:|---:|---:|---:|")
     chosen = [c for c in configurations if args.only in c.name and not args.soak_only]
     for configuration in chosen:
         name = configuration.name
         try:
             r = measure(args.seconds, configuration)
         except Exception as error:  # a configuration that cannot run is reported, not hidden
-            print(f"| {name} | failed: {type(error).__name__}: {error} | | | | | | |")
+            print(f"| {name} | failed: {type(error).__name__}: {error} | | | | | | | |")
             continue
         latency = f"{r['p50']:.2f} / {r['p99']:.2f} / {r['p999']:.2f} / {r['max']:.1f}"
         wire = f"{r['wire_p50']:.2f} / {r['wire_p99']:.2f} ({r['calls']} calls)"
         in_driver = f"{r['driver_wire_p50']:.2f} / {r['driver_wire_p99']:.2f}"
         cpu = f"{r['cpu']:.0f} / {r['reader_cpu']:.0f}"
         preempted = f"{r['preemptions_hz']:.0f}"
-        row = [name, latency, wire, in_driver, cpu, preempted, r["lost"], r["late"]]
+        row = [name, latency, wire, in_driver, cpu, preempted, r["lost"], r["late"], f"{r['stolen']:.1f}"]
         print("| " + " | ".join(str(cell) for cell in row) + " |", flush=True)
     if args.soak_seconds > 0:
         r = measure(args.soak_seconds, Configuration("soak"))
@@ -499,7 +522,7 @@ def main() -> None:
             f"\nSoak, {args.soak_seconds:.0f} s at 1 kHz (the design): {r['frames']} JointStates, frames lost "
             f"{r['lost']}, late {r['late']}, simulator overruns {r['overruns']}; latency p50 / p99 / p99.9 / max "
             f"{r['p50']:.2f} / {r['p99']:.2f} / {r['p999']:.2f} / {r['max']:.1f} ms; driver CPU {r['cpu']:.0f} % "
-            f"(read thread {r['reader_cpu']:.0f} %); "
+            f"(read thread {r['reader_cpu']:.0f} %); CPU time stolen by the host {r['stolen']:.1f} %; "
             f"RSS {r['rss'][0]:.1f} -> {r['rss'][1]:.1f} MB ({growth:+.1f} MB)."
         )
 

@@ -49,6 +49,9 @@ DEMO_NODE = "osor_demo"
 #: Frame of the JointState header: the palm base segment.
 HAND_FRAME = "palm_base"
 
+#: The driver's sensor streams (REP 2003 sensor data: consumers subscribe with qos.SENSOR_CONSUMER_QOS).
+SENSOR_TOPICS: tuple[str, ...] = (JOINT_STATES_TOPIC, CHAMBER_PRESSURES_TOPIC, *IMU_TOPICS)
+
 #: Every topic the graph publishes, with its ROS type, e.g. for the recorder.
 TOPIC_TYPES: dict[str, str] = {
     JOINT_STATES_TOPIC: "sensor_msgs/msg/JointState",

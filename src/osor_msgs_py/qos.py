@@ -4,11 +4,16 @@ Everything is RELIABLE and VOLATILE so that ``ros2 topic echo``, ``ros2 bag reco
 ``create_subscription(..., 10)`` all match without flags; depth bounds the queue so a slow
 subscriber never grows memory. The setpoints topic is TRANSIENT_LOCAL so a late joiner sees
 what the hand is currently commanded to do.
+
+Publishers and consumers follow REP 2003: a driver offers its sensor streams reliable, and their
+consumers subscribe best effort (``SENSOR_CONSUMER_QOS``), which a reliable publisher serves too.
+A reliable subscriber costs the driver an acknowledgement exchange per message: about 5 points of
+a core with every stream subscribed at the default rates (docs/BENCHMARKS.md).
 """
 
 from __future__ import annotations
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
 STATE_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
@@ -24,3 +29,5 @@ LATCHED_QOS = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 DIAGNOSTICS_QOS = STATE_QOS
+#: For consumers of the sensor streams (joint states, chamber pressures, IMUs): SensorDataQoS.
+SENSOR_CONSUMER_QOS = qos_profile_sensor_data
