@@ -12,7 +12,8 @@ Measured per configuration: telemetry frame written -> JointState publish() retu
 p99.9, for every JointState published: 200 Hz by default, every frame at 1 kHz), gesture service
 call -> first setpoint frame on the wire that changes a channel, the driver process's CPU (all its
 threads, and the read thread alone), how often the read thread was preempted, frames lost, and the
-CPU time the hypervisor took from this virtual machine (steal, /proc/stat), which sets the tail here.
+CPU time the hypervisor took from this virtual machine (steal, /proc/stat), which sets the tail here,
+and a speed reference: the driver's hot work (a 5-frame hinge-filter batch) timed alone before the row.
 Configurations: the reader thread publishes (the design) on the experimental Events,
 SingleThreaded and MultiThreaded executor; the design at normal priority; the reader thread hands
 samples to the executor, which publishes from a 1 kHz timer (the alternative); the design with
@@ -376,7 +377,29 @@ def _start_on(process: mp.Process, cpus: set[int] | None) -> None:
         os.sched_setaffinity(0, every_cpu)
 
 
+def speed_reference_us() -> float:
+    """The driver's own hot work timed alone, just before a row: one batch of 5 frames through the
+    hinge filter, fastest of 10 runs of 200. The machine's speed drifts by up to 1.5x within hours,
+    and this shows in which phase a row was measured."""
+    from osor_estimator import HingeFilter, JointFrames
+    from osor_kinematics import load_hand_kinematics
+    from osor_kinematics.hand import STANDARD_GRAVITY_M_S2
+
+    rng = np.random.default_rng(0)
+    accel = rng.normal(0.0, 0.1, (5, 13, 3)) + np.array([0.0, 0.0, STANDARD_GRAVITY_M_S2])
+    gyro, valid, dt_s = rng.normal(0.0, 0.01, (5, 13, 3)), np.ones((5, 13), bool), np.full(5, 1e-3)
+    estimator = HingeFilter(JointFrames.from_kinematics(load_hand_kinematics()))
+    fastest = np.inf
+    for _ in range(10):
+        start = time.perf_counter()
+        for _ in range(200):
+            estimator.update_batch(accel, gyro, valid, dt_s)
+        fastest = min(fastest, (time.perf_counter() - start) / 200)
+    return fastest * 1e6
+
+
 def measure(seconds: float, configuration: Configuration) -> dict:
+    reference_us = speed_reference_us()
     spawn = mp.get_context("spawn")  # never fork a process that has started DDS threads
     others = os.sched_getaffinity(0) - DRIVER_CPUS if configuration.own_core else None
     with tempfile.TemporaryDirectory() as tmp:
@@ -406,7 +429,7 @@ def measure(seconds: float, configuration: Configuration) -> dict:
         for hog in hogs:
             hog.kill()
         sent, used = np.load(sim_record), np.load(user_record)
-    return _summarise(result, sent, used)
+    return {**_summarise(result, sent, used), "reference_us": reference_us}
 
 
 def _summarise(result: dict, sent: np.lib.npyio.NpzFile, used: np.lib.npyio.NpzFile) -> dict:
@@ -497,23 +520,25 @@ def main() -> None:
     print(
         "| configuration | telemetry -> publish p50 / p99 / p99.9 / max (ms) | service -> wire p50 / p99 (ms) "
         "| of which command received -> wire p50 / p99 (ms) | driver CPU (% of a core): all threads / read thread "
-        "| read thread preempted (/s) | frames lost | late, not published | CPU time stolen by the host (%) |"
+        "| read thread preempted (/s) | frames lost | late, not published | CPU time stolen by the host (%) "
+        "| speed reference (µs) |"
     )
-    print("|---|---|---|---|---:|---:|---:|---:|---:|")
+    print("|---|---|---|---|---:|---:|---:|---:|---:|---:|")
     chosen = [c for c in configurations if args.only in c.name and not args.soak_only]
     for configuration in chosen:
         name = configuration.name
         try:
             r = measure(args.seconds, configuration)
         except Exception as error:  # a configuration that cannot run is reported, not hidden
-            print(f"| {name} | failed: {type(error).__name__}: {error} | | | | | | | |")
+            print(f"| {name} | failed: {type(error).__name__}: {error} | | | | | | | | |")
             continue
         latency = f"{r['p50']:.2f} / {r['p99']:.2f} / {r['p999']:.2f} / {r['max']:.1f}"
         wire = f"{r['wire_p50']:.2f} / {r['wire_p99']:.2f} ({r['calls']} calls)"
         in_driver = f"{r['driver_wire_p50']:.2f} / {r['driver_wire_p99']:.2f}"
         cpu = f"{r['cpu']:.0f} / {r['reader_cpu']:.0f}"
         preempted = f"{r['preemptions_hz']:.0f}"
-        row = [name, latency, wire, in_driver, cpu, preempted, r["lost"], r["late"], f"{r['stolen']:.1f}"]
+        machine = [f"{r['stolen']:.1f}", f"{r['reference_us']:.0f}"]
+        row = [name, latency, wire, in_driver, cpu, preempted, r["lost"], r["late"], *machine]
         print("| " + " | ".join(str(cell) for cell in row) + " |", flush=True)
     if args.soak_seconds > 0:
         r = measure(args.soak_seconds, Configuration("soak"))
@@ -523,6 +548,7 @@ def main() -> None:
             f"{r['lost']}, late {r['late']}, simulator overruns {r['overruns']}; latency p50 / p99 / p99.9 / max "
             f"{r['p50']:.2f} / {r['p99']:.2f} / {r['p999']:.2f} / {r['max']:.1f} ms; driver CPU {r['cpu']:.0f} % "
             f"(read thread {r['reader_cpu']:.0f} %); CPU time stolen by the host {r['stolen']:.1f} %; "
+            f"speed reference {r['reference_us']:.0f} µs; "
             f"RSS {r['rss'][0]:.1f} -> {r['rss'][1]:.1f} MB ({growth:+.1f} MB)."
         )
 

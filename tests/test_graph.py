@@ -22,11 +22,12 @@ from osor_msgs_py.names import (
     JOINT_STATES_TOPIC,
     PRESSURE_COMMAND_TOPIC,
     PRESSURE_SETPOINTS_TOPIC,
+    SENSOR_TOPICS,
     TOPIC_TYPES,
     gesture_service,
 )
-from osor_msgs_py.qos import COMMAND_QOS, LATCHED_QOS, STATE_QOS
-from osor_record.node import RecorderNode
+from osor_msgs_py.qos import COMMAND_QOS, LATCHED_QOS, SENSOR_CONSUMER_QOS, STATE_QOS
+from osor_record.node import RecorderNode, message_class
 
 from .rosutil import call, call_gesture, reached, spin_until
 
@@ -192,6 +193,42 @@ def test_fused_orientations_are_published_when_asked(sim_server, kinematics):
         q = received[-1].orientation
         assert received[-1].orientation_covariance[0] != -1.0
         assert abs(np.linalg.norm([q.w, q.x, q.y, q.z]) - 1.0) < 1e-9
+    finally:
+        driver.shutdown()
+        executor.shutdown()
+        for node in (driver, user):
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def test_sensor_streams_are_offered_reliable_and_reach_a_best_effort_consumer(sim_server, kinematics):
+    """REP 2003: the driver offers its sensor streams reliable, so plain subscriptions match, and a
+    consumer subscribing best effort (the cheaper one for the driver) receives every one of them."""
+    from rclpy.qos import ReliabilityPolicy
+
+    context = Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    driver = DriverNode(
+        kinematics, context=context, parameter_overrides=[Parameter("port", value=sim_server.device_path)]
+    )
+    user = rclpy.create_node("sensor_consumer", context=context)
+    for node in (driver, user):
+        executor.add_node(node)
+    try:
+        received = dict.fromkeys(SENSOR_TOPICS, 0)
+        for topic in SENSOR_TOPICS:
+            user.create_subscription(
+                message_class(TOPIC_TYPES[topic]),
+                topic,
+                lambda _cdr, t=topic: received.__setitem__(t, received[t] + 1),
+                SENSOR_CONSUMER_QOS,
+                raw=True,
+            )
+        assert spin_until(executor, lambda: min(received.values()) > 3, 10.0), received
+        for topic in SENSOR_TOPICS:
+            offered = [info.qos_profile.reliability for info in user.get_publishers_info_by_topic(topic)]
+            assert offered == [ReliabilityPolicy.RELIABLE], (topic, offered)
     finally:
         driver.shutdown()
         executor.shutdown()
