@@ -69,16 +69,18 @@ def simulator(link: str, record: str, stop: mp.Event) -> None:
     class TimestampingServer(PtyServer):
         def __init__(self, *args: object) -> None:
             super().__init__(*args)
-            self.sent: dict[int, float] = {}
+            self.sent: dict[int, tuple[float, float]] = {}
 
         def _send(self, data: bytes, now_s: float) -> None:
-            # Timed before the write: a real-time driver on this core runs as soon as the bytes are
-            # in, and may publish before this process is back from the write.
-            written_at = time.monotonic()
+            # The bytes arrive during the write. Timed before it, a delay of this process before
+            # it writes counts as the driver's; timed after it, a real-time driver on this core
+            # may already have published. Both are kept: the truth lies between.
+            before = time.monotonic()
             super()._send(data, now_s)
+            after = time.monotonic()
             key = round(now_s * 1e6)
             if data and key not in self.sent:  # the tick's own frames come first for a device time
-                self.sent[key] = written_at
+                self.sent[key] = (before, after)
 
     server = TimestampingServer(build_firmware(load_sim_settings()), Path(link))
     stopper = threading.Event()
@@ -87,9 +89,9 @@ def simulator(link: str, record: str, stop: mp.Event) -> None:
     server.run(stopper)
     keys = np.fromiter(server.sent.keys(), np.int64)
     cpu = (_process_cpu_s() - cpu0) / (time.monotonic() - started_s)
-    np.savez(
-        record, device_time_us=keys, sent_s=np.fromiter(server.sent.values(), float), overruns=server.overruns, cpu=cpu
-    )
+    sent_s = np.array(list(server.sent.values())).reshape(-1, 2)
+    times = {"sent_s": sent_s[:, 0], "returned_s": sent_s[:, 1]}
+    np.savez(record, device_time_us=keys, **times, overruns=server.overruns, cpu=cpu)
     server.close()
 
 
@@ -433,17 +435,20 @@ def measure(seconds: float, configuration: Configuration) -> dict:
 
 
 def _summarise(result: dict, sent: np.lib.npyio.NpzFile, used: np.lib.npyio.NpzFile) -> dict:
-    sent_at = dict(zip(sent["device_time_us"].tolist(), sent["sent_s"].tolist(), strict=True))
+    keys = sent["device_time_us"].tolist()
+    sent_at = dict(zip(keys, zip(sent["sent_s"].tolist(), sent["returned_s"].tolist(), strict=True), strict=True))
     pairs = zip(result["published"], result["read_at"], strict=True)
-    joined = [(t - sent_at[k], t - r) for (k, t), r in pairs if k in sent_at]
-    latency, processing = (np.array(part) for part in zip(*joined, strict=True))
+    joined = [(t - sent_at[k][0], t - sent_at[k][1], t - r) for (k, t), r in pairs if k in sent_at]
+    latency, after_write, processing = (np.array(part) for part in zip(*joined, strict=True))
     waiting = latency - processing
     print(
         "  frame written -> read (waiting for the read) p50 / p99 / p99.9: "
         f"{np.percentile(waiting, 50) * 1e3:.2f} / {np.percentile(waiting, 99) * 1e3:.2f} / "
         f"{np.percentile(waiting, 99.9) * 1e3:.2f} ms; read -> published (the work) "
         f"{np.percentile(processing, 50) * 1e3:.2f} / {np.percentile(processing, 99) * 1e3:.2f} / "
-        f"{np.percentile(processing, 99.9) * 1e3:.2f} ms",
+        f"{np.percentile(processing, 99.9) * 1e3:.2f} ms; timed after the write instead, p50 / p99 / p99.9 "
+        f"{np.percentile(after_write, 50) * 1e3:.2f} / {np.percentile(after_write, 99) * 1e3:.2f} / "
+        f"{np.percentile(after_write, 99.9) * 1e3:.2f} ms",
         file=sys.stderr,
     )
     writes = np.array(result["writes"])
@@ -471,6 +476,7 @@ def _summarise(result: dict, sent: np.lib.npyio.NpzFile, used: np.lib.npyio.NpzF
     return {
         "frames": latency.size,
         "p50": pct(latency, 50), "p99": pct(latency, 99), "p999": pct(latency, 99.9), "max": pct(latency, 100),
+        "after_p50": pct(after_write, 50), "after_p99": pct(after_write, 99), "after_p999": pct(after_write, 99.9),
         "wire_p50": pct(wire, 50), "wire_p99": pct(wire, 99), "calls": wire.size,
         "driver_wire_p50": pct(in_driver, 50), "driver_wire_p99": pct(in_driver, 99),
         "cpu": result["cpu"] * 100, "reader_cpu": result["reader_cpu"] * 100,
