@@ -1,12 +1,12 @@
 """Driver latency, CPU and endurance at 1 kHz telemetry, across designs and executors.
 
 Three processes, as ``osor up`` runs them: the simulated hand (A) timestamps every telemetry frame
-it writes; the driver (B, this process) runs alone on the executor under test, SCHED_FIFO at osor
-up's default priority unless stated, and timestamps every JointState publish and every setpoint
-frame it writes; a user process (C) subscribes to every OSOR topic, runs the gesture node (or the
-driver's process does, as ``osor up`` ran it before it gave the driver a process of its own) and
-calls a gesture service every 0.5 s, timestamping each call. CLOCK_MONOTONIC is system wide, so the joins (on
-device time, and call -> next setpoint write) are exact.
+just before and just after its write; the driver (B, this process) runs alone on the executor under
+test, SCHED_FIFO at osor up's default priority unless stated, and timestamps every JointState
+publish and every setpoint frame it writes; a user process (C) subscribes to every OSOR topic, runs
+the gesture node (or the driver's process does, as ``osor up`` ran it before it gave the driver a
+process of its own) and calls a gesture service every 0.5 s, timestamping each call. CLOCK_MONOTONIC
+is system wide, so the joins (on device time, and call -> next setpoint write) are exact.
 
 Measured per configuration: telemetry frame written -> JointState publish() returned (p50, p99,
 p99.9, for every JointState published: 200 Hz by default, every frame at 1 kHz), gesture service
