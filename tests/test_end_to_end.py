@@ -17,6 +17,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
+from osor_cli.priority import PARTLY_PREEMPTIBLE, kernel_preemption_model
 from osor_msgs_py.convert import chamber_array_from_msg, chamber_array_msg, joint_positions_from_msg
 from osor_msgs_py.names import (
     CHAMBER_PRESSURES_TOPIC,
@@ -306,6 +307,8 @@ def test_the_driver_runs_in_a_process_of_its_own_and_stops_when_osor_up_is_kille
         time.sleep(0.05)
     assert _gone(driver) and _gone(simulator), output
     assert realtime or "real-time scheduling (SCHED_FIFO 50) is not permitted here" in output, output
+    partly = realtime and kernel_preemption_model() in PARTLY_PREEMPTIBLE
+    assert ("this kernel preempts only partly" in output) == partly, output
     assert "osor up: the graph this driver served is gone; stopping" in output, output
 
 

@@ -1,14 +1,18 @@
 """Real-time scheduling of the driver's process.
 
 The driver's latency tail comes from waiting for a core (docs/BENCHMARKS.md): a SCHED_FIFO process
-runs as soon as its frame arrives, ahead of every ordinary process. Its read thread then runs one
-level above its other threads (osor_driver.driver).
+runs ahead of every ordinary process as soon as its frame arrives, or, on a kernel without full
+preemption, as soon as the task on its CPU leaves the kernel. Its read thread then runs one level
+above its other threads (osor_driver.driver).
 """
 
 from __future__ import annotations
 
+import gzip
 import os
+import re
 import sys
+from pathlib import Path
 
 #: SCHED_FIFO priority of the driver's process by default: the middle of the range, as ros2_control
 #: and the UR driver use for their real-time threads.
@@ -34,3 +38,55 @@ def enter_realtime(priority: int) -> bool:
         )
         return False
     return True
+
+
+#: Kernel preemption models under which a woken real-time thread may wait for another task's
+#: system call to finish (milliseconds, here: docs/BENCHMARKS.md).
+PARTLY_PREEMPTIBLE = ("none", "voluntary")
+_BUILD_DEFAULTS = {"CONFIG_PREEMPT_NONE": "none", "CONFIG_PREEMPT_VOLUNTARY": "voluntary", "CONFIG_PREEMPT": "full"}
+
+
+def preemption_model(sched_preempt: str | None, cmdline: str, kernel_version: str, config: str | None) -> str | None:
+    """The kernel's preemption model ("none", "voluntary", "full", "lazy", "rt"), or None if unknown.
+
+    From, in order: debugfs's ``sched/preempt`` (the active model in parentheses), PREEMPT_RT in
+    ``uname -v``, a ``preempt=`` boot option of a PREEMPT_DYNAMIC kernel, the build's default."""
+    if sched_preempt and (active := re.search(r"\((\w+)\)", sched_preempt)):
+        return active.group(1)
+    if "PREEMPT_RT" in kernel_version:
+        return "rt"
+    if "PREEMPT_DYNAMIC" in kernel_version and (option := re.search(r"(?:^|\s)preempt=(\w+)", cmdline)):
+        return option.group(1)
+    if config is not None:
+        for option, model in _BUILD_DEFAULTS.items():
+            if re.search(rf"^{option}=y$", config, re.MULTILINE):
+                return model
+    return None
+
+
+def kernel_preemption_model() -> str | None:
+    """:func:`preemption_model` of the running kernel, from what this process may read."""
+
+    def text(path: str) -> str | None:
+        try:
+            data = Path(path).read_bytes()
+        except OSError:
+            return None
+        return (gzip.decompress(data) if path.endswith(".gz") else data).decode(errors="replace")
+
+    kernel = os.uname()
+    config = text("/proc/config.gz") or text(f"/boot/config-{kernel.release}")
+    active = text("/sys/kernel/debug/sched/preempt")
+    return preemption_model(active, text("/proc/cmdline") or "", kernel.version, config)
+
+
+def warn_if_partly_preemptible() -> None:
+    """One line for a real-time driver on a kernel that lets other tasks' system calls delay it."""
+    model = kernel_preemption_model()
+    if model in PARTLY_PREEMPTIBLE:
+        print(
+            f"osor up: this kernel preempts only partly (preempt={model}): the real-time driver can still wait "
+            "for other tasks' system calls; boot with preempt=full or a PREEMPT_RT kernel for a hard latency tail",
+            file=sys.stderr,
+            flush=True,
+        )

@@ -44,7 +44,7 @@ from osor_config import config_dir, read_config
 from osor_driver.link import LinkError
 from osor_kinematics import load_hand_kinematics
 
-from .priority import DEFAULT_REALTIME_PRIORITY, enter_realtime
+from .priority import DEFAULT_REALTIME_PRIORITY, enter_realtime, warn_if_partly_preemptible
 from .sim import DEVICE_LINE_PREFIX
 
 SIM_START_TIMEOUT_S = 15.0
@@ -194,7 +194,8 @@ def _run_graph(options: UpOptions, params: Path, stop: threading.Event, cleanup:
     if "driver" in options.nodes:  # alone in this process; the simulator, started, inherits neither
         if options.driver_cpus:
             os.sched_setaffinity(0, options.driver_cpus)
-        enter_realtime(options.realtime_priority)
+        if enter_realtime(options.realtime_priority):
+            warn_if_partly_preemptible()
     elif options.driver_cpus:
         os.sched_setaffinity(0, own_cpus)
     context = Context()
