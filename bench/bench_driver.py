@@ -476,7 +476,6 @@ def _summarise(result: dict, sent: np.lib.npyio.NpzFile, used: np.lib.npyio.NpzF
     return {
         "frames": latency.size,
         "p50": pct(latency, 50), "p99": pct(latency, 99), "p999": pct(latency, 99.9), "max": pct(latency, 100),
-        "after_p50": pct(after_write, 50), "after_p99": pct(after_write, 99), "after_p999": pct(after_write, 99.9),
         "wire_p50": pct(wire, 50), "wire_p99": pct(wire, 99), "calls": wire.size,
         "driver_wire_p50": pct(in_driver, 50), "driver_wire_p99": pct(in_driver, 99),
         "cpu": result["cpu"] * 100, "reader_cpu": result["reader_cpu"] * 100,
@@ -484,7 +483,6 @@ def _summarise(result: dict, sent: np.lib.npyio.NpzFile, used: np.lib.npyio.NpzF
         "lost": result["frames_lost"], "late": result["late"],
         "rss": result["rss_mb"], "overruns": int(sent["overruns"]),
         "sim_cpu": float(sent["cpu"]) * 100, "user_cpu": float(used["cpu"]) * 100,
-        "user_received": int(used["received"].sum()),
     }  # fmt: skip
 
 
