@@ -486,6 +486,32 @@ def _summarise(result: dict, sent: np.lib.npyio.NpzFile, used: np.lib.npyio.NpzF
     }  # fmt: skip
 
 
+#: The rows of the table, in order (bench/interleave_driver.py compares any of them).
+CONFIGURATIONS: tuple[Configuration, ...] = (
+    Configuration("the design: reader thread publishes, EventsExecutor, SCHED_FIFO (osor up's default)"),
+    Configuration("the design at normal priority (osor up --realtime-priority 0)", realtime=False),
+    Configuration("reader thread publishes, SingleThreadedExecutor", executor="single"),
+    Configuration("reader thread publishes, MultiThreadedExecutor", executor="multi"),
+    Configuration(
+        "executor publishes from a 1 kHz timer, SingleThreadedExecutor", design="executor", executor="single"
+    ),
+    Configuration("the design, JointState at 1 kHz (every frame)", joint_state_rate_hz=1000.0),
+    Configuration(
+        "the design at normal priority, DDS event thread left SCHED_OTHER", realtime=False, dds_events_batch=False
+    ),
+    Configuration("the design, the user process on the EventsExecutor (a lighter load)", user_executor="events"),
+    Configuration(
+        "the design, the user subscribes best effort (SensorDataQoS, as REP 2003 advises)", user_sensor_qos=True
+    ),
+    Configuration("the design, the MCAP recorder in the driver's process", recorder=True),
+    Configuration("the design, the gesture node in the driver's process", gestures_in_driver=True),
+    Configuration("the design, the driver on a core of its own (the other processes on the other)", own_core=True),
+    Configuration("the design on a core of its own, at normal priority", own_core=True, realtime=False),
+    Configuration("the design, 2 busy processes competing", load=True),
+    Configuration("the design, 2 busy processes competing, at normal priority", load=True, realtime=False),
+)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seconds", type=float, default=20.0, help="measurement window per configuration")
@@ -493,29 +519,6 @@ def main() -> None:
     parser.add_argument("--soak-only", action="store_true", help="skip the configuration comparison")
     parser.add_argument("--only", default="", help="run only the configurations whose name contains this")
     args = parser.parse_args()
-    configurations = [
-        Configuration("the design: reader thread publishes, EventsExecutor, SCHED_FIFO (osor up's default)"),
-        Configuration("the design at normal priority (osor up --realtime-priority 0)", realtime=False),
-        Configuration("reader thread publishes, SingleThreadedExecutor", executor="single"),
-        Configuration("reader thread publishes, MultiThreadedExecutor", executor="multi"),
-        Configuration(
-            "executor publishes from a 1 kHz timer, SingleThreadedExecutor", design="executor", executor="single"
-        ),
-        Configuration("the design, JointState at 1 kHz (every frame)", joint_state_rate_hz=1000.0),
-        Configuration(
-            "the design at normal priority, DDS event thread left SCHED_OTHER", realtime=False, dds_events_batch=False
-        ),
-        Configuration("the design, the user process on the EventsExecutor (a lighter load)", user_executor="events"),
-        Configuration(
-            "the design, the user subscribes best effort (SensorDataQoS, as REP 2003 advises)", user_sensor_qos=True
-        ),
-        Configuration("the design, the MCAP recorder in the driver's process", recorder=True),
-        Configuration("the design, the gesture node in the driver's process", gestures_in_driver=True),
-        Configuration("the design, the driver on a core of its own (the other processes on the other)", own_core=True),
-        Configuration("the design on a core of its own, at normal priority", own_core=True, realtime=False),
-        Configuration("the design, 2 busy processes competing", load=True),
-        Configuration("the design, 2 busy processes competing, at normal priority", load=True, realtime=False),
-    ]
     print(
         f"Measured {time.strftime('%Y-%m-%d')} on {os.cpu_count()} cores, {args.seconds:.0f} s per configuration, "
         "1 kHz telemetry, the default output rates (JointState 200 Hz, pressures 100 Hz, 13 Imu at 50 Hz) unless "
@@ -528,7 +531,7 @@ def main() -> None:
         "| speed reference (µs) |"
     )
     print("|---|---|---|---|---:|---:|---:|---:|---:|---:|")
-    chosen = [c for c in configurations if args.only in c.name and not args.soak_only]
+    chosen = [c for c in CONFIGURATIONS if args.only in c.name and not args.soak_only]
     for configuration in chosen:
         name = configuration.name
         try:
