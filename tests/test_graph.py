@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 import pytest
 import rclpy
@@ -169,30 +171,19 @@ def test_a_gesture_without_a_driver_is_refused_with_the_reason(hand_model):
         rclpy.try_shutdown(context=context)
 
 
-def test_fused_orientations_are_published_when_asked(sim_server, kinematics):
-    from sensor_msgs.msg import Imu
-
+@contextlib.contextmanager
+def _driver_and_user(sim_server, kinematics, user_name: str, *overrides: Parameter):
+    """A driver on the simulated hand and a user node, on one context and executor."""
     context = Context()
     rclpy.init(context=context)
     executor = SingleThreadedExecutor(context=context)
-    driver = DriverNode(
-        kinematics,
-        context=context,
-        parameter_overrides=[
-            Parameter("port", value=sim_server.device_path),
-            Parameter("publish_orientations", value=True),
-        ],
-    )
-    user = rclpy.create_node("orientation_user", context=context)
+    port = Parameter("port", value=sim_server.device_path)
+    driver = DriverNode(kinematics, context=context, parameter_overrides=[port, *overrides])
+    user = rclpy.create_node(user_name, context=context)
     for node in (driver, user):
         executor.add_node(node)
     try:
-        received: list[Imu] = []
-        user.create_subscription(Imu, "/osor/imu/index_distal", received.append, STATE_QOS)
-        assert spin_until(executor, lambda: len(received) > 5, 10.0)
-        q = received[-1].orientation
-        assert received[-1].orientation_covariance[0] != -1.0
-        assert abs(np.linalg.norm([q.w, q.x, q.y, q.z]) - 1.0) < 1e-9
+        yield executor, user
     finally:
         driver.shutdown()
         executor.shutdown()
@@ -201,21 +192,25 @@ def test_fused_orientations_are_published_when_asked(sim_server, kinematics):
         rclpy.try_shutdown(context=context)
 
 
+def test_fused_orientations_are_published_when_asked(sim_server, kinematics):
+    from sensor_msgs.msg import Imu
+
+    orientations = Parameter("publish_orientations", value=True)
+    with _driver_and_user(sim_server, kinematics, "orientation_user", orientations) as (executor, user):
+        received: list[Imu] = []
+        user.create_subscription(Imu, "/osor/imu/index_distal", received.append, STATE_QOS)
+        assert spin_until(executor, lambda: len(received) > 5, 10.0)
+        q = received[-1].orientation
+        assert received[-1].orientation_covariance[0] != -1.0
+        assert abs(np.linalg.norm([q.w, q.x, q.y, q.z]) - 1.0) < 1e-9
+
+
 def test_sensor_streams_are_offered_reliable_and_reach_a_best_effort_consumer(sim_server, kinematics):
     """REP 2003: the driver offers its sensor streams reliable, so plain subscriptions match, and a
     consumer subscribing best effort (the cheaper one for the driver) receives every one of them."""
     from rclpy.qos import ReliabilityPolicy
 
-    context = Context()
-    rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
-    driver = DriverNode(
-        kinematics, context=context, parameter_overrides=[Parameter("port", value=sim_server.device_path)]
-    )
-    user = rclpy.create_node("sensor_consumer", context=context)
-    for node in (driver, user):
-        executor.add_node(node)
-    try:
+    with _driver_and_user(sim_server, kinematics, "sensor_consumer") as (executor, user):
         received = dict.fromkeys(SENSOR_TOPICS, 0)
         for topic in SENSOR_TOPICS:
             user.create_subscription(
@@ -229,9 +224,3 @@ def test_sensor_streams_are_offered_reliable_and_reach_a_best_effort_consumer(si
         for topic in SENSOR_TOPICS:
             offered = [info.qos_profile.reliability for info in user.get_publishers_info_by_topic(topic)]
             assert offered == [ReliabilityPolicy.RELIABLE], (topic, offered)
-    finally:
-        driver.shutdown()
-        executor.shutdown()
-        for node in (driver, user):
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from osor_kinematics import load_hand_kinematics
-from osor_msgs_py.layout import NUM_CHAMBERS, NUM_IMUS
+from osor_msgs_py.layout import NUM_CHAMBERS, NUM_IMUS, NUM_JOINTS
 from osor_protocol.errors import MessageError
 from osor_protocol.frames import FrameDecoder, encode_frame
 from osor_protocol.messages import (
@@ -62,8 +62,8 @@ class _Periods:
         self.pressure_pa = np.empty((count, NUM_CHAMBERS))  # as measured
         self.fill_open = np.empty((count, NUM_CHAMBERS), dtype=bool)
         self.exhaust_open = np.empty((count, NUM_CHAMBERS), dtype=bool)
-        self.angle_rad = np.empty((count, NUM_CHAMBERS))
-        self.velocity_rad_s = np.empty((count, NUM_CHAMBERS))
+        self.angle_rad = np.empty((count, NUM_JOINTS))
+        self.velocity_rad_s = np.empty((count, NUM_JOINTS))
 
 
 def _is_known_type(msg_type: int) -> bool:
