@@ -19,8 +19,9 @@ SingleThreaded and MultiThreaded executor; the design at normal priority; the re
 samples to the executor, which publishes from a 1 kHz timer (the alternative); the design with
 JointState at 1 kHz; the design with the DDS event thread left to preempt the read thread
 (osor_ros.dds_threads undone); with a lighter user process; with the user subscribing best effort
-(REP 2003's advice for sensor data); with the MCAP recorder or the gesture
-node in the driver's process; with the driver on a core of its own (the simulated hand and the
+(REP 2003's advice for sensor data); holding one gesture (a single call, then no command
+stream: the condition of the issue's CPU target), also with best-effort subscribers; with the MCAP
+recorder or the gesture node in the driver's process; with the driver on a core of its own (the simulated hand and the
 user process on the other, as ``taskset`` would place them), real-time and not; under a competing
 load (two busy processes, one per core), real-time and not. Then a soak of the design. Real-time
 scheduling must be permitted (root or CAP_SYS_NICE).
@@ -98,7 +99,7 @@ def simulator(link: str, record: str, stop: mp.Event) -> None:
 # ---- process C: a user of the graph ----------------------------------------------------------------
 
 
-def user(record: str, stop: mp.Event, executor_kind: str, with_gestures: bool, sensor_qos: bool) -> None:
+def user(record: str, stop: mp.Event, configuration: Configuration) -> None:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from std_srvs.srv import Trigger
@@ -114,20 +115,20 @@ def user(record: str, stop: mp.Event, executor_kind: str, with_gestures: bool, s
     node = rclpy.create_node("bench_user")
     received = {topic: 0 for topic in TOPIC_TYPES}
     for topic, type_name in TOPIC_TYPES.items():
-        qos = SENSOR_CONSUMER_QOS if sensor_qos and topic in SENSOR_TOPICS else 100
+        qos = SENSOR_CONSUMER_QOS if configuration.user_sensor_qos and topic in SENSOR_TOPICS else 100
         node.create_subscription(
             message_class(type_name), topic, lambda _m, t=topic: received.__setitem__(t, received[t] + 1), qos, raw=True
         )
     # Two gestures that differ in every finger, so each accepted call changes the command (a call
     # that changes nothing puts nothing on the wire, and would time the next call instead).
     clients = [node.create_client(Trigger, gesture_service(name)) for name in ("number_5", "number_0")]
-    if executor_kind == "events":
+    if configuration.user_executor == "events":
         from rclpy.experimental import EventsExecutor
 
         executor = EventsExecutor()
     else:
         executor = SingleThreadedExecutor()
-    if with_gestures:
+    if not configuration.gestures_in_driver:
         executor.add_node(GestureNode(load_gesture_library(), load_hand_model()))
     executor.add_node(node)
     calls: list[tuple[float, object]] = []
@@ -137,7 +138,7 @@ def user(record: str, stop: mp.Event, executor_kind: str, with_gestures: bool, s
         executor.spin_once(timeout_sec=0.01)
         if time.monotonic() >= next_call and all(c.service_is_ready() for c in clients):
             calls.append((time.monotonic(), clients[len(calls) % 2].call_async(Trigger.Request())))
-            next_call = calls[-1][0] + 0.5
+            next_call = float("inf") if configuration.holding else calls[-1][0] + 0.5
     # Refused calls (the driver not matched yet) moved nothing: only accepted ones are timed.
     accepted = [t for t, future in calls if future.done() and future.result().success]
     cpu = (_process_cpu_s() - cpu0) / (time.monotonic() - started_s)
@@ -170,6 +171,7 @@ class Configuration:
     own_core: bool = False  # the driver alone on the first core; the simulated hand and the user on the others
     gestures_in_driver: bool = False  # the gesture node on the driver's executor, as `osor up` runs it by default
     user_sensor_qos: bool = False  # the user subscribes to the sensor streams best effort, as REP 2003 advises
+    holding: bool = False  # one gesture call, then none: the hand holds it (no command stream)
 
 
 def _stolen_s() -> float:
@@ -221,7 +223,7 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
         raise SystemExit("real-time scheduling is not permitted here: run the benchmark as root or with CAP_SYS_NICE")
     context = Context()
     rclpy.init(context=context)
-    if executor_kind == "events":
+    if configuration.user_executor == "events":
         from rclpy.experimental import EventsExecutor
 
         executor = EventsExecutor(context=context)
@@ -411,14 +413,7 @@ def measure(seconds: float, configuration: Configuration) -> dict:
         _start_on(sim, others)
         while not Path(link).exists():
             time.sleep(0.01)
-        user_args = (
-            user_record,
-            stop,
-            configuration.user_executor,
-            not configuration.gestures_in_driver,
-            configuration.user_sensor_qos,
-        )
-        person = spawn.Process(target=user, args=user_args)
+        person = spawn.Process(target=user, args=(user_record, stop, configuration))
         _start_on(person, others)
         hogs = []
         if configuration.load:
@@ -502,6 +497,10 @@ CONFIGURATIONS: tuple[Configuration, ...] = (
     Configuration("the design, the user process on the EventsExecutor (a lighter load)", user_executor="events"),
     Configuration(
         "the design, the user subscribes best effort (SensorDataQoS, as REP 2003 advises)", user_sensor_qos=True
+    ),
+    Configuration("the design, holding one gesture (one service call, then no commands)", holding=True),
+    Configuration(
+        "the design, holding one gesture, the user subscribes best effort", holding=True, user_sensor_qos=True
     ),
     Configuration("the design, the MCAP recorder in the driver's process", recorder=True),
     Configuration("the design, the gesture node in the driver's process", gestures_in_driver=True),
