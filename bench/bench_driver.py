@@ -223,7 +223,7 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
         raise SystemExit("real-time scheduling is not permitted here: run the benchmark as root or with CAP_SYS_NICE")
     context = Context()
     rclpy.init(context=context)
-    if configuration.user_executor == "events":
+    if executor_kind == "events":
         from rclpy.experimental import EventsExecutor
 
         executor = EventsExecutor(context=context)
@@ -231,6 +231,7 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
         executor = MultiThreadedExecutor(context=context)
     else:
         executor = SingleThreadedExecutor(context=context)
+    print(f"  the driver's executor: {type(executor).__name__}", file=sys.stderr)
     overrides = [
         Parameter("port", value=link),
         Parameter("joint_state_rate_hz", value=configuration.joint_state_rate_hz),

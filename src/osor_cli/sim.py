@@ -43,8 +43,9 @@ def run_sim(link: Path | None, seed: int | None) -> int:
         server.close()
     fw = server.firmware
     print(
-        f"osor-sim: stopped; watchdog trips {fw.watchdog_trips}, frames dropped {fw.tx_frames_dropped}, "
-        f"overruns {server.overruns}",
+        f"osor-sim: stopped; watchdog trips {fw.watchdog_trips}, frames dropped {fw.tx_frames_dropped} "
+        f"(not read by the host: it stalled or had closed the port), overruns {server.overruns} "
+        "(fell behind real time)",
         file=sys.stderr,
     )
     return 0
