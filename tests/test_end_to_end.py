@@ -177,7 +177,10 @@ def test_the_graph_can_be_split_across_processes(tmp_path, domain, monkeypatch, 
         outputs = [process.communicate(timeout=30)[0] for process in (planner_side, hand_side)]
     assert planner_side.returncode == 0 and hand_side.returncode == 0, outputs
     rows = {row.topic: row for row in summarize(recording)}
-    assert rows["/osor/pressure_command"].message_count > 5  # published by the other process
+    # The recorder records the driver's child process. Not the planner's commands: they come in
+    # 0.6-s bursts, and when the recorder matches the planner's publisher (its own discovery, seen
+    # by no other process) is a matter of seconds on a loaded machine; it once missed both bursts.
+    assert rows[JOINT_STATES_TOPIC].message_count > 100
 
 
 def _cpus_allowed(pid: int) -> set[int]:
