@@ -99,10 +99,10 @@ def test_dropped_bytes_are_counted_and_the_stream_goes_on(rig):
 def test_corrupted_bytes_never_reach_the_outputs(rig):
     hand = rig(corrupt_byte_probability=2e-4)
     hand.driver.command(COMMAND_PA)
-    hand.run(2.5)
-    assert hand.driver.link.decoder_stats.crc_errors > 5
-    assert len(hand.samples) > 2000 and _device_times_increase(hand.samples)
-    pressures = np.array([s.pressure_pa for s in hand.samples[-500:]])
+    # A count, not a duration: a simulator short of CPU skips frames to keep real time.
+    assert hand.run(15.0, lambda r: len(r.samples) > 2500 and r.driver.link.decoder_stats.crc_errors > 5)
+    assert _device_times_increase(hand.samples)
+    pressures = np.array([s.pressure_pa for s in hand.samples[-500:]])  # 2 s after the command, at least
     assert np.all(np.abs(pressures - COMMAND_PA) < 5e3)  # no corrupted value slipped through the CRC
 
 
