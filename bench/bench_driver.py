@@ -20,11 +20,11 @@ samples to the executor, which publishes from a 1 kHz timer (the alternative); t
 JointState at 1 kHz; the design with the DDS event thread left to preempt the read thread
 (osor_ros.dds_threads undone); with a lighter user process; with the user subscribing best effort
 (REP 2003's advice for sensor data); holding one gesture (a single call, then no command
-stream: the condition of the issue's CPU target), also with best-effort subscribers; with the MCAP
-recorder or the gesture node in the driver's process; with the driver on a core of its own (the simulated hand and the
-user process on the other, as ``taskset`` would place them), real-time and not; under a competing
-load (two busy processes, one per core), real-time and not. Then a soak of the design. Real-time
-scheduling must be permitted (root or CAP_SYS_NICE).
+stream: the condition of the issue's CPU target), also with best-effort subscribers; with the
+MCAP recorder or the gesture node in the driver's process; with the driver on a core of its own
+(the simulated hand and the user process on the other, as ``taskset`` would place them),
+real-time and not; under a competing load (two busy processes, one per core), real-time and not.
+Then a soak of the design. Real-time scheduling must be permitted (root or CAP_SYS_NICE).
 
     .venv/bin/python bench/bench_driver.py [--seconds 20] [--soak-seconds 600]
 """
