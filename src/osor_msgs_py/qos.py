@@ -7,9 +7,9 @@ what the hand is currently commanded to do.
 
 Publishers and consumers follow REP 2003: a driver offers its sensor streams reliable, and their
 consumers subscribe best effort (``SENSOR_CONSUMER_QOS``), which a reliable publisher serves too.
-A reliable subscriber costs the driver an acknowledgement exchange per message: about 5 points of
-a core with every stream subscribed at the default rates, where the driver shares its cores
-(docs/BENCHMARKS.md).
+A reliable subscriber costs the driver a wake-up of Fast DDS's event thread per message and a
+stream of acknowledgements: about 5 points of a core with every stream subscribed at the default
+rates, where the driver shares its cores (docs/BENCHMARKS.md).
 """
 
 from __future__ import annotations
