@@ -66,6 +66,7 @@ faults:                         # fault injection for testing (all off); times i
   leak_conductance_l_per_s_bar: 0.0   # ... through this sonic conductance
   imu_stop: null                # an IMU (0-12) whose samples turn invalid at imu_fault_at_s
   imu_garbage: null             # an IMU (0-12) sending random counts, flagged valid, from imu_fault_at_s
+  imu_frozen: null              # an IMU (0-12) repeating its last sample, flagged valid, from imu_fault_at_s
   imu_fault_at_s: 0.0
   controller_reset_at_s: null   # the controller reboots (loses its session) at this time
   port_loss_at_s: null          # the serial device disappears at this time ...

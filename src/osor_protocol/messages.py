@@ -21,6 +21,10 @@ STANDARD_GRAVITY_M_S2 = 9.80665
 TELEMETRY_PRESSURE_LSB_PA = 10.0
 QUATERNION_LSB = 1.0 / 32767.0  # quaternion components of IMUs that fuse on board
 IMU_AXES = 6  # accel xyz, gyro xyz (or quaternion wxyz + 2 zero words)
+#: The controller flags OVERPRESSURE when a chamber reads this far above its maximum pressure: a
+#: margin over the operating limit for regulation ripple and sensor noise, as pressure regulators
+#: have. Holding a setpoint at the maximum never reaches it.
+OVERPRESSURE_MARGIN_PA = 10_000.0
 
 
 class MsgType(IntEnum):
@@ -44,7 +48,7 @@ class StatusFlag(IntFlag):
     SESSION_ACTIVE = 1 << 0  # a host said HELLO; telemetry streams
     WATCHDOG_VENTED = 1 << 1  # no heartbeat within the timeout: all chambers vented, latched
     VENTING = 1 << 2  # at least one channel is venting
-    OVERPRESSURE = 1 << 3  # a chamber exceeded its maximum; its fill valve is held closed
+    OVERPRESSURE = 1 << 3  # a chamber read above its maximum + OVERPRESSURE_MARGIN_PA
     IMU_FAULT = 1 << 4  # at least one IMU sample in this frame is invalid
 
 

@@ -2,8 +2,8 @@
 
 All are off by default. Times are simulated seconds since the simulator started. Link faults act on
 the bytes the controller sends (``ByteFaults``) or on the port itself (the pty server); hardware
-faults act in the firmware (stuck valve, IMU stops or sends garbage, controller reset) or in the
-plant (leaking chamber).
+faults act in the firmware (stuck valve, an IMU that stops, sends garbage or freezes, a controller
+reset) or in the plant (leaking chamber).
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ class FaultSettings:
     leak_conductance: float = 0.0  # ... through this ISO 6358 conductance, m^3/(s Pa)
     imu_stop: int | None = None  # this IMU's samples are flagged invalid from imu_fault_at_s on
     imu_garbage: int | None = None  # this IMU sends random counts, flagged valid, from imu_fault_at_s on
+    imu_frozen: int | None = None  # this IMU repeats its last sample, flagged valid, from imu_fault_at_s on
     imu_fault_at_s: float = 0.0
     controller_reset_at_s: float | None = None  # the controller reboots (session lost) at this time
     port_loss_at_s: float | None = None  # the serial device disappears at this time ...
@@ -70,6 +71,7 @@ def load_faults(node: ConfigNode) -> FaultSettings:
         leak_conductance=node.number("leak_conductance_l_per_s_bar", low=0.0, high=10.0) * LITRE_PER_S_BAR,
         imu_stop=_optional_index(node, "imu_stop", NUM_IMUS),
         imu_garbage=_optional_index(node, "imu_garbage", NUM_IMUS),
+        imu_frozen=_optional_index(node, "imu_frozen", NUM_IMUS),
         imu_fault_at_s=node.number("imu_fault_at_s", low=0.0),
         controller_reset_at_s=_optional_time(node, "controller_reset_at_s"),
         port_loss_at_s=_optional_time(node, "port_loss_at_s"),

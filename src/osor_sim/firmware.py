@@ -6,8 +6,9 @@ Behaviour a host can rely on, identical to the real controller's:
   setpoint to 0 Pa (vented) and clears a latched watchdog fault.
 * Per channel, bang-bang regulation with a deadband on the measured pressure: fill valve open below
   ``setpoint - band``, exhaust open above ``setpoint + band``. Setpoints are clamped to the limits;
-  a fill valve never opens above the maximum pressure (OVERPRESSURE), an exhaust valve never below
-  the minimum.
+  a fill valve never opens at or above the maximum pressure, an exhaust valve never at or below
+  the minimum. OVERPRESSURE is flagged when a chamber reads more than OVERPRESSURE_MARGIN_PA above
+  the maximum (the supply line pushing through a valve stuck open), never for regulation ripple.
 * Watchdog: no valid host message for ``watchdog_timeout_s`` in a session vents all channels and
   latches WATCHDOG_VENTED; SETPOINTS are then refused with NACK(LATCHED) until CLEAR_FAULTS or HELLO.
 * Bad frames are counted (STATUS) and dropped; malformed messages are NACKed.
@@ -24,6 +25,7 @@ from osor_msgs_py.layout import NUM_CHAMBERS, NUM_IMUS, NUM_JOINTS
 from osor_protocol.errors import MessageError
 from osor_protocol.frames import FrameDecoder, encode_frame
 from osor_protocol.messages import (
+    OVERPRESSURE_MARGIN_PA,
     PROTOCOL_VERSION,
     QUATERNION_LSB,
     ClearFaults,
@@ -48,6 +50,8 @@ from .plant import HandPlant, build_plant
 from .settings import SimSettings
 
 ALL_CHANNELS_MASK = (1 << NUM_CHAMBERS) - 1
+# Enum members looked up once: attribute access on an Enum class is slow, and regulation runs every tick.
+_REGULATE, _FILL, _EXHAUST = int(ValveMode.REGULATE), int(ValveMode.FILL), int(ValveMode.EXHAUST)
 
 
 class _Periods:
@@ -97,7 +101,7 @@ class ControllerFirmware:
         )
         self.scale = TelemetryScale.from_hello(self.hello_ack)
         self.setpoint_pa = np.zeros(NUM_CHAMBERS)
-        self.modes = np.full(NUM_CHAMBERS, int(ValveMode.REGULATE))
+        self.modes = np.full(NUM_CHAMBERS, _REGULATE)
         self.fill_open = np.zeros(NUM_CHAMBERS, dtype=bool)
         self.exhaust_open = np.zeros(NUM_CHAMBERS, dtype=bool)
         self.session_active = False
@@ -116,6 +120,7 @@ class ControllerFirmware:
         self._fault_rng = np.random.default_rng([settings.seed, 2])  # faults never perturb the plant's draws
         self._jitter_rng = np.random.default_rng([settings.seed, 3])
         self._last_stamp_us = -1
+        self._frozen_raw: np.ndarray | None = None  # what a frozen IMU keeps sending
 
     # -- host -> controller --
 
@@ -154,7 +159,7 @@ class ControllerFirmware:
             self.setpoint_pa = np.clip(
                 message.pressure_pa, self.settings.min_pressure_pa, self.settings.max_pressure_pa
             )
-            self.modes[:] = int(ValveMode.REGULATE)
+            self.modes[:] = _REGULATE
         elif isinstance(message, Vent):
             self._vent(message.channel_mask)
         elif isinstance(message, ValveOverride):
@@ -170,7 +175,7 @@ class ControllerFirmware:
     def _vent(self, channel_mask: int) -> None:
         selected = ((channel_mask >> np.arange(NUM_CHAMBERS)) & 1).astype(bool)
         self.setpoint_pa[selected] = 0.0
-        self.modes[selected] = int(ValveMode.REGULATE)
+        self.modes[selected] = _REGULATE
 
     # -- controller loop --
 
@@ -238,6 +243,10 @@ class ControllerFirmware:
                 valid[faulty, faults.imu_stop] = False
             if faults.imu_garbage is not None:
                 raw[faulty, faults.imu_garbage] = self._fault_rng.integers(-32768, 32768, (int(faulty.sum()), 6))
+            if faults.imu_frozen is not None:
+                if self._frozen_raw is None:
+                    self._frozen_raw = raw[np.flatnonzero(faulty)[0], faults.imu_frozen].copy()
+                raw[faulty, faults.imu_frozen] = self._frozen_raw
         stamps_us = np.array([self._timestamp_us(float(t)) for t in time_s])
         status = self._status_flags(periods)
         payloads = self.codec.encode_telemetry_batch(
@@ -265,17 +274,20 @@ class ControllerFirmware:
         self.session_active = False
         self.watchdog_vented = False
         self.setpoint_pa = np.zeros(NUM_CHAMBERS)
-        self.modes[:] = int(ValveMode.REGULATE)
+        self.modes[:] = _REGULATE
         self.decoder = FrameDecoder()
         self._tx_seq = 0
 
     def _regulate(self) -> None:
         s = self.settings
         measured = self._measured_pa = self.plant.measured_pressure_pa()
-        regulate = self.modes == ValveMode.REGULATE
         band = s.regulation_deadband_pa
-        fill = np.where(regulate, measured < self.setpoint_pa - band, self.modes == ValveMode.FILL)
-        exhaust = np.where(regulate, measured > self.setpoint_pa + band, self.modes == ValveMode.EXHAUST)
+        fill = measured < self.setpoint_pa - band
+        exhaust = measured > self.setpoint_pa + band
+        regulate = self.modes == _REGULATE
+        if not regulate.all():  # channels under VALVE_OVERRIDE
+            fill = np.where(regulate, fill, self.modes == _FILL)
+            exhaust = np.where(regulate, exhaust, self.modes == _EXHAUST)
         self.fill_open = fill & (measured < s.max_pressure_pa)
         self.exhaust_open = exhaust & (measured > s.min_pressure_pa)
         stuck = self.faults.stuck_valve_channel
@@ -285,7 +297,7 @@ class ControllerFirmware:
 
     def _status_flags(self, periods: _Periods) -> np.ndarray:
         """Each period's status word (T,), from what the period left."""
-        band, highest = self.settings.regulation_deadband_pa, self.settings.max_pressure_pa
+        band, highest = self.settings.regulation_deadband_pa, self.settings.max_pressure_pa + OVERPRESSURE_MARGIN_PA
         measured = periods.pressure_pa
         venting = ((periods.setpoint_pa == 0.0) & (np.abs(measured) > band)).any(axis=1)
         return (

@@ -18,12 +18,14 @@ bias, accelerometer bias and mounting error. One seeded Generator feeds every ra
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
 
 from osor_actuator import FastHand, load_fast_path_settings, load_hand_model, load_hysteresis
 from osor_actuator.hysteresis import PlayHysteresis
+from osor_actuator.model_config import ManufacturingSpread
 from osor_kinematics import HandKinematics
 from osor_msgs_py.layout import NUM_CHAMBERS, NUM_IMUS
 
@@ -188,8 +190,20 @@ class HandPlant:
 
 def build_plant(settings: SimSettings, kinematics: HandKinematics, config_directory: Path | None = None) -> HandPlant:
     """A plant whose hand is one seeded print of the configured design."""
-    rng = np.random.default_rng(settings.seed)
-    model = load_hand_model(config_directory, spread=settings.spread, rng=rng)
-    fast = load_fast_path_settings(config_directory)
-    actuators = FastHand(model, fast.low_pa, fast.high_pa, fast.points, fast.interpolation)
+    actuators, rng_state = _printed_hand(config_directory, settings.spread, settings.seed)
+    rng = np.random.default_rng()
+    rng.bit_generator.state = rng_state  # as after the print's draws, so the rest of the plant draws on
     return HandPlant(settings, actuators, load_hysteresis(config_directory), kinematics, rng)
+
+
+@functools.lru_cache(maxsize=8)
+def _printed_hand(
+    config_directory: Path | None, spread: ManufacturingSpread, seed: int
+) -> tuple[FastHand, dict[str, object]]:
+    """One seeded print's fast path, and the generator's state after its draws. Tabulating it takes
+    over a second and the tables are never changed, so a process builds each print once (a test
+    suite builds the same simulated hand many times)."""
+    rng = np.random.default_rng(seed)
+    model = load_hand_model(config_directory, spread=spread, rng=rng)
+    fast = load_fast_path_settings(config_directory)
+    return FastHand(model, fast.low_pa, fast.high_pa, fast.points, fast.interpolation), rng.bit_generator.state

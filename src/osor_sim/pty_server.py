@@ -22,11 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .faults import ByteFaults
 from .firmware import ControllerFirmware
+from .output import ControllerOutput
 
-#: Bytes of output the server buffers for a host that is not reading before it drops frames.
-MAX_PENDING_TX_BYTES = 16_384
 #: If the loop falls this far behind real time it resynchronises instead of bursting to catch up.
 MAX_LAG_S = 0.05
 
@@ -40,9 +38,7 @@ class PtyServer:
         self.overruns = 0
         self.port_losses = 0
         self._faults = firmware.faults
-        self._byte_faults = ByteFaults(self._faults, np.random.default_rng([firmware.settings.seed, 3]))
-        self._pending = bytearray()
-        self._stalled_until_s = 0.0
+        self._output = ControllerOutput(firmware)
         self._open_pty()
 
     def _open_pty(self) -> None:
@@ -60,7 +56,7 @@ class PtyServer:
         for fd in (self._master, self._slave):
             with contextlib.suppress(OSError):
                 os.close(fd)
-        self._pending.clear()
+        self._output.clear()
 
     def run(self, stop: threading.Event) -> None:
         """Serve until ``stop`` is set: ``ticks_per_wake`` firmware ticks computed at once
@@ -76,13 +72,12 @@ class PtyServer:
         sim_time_s = 0.0
         deadline = time.monotonic()
         loss_at = self._faults.port_loss_at_s
-        rng = self._byte_faults.rng
         step_s = period_s
         while not stop.is_set():
             if loss_at is not None and self.port_losses == 0 and sim_time_s >= loss_at:
                 self._lose_port(stop)
                 deadline = time.monotonic()
-            self._send(self.firmware.receive(self._read_available(), sim_time_s), sim_time_s)
+            self._send(self.firmware.receive(self._read_available(), sim_time_s), sim_time_s, tick=False)
             dt_s = np.full(ticks_per_wake, period_s)
             dt_s[0] = step_s
             times_s = sim_time_s + np.cumsum(dt_s)
@@ -93,8 +88,6 @@ class PtyServer:
                     delay = deadline - time.monotonic()
                     if delay > 0:
                         time.sleep(delay)
-                if self._faults.latency_spike_probability and rng.random() < self._faults.latency_spike_probability:
-                    self._stalled_until_s = tick_time_s + self._faults.latency_spike_s
                 self._send(frames, tick_time_s)
                 deadline += period_s
             delay = deadline - time.monotonic()
@@ -131,19 +124,16 @@ class PtyServer:
             chunks.append(chunk)
         return b"".join(chunks)
 
-    def _send(self, data: bytes, now_s: float) -> None:
-        if data:
-            if len(self._pending) + len(data) > MAX_PENDING_TX_BYTES:
-                self.firmware.tx_frames_dropped += data.count(b"\x00")
-            else:
-                self._pending += self._byte_faults.apply(data)
-        if not self._pending or now_s < self._stalled_until_s:
+    def _send(self, data: bytes, now_s: float, *, tick: bool = True) -> None:
+        output = self._output
+        output.queue(data, now_s, tick=tick)
+        if not output.releasable(now_s):
             return
         try:
-            written = os.write(self._master, self._pending)
+            written = os.write(self._master, output.pending)
         except BlockingIOError:
             return
-        del self._pending[:written]
+        del output.pending[:written]
 
     def close(self) -> None:
         """Close both ends and remove the symlink."""

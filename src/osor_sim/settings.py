@@ -134,6 +134,7 @@ def load_sim_settings(directory: Path | None = None) -> SimSettings:
         wrist=_wrist(config.node("wrist_motion")),
         faults=load_faults(config.node("faults")),
     )
+    config.check_unknown_keys()
     if settings.status_rate_hz > settings.telemetry_rate_hz:
         raise config.error("status_rate_hz", "must not exceed telemetry_rate_hz")
     return settings
