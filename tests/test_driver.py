@@ -1,304 +1,299 @@
-"""The driver core against the simulated hand on a real pty (no ROS)."""
+"""The driver (runner and core) against the simulated firmware, in simulated time: the session,
+commands and slewing, limits, the e-stop, the watchdog, shutdown. No pty, no thread, no sleep:
+every count here is exact."""
+
+from __future__ import annotations
 
 import dataclasses
-import os
 import re
-import shutil
-import subprocess
-import sys
-import threading
-import time
-import tty
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from osor_driver.commands import CommandError, PressureLimits, validate_command
-from osor_driver.driver import DriverSettings, HandDriver, LinkState
-from osor_driver.link import ControllerLink, LinkError
+from osor_driver.commands import CommandError, PressureLimits
+from osor_driver.core import DriverCore, DriverSettings, LinkState
+from osor_driver.link import LinkError
+from osor_estimator import JointFrames
 from osor_msgs_py.layout import IMU_NAMES
-from osor_protocol.messages import Heartbeat
-from osor_sim.firmware import build_firmware
-from osor_sim.pty_server import PtyServer
 
+from .simhand import SimulatedHand
 from .tolerances import LIVE_ANGLE_TOLERANCE_RAD
 
 
-class Samples:
-    """A sink that keeps what it is given and lets a test wait for a condition."""
-
-    def __init__(self):
-        self.items = []
-        self.changed = threading.Condition()
-
-    def __call__(self, sample):
-        with self.changed:
-            self.items.append(sample)
-            self.changed.notify_all()
-
-    def wait_for(self, predicate, timeout_s):
-        with self.changed:
-            return self.changed.wait_for(lambda: bool(self.items) and predicate(self.items[-1]), timeout_s)
-
-
 @pytest.fixture
-def connected(sim_server, kinematics):
-    samples = Samples()
-    errors = []
-    driver = HandDriver(
-        ControllerLink(sim_server.device_path),
-        kinematics,
-        sink=samples,
-        clock_ns=time.monotonic_ns,
-        on_error=errors.append,
-    )
-    driver.connect()
-    driver.start_reading()
-    yield driver, samples, errors
-    driver.vent_and_close()
+def make(sim_settings, kinematics):
+    def build(settings: DriverSettings | None = None, **options) -> SimulatedHand:
+        return SimulatedHand(sim_settings, kinematics, settings, **options)
+
+    return build
 
 
-def test_handshake_reports_the_hand_and_telemetry_streams(connected):
-    driver, samples, _ = connected
-    assert (driver.hello.num_channels, driver.hello.num_imus) == (12, 13)
-    assert samples.wait_for(lambda s: True, 2.0)
-    time.sleep(0.5)  # a rate measurement needs a window of real time
-    count = driver.samples_received
-    time.sleep(0.5)
-    assert 350 < driver.samples_received - count < 650  # 1 kHz telemetry
-    assert driver.link.decoder_stats.crc_errors == 0
+def _follows(hand: SimulatedHand) -> bool:
+    sample = hand.samples[-1]
+    return bool(np.abs(sample.angle_rad - hand.plant.angle_rad).max() < LIVE_ANGLE_TOLERANCE_RAD)
 
 
-def test_commanded_pressures_move_the_joints_and_vent_on_close(connected, sim_server):
-    driver, samples, _ = connected
-    plant = sim_server.firmware.plant
-    target = np.full(12, 80e3)
-    driver.command(target)
-    assert samples.wait_for(lambda s: np.abs(s.pressure_pa - target).max() < 3e3, 5.0)
-    # Every joint flexed, and the estimate follows the simulated hand's true joint angles.
-    assert np.all(plant.angle_rad - plant.actuators.model.rest_angle_rad > np.deg2rad(10))
-    assert samples.wait_for(lambda s: np.abs(s.angle_rad - plant.angle_rad).max() < LIVE_ANGLE_TOLERANCE_RAD, 3.0)
-    assert driver.vent_and_close()
-    assert driver.state is LinkState.CLOSED
-    assert np.abs(samples.items[-1].pressure_pa).max() < 2e3
+def test_a_session_streams_every_frame_in_order_and_nothing_else(make):
+    hand = make()
+    assert (hand.core.hello.num_channels, hand.core.hello.num_imus) == (12, 13)
+    hand.run(0.5)
+    assert abs(hand.core.samples_received - 500) <= hand.firmware.settings.ticks_per_wake  # 1 kHz
+    indices = [s.index for s in hand.samples]
+    assert indices == list(range(1, len(indices) + 1))  # every frame an output: nothing skipped, nothing late
+    counters = hand.core.counters
+    assert (hand.core.decoder_stats.crc_errors, counters.frames_lost, counters.late_frames) == (0, 0, 0)
+    assert hand.log.lines == []
 
 
-def test_with_decimated_outputs_every_frame_is_still_fused_and_commands_still_act(connected, sim_server):
-    """Outputs every 5th frame: the read thread rests and fuses in batches, but it sees every frame
-    (no sequence gap), hands over every 5th sample, and a command moves the hand (it wakes the
-    resting thread)."""
-    driver, samples, _ = connected
-    driver.set_output_every(5)
-    assert samples.wait_for(lambda s: s.index % 5 == 0, 2.0)
-    first = len(samples.items)
-    target = np.full(12, 60e3)
-    driver.command(target)
-    assert samples.wait_for(lambda s: np.abs(s.pressure_pa - target).max() < 3e3, 5.0)
-    delivered = samples.items[first:]
-    steps = np.diff([s.index for s in delivered])
-    assert {s.index % 5 for s in delivered} == {0} and np.all(steps % 5 == 0)
-    if np.any(steps > 5):  # an output is skipped only if it came late (a stall of this machine)
-        assert driver.counters.late_frames > 0
-    assert np.all(np.diff([s.device_time_s for s in delivered]) > 0)
-    assert driver.link.stats.frames_lost == 0
-    plant = sim_server.firmware.plant
-    assert samples.wait_for(lambda s: np.abs(s.angle_rad - plant.angle_rad).max() < LIVE_ANGLE_TOLERANCE_RAD, 3.0)
+def test_commanded_pressures_move_the_joints_the_estimate_follows_and_closing_vents(make):
+    hand = make(output_every=5)
+    hand.command(80e3)
+    assert hand.run(5.0, lambda h: np.abs(h.samples[-1].pressure_pa - 80e3).max() < 3e3)
+    rest = hand.plant.actuators.model.rest_angle_rad
+    assert hand.run(1.0, lambda h: np.all(h.plant.angle_rad - rest > np.deg2rad(10)) and _follows(h))
+    assert hand.close()
+    assert hand.core.state is LinkState.CLOSED and not hand.link.is_open
+    assert np.abs(hand.samples[-1].pressure_pa).max() < 2e3
+    assert ("info", "chambers vented") in hand.log.lines
 
 
-def test_a_commands_first_setpoint_goes_out_from_the_calling_thread_at_once(connected):
-    """Even while the read thread rests between outputs, the first slew step is on the wire when
-    command() returns (the service -> wire latency); the read thread streams the steps after it."""
-    driver, samples, _ = connected
-    driver.set_output_every(20)  # long rests
-    assert samples.wait_for(lambda s: s.index % 20 == 0, 2.0)
-    sent = driver.link.stats.frames_sent
-    driver.command(np.full(12, 60e3))
-    assert driver.link.stats.frames_sent > sent
-    first_step = driver.setpoint_pa.copy()
-    assert 0.0 < first_step.min() < 60e3  # one slew step toward the target, not all of it
-    assert samples.wait_for(lambda s: np.array_equal(driver.setpoint_pa, driver.target_pa), 2.0)
+def test_decimated_outputs_fuse_every_frame_and_hand_over_every_fifth(make):
+    hand = make(output_every=5)
+    hand.run(0.3)
+    hand.command(60e3)
+    hand.run(1.5)
+    indices = np.array([s.index for s in hand.samples])
+    assert np.all(indices % 5 == 0) and np.all(np.diff(indices) == 5)
+    assert hand.core.counters.frames_lost == 0
+    assert np.all(np.diff([s.device_time_s for s in hand.samples]) > 0)
+    assert _follows(hand)
 
 
-def test_bad_commands_never_reach_the_wire(connected):
-    driver, _, _ = connected
-    sent = driver.link.stats.frames_sent
+def test_a_commands_first_setpoint_step_is_written_by_the_command_itself(make):
+    hand = make(DriverSettings(slew_pa_per_s=1e6), output_every=20)  # long rests between outputs
+    hand.run(0.2)
+    written = hand.link.bytes_written
+    hand.command(60e3)
+    assert hand.link.bytes_written > written
+    assert np.allclose(hand.core.setpoint_pa, 10e3)  # one 10-ms slew step toward 60 kPa, not all of it
+    assert hand.run(0.1, lambda h: np.array_equal(h.core.setpoint_pa, h.core.target_pa))
+
+
+def test_bad_commands_never_reach_the_wire(make):
+    hand = make()
+    written = hand.link.bytes_written
     with pytest.raises(CommandError, match="non-finite pressure for pinky_distal"):
-        driver.command(np.array([0, np.nan] + [0] * 10))
+        hand.command(np.array([0, np.nan] + [0] * 10))
     with pytest.raises(CommandError, match="expected 12 chamber pressures"):
-        driver.command(np.zeros(11))
-    assert driver.link.stats.frames_sent - sent <= 2  # at most heartbeats went out meanwhile
+        hand.runner.command(np.zeros(11))
+    assert hand.link.bytes_written == written
+    assert hand.core.counters.commands_rejected == 2
 
 
-def test_commands_are_clamped_to_the_configured_limits():
-    command = validate_command(np.array([-90e3, 200e3] + [10e3] * 10), PressureLimits.uniform(-50e3, 140e3))
-    assert command.pressure_pa[:2].tolist() == [-50e3, 140e3]
-    assert command.clamp_report() == "clamped to limits: pinky_proximal, pinky_distal"
+@pytest.mark.parametrize(
+    ("settings", "reason"),
+    [
+        (DriverSettings(limits=PressureLimits.uniform(-50e3, 200e3)), "exceed the controller's -50000..140000 Pa"),
+        (DriverSettings(heartbeat_period_s=0.3), "more than half the controller's watchdog timeout (0.5 s)"),
+    ],
+)
+def test_settings_the_controller_cannot_honour_are_refused_at_connect(make, settings, reason):
+    hand = make(settings, connect=False)
+    with pytest.raises(LinkError, match=re.escape(reason)):
+        hand.runner.connect()
+    assert not hand.link.is_open
 
 
-def test_a_silent_port_fails_the_handshake_clearly(kinematics):
-    driver = HandDriver(
-        ControllerLink("loop://"),
-        kinematics,
-        sink=lambda s: None,
-        clock_ns=time.monotonic_ns,
-        settings=DriverSettings(handshake_timeout_s=0.3),
-    )
-    # loop:// echoes our own HELLO back: not a controller, so no HELLO_ACK ever arrives.
-    with pytest.raises(LinkError, match=re.escape("no HELLO_ACK from 'loop://' within 0.3 s")):
-        driver.connect()
-
-
-def test_an_unopenable_port_is_reported_with_its_name(kinematics):
-    with pytest.raises(LinkError, match="cannot open '/dev/does-not-exist'"):
-        ControllerLink("/dev/does-not-exist").open()
-
-
-def test_a_controller_that_stops_reading_fails_the_write_clearly_and_in_bounded_time(firmware):
-    """A controller that answers the handshake, then takes no more input: once the pty's buffers
-    are full, send() gives up after the write timeout with a reason instead of blocking forever."""
-    master, slave = os.openpty()
-    tty.setraw(slave)
-
-    def answer_the_handshake_only():
-        reply = b""
-        while not reply:
-            reply = firmware.receive(os.read(master, 4096), 0.0)
-        os.write(master, reply)
-
-    threading.Thread(target=answer_the_handshake_only, daemon=True).start()
-    link = ControllerLink(os.ttyname(slave), write_timeout_s=0.2)
-    try:
-        link.open(handshake_timeout_s=2.0)
-        started_s = time.monotonic()
-        with pytest.raises(LinkError, match=r"took no output for 0\.2 s .* the controller stopped reading"):
-            for _ in range(100_000):  # far more than the pty buffers hold
-                link.send(Heartbeat())
-        assert 0.2 <= time.monotonic() - started_s < 5.0
-        assert link.stats.frames_sent > 100  # the writes that fit went out whole, one frame each
-    finally:
-        link.close()
-        os.close(master)
-        os.close(slave)
-
-
-def test_limits_beyond_the_controllers_are_refused(sim_server, kinematics):
-    settings = DriverSettings(limits=PressureLimits.uniform(-50e3, 200e3))
-    driver = HandDriver(
-        ControllerLink(sim_server.device_path),
-        kinematics,
-        sink=lambda s: None,
-        clock_ns=time.monotonic_ns,
-        settings=settings,
-    )
-    with pytest.raises(LinkError, match=re.escape("exceed the controller's -50000..140000 Pa")):
-        driver.connect()
-
-
-def test_heartbeats_too_sparse_for_the_controllers_watchdog_are_refused(sim_server, kinematics):
-    driver = HandDriver(
-        ControllerLink(sim_server.device_path),
-        kinematics,
-        sink=lambda s: None,
-        clock_ns=time.monotonic_ns,
-        settings=DriverSettings(heartbeat_period_s=0.3),  # the simulated controller's watchdog: 0.5 s
-    )
-    with pytest.raises(LinkError, match=re.escape("more than half the controller's watchdog timeout (0.5 s)")):
-        driver.connect()
-
-
-def test_commands_are_refused_once_shutdown_has_begun(connected):
-    driver, samples, _ = connected
-    driver.command(np.full(12, 60e3))
-    assert samples.wait_for(lambda s: s.pressure_pa.min() > 50e3, 5.0)
-    closer = threading.Thread(target=driver.vent_and_close)
-    closer.start()
-    time.sleep(0.05)
+def test_commands_are_refused_once_shutdown_has_begun(make):
+    hand = make()
+    hand.command(60e3)
+    hand.run(1.0)
+    result = hand.core.close(hand.now_s)  # the shutdown's first step, as the runner's close() takes it
+    assert result.refusal == "the driver is shutting down and venting"
     with pytest.raises(CommandError, match="shutting down"):
-        driver.command(np.full(12, 60e3))
-    closer.join()
-    assert np.abs(samples.items[-1].pressure_pa).max() < 2e3
+        hand.core.command(np.full(12, 60e3), hand.now_s)
 
 
 @pytest.mark.parametrize("fused", [("palm_base", "thumb_proximal", "thumb_distal"), IMU_NAMES])
 def test_imus_that_fuse_on_board_are_understood(sim_settings, kinematics, fused):
-    """A controller announcing quaternion IMUs: the driver turns them into gravity and rates and
-    the joint angles still follow the simulated hand."""
+    """A controller announcing quaternion IMUs: the driver turns them into gravity and rates and the
+    joint angles still follow the simulated hand."""
     imu = dataclasses.replace(sim_settings.imu, quaternion_imus=tuple(IMU_NAMES.index(name) for name in fused))
-    firmware = build_firmware(dataclasses.replace(sim_settings, imu=imu))
-    server = PtyServer(firmware)
-    stop = threading.Event()
-    thread = threading.Thread(target=server.run, args=(stop,), daemon=True)
-    thread.start()
-    samples = Samples()
-    driver = HandDriver(ControllerLink(server.device_path), kinematics, sink=samples, clock_ns=time.monotonic_ns)
-    try:
-        assert driver.connect().quaternion_imu_mask == sum(1 << IMU_NAMES.index(name) for name in fused)
-        driver.start_reading()
-        driver.command(np.full(12, 80e3))
-        plant = firmware.plant
-        assert samples.wait_for(lambda s: np.abs(s.pressure_pa - 80e3).max() < 3e3, 5.0)
-        assert samples.wait_for(lambda s: np.abs(s.angle_rad - plant.angle_rad).max() < LIVE_ANGLE_TOLERANCE_RAD, 3.0)
-        assert samples.items[-1].imu_valid.all()
-    finally:
-        driver.vent_and_close()
-        stop.set()
-        thread.join(timeout=2.0)
-        server.close()
+    hand = SimulatedHand(dataclasses.replace(sim_settings, imu=imu), kinematics, output_every=5)
+    assert hand.core.hello.quaternion_imu_mask == sum(1 << IMU_NAMES.index(name) for name in fused)
+    hand.command(80e3)
+    assert hand.run(4.0, lambda h: np.abs(h.samples[-1].pressure_pa - 80e3).max() < 3e3 and _follows(h))
+    assert hand.samples[-1].imu_valid.all() and hand.samples[-1].joint_valid.all()
 
 
-_PRIORITY_PROBE = """
-import os, threading
-from osor_driver.driver import _above_the_other_threads_if_realtime
-seen = []
-def probe():
-    _above_the_other_threads_if_realtime()
-    seen.append(os.sched_getparam(0).sched_priority)
-thread = threading.Thread(target=probe)
-thread.start()
-thread.join()
-print(os.sched_getparam(0).sched_priority, seen[0])
-"""
+# ---- limits, e-stop, setpoints ------------------------------------------------------------------------
 
 
-def test_under_a_real_time_process_the_read_thread_runs_one_level_above_the_others():
-    """What `chrt -f 10 osor up` gives the driver: the calling thread 11, the rest of the process 10;
-    an ordinary process stays as it is."""
-    ordinary = subprocess.run([sys.executable, "-c", _PRIORITY_PROBE], capture_output=True, text=True, check=True)
-    assert ordinary.stdout.split() == ["0", "0"]
-    if shutil.which("chrt") is None or subprocess.run(["chrt", "-f", "10", "true"], check=False).returncode:
-        pytest.skip("real-time scheduling is not permitted here")
-    realtime = subprocess.run(
-        ["chrt", "-f", "10", sys.executable, "-c", _PRIORITY_PROBE], capture_output=True, text=True, check=True
-    )
-    assert realtime.stdout.split() == ["10", "11"]
+def test_holding_the_maximum_on_every_chamber_for_a_minute_never_trips_the_guard(make):
+    """The controller's regulation ripple at 140 kPa stays inside its overpressure margin."""
+    hand = make(output_every=5)
+    hand.command(140e3)
+    hand.run(60.0)
+    assert hand.core.enabled and not hand.core.fault
+    assert hand.core.counters.overpressure_vents == 0
+    assert [message for level, message in hand.log.lines if level != "info"] == []
+    assert np.abs(hand.samples[-1].pressure_pa - 140e3).max() < 2.5e3
 
 
-_EVENT_THREAD_PROBE = """
-import os
-from pathlib import Path
-import rclpy
-from osor_ros.dds_threads import EVENT_THREAD_PREFIX, keep_dds_event_threads_from_preempting
-rclpy.init()
-node = rclpy.create_node("probe")
-moved = keep_dds_event_threads_from_preempting()
-tasks = Path("/proc/self/task").iterdir()
-events = [int(t.name) for t in tasks if (t / "comm").read_text().startswith(EVENT_THREAD_PREFIX)]
-batch = sum(os.sched_getscheduler(tid) == os.SCHED_BATCH for tid in events)
-print(len(events), moved, batch)
-node.destroy_node()
-rclpy.shutdown()
-"""
+def test_lowering_a_limit_while_holding_slews_the_hand_down_without_a_fault(make):
+    hand = make(output_every=5)
+    hand.command(123e3)
+    assert hand.run(5.0, lambda h: np.abs(h.samples[-1].pressure_pa - 123e3).max() < 3e3)
+    published = len(hand.setpoints)
+    lowered = dataclasses.replace(hand.core.settings, limits=PressureLimits.uniform(-50e3, 60e3))
+    hand.runner.reconfigure(lowered)
+    assert np.all(hand.core.target_pa == 60e3)
+    assert hand.run(5.0, lambda h: np.abs(h.samples[-1].pressure_pa - 60e3).max() < 3e3)
+    assert hand.core.enabled and not hand.core.fault
+    steps = np.array(hand.setpoints[published:])[:, 0]
+    assert steps[0] < 123e3 and steps[-1] == 60e3 and np.all(np.diff(steps) <= 0)  # slewed, published as sent
 
 
-def test_dds_event_threads_cannot_preempt_the_read_thread_and_a_real_time_process_is_left_alone():
-    """Fast DDS's event threads become SCHED_BATCH (no wake-up preemption); under `chrt -f` nothing
-    moves (a real-time thread may wait for them in a sched_yield loop: osor_ros.dds_threads)."""
-    ordinary = subprocess.run([sys.executable, "-c", _EVENT_THREAD_PROBE], capture_output=True, text=True, check=True)
-    events, moved, batch = map(int, ordinary.stdout.split())
-    assert events >= 1 and moved == events and batch == events
-    if shutil.which("chrt") is None or subprocess.run(["chrt", "-f", "10", "true"], check=False).returncode:
-        pytest.skip("real-time scheduling is not permitted here")
-    realtime = subprocess.run(
-        ["chrt", "-f", "10", sys.executable, "-c", _EVENT_THREAD_PROBE], capture_output=True, text=True, check=True
-    )
-    assert realtime.stdout.split()[1:] == ["0", "0"]
+def test_the_estop_vents_and_refuses_commands_until_enabled(make):
+    hand = make(output_every=5)
+    hand.command(60e3)
+    hand.run(1.0)
+    hand.runner.estop()
+    assert np.array_equal(hand.setpoints[-1], np.zeros(12))  # the vent, as published
+    assert hand.refusals[-1].startswith("e-stop latched")
+    with pytest.raises(CommandError, match="e-stop latched"):
+        hand.command(60e3)
+    assert hand.run(3.0, lambda h: np.abs(h.samples[-1].pressure_pa).max() < 2e3)
+    hand.runner.enable(True)
+    assert hand.refusals[-1] == ""
+    hand.command(40e3)
+    assert hand.run(3.0, lambda h: np.abs(h.samples[-1].pressure_pa - 40e3).max() < 3e3)
+
+
+def test_the_setpoints_published_are_the_slew_limited_ones_actually_sent(make):
+    hand = make(DriverSettings(slew_pa_per_s=100e3), output_every=5)  # 1 kPa per 10-ms step
+    hand.command(20e3)
+    hand.run(0.5)
+    sent = np.array(hand.setpoints)[1:, 0]  # after the handshake's zeros
+    assert np.allclose(np.diff(sent), 1e3) and sent[-1] == 20e3
+
+
+# ---- the controller's watchdog, handshakes --------------------------------------------------------------
+
+
+def test_a_host_frozen_past_the_watchdog_finds_the_hand_vented_and_the_next_command_recovers(make):
+    hand = make(output_every=5)
+    hand.command(60e3)
+    hand.run(1.5)
+    hand.link.rest(0.6)  # the driver does nothing for 0.6 s: no heartbeat reaches the controller
+    hand.run(0.3)
+    assert hand.firmware.watchdog_trips == 1
+    assert any("watchdog vented the hand" in message for message in hand.log.messages("warning"))
+    assert np.array_equal(hand.setpoints[-1], np.zeros(12))  # what the controller holds now
+    assert hand.run(3.0, lambda h: np.abs(h.samples[-1].pressure_pa).max() < 3e3)
+    assert hand.core.enabled and not hand.core.fault  # venting by the watchdog is not a valve fault
+    hand.command(60e3)
+    assert hand.run(3.0, lambda h: np.abs(h.samples[-1].pressure_pa - 60e3).max() < 3e3)
+
+
+def test_a_stall_just_short_of_the_watchdog_keeps_the_hand_pressurised(make):
+    hand = make(output_every=5)
+    hand.command(60e3)
+    hand.run(1.5)
+    hand.link.rest(0.39)  # with the heartbeat period (0.1 s), the last heartbeat is < 0.5 s old
+    hand.run(0.5)
+    assert hand.firmware.watchdog_trips == 0
+    assert np.abs(hand.samples[-1].pressure_pa - 60e3).max() < 3e3
+
+
+def test_a_controller_that_never_answers_fails_the_handshake_with_the_reason(sim_settings, kinematics):
+    hand = SimulatedHand(sim_settings, kinematics, DriverSettings(handshake_timeout_s=0.3), connect=False)
+    hand.firmware.receive = lambda data, now_s: b""  # a device that never answers
+    with pytest.raises(LinkError, match=re.escape("virtual:osor-hand: no HELLO_ACK within 0.3 s")):
+        hand.runner.connect()
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.integers(1, 600), min_size=5, max_size=60))
+def test_frames_torn_at_any_point_across_reads_decode_exactly_as_whole_ones(sim_settings, kinematics, cuts):
+    """The same bytes, split anywhere: the same samples, in the same order."""
+    stream = _recorded_stream(sim_settings)
+    whole, torn = _core(kinematics), _core(kinematics)
+    for data in (stream[i : i + 4096] for i in range(0, len(stream), 4096)):
+        whole.step(data, 0.0)
+    start, pieces = 0, []
+    for cut in cuts:
+        pieces.append(stream[start : start + cut])
+        start += cut
+    pieces.append(stream[start:])
+    for piece in pieces:
+        torn.step(piece, 0.0)
+    assert torn.samples_received == whole.samples_received > 0
+    assert np.array_equal(torn.last_sample.pressure_pa, whole.last_sample.pressure_pa)
+    assert np.array_equal(torn.estimator.angle_rad, whole.estimator.angle_rad)
+
+
+_STREAM: list[bytes] = []
+
+
+def _recorded_stream(sim_settings) -> bytes:
+    """What a controller sends from its HELLO_ACK on, for 0.3 s, moving toward 50 kPa (recorded once)."""
+    if not _STREAM:
+        from osor_kinematics import load_hand_kinematics
+
+        hand = SimulatedHand(sim_settings, load_hand_kinematics(), connect=False)
+        read = hand.link.read
+        received = bytearray()
+
+        def recording(timeout_s: float) -> bytes:
+            data = read(timeout_s)
+            received.extend(data)
+            return data
+
+        hand.link.read = recording
+        hand.runner.connect()
+        hand.command(50e3)
+        hand.run(0.3)
+        _STREAM.append(bytes(received))
+    return _STREAM[0]
+
+
+def _core(kinematics) -> DriverCore:
+    core = DriverCore(JointFrames.from_kinematics(kinematics), kinematics)
+    core.port_opened(0.0)
+    return core
+
+
+def test_a_bug_in_the_step_is_not_a_lost_link_it_vents_and_stops_the_driver_loudly(make):
+    """A programming error (here a numpy one, a ValueError) is logged with its traceback, the hand is
+    vented, the read thread stops and ``failed`` holds the error: never "link lost, reconnecting"."""
+    hand = make(output_every=5)
+    hand.command(60e3)
+    hand.run(1.0)
+
+    def broken(*_args, **_kwargs):
+        raise ValueError("operands could not be broadcast together")
+
+    hand.core.estimator.predict_batch = broken
+    written = hand.link.bytes_written
+    hand.runner.run()  # the read thread's loop: it returns, having stopped
+    assert isinstance(hand.runner.failed, ValueError)
+    errors = hand.log.messages("error")
+    assert any("internal error" in line and "Traceback" in line and "broadcast" in line for line in errors)
+    assert not any("link lost" in line for line in errors) and hand.core.counters.link_losses == 0
+    assert hand.link.bytes_written > written and not hand.link.is_open  # the vent went out, the port is closed
+    assert hand.firmware.setpoint_pa.max() == 0.0  # the controller got the vent
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.binary(max_size=2000))
+def test_any_bytes_into_a_connected_core_never_raise(sim_settings, kinematics, data):
+    """The driver's input boundary: after a handshake, whatever arrives is decoded, counted or dropped."""
+    core = _core(kinematics)
+    core.step(_recorded_stream(sim_settings)[:3000], 0.0)  # HELLO_ACK and a few frames: connected
+    assert core.state is LinkState.CONNECTED
+    core.step(data, 0.01)
+    core.finish()
+    assert core.state in (LinkState.CONNECTED, LinkState.LOST)

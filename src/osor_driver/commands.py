@@ -78,3 +78,33 @@ def validate_command(values_pa: np.ndarray, limits: PressureLimits) -> Validated
         raise CommandError(f"non-finite pressure for {names}: command rejected")
     clamped_values = np.clip(values, limits.min_pa, limits.max_pa)
     return ValidatedCommand(clamped_values, clamped_values != values)
+
+
+class RefusalLog:
+    """One log line per streak of refused commands, not one per message: a gesture's ramp sends 50
+    commands a second, and a refused ramp is one event. The streak ends when a command is accepted
+    or the reason changes; then how many were refused in it is told once."""
+
+    def __init__(self) -> None:
+        self._reason = ""
+        self._count = 0
+
+    def refused(self, reason: str) -> list[str]:
+        """Lines to log for a refused command (none while the same reason repeats)."""
+        if reason == self._reason:
+            self._count += 1
+            return []
+        lines = self._summary()
+        self._reason, self._count = reason, 1
+        return [*lines, f"pressure command rejected: {reason}"]
+
+    def accepted(self) -> list[str]:
+        """Lines to log once a command is accepted again."""
+        lines = self._summary()
+        self._reason, self._count = "", 0
+        return lines
+
+    def _summary(self) -> list[str]:
+        if self._count > 1:
+            return [f"{self._count} pressure commands rejected in all: {self._reason}"]
+        return []

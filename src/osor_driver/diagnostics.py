@@ -1,8 +1,8 @@
-"""What the driver reports on /diagnostics, computed from its state (no ROS here).
+"""What the driver reports on /diagnostics, computed from the core's state (no ROS here).
 
 One report per concern: the link (state, rates, error counters, latency), safety (e-stop, latched
-faults, watchdog), the chambers (tracking, valve activity) and the IMUs (health). The node turns
-each report into a diagnostic_msgs/DiagnosticStatus.
+faults, watchdog), the chambers (holding, moving, leaking, not following) and the IMUs (faulty
+IMUs and the joints they leave unknown). The node turns each into a diagnostic_msgs/DiagnosticStatus.
 """
 
 from __future__ import annotations
@@ -13,13 +13,15 @@ from enum import IntEnum
 
 import numpy as np
 
-from osor_msgs_py.layout import CHAMBER_NAMES, IMU_NAMES
+from osor_msgs_py.layout import CHAMBER_NAMES, IMU_NAMES, JOINT_NAMES
 from osor_protocol.messages import StatusFlag
 
-from .driver import HandDriver, LinkState
+from .core import DriverCore, LinkState
+from .guard import SETTLED_PA
 
-LEAK_SUSPECT_ACTIVITY = 0.05  # valves open this fraction of the time while holding: a leak?
 LATENCY_WINDOW = 2000  # samples kept for the latency percentiles
+#: A chamber off its setpoint without getting closer for this fraction of the fault time is named.
+NOT_FOLLOWING_WARN_FRACTION = 0.3
 
 
 class Level(IntEnum):
@@ -59,50 +61,56 @@ def _kpa(values: np.ndarray) -> str:
     return " ".join(f"{v / 1e3:.1f}" for v in values)
 
 
-def link_report(driver: HandDriver, rate_hz: float, latency: LatencyWindow) -> Report:
-    decoder, link, counters, status = driver.link.decoder_stats, driver.link.stats, driver.counters, driver.last_status
-    if driver.state is not LinkState.CONNECTED:
-        level, message = Level.ERROR, f"link {driver.state.value}: outputs stale, reconnecting"
-    elif driver.stale:
+def _names(names: tuple[str, ...], mask: np.ndarray) -> str:
+    return ", ".join(names[i] for i in np.flatnonzero(mask))
+
+
+def link_report(core: DriverCore, port: str, low_latency: bool, rate_hz: float, latency: LatencyWindow) -> Report:
+    decoder, counters, status = core.decoder_stats, core.counters, core.last_status
+    if core.state is not LinkState.CONNECTED:
+        detail = f" ({core.last_error})" if core.last_error else ""
+        level, message = Level.ERROR, f"link {core.state.value}{detail}: outputs stale"
+    elif core.stale:
         level, message = Level.WARN, "connected, but telemetry is stale"
     else:
         level, message = Level.OK, f"connected, {rate_hz:.0f} Hz"
     values = {
-        "port": driver.link.url,
-        "low_latency_mode": "accepted" if driver.link.low_latency else "not available on this port",
-        "state": driver.state.value,
-        "stale": str(driver.stale),
+        "port": port,
+        "low_latency_mode": "accepted" if low_latency else "not available on this port",
+        "state": core.state.value,
+        "stale": str(core.stale),
         "telemetry_rate_hz": f"{rate_hz:.1f}",
         "frames_ok": str(decoder.frames_ok),
         "crc_errors": str(decoder.crc_errors),
         "framing_errors": str(decoder.framing_errors + decoder.oversize_dropped),
-        "frames_lost": str(link.frames_lost),
+        "frames_lost": str(counters.frames_lost),
         "late_frames_not_published": str(counters.late_frames),
-        "message_errors": str(link.message_errors),
-        "nacks": str(link.nacks),
+        "message_errors": str(counters.message_errors),
+        "nacks": str(counters.nacks),
         "link_losses": str(counters.link_losses),
         "reconnects": str(counters.reconnects),
         "controller_rx_crc_errors": str(status.rx_crc_errors) if status else "unknown",
         "controller_tx_frames_dropped": str(status.tx_frames_dropped) if status else "unknown",
         **latency.percentiles_ms(),
     }
-    return Report(level, "osor_driver: link", message, values)
+    return Report(level, "link", message, values)
 
 
-def safety_report(driver: HandDriver) -> Report:
-    counters, status, sample = driver.counters, driver.last_status, driver.last_sample
+def safety_report(core: DriverCore) -> Report:
+    counters, status, sample = core.counters, core.last_status, core.last_sample
     watchdog_latched = sample is not None and StatusFlag.WATCHDOG_VENTED in sample.status
-    if driver.fault:
-        level, message = Level.ERROR, f"fault latched: {driver.fault}"
-    elif not driver.enabled:
+    if core.fault:
+        level, message = Level.ERROR, f"fault latched: {core.fault}"
+    elif not core.enabled:
         level, message = Level.WARN, "e-stop engaged: call the enable service"
     elif watchdog_latched:
-        level, message = Level.WARN, "the controller watchdog vented the hand"
+        level, message = Level.WARN, "the controller's watchdog vented the hand; the next command clears it"
     else:
         level, message = Level.OK, "enabled"
     values = {
-        "enabled": str(driver.enabled),
-        "fault": driver.fault or "none",
+        "enabled": str(core.enabled),
+        "fault": core.fault or "none",
+        "accepting_commands": "yes" if not core.refusal() else f"no: {core.refusal()}",
         "estops": str(counters.estops),
         "overpressure_vents": str(counters.overpressure_vents),
         "tracking_faults": str(counters.tracking_faults),
@@ -110,42 +118,71 @@ def safety_report(driver: HandDriver) -> Report:
         "watchdog_trips": str(status.watchdog_trips) if status else "unknown",
         "controller_flags": sample.status.name if sample is not None and sample.status else "none",
     }
-    return Report(level, "osor_driver: safety", message, values)
+    return Report(level, "safety", message, values)
 
 
-def chamber_report(driver: HandDriver) -> Report:
-    sample = driver.last_sample
+def chamber_report(core: DriverCore) -> Report:
+    """Holding (OK), moving toward the setpoints (OK), leaking (WARN), off their setpoints without
+    getting closer (WARN, ERROR once that latched a fault): each with the chambers named."""
+    sample = core.last_sample
     if sample is None:
-        return Report(Level.STALE, "osor_driver: chambers", "no telemetry yet", {})
-    error = sample.pressure_pa - driver.setpoint_pa
-    holding = np.array_equal(driver.setpoint_pa, driver.target_pa)
-    suspects = np.flatnonzero(driver.valve_activity > LEAK_SUSPECT_ACTIVITY) if holding else np.array([], int)
-    level, message = Level.OK, f"tracking within {np.abs(error).max() / 1e3:.1f} kPa"
-    if suspects.size:
-        names = ", ".join(CHAMBER_NAMES[i] for i in suspects)
-        level, message = Level.WARN, f"valves busy while holding (leak?): {names}"
+        return Report(Level.STALE, "chambers", "no telemetry yet", {})
+    watch = core.watch
+    error = sample.pressure_pa - core.in_force_pa
+    fault_s = core.settings.guard.tracking_fault_s
+    not_following = watch.not_following(NOT_FOLLOWING_WARN_FRACTION * fault_s)
+    leaking = watch.leaking()
+    moving = np.abs(error) >= SETTLED_PA
+    if not_following.any():
+        worst = ", ".join(f"{CHAMBER_NAMES[i]} {error[i] / 1e3:+.1f} kPa" for i in np.flatnonzero(not_following))
+        level = Level.ERROR if core.fault else Level.WARN
+        message = f"not following their setpoints (stuck valve?): {worst}"
+    elif leaking.any():
+        level, message = Level.WARN, f"valves keep opening while holding (leak?): {_names(CHAMBER_NAMES, leaking)}"
+    elif moving.any():
+        level, message = Level.OK, f"moving toward their setpoints: {_names(CHAMBER_NAMES, moving)}"
+    else:
+        level, message = Level.OK, f"holding, within {np.abs(error).max() / 1e3:.1f} kPa"
     values = {
         "pressures_kpa": _kpa(sample.pressure_pa),
-        "setpoints_kpa": _kpa(driver.setpoint_pa),
-        "targets_kpa": _kpa(driver.target_pa),
+        "setpoints_kpa": _kpa(core.in_force_pa),
+        "targets_kpa": _kpa(core.target_pa),
         "tracking_error_kpa": _kpa(error),
-        "valve_activity": " ".join(f"{a:.3f}" for a in driver.valve_activity),
+        "valve_activity_holding": " ".join(f"{a:.3f}" for a in watch.activity),
+        "leaking": _names(CHAMBER_NAMES, leaking) or "none",
+        "not_following": _names(CHAMBER_NAMES, not_following) or "none",
     }
-    return Report(level, "osor_driver: chambers", message, values)
+    return Report(level, "chambers", message, values)
 
 
-def imu_report(driver: HandDriver, previous: tuple[np.ndarray, np.ndarray]) -> Report:
-    """IMU health; ``previous`` are the counters at the last report, to judge the recent window."""
-    counters = driver.counters
-    recent = (counters.invalid_imu_samples - previous[0]) + (counters.implausible_imu_samples - previous[1])
-    unhealthy = np.flatnonzero(recent > 0)
-    if unhealthy.size:
-        level, message = Level.WARN, "unhealthy: " + ", ".join(IMU_NAMES[i] for i in unhealthy)
+def imu_report(core: DriverCore) -> Report:
+    """ERROR while any joint is published as unknown, naming the joints and the IMUs behind them."""
+    sample, health = core.last_sample, core.imu_health
+    if sample is None:
+        return Report(Level.STALE, "imus", "no telemetry yet", {})
+    unknown = ~sample.joint_valid
+    causes = [
+        f"{kind}: {_names(IMU_NAMES, mask)}"
+        for kind, mask in (("stale", health.stale), ("implausible", health.implausible), ("frozen", health.frozen))
+        if mask.any()
+    ]
+    if health.inconsistent.any():
+        causes.append(f"hinge inconsistent: {_names(JOINT_NAMES, health.inconsistent)}")
+    recovering = health.faulty & ~(health.stale | health.implausible | health.frozen)
+    if recovering.any():
+        causes.append(f"recovering: {_names(IMU_NAMES, recovering)}")
+    if unknown.any():
+        cause = f" ({'; '.join(causes)})" if causes else " (estimate not certain yet)"
+        level, message = Level.ERROR, f"joints unknown, published as NaN: {_names(JOINT_NAMES, unknown)}{cause}"
+    elif causes:
+        level, message = Level.WARN, "; ".join(causes)
     else:
-        level, message = Level.OK, f"{len(IMU_NAMES)} IMUs healthy"
+        level, message = Level.OK, f"{len(IMU_NAMES)} IMUs healthy, every joint measured"
     values = {
-        "invalid_samples": " ".join(str(v) for v in counters.invalid_imu_samples),
-        "implausible_samples": " ".join(str(v) for v in counters.implausible_imu_samples),
+        "unknown_joints": _names(JOINT_NAMES, unknown) or "none",
+        "faulty_imus": _names(IMU_NAMES, health.faulty) or "none",
+        "invalid_samples": " ".join(str(v) for v in health.invalid_samples),
+        "implausible_samples": " ".join(str(v) for v in health.implausible_samples),
         "order": " ".join(IMU_NAMES),
     }
-    return Report(level, "osor_driver: imus", message, values)
+    return Report(level, "imus", message, values)
