@@ -1,6 +1,8 @@
 # ROS 2 parameters of the OSOR nodes (ros__parameters format; `osor up --params` takes another file).
-# Each parameter is declared with a description and range in its node; see README "Parameters".
-osor_driver:
+# Sections are node names (each node runs under the graph's namespace, /osor by default). Every
+# parameter is declared with a description and range in its node (README "Parameters"); `osor up`
+# checks this file before anything starts: an unknown node or parameter is an error.
+driver:
   ros__parameters:
     baudrate: 2000000              # UART baud rate; ignored by the pty and USB CDC
     # Per-chamber gauge limits in chamber order (pinky, ring, left palm, middle, index, thumb, right
@@ -37,14 +39,14 @@ osor_driver:
       joint_accel_std_rad_s2: 200.0
       max_joint_rate_rad_s: 10.0
       gravity_every: 2
-osor_gestures:
+gestures:
   ros__parameters:
     transition_time_s: 0.6
     command_rate_hz: 50.0
-osor_demo:
+demo:
   ros__parameters:
     hold_time_s: 1.2
     retry_time_s: 10.0
-osor_recorder:
+recorder:
   ros__parameters:
     compression: zstd

@@ -13,6 +13,7 @@ from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
 
 from osor_msgs_py.convert import joint_positions_from_msg
+from osor_msgs_py.names import DEFAULT_NAMESPACE
 
 #: Open loop, the simulated hand (a print with manufacturing spread and hysteresis) ends within a
 #: few degrees of a gesture's targets; closed-loop correction is not part of the graph yet.
@@ -64,11 +65,12 @@ def reached(states: list, target: np.ndarray) -> bool:
 
 
 @contextlib.contextmanager
-def user_node(name: str) -> Iterator[tuple[Executor, Node]]:
-    """A plain rclpy node on its own context and executor, as a separate user process would have."""
+def user_node(name: str, namespace: str = DEFAULT_NAMESPACE) -> Iterator[tuple[Executor, Node]]:
+    """A plain rclpy node on its own context and executor, as a separate user process would have,
+    in the graph's namespace (so the contract's relative names resolve as the graph's do)."""
     context = Context()
     rclpy.init(context=context)
-    node = rclpy.create_node(name, context=context)
+    node = rclpy.create_node(name, namespace=namespace, context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     try:

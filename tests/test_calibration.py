@@ -74,7 +74,7 @@ def test_osor_calibrate_fits_a_recording_and_the_driver_can_load_the_result(kine
     from osor_estimator.frames_file import load_joint_frames
     from osor_msgs_py.convert import imu_msg
     from osor_msgs_py.layout import IMU_NAMES
-    from osor_msgs_py.names import imu_topic
+    from osor_msgs_py.names import imu_topic, qualified
     from osor_record.writer import QosSpec, Ros2McapWriter
 
     rate = 100.0
@@ -86,14 +86,14 @@ def test_osor_calibrate_fits_a_recording_and_the_driver_can_load_the_result(kine
     recording = tmp_path / "calibration.mcap"
     writer = Ros2McapWriter(recording)
     for name in IMU_NAMES:
-        writer.add_topic(imu_topic(name), "sensor_msgs/msg/Imu", [QosSpec()])
+        writer.add_topic(qualified(imu_topic(name)), "sensor_msgs/msg/Imu", [QosSpec()])
     stamp_ns = 1_000_000_000
     for chunk in chunks:
         for k in range(chunk.time_s.size):
             stamp_ns += round(chunk.dt_s[k] * 1e9)
             for i, name in enumerate(IMU_NAMES):
                 msg = imu_msg(stamp_ns, name, chunk.accel_m_s2[k, i], chunk.gyro_rad_s[k, i])
-                writer.write(imu_topic(name), serialize_message(msg), stamp_ns)
+                writer.write(qualified(imu_topic(name)), serialize_message(msg), stamp_ns)
     writer.close()
 
     output = tmp_path / "joint_frames.yaml"

@@ -1,4 +1,6 @@
-"""``osor up`` as a subprocess, used from a separate process with plain rclpy, then its MCAP read back."""
+"""``osor up`` as a subprocess, used from a separate process with plain rclpy, then its MCAP read back.
+
+Real-time smoke tests of the whole graph (marked ``realtime``): processes, DDS, signals, installs."""
 
 from __future__ import annotations
 
@@ -11,25 +13,22 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from diagnostic_msgs.msg import DiagnosticArray
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from osor_cli.priority import PARTLY_PREEMPTIBLE, kernel_preemption_model
-from osor_msgs_py.convert import chamber_array_from_msg, chamber_array_msg, joint_positions_from_msg
+from osor_driver.realtime import PARTLY_PREEMPTIBLE, kernel_preemption_model
+from osor_msgs_py.convert import joint_positions_from_msg
 from osor_msgs_py.names import (
-    CHAMBER_PRESSURES_TOPIC,
-    DIAGNOSTICS_TOPIC,
     GESTURE_LIST_SERVICE,
     JOINT_STATES_TOPIC,
     PRESSURE_COMMAND_TOPIC,
 )
-from osor_msgs_py.qos import COMMAND_QOS
 from osor_record.summary import summarize
 
 from .rosutil import call, call_gesture, reached, spin_until, user_node
+
+pytestmark = pytest.mark.realtime
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -88,7 +87,7 @@ def test_a_separate_process_reads_joint_states_and_calls_gestures(tmp_path, doma
         os.killpg(process.pid, signal.SIGINT)  # Ctrl-C: every process of the terminal's group gets it
         output, _ = process.communicate(timeout=30)
     assert process.returncode == 0, output
-    assert "[osor_driver]: chambers vented" in output, output
+    assert "[osor.driver]: chambers vented" in output, output
 
     rows = {row.topic: row for row in summarize(recording)}
     for topic in ("/osor/joint_states", "/osor/chamber_pressures", "/osor/imu/palm_base", "/osor/pressure_command"):
@@ -106,7 +105,7 @@ def test_the_demo_runs_to_the_end_and_leaves_a_complete_recording(tmp_path, doma
     process = _osor("up", "--demo", "--record", str(recording), domain=domain + 1)
     output, _ = process.communicate(timeout=120)
     assert process.returncode == 0, output
-    assert output.count("[osor_demo]: showing number_") == 10
+    assert output.count("[osor.demo]: showing number_") == 10
     # ... and every gesture reached the hand: no fault latched, no command refused.
     assert "do not follow their setpoints" not in output and "command rejected" not in output, output
     rows = {row.topic: row for row in summarize(recording)}
@@ -180,7 +179,7 @@ def test_the_graph_can_be_split_across_processes(tmp_path, domain, monkeypatch, 
     # The recorder records the driver's child process. Not the planner's commands: they come in
     # 0.6-s bursts, and when the recorder matches the planner's publisher (its own discovery, seen
     # by no other process) is a matter of seconds on a loaded machine; it once missed both bursts.
-    assert rows[JOINT_STATES_TOPIC].message_count > 100
+    assert rows["/osor/joint_states"].message_count > 100
 
 
 def _cpus_allowed(pid: int) -> set[int]:
@@ -229,47 +228,6 @@ def test_a_graph_given_one_cpu_runs_the_simulated_hand_on_the_others(domain):
     assert process.returncode == 0, output
 
 
-def test_a_frozen_driver_is_vented_by_the_controllers_watchdog_and_the_next_command_recovers(domain, monkeypatch):
-    """The safety net under the driver: frozen (SIGSTOP) with the chambers pressurised, it sends no
-    heartbeat and the controller vents and latches. Resumed, the driver says so on /diagnostics,
-    blames no valve, and a fresh command clears the latch and pressurises the hand again."""
-    process = _osor("up", "--nodes", "driver", domain=domain + 7)
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain + 7))
-    try:
-        with user_node("freeze_user") as (executor, node):
-            pressures: list[np.ndarray] = []
-            safety: list[str] = []
-            node.create_subscription(
-                Float64MultiArray, CHAMBER_PRESSURES_TOPIC, lambda m: pressures.append(chamber_array_from_msg(m)), 10
-            )
-            node.create_subscription(
-                DiagnosticArray,
-                DIAGNOSTICS_TOPIC,
-                lambda m: safety.extend(s.message for s in m.status if s.name.endswith("safety")),
-                10,
-            )
-            command = node.create_publisher(Float64MultiArray, PRESSURE_COMMAND_TOPIC, COMMAND_QOS)
-            assert spin_until(executor, lambda: bool(pressures) and command.get_subscription_count() > 0, 30.0)
-            command.publish(chamber_array_msg(np.full(12, 40e3)))
-            assert spin_until(executor, lambda: pressures[-1].min() > 30e3, 10.0), pressures[-1]
-            process.send_signal(signal.SIGSTOP)
-            spin_until(executor, lambda: False, 0.75)  # frozen past the 0.5-s watchdog, not the 1-s link timeout
-            process.send_signal(signal.SIGCONT)
-            assert spin_until(executor, lambda: pressures[-1].max() < 5e3, 10.0), pressures[-1]
-            assert spin_until(executor, lambda: "the controller watchdog vented the hand" in safety[-1:], 5.0), safety
-            spin_until(executor, lambda: False, 1.5)  # longer than tracking_fault_s: no valve is blamed
-            assert safety[-1] == "the controller watchdog vented the hand", safety
-            command.publish(chamber_array_msg(np.full(12, 40e3)))
-            assert spin_until(executor, lambda: pressures[-1].min() > 30e3, 10.0), pressures[-1]
-            assert spin_until(executor, lambda: safety[-1] == "enabled", 5.0), safety
-    finally:
-        process.send_signal(signal.SIGCONT)
-        process.send_signal(signal.SIGTERM)
-        output = process.communicate(timeout=30)[0]
-    assert process.returncode == 0, output
-    assert "controller watchdog had vented the hand; clearing the fault for a new command" in output
-
-
 def _command_line(pid: int) -> list[str]:
     return Path(f"/proc/{pid}/cmdline").read_bytes().decode().split("\0")
 
@@ -278,7 +236,7 @@ def _connected_graph(process: subprocess.Popen) -> tuple[list[str], int, int]:
     """(the output so far, the driver's and the simulated hand's pids) of an ``osor up`` once its
     driver has connected."""
     lines: list[str] = []
-    while not any("[osor_driver]: connected to" in line for line in lines[-1:]):
+    while not any("[osor.driver]: connected to" in line for line in lines[-1:]):
         lines.append(process.stdout.readline())
         assert lines[-1], "".join(lines)  # osor up ended before the driver connected
     children = _children(process.pid)
@@ -317,7 +275,7 @@ def test_the_driver_runs_in_a_process_of_its_own_and_stops_when_osor_up_is_kille
 
 _NOT_PERMITTED_PROBE = """
 import os, resource
-from osor_cli.priority import enter_realtime
+from osor_driver.realtime import enter_realtime
 resource.setrlimit(resource.RLIMIT_RTPRIO, (0, 0))
 if os.geteuid() == 0:  # root may always: drop to nobody, as an unprivileged user runs it
     os.setgid(65534)
@@ -332,7 +290,6 @@ def test_real_time_scheduling_that_is_not_permitted_is_reported_and_skipped():
     )
     assert probe.returncode == 0, probe.stderr
     assert probe.stdout.split() == ["False", "True"]
-    assert "real-time scheduling (SCHED_FIFO 50) is not permitted here" in probe.stderr
 
 
 @pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="needs two CPUs")

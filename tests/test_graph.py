@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import re
 
 import numpy as np
 import pytest
@@ -20,6 +21,7 @@ from osor_gestures.library import load_gesture_library
 from osor_gestures.node import GestureNode
 from osor_msgs_py.convert import chamber_array_from_msg, chamber_array_msg
 from osor_msgs_py.names import (
+    DEFAULT_NAMESPACE,
     GESTURE_LIST_SERVICE,
     JOINT_STATES_TOPIC,
     PRESSURE_COMMAND_TOPIC,
@@ -27,6 +29,7 @@ from osor_msgs_py.names import (
     SENSOR_TOPICS,
     TOPIC_TYPES,
     gesture_service,
+    qualified,
 )
 from osor_msgs_py.qos import COMMAND_QOS, LATCHED_QOS, SENSOR_CONSUMER_QOS, STATE_QOS
 from osor_record.node import RecorderNode, message_class
@@ -50,7 +53,7 @@ def graph(sim_server, kinematics, hand_model, tmp_path):
         context=context,
         parameter_overrides=[Parameter("transition_time_s", value=0.3)],
     )
-    user = rclpy.create_node("test_user", context=context)
+    user = rclpy.create_node("test_user", namespace=DEFAULT_NAMESPACE, context=context)
     for node in (recorder, driver, gestures, user):
         executor.add_node(node)
     yield executor, driver, recorder, user, recording
@@ -79,18 +82,18 @@ def test_gesture_call_moves_the_joints_and_everything_is_recorded(graph, hand_mo
     target = load_gesture_library()["number_5"].resolved_targets(hand_model.rest_angle_rad)
     assert spin_until(executor, lambda: reached(states, target), 5.0)
     assert spin_until(executor, lambda: bool(setpoints), 2.0)
-    np.testing.assert_allclose(chamber_array_from_msg(setpoints[-1]), driver.driver.last_command.pressure_pa)
+    np.testing.assert_allclose(chamber_array_from_msg(setpoints[-1]), driver.core.last_command.pressure_pa)
 
     # Bad commands are rejected with a reason and change nothing.
     publisher = user.create_publisher(Float64MultiArray, PRESSURE_COMMAND_TOPIC, COMMAND_QOS)
-    before = driver.driver.last_command.pressure_pa.copy()
+    before = driver.core.last_command.pressure_pa.copy()
     bad = Float64MultiArray(data=[1.0] * 5)
     nan = chamber_array_msg(np.full(12, np.nan))
     assert spin_until(executor, lambda: publisher.get_subscription_count() >= 2, 5.0)
     for msg in (bad, nan):
         publisher.publish(msg)
     spin_until(executor, lambda: False, 0.3)
-    np.testing.assert_array_equal(driver.driver.last_command.pressure_pa, before)
+    np.testing.assert_array_equal(driver.core.last_command.pressure_pa, before)
 
     assert driver.shutdown()
     spin_until(executor, lambda: False, 0.2)
@@ -98,12 +101,14 @@ def test_gesture_call_moves_the_joints_and_everything_is_recorded(graph, hand_mo
     with AnyReader([recording]) as reader:
         topics = {c.topic for c in reader.connections}
         assert {
-            JOINT_STATES_TOPIC,
-            PRESSURE_COMMAND_TOPIC,
+            "/osor/joint_states",
+            "/osor/pressure_command",
             "/osor/chamber_pressures",
             "/osor/imu/thumb_distal",
+            "/osor/pressure_setpoints",
+            "/osor/driver_state",
         } <= topics
-        assert topics <= set(TOPIC_TYPES)
+        assert topics <= {qualified(topic) for topic in TOPIC_TYPES}
         count = 0
         for connection, _, raw in reader.messages():
             reader.deserialize(raw, connection.msgtype)
@@ -123,30 +128,34 @@ def test_estop_latches_until_enabled_and_parameters_are_validated(graph):
     assert spin_until(executor, lambda: publisher.get_subscription_count() >= 2, 5.0)
 
     assert call(executor, user.create_client(Trigger, ESTOP_SERVICE), Trigger.Request()).success
-    assert not driver.driver.enabled
+    assert not driver.core.enabled
     publisher.publish(chamber_array_msg(np.full(12, 50e3)))
     spin_until(executor, lambda: False, 0.3)
-    assert not driver.driver.target_pa.any()  # refused while latched
-    assert driver.driver.counters.commands_rejected >= 1
+    assert not driver.core.target_pa.any()  # refused while latched
+    assert driver.core.counters.commands_rejected >= 1
     reply = call(executor, user.create_client(SetBool, ENABLE_SERVICE), SetBool.Request(data=True))
-    assert reply.success and driver.driver.enabled
+    assert reply.success and driver.core.enabled
     publisher.publish(chamber_array_msg(np.full(12, 50e3)))
-    assert spin_until(executor, lambda: driver.driver.target_pa.min() == 50e3, 2.0)
+    assert spin_until(executor, lambda: driver.core.target_pa.min() == 50e3, 2.0)
 
-    setter = user.create_client(SetParameters, "/osor_driver/set_parameters")
+    setter = user.create_client(SetParameters, "/osor/driver/set_parameters")
     bad = Parameter("max_pressure_kpa", value=[150.0] * 12).to_parameter_msg()  # above the controller's 140
     result = call(executor, setter, SetParameters.Request(parameters=[bad])).results[0]
     assert not result.successful and "controller" in result.reason
     lower = Parameter("max_pressure_kpa", value=[40.0] * 12).to_parameter_msg()
     assert call(executor, setter, SetParameters.Request(parameters=[lower])).results[0].successful
-    assert driver.driver.target_pa.max() == 40e3  # the running target was clamped to the new limit
+    assert driver.core.target_pa.max() == 40e3  # the running target was clamped to the new limit
+    # An integer where a float is expected, as `ros2 param set /osor/driver slew_kpa_per_s 500` sends it.
+    integer = Parameter("slew_kpa_per_s", value=500).to_parameter_msg()
+    assert call(executor, setter, SetParameters.Request(parameters=[integer])).results[0].successful
+    assert driver.get_parameter("slew_kpa_per_s").value == 500.0 and driver.core.settings.slew_pa_per_s == 500e3
 
     reports: list[DiagnosticArray] = []
     user.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, reports.append, 10)
     assert spin_until(executor, lambda: bool(reports), 3.0)
     names = {status.name for status in reports[-1].status}
-    assert names == {"osor_driver: link", "osor_driver: safety", "osor_driver: chambers", "osor_driver: imus"}
-    link = next(s for s in reports[-1].status if s.name == "osor_driver: link")
+    assert names == {"/osor/driver: link", "/osor/driver: safety", "/osor/driver: chambers", "/osor/driver: imus"}
+    link = next(s for s in reports[-1].status if s.name == "/osor/driver: link")
     values = {kv.key: kv.value for kv in link.values}
     assert float(values["latency_p99_ms"]) < 50
     assert values["low_latency_mode"] == "not available on this port"  # a pty refuses ASYNC_LOW_LATENCY
@@ -157,13 +166,13 @@ def test_a_gesture_without_a_driver_is_refused_with_the_reason(hand_model):
     rclpy.init(context=context)
     executor = SingleThreadedExecutor(context=context)
     gestures = GestureNode(load_gesture_library(), hand_model, context=context)
-    user = rclpy.create_node("lonely_user", context=context)
+    user = rclpy.create_node("lonely_user", namespace=DEFAULT_NAMESPACE, context=context)
     for node in (gestures, user):
         executor.add_node(node)
     try:
         reply = call(executor, user.create_client(Trigger, gesture_service("fist")), Trigger.Request())
         assert not reply.success
-        assert PRESSURE_COMMAND_TOPIC in reply.message and "nothing moved" in reply.message
+        assert reply.message == "fist: nothing moved: no driver is running (nothing publishes its state)"
     finally:
         executor.shutdown()
         for node in (gestures, user):
@@ -179,7 +188,7 @@ def _driver_and_user(sim_server, kinematics, user_name: str, *overrides: Paramet
     executor = SingleThreadedExecutor(context=context)
     port = Parameter("port", value=sim_server.device_path)
     driver = DriverNode(kinematics, context=context, parameter_overrides=[port, *overrides])
-    user = rclpy.create_node(user_name, context=context)
+    user = rclpy.create_node(user_name, namespace=DEFAULT_NAMESPACE, context=context)
     for node in (driver, user):
         executor.add_node(node)
     try:
@@ -198,7 +207,7 @@ def test_fused_orientations_are_published_when_asked(sim_server, kinematics):
     orientations = Parameter("publish_orientations", value=True)
     with _driver_and_user(sim_server, kinematics, "orientation_user", orientations) as (executor, user):
         received: list[Imu] = []
-        user.create_subscription(Imu, "/osor/imu/index_distal", received.append, STATE_QOS)
+        user.create_subscription(Imu, "imu/index_distal", received.append, STATE_QOS)
         assert spin_until(executor, lambda: len(received) > 5, 10.0)
         q = received[-1].orientation
         assert received[-1].orientation_covariance[0] != -1.0
@@ -224,3 +233,44 @@ def test_sensor_streams_are_offered_reliable_and_reach_a_best_effort_consumer(si
         for topic in SENSOR_TOPICS:
             offered = [info.qos_profile.reliability for info in user.get_publishers_info_by_topic(topic)]
             assert offered == [ReliabilityPolicy.RELIABLE], (topic, offered)
+
+
+def test_a_gesture_during_an_estop_is_refused_with_the_reason_and_logged_once(graph, capfd):
+    """The driver publishes that it refuses commands; the gesture node answers with that reason, and
+    the driver logs a refused stream of commands once, not once per message."""
+    from std_srvs.srv import SetBool
+
+    from osor_msgs_py.names import ENABLE_SERVICE, ESTOP_SERVICE
+
+    executor, driver, _, user, _ = graph
+    assert call_gesture(executor, user, "number_5").success
+    capfd.readouterr()
+    assert call(executor, user.create_client(Trigger, ESTOP_SERVICE), Trigger.Request()).success
+    refused = call(executor, user.create_client(Trigger, gesture_service("number_8")), Trigger.Request())
+    assert not refused.success
+    assert refused.message.startswith("number_8: nothing moved: e-stop latched")
+    publisher = user.create_publisher(Float64MultiArray, PRESSURE_COMMAND_TOPIC, COMMAND_QOS)
+    assert spin_until(executor, lambda: publisher.get_subscription_count() >= 2, 5.0)
+    rejected = driver.core.counters.commands_rejected
+    for _ in range(30):  # a refused ramp: 30 commands
+        publisher.publish(chamber_array_msg(np.full(12, 50e3)))
+        spin_until(executor, lambda: False, 0.01)
+    assert spin_until(executor, lambda: driver.core.counters.commands_rejected >= rejected + 30, 2.0)
+    assert call(executor, user.create_client(SetBool, ENABLE_SERVICE), SetBool.Request(data=True)).success
+    assert call_gesture(executor, user, "number_8").success
+    log = capfd.readouterr().err  # from the e-stop on: the ramp's last commands in flight, then these 30
+    assert log.count("pressure command rejected: command refused: e-stop latched") == 1, log
+    assert re.search(r"(\d+) pressure commands rejected in all", log), log
+
+
+def test_lowering_a_limit_at_run_time_while_holding_a_fist_slews_down_without_a_fault(graph):
+    from rcl_interfaces.srv import SetParameters
+
+    executor, driver, _, user, _ = graph
+    assert call_gesture(executor, user, "fist").success
+    assert spin_until(executor, lambda: driver.core.last_sample.pressure_pa.max() > 100e3, 5.0)
+    setter = user.create_client(SetParameters, "/osor/driver/set_parameters")
+    lower = Parameter("max_pressure_kpa", value=[60.0] * 12).to_parameter_msg()
+    assert call(executor, setter, SetParameters.Request(parameters=[lower])).results[0].successful
+    assert spin_until(executor, lambda: driver.core.last_sample.pressure_pa.max() < 62e3, 5.0)
+    assert driver.core.enabled and not driver.core.fault

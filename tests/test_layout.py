@@ -3,6 +3,7 @@
 from collections import Counter
 
 import numpy as np
+import pytest
 
 from osor_msgs_py import layout, names
 
@@ -53,11 +54,19 @@ def test_default_limits_are_the_papers_range():
     assert layout.DEFAULT_MAX_PRESSURE_PA == 140e3
 
 
-def test_names_live_under_one_namespace():
+def test_names_live_under_the_graphs_namespace():
     for topic in names.TOPIC_TYPES:
-        assert topic.startswith(names.NAMESPACE + "/") or topic == names.DIAGNOSTICS_TOPIC
+        assert not topic.startswith("/") or topic == names.DIAGNOSTICS_TOPIC  # relative: resolved in the namespace
     assert len(names.IMU_TOPICS) == 13
-    assert names.gesture_service("number_5") == "/osor/gestures/number_5"
+    assert names.qualified(names.gesture_service("number_5")) == "/osor/gestures/number_5"
+    assert names.qualified(names.JOINT_STATES_TOPIC, "left_hand") == "/left_hand/joint_states"
+    assert names.qualified(names.DIAGNOSTICS_TOPIC, "left_hand") == "/diagnostics"
+
+
+@pytest.mark.parametrize("namespace", ["", "/", "left hand", "/9hands", "/a//b", "/a__b", "/a/"])
+def test_a_namespace_that_is_not_a_ros_namespace_is_refused(namespace):
+    with pytest.raises(ValueError, match="is not a ROS namespace"):
+        names.check_namespace(namespace)
 
 
 def test_unknown_names_are_reported_with_the_valid_choices():

@@ -63,8 +63,10 @@ def load_hysteresis(directory: Path | None = None) -> PlayHysteresis:
     node = load_config("actuators.yaml", directory).node("hysteresis")
     thresholds = np.array(node.numbers("thresholds_kpa")) * 1e3
     weights = np.array(node.numbers("weights", length=len(thresholds)))
+    fade_pa = node.number("fade_kpa", low=1e-6) * 1e3
+    node.check_unknown_keys()
     try:
-        return PlayHysteresis(thresholds, weights, node.number("fade_kpa", low=1e-6) * 1e3, NUM_JOINTS)
+        return PlayHysteresis(thresholds, weights, fade_pa, NUM_JOINTS)
     except HysteresisError as error:
         raise node.error("weights", str(error)) from None
 
@@ -77,7 +79,9 @@ def load_fast_path_settings(directory: Path | None = None) -> FastPathSettings:
     kind = node.string("interpolation")
     if kind not in ("hermite", "linear"):
         raise node.error("interpolation", f"{kind!r} is not 'hermite' or 'linear'")
-    return FastPathSettings(low * 1e3, high * 1e3, node.integer("points", low=3, high=100_000), kind)
+    points = node.integer("points", low=3, high=100_000)
+    node.check_unknown_keys()
+    return FastPathSettings(low * 1e3, high * 1e3, points, kind)
 
 
 def load_hand_model(
@@ -145,6 +149,7 @@ def load_hand_model(
     if rng is not None and spread.rest_angle_std_rad > 0:
         rest = rest + rng.normal(0.0, spread.rest_angle_std_rad, NUM_JOINTS)
     lever = config.number("palm_contact_lever_mm", low=1.0, high=500.0) * MM
+    config.check_unknown_keys(also_known=("fast_path", "hysteresis"))  # their own loaders check those
     return HandModel(proximal, distal, palm, finger=mechanics, rest_angle_rad=rest, palm_contact_lever_m=lever)
 
 

@@ -25,9 +25,9 @@ from osor_record.summary import RecordingReadError
 MIN_MOTION_SAMPLES = 200
 
 
-def run_calibrate(recording: Path, output: Path, rest_seconds: float) -> int:
+def run_calibrate(recording: Path, output: Path, rest_seconds: float, namespace: str) -> int:
     try:
-        series = read_imu_series(recording)
+        series = read_imu_series(recording, namespace)
     except RecordingReadError as error:
         print(f"osor calibrate: {error}", file=sys.stderr)
         return 1

@@ -1,10 +1,11 @@
 """``osor``: one command for the OSOR graph.
 
-osor up     start the graph (simulated hand by default) and run it
-osor sim    run only the simulated hand on a pseudo-terminal
-osor info   summarise an MCAP recording
+osor up         start the graph (simulated hand by default) and run it
+osor sim        run only the simulated hand on a pseudo-terminal
+osor info       summarise an MCAP recording
 osor calibrate  fit the joints' hinge axes and zero offsets to a recorded motion
-osor model  pressure-angle curves of the AOB model
+osor model      pressure-angle curves of the AOB model
+osor config     export the default configuration to edit
 """
 
 from __future__ import annotations
@@ -15,8 +16,8 @@ import sys
 from pathlib import Path
 
 from osor_config import CONFIG_DIR_ENV, ConfigError
-
-from .priority import DEFAULT_REALTIME_PRIORITY
+from osor_driver.realtime import DEFAULT_REALTIME_PRIORITY
+from osor_msgs_py.names import DEFAULT_NAMESPACE, check_namespace
 
 NODE_CHOICES = ("driver", "gestures", "recorder", "demo")
 
@@ -53,12 +54,22 @@ def _cpu_list(text: str) -> frozenset[int]:
     return cpus
 
 
+def _namespace(text: str) -> str:
+    try:
+        return check_namespace(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="osor", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument(
-        "--config-dir", type=Path, help=f"configuration folder (default: ./config or ${CONFIG_DIR_ENV})"
+        "--config-dir",
+        type=Path,
+        help=f"configuration folder (default: ${CONFIG_DIR_ENV} if set, else the configuration that ships with "
+        "the package; 'osor config export DIR' writes a copy to edit)",
     )
     commands = parser.add_subparsers(dest="command", required=True)
 
@@ -98,6 +109,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="run the driver alone on these CPUs (e.g. 1) and everything else, the simulated hand included, "
         "on the others",
     )
+    up.add_argument(
+        "--namespace",
+        type=_namespace,
+        default=DEFAULT_NAMESPACE,
+        help=f"run every node, topic and service under this namespace, one per hand (default {DEFAULT_NAMESPACE})",
+    )
     up.add_argument("--parent-pid", type=int, help=argparse.SUPPRESS)  # the driver's own process: stop with it
 
     sim = commands.add_parser("sim", help="run the simulated hand on a pseudo-terminal until Ctrl-C")
@@ -107,11 +124,20 @@ def build_parser() -> argparse.ArgumentParser:
     info = commands.add_parser("info", help="summarise an MCAP recording")
     info.add_argument("path", type=Path)
 
+    config = commands.add_parser("config", help="export the default configuration to a folder, to edit")
+    config_commands = config.add_subparsers(dest="config_command", required=True)
+    export = config_commands.add_parser("export", help="copy the default configuration files into DIR")
+    export.add_argument("folder", type=Path, metavar="DIR")
+    export.add_argument("--force", action="store_true", help="overwrite files that exist")
+
     calibration = commands.add_parser("calibrate", help="fit hinge axes and zero offsets to a recorded motion")
     calibration.add_argument("recording", type=Path, help="MCAP file with the /osor/imu/* topics")
     calibration.add_argument("--output", type=Path, required=True, help="YAML file for the fitted joint frames")
     calibration.add_argument(
         "--rest-seconds", type=_positive, default=2.0, help="the hand rests vented this long at the start (default 2)"
+    )
+    calibration.add_argument(
+        "--namespace", type=_namespace, default=DEFAULT_NAMESPACE, help="the recorded graph's namespace"
     )
 
     model = commands.add_parser("model", help="pressure-angle curves and inverse values of the AOB model")
@@ -146,7 +172,13 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "calibrate":
             from .calibrate import run_calibrate
 
-            return run_calibrate(args.recording, args.output, args.rest_seconds)
+            return run_calibrate(args.recording, args.output, args.rest_seconds, args.namespace)
+        if args.command == "config":
+            from .configuration import export_configuration
+
+            written = export_configuration(args.folder, args.force)
+            print(f"wrote {len(written)} files to {args.folder}; use them with: osor --config-dir {args.folder} ...")
+            return 0
         if args.command == "info":
             from osor_record.summary import RecordingReadError, format_summary, summarize
 
@@ -176,6 +208,7 @@ def main(argv: list[str] | None = None) -> int:
             args.realtime_priority,
             args.parent_pid,
             args.driver_cpus,
+            args.namespace,
         )
         return run_up(options)
     except ConfigError as error:

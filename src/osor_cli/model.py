@@ -17,7 +17,7 @@ import numpy as np
 from osor_actuator import HandModel, load_hand_model, load_hysteresis
 from osor_actuator.curves import chambers_of, finger_of, sweep
 from osor_config import ConfigError
-from osor_msgs_py.layout import JOINT_NAMES, joint_index
+from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA, JOINT_NAMES, joint_index
 
 
 def parse_range_kpa(text: str) -> np.ndarray:
@@ -50,6 +50,8 @@ def forward_rows(model: HandModel, pressures_pa: np.ndarray, joint: str | None) 
 
 
 def inverse_rows(model: HandModel, joint: str, angles_deg: list[float]) -> dict:
+    """Pressures that hold ``joint`` at each angle; each flagged where it lies beyond the pressure
+    limits (then the hand cannot hold that angle: a command would be clamped)."""
     index = joint_index(joint)
     shown = finger_of(joint)
     rows = []
@@ -57,8 +59,21 @@ def inverse_rows(model: HandModel, joint: str, angles_deg: list[float]) -> dict:
         target = model.rest_angle_rad.copy()
         target[index] = np.deg2rad(angle)
         pressure = model.pressures_for(target)
-        rows.append({"angle_deg": angle, "pressure_kpa": [float(round(pressure[i] / 1e3, 4)) for i in shown]})
-    return {"joint": joint, "others_at_rest": True, "chambers": [JOINT_NAMES[i] for i in shown], "rows": rows}
+        within = [bool(DEFAULT_MIN_PRESSURE_PA <= pressure[i] <= DEFAULT_MAX_PRESSURE_PA) for i in shown]
+        rows.append(
+            {
+                "angle_deg": angle,
+                "pressure_kpa": [float(round(pressure[i] / 1e3, 4)) for i in shown],
+                "within_limits": within,
+            }
+        )
+    return {
+        "joint": joint,
+        "others_at_rest": True,
+        "limits_kpa": [DEFAULT_MIN_PRESSURE_PA / 1e3, DEFAULT_MAX_PRESSURE_PA / 1e3],
+        "chambers": [JOINT_NAMES[i] for i in shown],
+        "rows": rows,
+    }
 
 
 def _format_forward(data: dict) -> str:
@@ -74,10 +89,16 @@ def _format_forward(data: dict) -> str:
 
 
 def _format_inverse(data: dict) -> str:
+    low, high = data["limits_kpa"]
     lines = [f"pressures (kPa) that hold {data['joint']} at each angle, every other joint at rest"]
-    lines.append(f"{'angle deg':>10} " + " ".join(f"{name:>16}" for name in data["chambers"]))
+    lines.append(f"{'angle deg':>10} " + " ".join(f"{name:>17}" for name in data["chambers"]))
     for row in data["rows"]:
-        lines.append(f"{row['angle_deg']:10.2f} " + " ".join(f"{p:16.3f}" for p in row["pressure_kpa"]))
+        cells = [
+            f"{p:16.3f}{' ' if ok else '*'}" for p, ok in zip(row["pressure_kpa"], row["within_limits"], strict=True)
+        ]
+        lines.append(f"{row['angle_deg']:10.2f} " + " ".join(cells))
+    if not all(all(row["within_limits"]) for row in data["rows"]):
+        lines.append(f"* beyond the pressure limits ({low:.0f}..{high:.0f} kPa): the hand cannot hold that angle")
     return "\n".join(lines)
 
 

@@ -1,21 +1,24 @@
 """``osor up``: the simulated hand (or a real port), the driver, and gestures, recorder and demo.
 
+Before anything starts, the whole configuration is checked (``configuration.py``) and this graph's
+nodes are claimed under their namespace (``exclusive.py``): a second graph with the same name
+refuses to start instead of sharing the first one's commands.
+
 Processes. The simulated hand runs as its own process so it behaves like a device. The driver runs
 in a process of its own whenever other nodes run too (``osor up --nodes driver`` as a child), so
-nothing else shares its interpreter lock: in the driver benchmark the gesture node in the driver's
-process lengthened its latency tail (docs/BENCHMARKS.md). The driver's process runs SCHED_FIFO at
-``--realtime-priority`` where the system permits it, and alone on ``--driver-cpus`` if given. The
-other nodes run in this process on one executor: rclpy's experimental EventsExecutor by default
-(the cheapest measured), or the SingleThreadedExecutor with ``--executor single``; the driver's
-process uses the same kind.
+nothing else shares its interpreter lock. The driver's process runs SCHED_FIFO at
+``--realtime-priority`` where the system permits it, and alone on ``--driver-cpus`` if given
+(``osor_driver.realtime``; docs/realtime.md). The other nodes run in this process on one executor:
+rclpy's experimental EventsExecutor by default (the cheapest measured), or the
+SingleThreadedExecutor with ``--executor single``; the driver's process uses the same kind.
 
 Shutdown is always the same, whatever ends the run (Ctrl-C, SIGTERM, ``--duration``, end of the
-demo, the driver's process ending): stop commanding (demo, gestures), stop the driver, which vents
-every chamber and waits until the pressures read near zero while the recorder still records, close
-the port, finalise the MCAP file, shut ROS down and stop the simulator. The driver's and the
-simulated hand's processes are in process groups of their own, so a Ctrl-C at the terminal reaches
-only this process, which keeps that order; both stop by themselves (the driver venting) if this
-process disappears.
+demo, the driver's process ending, an internal error of the driver): stop commanding (demo,
+gestures), stop the driver, which vents every chamber and waits until the pressures read near zero
+while the recorder still records, close the port, finalise the MCAP file, shut ROS down and stop
+the simulator. The driver's and the simulated hand's processes are in process groups of their own,
+so a Ctrl-C at the terminal reaches only this process, which keeps that order; both stop by
+themselves (the driver venting) if this process disappears.
 """
 
 from __future__ import annotations
@@ -36,15 +39,23 @@ from rclpy.context import Context
 from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from osor_actuator import load_hand_model
-from osor_config import config_dir, read_config
 from osor_driver.link import LinkError
+from osor_driver.realtime import (
+    DEFAULT_REALTIME_PRIORITY,
+    PARTLY_PREEMPTIBLE,
+    enter_realtime,
+    kernel_preemption_model,
+    place,
+)
 from osor_kinematics import load_hand_kinematics
+from osor_msgs_py.names import DEFAULT_NAMESPACE, DEMO_NODE, DRIVER_NODE, GESTURES_NODE, RECORDER_NODE
+from osor_ros.params import overrides
 
-from .priority import DEFAULT_REALTIME_PRIORITY, enter_realtime, warn_if_partly_preemptible
+from .configuration import GraphConfiguration, check_configuration
+from .exclusive import GraphInUseError, StartError, find_running, node_locks
 from .sim import DEVICE_LINE_PREFIX
 
 SIM_START_TIMEOUT_S = 15.0
@@ -52,6 +63,8 @@ FLUSH_S = 0.3
 #: How long the driver's process may take to vent and exit before it is killed (the controller's
 #: watchdog then vents the hand). Above the driver's own vent_timeout_s (config/nodes.yaml: 5 s).
 DRIVER_STOP_TIMEOUT_S = 30.0
+#: ``--nodes`` names, in the order they start, and their ROS node names.
+NODE_NAMES = {"recorder": RECORDER_NODE, "driver": DRIVER_NODE, "gestures": GESTURES_NODE, "demo": DEMO_NODE}
 
 
 @dataclass(frozen=True)
@@ -67,14 +80,7 @@ class UpOptions:
     realtime_priority: int = DEFAULT_REALTIME_PRIORITY  # SCHED_FIFO of the driver's process; 0: normal
     parent_pid: int | None = None  # stop (venting) when this process is gone: the driver's own process
     driver_cpus: frozenset[int] = frozenset()  # the driver alone on these; everything else on the others
-
-
-def _place(pid: int, cpus: set[int] | frozenset[int]) -> None:
-    """Move a child that is still starting Python (no other thread yet, so all it will run inherits
-    this) to these CPUs; where a cpuset does not allow them, it stays on the inherited ones."""
-    if cpus:
-        with contextlib.suppress(OSError):
-            os.sched_setaffinity(pid, cpus)
+    namespace: str = DEFAULT_NAMESPACE
 
 
 class SimulatorProcess:
@@ -86,15 +92,19 @@ class SimulatorProcess:
         # A process group of its own, as a device has: a Ctrl-C at the terminal must not stop it
         # before the driver has vented through it (this process stops it after the port is closed).
         self.process = subprocess.Popen(command, stdout=subprocess.PIPE, text=True, process_group=0)
-        _place(self.process.pid, cpus)
-        self.device_path = self._read_device_path()
+        place(self.process.pid, cpus)
+        self._first_line: list[str] = []
+        self._reader = threading.Thread(target=lambda: self._first_line.append(self.process.stdout.readline()))
+        self._reader.daemon = True
+        self._reader.start()
 
-    def _read_device_path(self) -> str:
-        found: list[str] = []
-        reader = threading.Thread(target=lambda: found.append(self.process.stdout.readline()), daemon=True)
-        reader.start()
-        reader.join(SIM_START_TIMEOUT_S)
-        line = found[0] if found else ""
+    def started(self) -> bool:
+        """Whether the simulated hand has said where it is (or given up)."""
+        return not self._reader.is_alive()
+
+    def device_path(self) -> str:
+        self._reader.join(SIM_START_TIMEOUT_S)
+        line = self._first_line[0] if self._first_line else ""
         if not line.startswith(DEVICE_LINE_PREFIX):
             self.stop()
             raise LinkError(f"the simulated hand did not start (first output: {line!r})")
@@ -115,10 +125,10 @@ class DriverProcess:
 
     def __init__(self, port: str, params: Path, options: UpOptions) -> None:
         command = [sys.executable, "-m", "osor_cli.main", "up", "--nodes", "driver", "--port", port]
-        command += ["--params", str(params), "--executor", options.executor]
+        command += ["--params", str(params), "--executor", options.executor, "--namespace", options.namespace]
         command += ["--realtime-priority", str(options.realtime_priority), "--parent-pid", str(os.getpid())]
         self.process = subprocess.Popen(command, process_group=0)
-        _place(self.process.pid, options.driver_cpus)
+        place(self.process.pid, options.driver_cpus)
 
     def ended(self) -> bool:
         return self.process.poll() is not None
@@ -136,25 +146,18 @@ class DriverProcess:
             self.process.wait()
 
 
-def _check_params_file(path: Path) -> None:
-    """Reject an unreadable or malformed ros__parameters file before rcl parses it."""
-    nodes = read_config(path)
-    for node_name in nodes:
-        entry = nodes.raw(node_name)
-        if not isinstance(entry, dict) or not isinstance(entry.get("ros__parameters"), dict):
-            raise nodes.error(node_name, "expected a 'ros__parameters' mapping")
-
-
 def run_up(options: UpOptions) -> int:
-    params = options.params or config_dir() / "nodes.yaml"
-    _check_params_file(params)
+    """Check, claim, start, run, shut down; the exit status (2: configuration, 1: any other failure)."""
+    configuration = check_configuration(options.params, options.nodes, options.port is None)
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
+    # The driver's own process runs under its parent's claim.
+    claimed = [] if options.parent_pid is not None else [NODE_NAMES[n] for n in options.nodes]
     try:
-        with contextlib.ExitStack() as cleanup:  # unwinds in reverse order, even when a step raises
-            return _run_graph(options, params, stop, cleanup)
-    except (LinkError, ValueError) as error:
+        with node_locks(options.namespace, claimed), contextlib.ExitStack() as cleanup:
+            return _run_graph(options, configuration, stop, cleanup)
+    except (LinkError, StartError) as error:
         print(f"osor up: {error}", file=sys.stderr)
         return 1
 
@@ -163,13 +166,13 @@ def _placement(driver_cpus: frozenset[int]) -> tuple[set[int], set[int]]:
     """(the CPUs of this process's own nodes, of the simulated hand).
 
     The simulated hand stands in for a device, so it does not share the driver's CPUs: a busy
-    process on the driver's core is what lengthens its latency tail (docs/BENCHMARKS.md). With
+    process on the driver's core is what lengthens its latency tail (docs/realtime.md). With
     ``--driver-cpus`` everything but the driver goes to the other CPUs; a graph given only some
     CPUs (``taskset -c 0 osor up``) starts the simulated hand on the rest, if any."""
     allowed = os.sched_getaffinity(0)
     if driver_cpus:
         if not driver_cpus < allowed:
-            raise ValueError(
+            raise StartError(
                 f"--driver-cpus {sorted(driver_cpus)} must be CPUs this process may use ({sorted(allowed)}), "
                 "leaving at least one for the rest"
             )
@@ -177,74 +180,138 @@ def _placement(driver_cpus: frozenset[int]) -> tuple[set[int], set[int]]:
     return allowed, set(range(os.cpu_count() or 1)) - allowed
 
 
-def _run_graph(options: UpOptions, params: Path, stop: threading.Event, cleanup: contextlib.ExitStack) -> int:
-    port, simulator = options.port, None
+def _run_graph(
+    options: UpOptions, configuration: GraphConfiguration, stop: threading.Event, cleanup: contextlib.ExitStack
+) -> int:
     own_cpus, simulator_cpus = _placement(options.driver_cpus)
-    if "driver" in options.nodes and port is None:
+    simulator = None
+    if "driver" in options.nodes and options.port is None:
         simulator = SimulatorProcess(options.sim_link, simulator_cpus)
         cleanup.callback(simulator.stop)  # registered first, so it stops last: after the vent
-        port = simulator.device_path
+    if "driver" in options.nodes and options.parent_pid is None:
+        if options.driver_cpus:
+            os.sched_setaffinity(0, own_cpus)
+    elif "driver" in options.nodes:  # the driver's own process: alone on its CPUs, real-time if permitted
+        if options.driver_cpus:
+            os.sched_setaffinity(0, options.driver_cpus)
+        if enter_realtime(options.realtime_priority):
+            _warn_if_partly_preemptible()
+        elif options.realtime_priority:
+            print(
+                f"osor up: real-time scheduling (SCHED_FIFO {options.realtime_priority}) is not permitted here; "
+                "the driver runs at normal priority (docs/realtime.md)",
+                file=sys.stderr,
+                flush=True,
+            )
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    cleanup.callback(rclpy.try_shutdown, context=context)
+    if options.parent_pid is None:
+        _refuse_if_running(options, context, simulator)
+    port = options.port
+    if simulator is not None:
+        device = simulator.device_path()
+        # The driver reconnects to what it was given: the stable link if there is one, not the pty
+        # behind it, whose number another process may have taken after a port loss.
+        port = str(options.sim_link) if options.sim_link is not None else device
         print(f"osor up: simulated hand on {port}", flush=True)
     driver_process = None
     if "driver" in options.nodes and len(options.nodes) > 1:
         assert port is not None
-        driver_process = DriverProcess(port, params, options)
+        driver_process = DriverProcess(port, configuration.params_file, options)
         cleanup.callback(driver_process.stop, lambda: time.sleep(0.02))  # if the orderly stop never ran
         options = replace(options, nodes=[name for name in options.nodes if name != "driver"])
-    if "driver" in options.nodes:  # alone in this process; the simulator, started, inherits neither
-        if options.driver_cpus:
-            os.sched_setaffinity(0, options.driver_cpus)
-        if enter_realtime(options.realtime_priority):
-            warn_if_partly_preemptible()
-    elif options.driver_cpus:
-        os.sched_setaffinity(0, own_cpus)
-    context = Context()
-    rclpy.init(
-        args=["--ros-args", "--params-file", str(params)],
-        context=context,
-        signal_handler_options=SignalHandlerOptions.NO,
-    )
-    cleanup.callback(rclpy.try_shutdown, context=context)
     executor_class = EventsExecutor if options.executor == "events" else SingleThreadedExecutor
     executor = executor_class(context=context)
     cleanup.callback(executor.shutdown)
     nodes: dict[str, Node] = {}
     cleanup.callback(lambda: [node.destroy_node() for node in nodes.values()])
     cleanup.callback(_shut_down, executor, nodes, driver_process, simulator)
-    _create_nodes(options, port, context, nodes)
+    _create_nodes(options, configuration, port, context, nodes)
     for node in nodes.values():
         executor.add_node(node)
     _spin_until_done(executor, nodes, options, stop, driver_process)
+    driver = nodes.get("driver")
+    if driver is not None and driver.failed is not None:
+        return 1
     if driver_process is not None and driver_process.ended():
         print(f"osor up: the driver's process ended (exit status {driver_process.process.returncode})", file=sys.stderr)
         return 1
     return 0
 
 
-def _create_nodes(options: UpOptions, port: str | None, context: Context, nodes: dict[str, Node]) -> None:
+def _refuse_if_running(options: UpOptions, context: Context, simulator: SimulatorProcess | None) -> None:
+    """GraphInUseError if a node this graph would start is already in the ROS graph (another machine)."""
+    probe = rclpy.create_node(f"osor_up_{os.getpid()}", context=context, start_parameter_services=False)
+    try:
+        running = find_running(
+            probe,
+            options.namespace,
+            [NODE_NAMES[n] for n in options.nodes],
+            wait=lambda: simulator is None or simulator.started(),
+        )
+    finally:
+        probe.destroy_node()
+    if running is not None:
+        raise GraphInUseError(
+            f"{running} is already running on this ROS domain; stop it, or run this graph under another "
+            "--namespace (or ROS_DOMAIN_ID)"
+        )
+
+
+def _warn_if_partly_preemptible() -> None:
+    model = kernel_preemption_model()
+    if model in PARTLY_PREEMPTIBLE:
+        print(
+            f"osor up: this kernel preempts only partly (preempt={model}): the real-time driver can still wait "
+            "for other tasks' system calls; boot with preempt=full or a PREEMPT_RT kernel for a hard latency tail",
+            file=sys.stderr,
+            flush=True,
+        )
+
+
+def _create_nodes(
+    options: UpOptions, configuration: GraphConfiguration, port: str | None, context: Context, nodes: dict[str, Node]
+) -> None:
     """Create the selected nodes into ``nodes`` one by one, so a failure leaves the others to clean up."""
+    namespace = options.namespace
+
+    def parameters(node: str, **values: object) -> list:
+        return overrides({**configuration.overrides(node), **values})
+
     if "recorder" in options.nodes:
         from osor_record.node import RecorderNode
 
         assert options.record is not None
         nodes["recorder"] = RecorderNode(
-            context=context, parameter_overrides=[Parameter("path", value=str(options.record))]
+            namespace=namespace,
+            context=context,
+            parameter_overrides=parameters(RECORDER_NODE, path=str(options.record)),
         )
     if "driver" in options.nodes:
         from osor_driver.node import DriverNode
 
         nodes["driver"] = DriverNode(
-            load_hand_kinematics(), context=context, parameter_overrides=[Parameter("port", value=port)]
+            load_hand_kinematics(),
+            namespace=namespace,
+            context=context,
+            parameter_overrides=parameters(DRIVER_NODE, port=port),
         )
     if "gestures" in options.nodes:
         from osor_gestures.library import load_gesture_library
         from osor_gestures.node import GestureNode
 
-        nodes["gestures"] = GestureNode(load_gesture_library(), load_hand_model(), context=context)
+        nodes["gestures"] = GestureNode(
+            load_gesture_library(),
+            load_hand_model(),
+            namespace=namespace,
+            context=context,
+            parameter_overrides=parameters(GESTURES_NODE),
+        )
     if "demo" in options.nodes:
         from osor_gestures.demo import DemoNode
 
-        nodes["demo"] = DemoNode(context=context)
+        nodes["demo"] = DemoNode(namespace=namespace, context=context, parameter_overrides=parameters(DEMO_NODE))
 
 
 def _spin_until_done(
@@ -255,13 +322,15 @@ def _spin_until_done(
     driver_process: DriverProcess | None,
 ) -> None:
     start = time.monotonic()
-    demo = nodes.get("demo")
+    demo, driver = nodes.get("demo"), nodes.get("driver")
     while not stop.is_set():
         executor.spin_once(timeout_sec=0.05)
         if options.duration_s is not None and time.monotonic() - start >= options.duration_s:
             break
         if options.demo and demo is not None and demo.finished:
             break
+        if driver is not None and driver.failed is not None:
+            break  # its log says why, with the traceback
         if driver_process is not None and driver_process.ended():
             break  # nothing works without it; its own output says why
         if options.parent_pid is not None and os.getppid() != options.parent_pid:

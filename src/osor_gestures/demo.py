@@ -2,31 +2,35 @@
 
 It talks to the gesture node only through its ROS services (nothing in-process), waits for each
 service by condition, holds each gesture for ``hold_time_s`` and reports when the sequence is done.
-A refused call (the driver is not matched yet) is retried every ``RETRY_INTERVAL_S`` for up to
-``retry_time_s`` before the demo reports it and moves on.
+A refused call (the driver is not connected yet, or refuses commands) is retried every
+``RETRY_INTERVAL_S`` for up to ``retry_time_s`` before the demo reports it and moves on.
 """
 
 from __future__ import annotations
 
+import sys
+
+import rclpy
 from rclpy.client import Client
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
-from osor_msgs_py.names import DEMO_NODE, gesture_service
-from osor_ros.params import declare_float, declare_string_list
+from osor_msgs_py.names import DEFAULT_NAMESPACE, DEMO_NODE, gesture_service
+from osor_ros.params import declare_parameters, file_overrides
+from osor_ros.spin import spin_until_stopped
 
-DEFAULT_SEQUENCE = [f"number_{digit}" for digit in range(10)] + ["relax"]
+from .parameters import DEMO_PARAMETERS
+
 RETRY_INTERVAL_S = 0.25
 
 
 class DemoNode(Node):
-    def __init__(self, **node_kwargs: object) -> None:
-        super().__init__(DEMO_NODE, **node_kwargs)
-        self._sequence = declare_string_list(self, "sequence", DEFAULT_SEQUENCE, "gestures to show, in order")
-        self._hold_s = declare_float(self, "hold_time_s", 1.2, "time each gesture is held", low=0.1, high=60.0)
-        self._retry_s = declare_float(
-            self, "retry_time_s", 10.0, "how long a refused gesture call is retried", low=0.0, high=120.0
-        )
+    def __init__(self, *, namespace: str = DEFAULT_NAMESPACE, **node_kwargs: object) -> None:
+        super().__init__(DEMO_NODE, namespace=namespace, **node_kwargs)
+        values = declare_parameters(self, DEMO_PARAMETERS)
+        self._sequence = list(values["sequence"])
+        self._hold_s = values["hold_time_s"]
+        self._retry_s = values["retry_time_s"]
         self._gesture_clients: dict[str, Client] = {
             name: self.create_client(Trigger, gesture_service(name)) for name in self._sequence
         }
@@ -34,6 +38,7 @@ class DemoNode(Node):
         self._next_call_s = 0.0
         self._first_attempt_s: float | None = None
         self._pending = None
+        self.failures = 0
         self.finished = not self._sequence
         self._timer = self.create_timer(0.02, self._step)
 
@@ -66,7 +71,29 @@ class DemoNode(Node):
             self._next_call_s = now_s + RETRY_INTERVAL_S
             return
         else:
+            self.failures += 1
             self.get_logger().error(f"gesture {name} failed: {getattr(result, 'message', 'no response')}")
         self._index += 1
         self._first_attempt_s = None
         self._next_call_s = now_s + self._hold_s
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the demo against a running graph, e.g. ``osor-demo``; exits once the sequence is shown."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = DemoNode(parameter_overrides=file_overrides(args, DEMO_NODE, DEMO_PARAMETERS))
+        spin_until_stopped(node, stopped=lambda: node.finished)
+    except ValueError as error:  # configuration and parameter errors
+        print(f"osor-demo: {error}", file=sys.stderr)
+        return 1
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 1 if node is None or node.failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

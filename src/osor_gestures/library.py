@@ -47,10 +47,6 @@ def _gesture(name: str, node: ConfigNode, postures: dict[str, tuple[float, float
         raise node.error(
             "", f"gesture name {name!r} must match {GESTURE_NAME.pattern} and not be one of {sorted(RESERVED_NAMES)}"
         )
-    allowed = {"description", "fingers", "joints"}
-    extra = sorted(set(node) - allowed)
-    if extra:
-        raise node.error(extra[0], f"unknown key; allowed: {', '.join(sorted(allowed))}")
     target_deg = np.full(NUM_JOINTS, np.nan)
     if "fingers" in node:
         fingers = node.node("fingers")
@@ -93,6 +89,7 @@ def load_gesture_library(path: Path | None = None) -> GestureLibrary:
     postures = _postures(config.node("postures"))
     gestures_node = config.node("gestures")
     gestures = {name: _gesture(name, gestures_node.node(name), postures) for name in gestures_node}
+    config.check_unknown_keys()
     if not gestures:
         raise ConfigError(f"{config.source}: gestures: no gesture defined")
     return GestureLibrary(gestures)

@@ -17,6 +17,8 @@ from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA
 
 from .library import Gesture
 
+VENTED_BELOW_PA = 500.0  # a chamber planned within this of 0 Pa is vented
+
 
 @dataclass(frozen=True)
 class PressurePlan:
@@ -27,7 +29,15 @@ class PressurePlan:
     unreachable: tuple[str, ...]
 
     def summary(self) -> str:
-        text = f"{self.gesture}: {np.count_nonzero(np.abs(self.pressure_pa) > 500.0)} chambers pressurised"
+        """What the plan sets, e.g. 'number_8: 8 chambers pressurised, 4 under vacuum'."""
+        pressurised = int(np.count_nonzero(self.pressure_pa > VENTED_BELOW_PA))
+        vacuum = int(np.count_nonzero(self.pressure_pa < -VENTED_BELOW_PA))
+        parts = [
+            f"{count} chambers {what}"
+            for count, what in ((pressurised, "pressurised"), (vacuum, "under vacuum"))
+            if count
+        ]
+        text = f"{self.gesture}: {', '.join(parts) or 'every chamber vented'}"
         if self.unreachable:
             text += f"; beyond reach, held at the pressure limit: {', '.join(self.unreachable)}"
         return text

@@ -114,4 +114,5 @@ def load_hand_kinematics(directory: Path | None = None) -> HandKinematics:
     imu_position_m = per_name("imu_position_mm", IMU_NAMES, "IMU") * 1e-3
     mounting = from_yaw_pitch_roll(np.deg2rad(per_name("imu_mounting_yaw_pitch_roll_deg", IMU_NAMES, "IMU")))
     palm = from_yaw_pitch_roll(np.deg2rad(config.numbers("palm_base_yaw_pitch_roll_deg", length=3)))
+    config.check_unknown_keys()
     return HandKinematics(attach, palm, origin_m, imu_position_m, mounting)

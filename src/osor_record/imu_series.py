@@ -11,7 +11,7 @@ from mcap.reader import make_reader
 
 from osor_msgs_py.cdr import ImuDecodeError, decode_imu
 from osor_msgs_py.layout import IMU_NAMES, NUM_IMUS
-from osor_msgs_py.names import IMU_TOPICS
+from osor_msgs_py.names import DEFAULT_NAMESPACE, IMU_TOPICS, qualified
 
 from .summary import RecordingReadError
 
@@ -26,13 +26,15 @@ class ImuSeries:
     valid: np.ndarray  # (T, 13) the IMU's message is present in the frame
 
 
-def read_imu_series(path: Path) -> ImuSeries:
-    """Every ``/osor/imu/<name>`` message of an MCAP file; a bad record is an error naming the file."""
+def read_imu_series(path: Path, namespace: str = DEFAULT_NAMESPACE) -> ImuSeries:
+    """Every ``<namespace>/imu/<name>`` message of an MCAP file; a bad record is an error naming the file."""
     frames: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
     index = {name: i for i, name in enumerate(IMU_NAMES)}
     try:
         with path.open("rb") as stream:
-            for _, channel, message in make_reader(stream).iter_messages(topics=list(IMU_TOPICS)):
+            for _, channel, message in make_reader(stream).iter_messages(
+                topics=[qualified(t, namespace) for t in IMU_TOPICS]
+            ):
                 sample = decode_imu(message.data)
                 accel, gyro, present = frames.setdefault(
                     sample.stamp_ns,

@@ -2,21 +2,29 @@
 
 Subscriptions are ``raw=True``, so the CDR bytes are written exactly as published (re-serialising
 can add padding that strict readers reject). A topic's channel is registered with its first
-message, using the QoS its publishers offer at that moment, as rosbag2 does.
+message, under its absolute name, using the QoS its publishers offer at that moment, as rosbag2
+does. Latched topics are subscribed transient local, so their last message is recorded however
+late the recorder starts.
 """
 
 from __future__ import annotations
 
 import importlib
+import sys
 from pathlib import Path
 
+import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from osor_msgs_py.names import RECORDER_NODE, TOPIC_TYPES
-from osor_ros.params import declare_string, declare_string_list
+from osor_config import ConfigError
+from osor_msgs_py.names import DEFAULT_NAMESPACE, LATCHED_TOPICS, RECORDER_NODE, TOPIC_TYPES
+from osor_msgs_py.qos import LATCHED_QOS
+from osor_ros.params import declare_parameters, file_overrides
+from osor_ros.spin import spin_until_stopped
 
-from .writer import QosSpec, Ros2McapWriter
+from .parameters import RECORDER_PARAMETERS
+from .writer import QosSpec, RecordingError, Ros2McapWriter
 
 #: Deep enough that a 1 kHz topic survives a 100 ms executor stall without loss.
 SUBSCRIPTION_QOS = QoSProfile(
@@ -43,28 +51,29 @@ def _qos_spec(profile: QoSProfile) -> QosSpec:
 
 
 class RecorderNode(Node):
-    def __init__(self, **node_kwargs: object) -> None:
-        super().__init__(RECORDER_NODE, **node_kwargs)
-        path = declare_string(self, "path", "", "MCAP file to write (required)")
-        if not path:
-            raise ValueError(f"{RECORDER_NODE}: parameter 'path' is required")
-        topics = declare_string_list(self, "topics", list(TOPIC_TYPES), "topics to record (default: every OSOR topic)")
-        compression = declare_string(self, "compression", "zstd", "chunk compression: zstd, lz4 or none")
-        unknown = [t for t in topics if t not in TOPIC_TYPES]
+    def __init__(self, *, namespace: str = DEFAULT_NAMESPACE, **node_kwargs: object) -> None:
+        super().__init__(RECORDER_NODE, namespace=namespace, **node_kwargs)
+        values = declare_parameters(self, RECORDER_PARAMETERS)
+        where = self.get_fully_qualified_name()
+        if not values["path"]:
+            raise ConfigError(f"{where}: parameter 'path' is required")
+        unknown = [t for t in values["topics"] if t not in TOPIC_TYPES]
         if unknown:
-            raise ValueError(f"{RECORDER_NODE}: cannot record {unknown}: not OSOR topics ({', '.join(TOPIC_TYPES)})")
-        self.path = Path(path)
-        self.writer = Ros2McapWriter(self.path, compression)
-        for topic in topics:
+            raise ConfigError(f"{where}: cannot record {unknown}: not OSOR topics ({', '.join(TOPIC_TYPES)})")
+        self.path = Path(values["path"])
+        self.writer = Ros2McapWriter(self.path, values["compression"])
+        for topic in values["topics"]:
             message_type = message_class(TOPIC_TYPES[topic])
-            self.create_subscription(message_type, topic, self._callback(topic), SUBSCRIPTION_QOS, raw=True)
-        self.get_logger().info(f"recording {len(topics)} topics to {self.path}")
+            qos = LATCHED_QOS if topic in LATCHED_TOPICS else SUBSCRIPTION_QOS
+            absolute = self.resolve_topic_name(topic)
+            self.create_subscription(message_type, topic, self._callback(absolute, TOPIC_TYPES[topic]), qos, raw=True)
+        self.get_logger().info(f"recording {len(values['topics'])} topics to {self.path}")
 
-    def _callback(self, topic: str):
+    def _callback(self, topic: str, type_name: str):
         def record(cdr: bytes) -> None:
             if not self.writer.has_topic(topic):
                 offered = [_qos_spec(info.qos_profile) for info in self.get_publishers_info_by_topic(topic)]
-                self.writer.add_topic(topic, TOPIC_TYPES[topic], offered or [QosSpec()])
+                self.writer.add_topic(topic, type_name, offered or [QosSpec()])
             self.writer.write(topic, cdr, self.get_clock().now().nanoseconds)
 
         return record
@@ -74,3 +83,25 @@ class RecorderNode(Node):
         self.writer.close()
         self.get_logger().info(f"wrote {self.writer.message_count} messages to {self.path}")
         return self.writer.message_count
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the recorder alone, e.g. ``osor-recorder --ros-args -p path:=run.mcap``; Ctrl-C finalises the file."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = RecorderNode(parameter_overrides=file_overrides(args, RECORDER_NODE, RECORDER_PARAMETERS))
+        spin_until_stopped(node)
+    except (ValueError, RecordingError) as error:  # configuration and parameter errors, an unwritable file
+        print(f"osor-recorder: {error}", file=sys.stderr)
+        return 1
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

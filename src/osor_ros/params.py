@@ -1,100 +1,106 @@
-"""Declaring parameters with a description and a range, and reading them back typed.
+"""Declaring a node's parameters from its table of ``ParameterSpec`` and checking changes to them.
 
-Every parameter of every OSOR node goes through these helpers, so each one carries a descriptor
-(``ros2 param describe`` shows it) and an out-of-range override fails at construction with the
-parameter's name, value and range.
+Every parameter carries a descriptor (``ros2 param describe`` shows its description and range); a
+bad override fails at construction with the node, the parameter, the value and the range; a float
+parameter takes an integer from ``ros2 param set`` too (a pre-set callback makes it a float before
+rclpy's type check).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from osor_config import ConfigError
+from osor_config.parameters import ParameterSpec, Value, check_value, read_node_parameters
 
 
 class ParameterError(ValueError):
     """A parameter value outside its declared range or of the wrong type."""
 
 
-def declare_float(
-    node: Node, name: str, default: float, description: str, *, low: float, high: float, read_only: bool = True
-) -> float:
-    descriptor = ParameterDescriptor(
-        description=description,
-        read_only=read_only,
-        floating_point_range=[FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)],
-    )
-    value = _declare(node, name, float(default), descriptor)
-    if isinstance(value, int) and not isinstance(value, bool):
-        value = float(value)
-    if not isinstance(value, float) or not low <= value <= high:
-        raise ParameterError(f"{node.get_name()}: parameter {name}={value!r} is outside [{low}, {high}]")
-    return value
+def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
+    described = f"{spec.description} ({spec.range_text()})" if spec.range_text() else spec.description
+    result = ParameterDescriptor(description=described, read_only=spec.read_only)
+    if spec.low is not None and spec.high is not None:
+        if spec.kind is int:
+            result.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=1)]
+        elif spec.kind is float or spec.item_kind is float:
+            result.floating_point_range = [
+                FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high), step=0.0)
+            ]
+    return result
 
 
-def declare_int(node: Node, name: str, default: int, description: str, *, low: int, high: int) -> int:
-    descriptor = ParameterDescriptor(
-        description=description,
-        read_only=True,
-        integer_range=[IntegerRange(from_value=low, to_value=high, step=1)],
-    )
-    value = _declare(node, name, int(default), descriptor)
-    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-        raise ParameterError(f"{node.get_name()}: parameter {name}={value!r} is outside [{low}, {high}]")
-    return value
+def _ros_value(value: Value) -> object:
+    return list(value) if isinstance(value, tuple) else value
 
 
-def declare_string(node: Node, name: str, default: str, description: str) -> str:
-    descriptor = ParameterDescriptor(description=description, read_only=True)
-    value = _declare(node, name, default, descriptor)
-    if not isinstance(value, str):
-        raise ParameterError(f"{node.get_name()}: parameter {name}={value!r} must be a string")
-    return value
+def declare_parameters(node: Node, specs: Sequence[ParameterSpec]) -> dict[str, Value]:
+    """Declare every parameter of ``specs`` on ``node`` and return their values, checked."""
+    values: dict[str, Value] = {}
+    where = node.get_fully_qualified_name()
+    for spec in specs:
+        try:
+            value = node.declare_parameter(spec.name, _ros_value(spec.default), descriptor(spec)).value
+            values[spec.name] = check_value(spec, value, where)
+        except ConfigError as error:
+            raise ParameterError(str(error)) from None
+        except Exception as error:  # rclpy raises several unrelated types for a bad override
+            raise ParameterError(f"{where}: parameter {spec.name}: {error}") from None
+    node.add_pre_set_parameters_callback(_floats_from_integers({s.name: s for s in specs}))
+    return values
 
 
-def declare_bool(node: Node, name: str, default: bool, description: str) -> bool:
-    descriptor = ParameterDescriptor(description=description, read_only=True)
-    value = _declare(node, name, default, descriptor)
-    if not isinstance(value, bool):
-        raise ParameterError(f"{node.get_name()}: parameter {name}={value!r} must be true or false")
-    return value
+def _floats_from_integers(specs: dict[str, ParameterSpec]):
+    def convert(parameters: list[Parameter]) -> list[Parameter]:
+        return [_as_float(parameter, specs.get(parameter.name)) for parameter in parameters]
+
+    return convert
 
 
-def declare_float_list(
-    node: Node, name: str, default: list[float], description: str, *, length: int, low: float, high: float
-) -> list[float]:
-    """A list of ``length`` floats within [low, high]; changeable at run time (validate in a callback)."""
-    descriptor = ParameterDescriptor(
-        description=f"{description} ({length} values in [{low}, {high}])",
-        floating_point_range=[FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)],
-    )
-    value = _declare(node, name, [float(v) for v in default], descriptor)
-    problem = float_list_problem(value, length, low, high)
-    if problem:
-        raise ParameterError(f"{node.get_name()}: parameter {name}: {problem}")
-    return [float(v) for v in value]
+def _as_float(parameter: Parameter, spec: ParameterSpec | None) -> Parameter:
+    if spec is not None and parameter.type_ == Parameter.Type.INTEGER and spec.kind is float:
+        return Parameter(parameter.name, Parameter.Type.DOUBLE, float(parameter.value))
+    if spec is not None and parameter.type_ == Parameter.Type.INTEGER_ARRAY and spec.item_kind is float:
+        return Parameter(parameter.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in parameter.value])
+    return parameter
 
 
-def float_list_problem(value: object, length: int, low: float, high: float) -> str:
-    """Why ``value`` is not a list of ``length`` finite floats in [low, high]; empty if it is."""
-    # Double arrays arrive as list (overrides) or array.array('d') (set_parameters calls).
-    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence) or len(value) != length:
-        return f"expected {length} values, got {value!r}"
-    bad = [v for v in value if isinstance(v, bool) or not isinstance(v, (int, float)) or not low <= v <= high]
-    return f"values {bad} are outside [{low}, {high}]" if bad else ""
+def checked_changes(node: Node, specs: Sequence[ParameterSpec], parameters: list[Parameter]) -> dict[str, Value]:
+    """The values of a set-parameters request, checked; raises ConfigError naming the bad one."""
+    by_name = {spec.name: spec for spec in specs}
+    where = node.get_fully_qualified_name()
+    return {p.name: check_value(by_name[p.name], p.value, where) for p in parameters if p.name in by_name}
 
 
-def declare_string_list(node: Node, name: str, default: list[str], description: str) -> list[str]:
-    descriptor = ParameterDescriptor(description=description, read_only=True)
-    value = _declare(node, name, default, descriptor)
-    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-        raise ParameterError(f"{node.get_name()}: parameter {name}={value!r} must be a list of strings")
-    return value
+def overrides(values: dict[str, Value]) -> list[Parameter]:
+    """``parameter_overrides`` for a node from checked values."""
+    return [Parameter(name, value=_ros_value(value)) for name, value in values.items()]
 
 
-def _declare(node: Node, name: str, default: object, descriptor: ParameterDescriptor) -> object:
-    try:
-        return node.declare_parameter(name, default, descriptor).value
-    except Exception as error:  # rclpy raises several unrelated types for a bad override
-        raise ParameterError(f"{node.get_name()}: parameter {name}: {error}") from None
+def parameter_files(args: Sequence[str] | None) -> list[Path]:
+    """The ``--params-file`` paths among the ROS arguments of ``args`` (``--ros-args ... [--]``)."""
+    files, in_ros_args, tokens = [], False, list(args or [])
+    for index, token in enumerate(tokens):
+        if token == "--ros-args":
+            in_ros_args = True
+        elif token == "--":
+            in_ros_args = False
+        elif in_ros_args and token == "--params-file" and index + 1 < len(tokens):
+            files.append(Path(tokens[index + 1]))
+    return files
+
+
+def file_overrides(args: Sequence[str] | None, node_name: str, specs: Sequence[ParameterSpec]) -> list[Parameter]:
+    """A node's section of every ``--params-file`` in ``args``, checked and typed, as overrides: so a
+    node started on its own reads its files as ``osor up`` does (integers for floats accepted,
+    unknown names refused) instead of as rcl would."""
+    values: dict[str, Value] = {}
+    for path in parameter_files(args):
+        values.update(read_node_parameters(path, {node_name: specs}, only=node_name).get(node_name, {}))
+    return overrides(values)

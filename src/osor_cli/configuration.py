@@ -1,0 +1,85 @@
+"""The whole configuration of a graph, checked before anything starts: the parameters file (every
+node section and parameter known and valid), and every configuration file the nodes to run read
+(kinematics, actuators, gestures, the simulated hand, a joint-frames file). A mistake anywhere is a
+ConfigError naming the file and the key, before a simulator, a driver or a node has started.
+
+Also ``osor config export``: the packaged defaults, copied to a folder to edit.
+"""
+
+from __future__ import annotations
+
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+from osor_actuator import load_fast_path_settings, load_hand_model, load_hysteresis
+from osor_config import ConfigError, config_dir
+from osor_config.loader import default_config_dir
+from osor_config.parameters import Value, read_node_parameters, with_defaults
+from osor_driver.parameters import DRIVER_PARAMETERS, settings_from_parameters
+from osor_estimator import JointFrames
+from osor_estimator.frames_file import load_joint_frames
+from osor_gestures.library import load_gesture_library
+from osor_gestures.parameters import DEMO_PARAMETERS, GESTURE_PARAMETERS
+from osor_kinematics import load_hand_kinematics
+from osor_msgs_py.names import DEMO_NODE, DRIVER_NODE, GESTURES_NODE, RECORDER_NODE
+from osor_record.parameters import RECORDER_PARAMETERS
+from osor_sim.settings import load_sim_settings
+
+NODE_PARAMETERS = {
+    DRIVER_NODE: DRIVER_PARAMETERS,
+    GESTURES_NODE: GESTURE_PARAMETERS,
+    RECORDER_NODE: RECORDER_PARAMETERS,
+    DEMO_NODE: DEMO_PARAMETERS,
+}
+CONFIG_FILE_SUFFIX = ".yaml"
+
+
+@dataclass(frozen=True)
+class GraphConfiguration:
+    params_file: Path
+    parameters: dict[str, dict[str, Value]]  # per node: the file's values, checked and typed
+
+    def overrides(self, node: str) -> dict[str, Value]:
+        return dict(self.parameters.get(node, {}))
+
+
+def check_configuration(params_file: Path | None, nodes: list[str], simulated: bool) -> GraphConfiguration:
+    """Read and check everything ``nodes`` will read; ConfigError at the first problem."""
+    params_file = params_file or config_dir() / "nodes.yaml"
+    parameters = read_node_parameters(params_file, NODE_PARAMETERS)
+    kinematics = load_hand_kinematics()
+    if DRIVER_NODE in nodes:
+        values = with_defaults(DRIVER_PARAMETERS, parameters.get(DRIVER_NODE, {}))
+        try:
+            settings_from_parameters(values)
+        except ConfigError as error:
+            raise ConfigError(f"{params_file}: {DRIVER_NODE}: {error}") from None
+        if values["joint_frames_file"]:
+            load_joint_frames(Path(values["joint_frames_file"]), JointFrames.from_kinematics(kinematics))
+    load_hand_model()
+    load_fast_path_settings()
+    load_hysteresis()
+    if GESTURES_NODE in nodes:
+        load_gesture_library()
+    if simulated:
+        load_sim_settings()
+    return GraphConfiguration(params_file, parameters)
+
+
+def export_configuration(folder: Path, overwrite: bool) -> list[Path]:
+    """Copy the packaged configuration files into ``folder`` (created if missing); refuses to
+    overwrite a file unless ``overwrite``. Returns the files written."""
+    source = default_config_dir()
+    files = sorted(p for p in source.rglob(f"*{CONFIG_FILE_SUFFIX}") if p.is_file())
+    targets = [folder / p.relative_to(source) for p in files]
+    existing = [t for t in targets if t.exists()]
+    if existing and not overwrite:
+        raise ConfigError(f"{existing[0]} exists; pass --force to overwrite the files in {folder}")
+    try:
+        for path, target in zip(files, targets, strict=True):
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(path, target)
+    except OSError as error:
+        raise ConfigError(f"cannot write the configuration to {folder}: {error.strerror} ({error.filename})") from None
+    return targets

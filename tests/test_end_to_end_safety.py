@@ -1,0 +1,205 @@
+"""``osor up`` as a user meets it, as a subprocess with a separate rclpy process: the documented
+maximum held without a fault, gestures refused while the driver refuses commands, the simulated
+hand's stable link after a port loss, two hands on one network, a regular install from another
+folder, and configuration mistakes found before anything starts."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import SetBool, Trigger
+
+from osor_msgs_py.convert import chamber_array_from_msg, chamber_array_msg, joint_positions_from_msg
+from osor_msgs_py.names import (
+    CHAMBER_PRESSURES_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    DRIVER_STATE_TOPIC,
+    ENABLE_SERVICE,
+    ESTOP_SERVICE,
+    JOINT_STATES_TOPIC,
+    PRESSURE_COMMAND_TOPIC,
+    gesture_service,
+)
+from osor_msgs_py.qos import COMMAND_QOS, LATCHED_QOS
+
+from .rosutil import call, call_gesture, spin_until, user_node
+
+pytestmark = pytest.mark.realtime
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _osor(*args: str, domain: int, cwd: Path = REPO, env: dict[str, str] | None = None) -> subprocess.Popen:
+    environment = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", **(env or {}))
+    return subprocess.Popen(
+        [sys.executable, "-m", "osor_cli.main", *args],
+        cwd=cwd,
+        env=environment,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        process_group=0,
+    )
+
+
+def _stop(process: subprocess.Popen) -> str:
+    if process.poll() is None:
+        os.killpg(process.pid, signal.SIGINT)
+    return process.communicate(timeout=60)[0]
+
+
+@pytest.fixture
+def domain() -> int:
+    return 120 + os.getpid() % 50
+
+
+def test_the_maximum_holds_without_a_fault_and_gestures_are_refused_during_an_estop(domain, monkeypatch):
+    """140 kPa on every chamber, the documented maximum, held for 8 s (it used to trip the
+    overpressure guard within 1-8 s); then an e-stop: a gesture call answers success false with the
+    driver's reason; enabled again, the same call moves the hand."""
+    process = _osor("up", "--duration", "90", domain=domain)
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    try:
+        with user_node("max_user") as (executor, node):
+            pressures: list[np.ndarray] = []
+            states: list[DiagnosticStatus] = []
+            safety: list[str] = []
+            node.create_subscription(
+                Float64MultiArray, CHAMBER_PRESSURES_TOPIC, lambda m: pressures.append(chamber_array_from_msg(m)), 10
+            )
+            node.create_subscription(DiagnosticStatus, DRIVER_STATE_TOPIC, states.append, LATCHED_QOS)
+            node.create_subscription(
+                DiagnosticArray,
+                DIAGNOSTICS_TOPIC,
+                lambda m: safety.extend(s.message for s in m.status if s.name.endswith("safety")),
+                10,
+            )
+            command = node.create_publisher(Float64MultiArray, PRESSURE_COMMAND_TOPIC, COMMAND_QOS)
+            accepting = lambda: bool(states) and states[-1].message == "accepting commands"  # noqa: E731
+            assert spin_until(executor, lambda: accepting() and command.get_subscription_count() > 0, 30.0)
+            command.publish(chamber_array_msg(np.full(12, 140e3)))
+            assert spin_until(executor, lambda: bool(pressures) and pressures[-1].min() > 135e3, 15.0)
+            spin_until(executor, lambda: False, 8.0)
+            assert accepting() and safety and safety[-1] == "enabled", (states[-1].message, safety[-3:])
+            assert np.abs(pressures[-1] - 140e3).max() < 3e3
+
+            assert call(executor, node.create_client(Trigger, ESTOP_SERVICE), Trigger.Request()).success
+            assert spin_until(executor, lambda: not accepting(), 5.0)
+            refused = call(executor, node.create_client(Trigger, gesture_service("number_8")), Trigger.Request())
+            assert not refused.success and "e-stop latched" in refused.message, refused.message
+            assert call(executor, node.create_client(SetBool, ENABLE_SERVICE), SetBool.Request(data=True)).success
+            assert spin_until(executor, accepting, 5.0)
+            assert call_gesture(executor, node, "number_8").success
+    finally:
+        output = _stop(process)
+    assert process.returncode == 0, output
+    assert "overpressure" not in output, output
+
+
+def test_after_a_port_loss_the_driver_reconnects_to_the_link_it_was_given(domain, tmp_path):
+    """``--sim-link``: the driver is given the stable link, not the pty behind it, and comes back
+    through it when the device returns."""
+    config = tmp_path / "config"
+    assert (
+        subprocess.run([sys.executable, "-m", "osor_cli.main", "config", "export", str(config)], check=False).returncode
+        == 0
+    )
+    sim = config / "sim.yaml"
+    sim.write_text(sim.read_text().replace("port_loss_at_s: null", "port_loss_at_s: 3.0"))
+    link = tmp_path / "hand"
+    process = _osor("--config-dir", str(config), "up", "--nodes", "driver", "--sim-link", str(link), domain=domain + 1)
+    lines: list[str] = []
+    try:
+        while not any("reconnected" in line for line in lines[-1:]):
+            lines.append(process.stdout.readline())
+            assert lines[-1], "".join(lines)
+    finally:
+        output = "".join(lines) + _stop(process)
+    assert f"osor up: simulated hand on {link}" in output
+    assert f"connected to {link}" in output and "serial link lost" in output, output
+    assert process.returncode == 0, output
+
+
+def test_a_second_graph_on_a_name_in_use_refuses_and_another_namespace_runs_beside_it(domain, monkeypatch, hand_model):
+    """Two hands on one network: a second ``osor up`` under /osor refuses with a clear message; one
+    under /right_hand starts, and a fist called on /osor moves only the /osor hand."""
+    first = _osor("up", "--duration", "90", domain=domain + 2)
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain + 2))
+    second = right = None
+    try:
+        with user_node("two_hands") as (executor, node):
+            left_states: list[JointState] = []
+            right_states: list[JointState] = []
+            node.create_subscription(JointState, JOINT_STATES_TOPIC, left_states.append, 10)
+            node.create_subscription(JointState, f"/right_hand/{JOINT_STATES_TOPIC}", right_states.append, 10)
+            assert spin_until(executor, lambda: bool(left_states), 30.0)
+            assert np.isfinite(joint_positions_from_msg(left_states[0])).all()  # no unknown joint, from the first
+            second = _osor("up", "--duration", "30", domain=domain + 2)
+            refused = second.communicate(timeout=60)[0]
+            assert second.returncode == 1, refused
+            assert "/osor/driver already runs" in refused and "--namespace" in refused, refused
+            assert "simulated hand on" not in refused  # refused before starting anything
+            right = _osor("up", "--namespace", "right_hand", "--duration", "90", domain=domain + 2)
+            assert spin_until(executor, lambda: bool(right_states), 30.0)
+            right_before = joint_positions_from_msg(right_states[-1])
+            left_before = joint_positions_from_msg(left_states[-1])
+            assert call_gesture(executor, node, "fist", 30.0).success
+            spin_until(executor, lambda: False, 2.0)
+            assert np.abs(joint_positions_from_msg(left_states[-1]) - left_before).max() > np.deg2rad(20)
+            assert np.abs(joint_positions_from_msg(right_states[-1]) - right_before).max() < np.deg2rad(3)
+    finally:
+        outputs = [_stop(p) for p in (first, right) if p is not None]
+    assert first.returncode == 0 and right.returncode == 0, outputs
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory) -> Path:
+    """The project installed as a user installs it (``pip install .``, not editable), into a folder
+    of its own, without its dependencies (the test environment has them)."""
+    target = tmp_path_factory.mktemp("installed")
+    subprocess.run(
+        [sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(target), str(REPO)],
+        check=True,
+        capture_output=True,
+    )
+    return target
+
+
+def test_a_regular_install_runs_the_demo_from_another_folder(installed, tmp_path, domain):
+    """No ./config there and no checkout behind it: the configuration comes with the package."""
+    env = {"PYTHONPATH": str(installed)}
+    where = subprocess.run(
+        [sys.executable, "-c", "import osor_config.loader as l; print(l.default_config_dir())"],
+        cwd=tmp_path,
+        env=dict(os.environ, **env),
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.strip()
+    assert where.startswith(str(installed)), where
+    process = _osor("up", "--demo", domain=domain + 3, cwd=tmp_path, env=env)
+    output = process.communicate(timeout=180)[0]
+    assert process.returncode == 0, output
+    assert output.count("[osor.demo]: showing number_") == 10, output
+    # The demo's first gesture waits for the driver: nothing is refused, nothing is cut short.
+    assert output.index("[osor.driver]: connected to") < output.index("[osor.demo]: showing number_0")
+    assert "failed" not in output and "rejected" not in output, output
+
+
+def test_a_misspelled_parameter_stops_osor_up_before_anything_starts(tmp_path, domain):
+    nodes = tmp_path / "nodes.yaml"
+    nodes.write_text((REPO / "config" / "nodes.yaml").read_text().replace("max_pressure_kpa:", "max_presure_kpa:"))
+    process = _osor("up", "--params", str(nodes), domain=domain + 4)
+    output = process.communicate(timeout=60)[0]
+    assert process.returncode == 2, output
+    assert "unknown parameter 'max_presure_kpa'; did you mean 'max_pressure_kpa'?" in output, output
+    assert "simulated hand" not in output and "[osor." not in output, output
