@@ -31,9 +31,9 @@ from ahrs.filters import EKF, Madgwick, Mahony
 
 from osor_actuator import load_hand_model
 from osor_estimator import EstimatorSettings, HingeFilter, JointFrames
-from osor_estimator import quaternion as quat
 from osor_estimator.angles import hinge_angle
 from osor_kinematics import load_hand_kinematics
+from osor_kinematics import quaternion as quat
 from osor_msgs_py.layout import JOINT_CHILD_IMU, JOINT_PARENT_IMU, NUM_IMUS
 from osor_sim.scenario import BENCHMARK_IMU, G, Scenario, ScenarioChunk, ScenarioSettings, hand_reach_rad
 

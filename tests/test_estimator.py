@@ -241,8 +241,8 @@ def test_imus_that_send_quaternions_are_fused_too(kinematics, hand_model, fused_
     """IMUs reporting an on-board fusion's orientation (0.2 deg noise, heading drifting at 1 deg/s): a hand of
     them only is as accurate as one of raw IMUs; mixed with raw ones, a joint compares fused gravity
     with gravity plus the wrist's acceleration, which costs accuracy (measured: 0.9 deg RMS)."""
-    from osor_estimator import quaternion as quat
     from osor_estimator.quaternion_imus import QuaternionImus
+    from osor_kinematics import quaternion as quat
     from osor_kinematics.rotations import from_yaw_pitch_roll
 
     rate = 200.0
@@ -278,8 +278,8 @@ def test_imus_that_send_quaternions_are_fused_too(kinematics, hand_model, fused_
 def test_fused_orientations_follow_the_hand_and_stay_unit(kinematics, hand_model):
     """Palm attitude plus estimated joint angles: every IMU's tilt (its gravity direction) within 2 deg
     of the truth through ten minutes of a turning wrist (measured: 1.3 deg), quaternions of unit norm."""
-    from osor_estimator import quaternion as quat
     from osor_estimator.palm_attitude import PalmAttitude
+    from osor_kinematics import quaternion as quat
 
     rate = 100.0
     scenario = _scenario(kinematics, hand_model, 13, rate)

@@ -8,8 +8,8 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.spatial.transform import Rotation
 
-from osor_estimator import quaternion as quat
 from osor_estimator.angles import continue_from, hinge_angle, wrap
+from osor_kinematics import quaternion as quat
 from osor_kinematics.rotations import rot_y
 
 finite = st.floats(-1.0, 1.0, allow_nan=False)

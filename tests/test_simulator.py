@@ -223,3 +223,13 @@ def test_imus_that_fuse_on_board_send_unit_quaternions(sim_settings):
     norms = np.linalg.norm(raw[[0, 12], :4] / 32767.0, axis=1)
     np.testing.assert_allclose(norms, 1.0, atol=1e-3)
     assert (raw[[0, 12], 4:] == 0).all()
+
+
+def test_the_simulator_knows_nothing_of_the_driver_or_the_estimator():
+    """They meet only on the wire; shared maths lives in osor_kinematics."""
+    import subprocess
+    import sys
+
+    probe = "import sys, osor_cli.sim, osor_sim.scenario; print(sorted({m.split('.')[0] for m in sys.modules}))"
+    loaded = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
+    assert "osor_estimator" not in loaded and "osor_driver" not in loaded, loaded

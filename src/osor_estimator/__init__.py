@@ -1,7 +1,8 @@
 """osor_estimator: joint angles and rates from the hand's 13 IMUs (pure numpy, no rclpy).
 
-``quaternion`` and ``angles``: rotation utilities; ``frames``: how each joint sees its two IMUs;
-``hinge_filter``: the vectorised estimator; ``quaternion_imus``: IMUs that fuse on board;
+``angles``: angle utilities (quaternions and rotations live in ``osor_kinematics``); ``frames``:
+how each joint sees its two IMUs; ``hinge_filter``: the vectorised estimator; ``quaternion_imus``:
+IMUs that fuse on board;
 ``calibration``: hinge axes and zero offsets from a short motion.
 """
 

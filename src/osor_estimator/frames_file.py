@@ -8,9 +8,9 @@ import numpy as np
 import yaml
 
 from osor_config import read_config
+from osor_kinematics import quaternion as quat
 from osor_msgs_py.layout import JOINT_NAMES
 
-from . import quaternion as quat
 from .frames import JointFrames
 
 _SIDES = ("parent_from_sensor", "child_from_sensor")

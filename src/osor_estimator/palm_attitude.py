@@ -12,10 +12,9 @@ from __future__ import annotations
 import numpy as np
 
 from osor_kinematics import HandKinematics
+from osor_kinematics import quaternion as quat
 from osor_kinematics.hand import STANDARD_GRAVITY_M_S2
 from osor_kinematics.rotations import rotation_between
-
-from . import quaternion as quat
 
 #: No gravity correction while the palm IMU reads further than this from 1 g (m/s^2).
 _ACCEL_REJECTION_M_S2 = 2.0

@@ -12,9 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from osor_kinematics import quaternion as quat
 from osor_kinematics.hand import STANDARD_GRAVITY_M_S2
-
-from . import quaternion as quat
 
 #: A wire quaternion whose norm is further than this from 1 is garbage, not rounding.
 MAX_NORM_ERROR = 0.05

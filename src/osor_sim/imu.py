@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from osor_estimator import quaternion as quat
 from osor_kinematics import HandKinematics
+from osor_kinematics import quaternion as quat
 from osor_kinematics.hand import GRAVITY_WORLD_M_S2
 from osor_kinematics.rotations import from_yaw_pitch_roll
 from osor_msgs_py.layout import NUM_IMUS
