@@ -18,7 +18,7 @@ Configurations: the reader thread publishes (the design) on the experimental Eve
 SingleThreaded and MultiThreaded executor; the design at normal priority; the reader thread hands
 samples to the executor, which publishes from a 1 kHz timer (the alternative); the design with
 JointState at 1 kHz; the design with the DDS event thread left to preempt the read thread
-(osor_ros.dds_threads undone); with a lighter user process; with the user subscribing best effort
+(osor_driver.realtime's measure undone); with a lighter user process; with the user subscribing best effort
 (REP 2003's advice for sensor data); holding one gesture (a single call, then no command
 stream: the condition of the issue's CPU target), also with best-effort subscribers; with the
 MCAP recorder or the gesture node in the driver's process; with the driver on a core of its own
@@ -72,15 +72,15 @@ def simulator(link: str, record: str, stop: mp.Event) -> None:
             super().__init__(*args)
             self.sent: dict[int, tuple[float, float]] = {}
 
-        def _send(self, data: bytes, now_s: float) -> None:
+        def _send(self, data: bytes, now_s: float, *, tick: bool = True) -> None:
             # The bytes arrive during the write. Timed before it, a delay of this process before
             # it writes counts as the driver's; timed after it, a real-time driver on this core
             # may already have published. Both are kept: the truth lies between.
             before = time.monotonic()
-            super()._send(data, now_s)
+            super()._send(data, now_s, tick=tick)
             after = time.monotonic()
             key = round(now_s * 1e6)
-            if data and key not in self.sent:  # the tick's own frames come first for a device time
+            if tick and data and key not in self.sent:  # a tick's frames, first for their device time
                 self.sent[key] = (before, after)
 
     server = TimestampingServer(build_firmware(load_sim_settings()), Path(link))
@@ -107,12 +107,12 @@ def user(record: str, stop: mp.Event, configuration: Configuration) -> None:
     from osor_actuator import load_hand_model
     from osor_gestures.library import load_gesture_library
     from osor_gestures.node import GestureNode
-    from osor_msgs_py.names import SENSOR_TOPICS, TOPIC_TYPES, gesture_service
+    from osor_msgs_py.names import DEFAULT_NAMESPACE, SENSOR_TOPICS, TOPIC_TYPES, gesture_service
     from osor_msgs_py.qos import SENSOR_CONSUMER_QOS
     from osor_record.node import message_class
 
     rclpy.init()
-    node = rclpy.create_node("bench_user")
+    node = rclpy.create_node("bench_user", namespace=DEFAULT_NAMESPACE)
     received = {topic: 0 for topic in TOPIC_TYPES}
     for topic, type_name in TOPIC_TYPES.items():
         qos = SENSOR_CONSUMER_QOS if configuration.user_sensor_qos and topic in SENSOR_TOPICS else 100
@@ -166,7 +166,7 @@ class Configuration:
     joint_state_rate_hz: float = 200.0  # the default (config/nodes.yaml); 1000 times every frame
     realtime: bool = True  # the driver process runs SCHED_FIFO, as `osor up` runs it where permitted
     user_executor: str = "single"  # the user process's executor; "events" makes it a lighter load
-    dds_events_batch: bool = True  # False: the DDS event threads keep the process's policy (osor_ros.dds_threads)
+    dds_events_batch: bool = True  # False: the DDS event threads keep the process's policy (osor_driver.realtime)
     recorder: bool = False  # the MCAP recorder in the driver's process, as `osor up --record` runs it
     own_core: bool = False  # the driver alone on the first core; the simulated hand and the user on the others
     gestures_in_driver: bool = False  # the gesture node on the driver's executor, as `osor up` runs it by default
@@ -195,12 +195,12 @@ def _thread_preemptions(native_id: int) -> int:
 
 
 def _dds_event_threads_back_to_the_process_policy() -> None:
-    """Undo osor_ros.dds_threads, for the comparison: the event threads as they were started."""
-    from osor_ros.dds_threads import EVENT_THREAD_PREFIX, TASKS
+    """Undo osor_driver.realtime's measure, for the comparison: the event threads as they were started."""
+    from osor_driver.realtime import DDS_EVENT_THREAD_PREFIX, TASKS
 
     policy, param = os.sched_getscheduler(0), os.sched_getparam(0)
     for task in TASKS.iterdir():
-        if (task / "comm").read_text().startswith(EVENT_THREAD_PREFIX):
+        if (task / "comm").read_text().startswith(DDS_EVENT_THREAD_PREFIX):
             os.sched_setscheduler(int(task.name), policy, param)
 
 
@@ -210,10 +210,11 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
     from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
-    from osor_cli.priority import DEFAULT_REALTIME_PRIORITY, enter_realtime
     from osor_driver.node import DriverNode
+    from osor_driver.realtime import DEFAULT_REALTIME_PRIORITY, enter_realtime
     from osor_kinematics import load_hand_kinematics
-    from osor_protocol.messages import Setpoints
+    from osor_protocol.frames import FrameDecoder
+    from osor_protocol.messages import Codec, MsgType
 
     design, executor_kind = configuration.design, configuration.executor
     every_cpu = os.sched_getaffinity(0)
@@ -275,7 +276,7 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
         path = Parameter("path", value=f"{recording.name}/bench.mcap")
         recorder = RecorderNode(context=context, parameter_overrides=[path])
         executor.add_node(recorder)
-    publish = node._publish_sample
+    publish = node.runner._publish  # what the runner calls with every step's result
     current: list = [None]  # the sample being published
 
     class TimedJointPublisher:  # timestamps the moment JointState's publish() returns
@@ -288,15 +289,18 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
 
     node._joint_pub = TimedJointPublisher(node._joint_pub)
 
-    def publish_timed(sample: object) -> None:
-        current[0] = sample
-        publish(sample)
+    def publish_timed(result: object) -> None:
+        for sample in result.samples:
+            current[0] = sample
+            publish(type(result)(samples=[sample]))
+        if result.setpoints_pa is not None or result.refusal is not None:
+            publish(type(result)(setpoints_pa=result.setpoints_pa, refusal=result.refusal))
 
     if design == "thread":
-        node.driver._sink = publish_timed
-    else:  # hand samples to the executor, which publishes them from a 1 kHz timer
+        node.runner._publish = publish_timed
+    else:  # hand results to the executor, which publishes them from a 1 kHz timer
         queue: deque = deque(maxlen=10_000)
-        node.driver._sink = queue.append
+        node.runner._publish = queue.append
 
         def drain() -> None:
             while queue:
@@ -304,21 +308,23 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
 
         node.create_timer(0.001, drain)
     last_written = [np.zeros(12)]
-    send, command = node.driver.link.send, node.driver.command
+    write, command = node.link.write, node.runner.command
+    wire, codec = FrameDecoder(), Codec(12, 13)
 
-    def send_timed(message: object) -> None:  # when a setpoint frame that changed some channel was written
-        send(message)
-        if isinstance(message, Setpoints):
-            pressure_pa = np.rint(message.pressure_pa)  # the wire carries integer Pa
-            if np.any(pressure_pa != last_written[0]):
-                note(writes, "writes")
-            last_written[0] = pressure_pa
+    def write_timed(data: bytes) -> None:  # when a setpoint frame that changed some channel was written
+        write(data)
+        for frame in wire.feed(data):
+            if frame.msg_type == MsgType.SETPOINTS:
+                pressure_pa = codec.decode(frame.msg_type, frame.payload).pressure_pa  # integer Pa, as sent
+                if np.any(pressure_pa != last_written[0]):
+                    note(writes, "writes")
+                last_written[0] = pressure_pa
 
     def command_timed(pressure_pa: np.ndarray) -> object:  # when the executor hands the driver a command
         note(received, "received")
         return command(pressure_pa)
 
-    node.driver.link.send, node.driver.command = send_timed, command_timed
+    node.link.write, node.runner.command = write_timed, command_timed
     executor.add_node(node)
     spinning = threading.Event()
     spinning.set()
@@ -330,10 +336,10 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
     spinner = threading.Thread(target=spin, daemon=True)
     spinner.start()
     time.sleep(2.0)  # warm up, let the user process discover us
-    reader = node.driver._thread.native_id
+    reader = node.runner._thread.native_id
     usage0, wall0, rss0 = resource.getrusage(resource.RUSAGE_SELF), time.monotonic(), _rss_mb()
     reader0, preempted0, stolen0 = _thread_cpu_s(reader), _thread_preemptions(reader), _stolen_s()
-    lost0 = node.driver.link.stats.frames_lost
+    lost0 = node.core.counters.frames_lost
     count[0] = 0
     time.sleep(seconds)
     usage1, wall1, rss1 = resource.getrusage(resource.RUSAGE_SELF), time.monotonic(), _rss_mb()
@@ -348,8 +354,8 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
         "reader_cpu": (reader1 - reader0) / (wall1 - wall0),
         "preemptions_hz": (preempted1 - preempted0) / (wall1 - wall0),
         "stolen": (stolen1 - stolen0) / (wall1 - wall0) / (os.cpu_count() or 1),
-        "frames_lost": node.driver.link.stats.frames_lost - lost0,
-        "late": node.driver.counters.late_frames,
+        "frames_lost": node.core.counters.frames_lost - lost0,
+        "late": node.core.counters.late_frames,
         "rss_mb": (rss0, rss1),
         "window": (wall0, wall1),
     }

@@ -72,7 +72,7 @@ from osor_protocol.messages import (
 
 from .commands import CommandError, PressureLimits, SlewLimiter, ValidatedCommand, validate_command
 from .freshness import advance_baseline, is_late, unwrap_steps
-from .guard import ChamberWatch, FaultKind, GuardSettings, watch_chambers
+from .guard import ChamberWatch, FaultKind, GuardSettings, fault_beyond_controller, watch_chambers
 from .imu_health import ImuHealth, ImuHealthSettings
 
 ALL_CHANNELS = (1 << NUM_CHAMBERS) - 1
@@ -85,6 +85,10 @@ MAX_BATCH_S = 0.005  # frames are fused in batches at most this long
 # moment it arrives.
 REST_MARGIN_FRAMES = 0.6
 RECONNECT_REPORT_EVERY = 10  # of consecutive failed reconnects, the first and every n-th is reported
+# The slower checks (a chamber not following its setpoint within a second, leaks, the hinge residuals'
+# 50-ms average) run this often, not on every batch; a reading beyond the controller's maximum, or
+# its OVERPRESSURE flag, is looked for in every frame.
+SLOW_CHECKS_PERIOD_S = 0.02
 
 
 class LinkState(StrEnum):
@@ -247,6 +251,7 @@ class DriverCore:
         self._next_output_s: float | None = None  # earliest the next output frame can be read
         self._vent_deadline_s = np.inf
         self._vented_since_s: float | None = None
+        self._since_slow_checks_s = 0.0
 
     # ---- the link ------------------------------------------------------------------------------------
 
@@ -623,7 +628,10 @@ class DriverCore:
             for k in range(len(batch)):
                 attitude.update(accel[k, 0], gyro[k, 0], bool(accepted[k, 0]), steps_s[k])
         health = self.imu_health
-        health.check_hinges(accel[-1], gyro[-1], accepted[-1], self.estimator.angle_rad, total_s)
+        self._since_slow_checks_s += total_s
+        slow_checks_due = self._since_slow_checks_s >= SLOW_CHECKS_PERIOD_S
+        if slow_checks_due:
+            health.check_hinges(accel[-1], gyro[-1], accepted[-1], self.estimator.angle_rad, self._since_slow_checks_s)
         joint_valid = health.joint_valid(self.estimator.angle_std_rad)
         angle, velocity = self.estimator.angle_rad, self.estimator.velocity_rad_s
         if not joint_valid.all():
@@ -654,7 +662,9 @@ class DriverCore:
             if not late:
                 out.samples.append(sample)
         self._follow_controller(status, out)
-        self._guard(batch, total_s, out)
+        self._guard(batch, self._since_slow_checks_s if slow_checks_due else None, out)
+        if slow_checks_due:
+            self._since_slow_checks_s = 0.0
 
     def _imu_samples(
         self, batch: TelemetryBatch, steps_s: list[float], dt_s: np.ndarray
@@ -688,19 +698,26 @@ class DriverCore:
             out.setpoints_pa = self.in_force_pa
         self._watchdog_vented = vented
 
-    def _guard(self, batch: TelemetryBatch, total_s: float, out: StepResult) -> None:
+    def _guard(self, batch: TelemetryBatch, watch_s: float | None, out: StepResult) -> None:
+        """Every batch: a reading beyond the controller's maximum, or its flag. With ``watch_s`` (the
+        time since the last watch), also the chambers' watch: setpoints followed, limits, leaks."""
         assert self.hello is not None
-        self.watch, fault = watch_chambers(
-            self.watch,
-            batch.pressure_pa,
-            batch.fill_open | batch.exhaust_open,
-            setpoint_pa=self.in_force_pa,
-            limits=self.settings.limits,
-            controller_max_pa=float(self.hello.max_pressure_pa),
-            overpressure_flag=StatusFlag.OVERPRESSURE in batch.status_any(),
-            dt_s=total_s,
-            settings=self.settings.guard,
-        )
+        overpressure_flag = StatusFlag.OVERPRESSURE in batch.status_any()
+        controller_max_pa = float(self.hello.max_pressure_pa)
+        if watch_s is None:
+            fault = fault_beyond_controller(batch.pressure_pa, controller_max_pa, overpressure_flag)
+        else:
+            self.watch, fault = watch_chambers(
+                self.watch,
+                batch.pressure_pa,
+                batch.fill_open | batch.exhaust_open,
+                setpoint_pa=self.in_force_pa,
+                limits=self.settings.limits,
+                controller_max_pa=controller_max_pa,
+                overpressure_flag=overpressure_flag,
+                dt_s=watch_s,
+                settings=self.settings.guard,
+            )
         if fault is None or not self.enabled or self.closing:
             return
         if fault.kind is FaultKind.OVERPRESSURE:

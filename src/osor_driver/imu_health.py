@@ -8,9 +8,9 @@ after the last time one did:
 * **stale**: no accepted sample for ``stale_after_s`` (it stopped, or everything it sends is rejected);
 * **implausible**: more than ``bad_fraction`` of its recent samples rejected. Garbage flagged valid
   is mostly absurd, and the few plausible-looking samples among it must not be fused either;
-* **frozen**: the same raw counts on all six axes in ``frozen_samples`` consecutive frames. A real
-  sensor's noise changes its last bits every sample. IMUs that fuse on board are exempt: a still
-  hand may well report the same quaternion twice.
+* **frozen**: the same raw counts on all six axes, frame after frame, for ``frozen_samples`` frames
+  (each batch's last two frames are compared). A real sensor's noise changes its last bits every
+  sample. IMUs that fuse on board are exempt: a still hand may well report the same quaternion twice.
 
 A joint is *inconsistent* while its two IMUs disagree about what a hinge allows. Both checks are
 relative, so a turning wrist, which both segments share, changes neither:
@@ -70,8 +70,12 @@ class ImuHealth:
         settings: ImuHealthSettings = ImuHealthSettings(),
     ) -> None:
         self.settings = settings
-        self._parent_from_sensor = frames.parent_from_sensor
-        self._child_from_sensor = frames.child_from_sensor
+        # Rows 0..11 each joint's parent IMU, rows 12..23 its child (as the hinge filter stacks them):
+        # the hinge plane as a complex row (x - i z) and the hinge axis (y), sensor to joint frame.
+        self._pair_imus = np.concatenate([JOINT_PARENT_IMU, JOINT_CHILD_IMU])
+        rotation = np.concatenate([frames.parent_from_sensor, frames.child_from_sensor])
+        self._plane_rows = np.ascontiguousarray(rotation[:, 0, :] - 1j * rotation[:, 2, :])
+        self._axis_rows = np.ascontiguousarray(rotation[:, 1, :])
         fused = np.zeros(NUM_IMUS, bool) if gravity_only_imus is None else np.asarray(gravity_only_imus, bool)
         self._frozen_checked = ~fused
         self._force_checked = ~(fused[JOINT_PARENT_IMU] | fused[JOINT_CHILD_IMU])
@@ -118,30 +122,43 @@ class ImuHealth:
         return accepted
 
     def _track(self, raw: np.ndarray, accepted: np.ndarray, clean: bool, dt_s: np.ndarray) -> None:
+        previous = raw[-2] if len(raw) > 1 else self._previous_raw
+        self._previous_raw = raw[-1]
+        same = None if previous is None else (raw[-1] == previous).all(axis=1)
+        if (
+            clean
+            and not (same is not None and same.any())
+            and not self._rejected_fraction.any()
+            and not self.faulty.any()
+        ):
+            # The usual batch: every sample accepted, nothing repeated, nothing failing or recovering.
+            self._since_accepted_s[:] = 0.0
+            if self._repeats.any():
+                self._repeats[:] = 0
+            return
         s = self.settings
-        n = len(dt_s)
         total_s = float(dt_s.sum())
+        blend = min(1.0, total_s / s.window_s)
         if clean:
             self._since_accepted_s[:] = 0.0
+            if self._rejected_fraction.any():
+                self._rejected_fraction *= 1.0 - blend
         else:
             elapsed_s = np.cumsum(dt_s)
-            last = np.where(accepted, np.arange(n)[:, None], -1).max(axis=0)
+            last = np.where(accepted, np.arange(len(dt_s))[:, None], -1).max(axis=0)
             self._since_accepted_s = np.where(
                 last >= 0, total_s - elapsed_s[np.maximum(last, 0)], self._since_accepted_s + total_s
             )
-        rejected = 0.0 if clean else (~accepted).mean(axis=0)
-        self._rejected_fraction += (rejected - self._rejected_fraction) * min(1.0, total_s / s.window_s)
-        previous = raw[:1] if self._previous_raw is None else self._previous_raw[None]
-        same = np.all(raw == np.concatenate((previous, raw[:-1])), axis=2) & accepted  # (n, 13)
-        self._previous_raw = raw[-1]
-        last_change = np.where(~same, np.arange(n)[:, None], -1).max(axis=0)
-        self._repeats = np.where(last_change < 0, self._repeats + n, n - 1 - last_change)
+            self._rejected_fraction += ((~accepted).mean(axis=0) - self._rejected_fraction) * blend
+        if same is not None:
+            self._repeats = np.where(same & accepted[-1], self._repeats + len(raw), 0)
         self.stale = self._since_accepted_s > s.stale_after_s
         self.implausible = self._rejected_fraction > s.bad_fraction
         self.frozen = (self._repeats >= s.frozen_samples) & self._frozen_checked
         failing = self.stale | self.implausible | self.frozen
-        self._healthy_s = np.where(failing, 0.0, self._healthy_s + total_s)
-        self.faulty = failing | (self.faulty & (self._healthy_s < s.recover_after_s))
+        if failing.any() or self.faulty.any():
+            self._healthy_s = np.where(failing, 0.0, self._healthy_s + total_s)
+            self.faulty = failing | (self.faulty & (self._healthy_s < s.recover_after_s))
 
     def check_hinges(
         self, accel_m_s2: np.ndarray, gyro_rad_s: np.ndarray, accepted: np.ndarray, angle_rad: np.ndarray, dt_s: float
@@ -149,16 +166,15 @@ class ImuHealth:
         """Update the hinge residuals from one frame, (13, 3) each, (13,) accepted, ``dt_s`` since the
         last check, at the estimated angles (12,)."""
         s = self.settings
-        parent, child = JOINT_PARENT_IMU, JOINT_CHILD_IMU
-        usable = accepted[parent] & accepted[child]
-        rate_p = np.einsum("jab,jb->ja", self._parent_from_sensor, gyro_rad_s[parent])
-        rate_c = np.einsum("jab,jb->ja", self._child_from_sensor, gyro_rad_s[child])
-        # In-plane parts as x - i z (the hinge filter's convention): the parent's, turned into the child frame.
-        turn = np.exp(-1j * angle_rad)
-        off_axis = np.abs((rate_c[:, 0] - 1j * rate_c[:, 2]) - (rate_p[:, 0] - 1j * rate_p[:, 2]) * turn)
-        force_p = np.einsum("jb,jb->j", self._parent_from_sensor[:, 1], accel_m_s2[parent])
-        force_c = np.einsum("jb,jb->j", self._child_from_sensor[:, 1], accel_m_s2[child])
-        axis_force = np.where(self._force_checked, np.abs(force_c - force_p), 0.0)
+        pair = self._pair_imus
+        usable = accepted[JOINT_PARENT_IMU] & accepted[JOINT_CHILD_IMU]
+        rate_plane = np.einsum("ib,ib->i", self._plane_rows, gyro_rad_s[pair])  # (24,) complex
+        force_axis = np.einsum("ib,ib->i", self._axis_rows, accel_m_s2[pair])  # (24,)
+        # The parent's in-plane rate turned into the child frame; what is left is off the hinge axis.
+        off_axis = np.abs(rate_plane[NUM_JOINTS:] - rate_plane[:NUM_JOINTS] * np.exp(-1j * angle_rad))
+        axis_force = np.abs(force_axis[NUM_JOINTS:] - force_axis[:NUM_JOINTS])
+        if not self._force_checked.all():
+            axis_force = np.where(self._force_checked, axis_force, 0.0)
         blend = min(1.0, dt_s / s.consistency_time_s)
         self._rate_residual = np.where(usable, self._rate_residual + (off_axis - self._rate_residual) * blend, 0.0)
         self._force_residual = np.where(usable, self._force_residual + (axis_force - self._force_residual) * blend, 0.0)
@@ -171,8 +187,7 @@ class ImuHealth:
     def joint_valid(self, angle_std_rad: np.ndarray) -> np.ndarray:
         """(12,) bool: joints whose angle is a measurement: both IMUs healthy, the hinge consistent,
         and the estimate certain to ``max_angle_std_rad``."""
-        return (
-            ~(self.faulty[JOINT_PARENT_IMU] | self.faulty[JOINT_CHILD_IMU])
-            & ~self.inconsistent
-            & (angle_std_rad < self.settings.max_angle_std_rad)
-        )
+        certain = angle_std_rad < self.settings.max_angle_std_rad
+        if not (self.faulty.any() or self.inconsistent.any()):
+            return certain
+        return certain & ~(self.faulty[JOINT_PARENT_IMU] | self.faulty[JOINT_CHILD_IMU]) & ~self.inconsistent

@@ -100,7 +100,10 @@ class DriverNode(Node):
         self._vented_on_close = False
         self.core = DriverCore(frames, kinematics, settings)
         self.link = SerialLink(port, self._values["baudrate"])
-        clock = SystemClock(stamp_ns=lambda: self.get_clock().now().nanoseconds)
+        # Message stamps: the node's clock, which is the system clock unless use_sim_time (then read
+        # straight from the OS, a tenth of rclpy's Clock.now() on every pass of the read thread).
+        simulated_time = self.get_parameter("use_sim_time").value
+        clock = SystemClock(stamp_ns=(lambda: self.get_clock().now().nanoseconds) if simulated_time else time.time_ns)
         self.runner = DriverRunner(self.core, self.link, self._publish, self.get_logger(), clock)
         hello = self.runner.connect()
         self._set_decimation()
