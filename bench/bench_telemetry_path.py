@@ -2,8 +2,10 @@
 
 Stages: deframe (COBS + CRC), decode (struct + int16 views for one frame, one structured view for a
 batch), joint-angle estimation for 12 joints from 13 IMUs (the hinge filter, one frame at a time
-and in batches as the driver runs it), the JointState's CDR bytes, and the simulated controller's
-tick. References: ``struct.unpack`` of the same payload (the least any decoder must do), a
+and in batches as the driver runs it), the JointState's CDR bytes, the simulated controller's tick,
+and the driver core's whole step on the bytes of five frames as the read thread gets them (every
+stage above plus IMU health, the hardware guard and the session's bookkeeping), against the sum of
+the stages it is made of. References: ``struct.unpack`` of the same payload (the least any decoder must do), a
 per-joint pure-Python implementation of the same estimator (its error against ours is reported
 too), and rclpy building and serialising the JointState. Prints a Markdown table for
 docs/BENCHMARKS.md.
@@ -22,13 +24,14 @@ import time
 import numpy as np
 from rclpy.serialization import serialize_message
 
+from osor_driver.core import DriverCore
 from osor_estimator import EstimatorSettings, HingeFilter, JointFrames
 from osor_kinematics import load_hand_kinematics
 from osor_msgs_py.cdr import JointStateCdr
 from osor_msgs_py.convert import joint_state_msg
 from osor_msgs_py.layout import JOINT_CHILD_IMU, JOINT_PARENT_IMU, NUM_IMUS
 from osor_protocol.frames import FrameDecoder, encode_frame
-from osor_protocol.messages import Codec, MsgType, Telemetry, TelemetryScale
+from osor_protocol.messages import Codec, Heartbeat, MsgType, Telemetry, TelemetryScale
 from osor_sim.firmware import ControllerFirmware, build_firmware
 from osor_sim.settings import load_sim_settings
 from timing import per_call_us
@@ -204,6 +207,39 @@ def message_row(angles: np.ndarray, rates: np.ndarray, n: int) -> tuple[str, flo
     )
 
 
+def core_row(firmware: ControllerFirmware, codec: Codec, n: int, stages_us: float) -> tuple[str, float, str, str]:
+    """DriverCore.step on the wire bytes of 5 frames at a time, per frame, after a handshake."""
+    kinematics = load_hand_kinematics()
+    core = DriverCore(JointFrames.from_kinematics(kinematics), kinematics)
+    core.set_output_every(BATCH)
+    core.port_opened(0.0)
+    msg_type, payload = codec.encode(firmware.hello_ack)
+    core.step(encode_frame(msg_type, 1, payload), 0.0)
+    calls = max(1, n // BATCH)
+    # Fresh frames for every call of every timing batch (5 of them), a heartbeat now and then so the
+    # controller's watchdog stays quiet: the stream the core sees in a session.
+    heartbeat, frames = codec.encode(Heartbeat()), []
+    for tick in range(5 * calls * BATCH):
+        if tick % 100 == 0:
+            firmware.receive(encode_frame(heartbeat[0], tick // 100 + 2, heartbeat[1]), firmware.time_s)
+        frames.append(firmware.tick(firmware.time_s + DT, DT))
+    batches = iter([b"".join(frames[k : k + BATCH]) for k in range(0, len(frames), BATCH)])
+    now_s = [0.0]
+
+    def step() -> None:
+        now_s[0] += BATCH * DT
+        core.step(next(batches), now_s[0])
+        core.finish()
+
+    per_frame = per_call_us(step, calls) / BATCH
+    return (
+        f"driver core: step() on {BATCH} frames' bytes, per frame",
+        per_frame,
+        f"{per_frame / stages_us:.2f}× the sum of its stages above ({stages_us:.1f} µs)",
+        "—",
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--frames", type=int, default=3000, help="frames per timing batch")
@@ -219,6 +255,7 @@ def main() -> None:
     rows.append(("simulated controller tick (1 kHz)", tick_us, f"{1e3 / tick_us:.1f}× real time", "—"))
     one_by_one = sum(cost for _, cost, _, _ in rows[:2]) + rows[3][1] + rows[5][1]
     batched = rows[0][1] + rows[2][1] + rows[4][1] + rows[5][1] / BATCH
+    rows.append(core_row(firmware, codec, n, rows[0][1] + rows[2][1] + rows[4][1]))
 
     print(
         f"Measured {time.strftime('%Y-%m-%d')} on {platform.machine()}, Python {platform.python_version()}, "
@@ -231,7 +268,8 @@ def main() -> None:
     print(
         f"\nDriver work per frame (deframe + decode + estimate + JointState), before ROS publishing: "
         f"{one_by_one:.1f} µs one frame at a time (JointState at 1 kHz), {batched:.1f} µs in batches of {BATCH} "
-        f"(JointState at the default 200 Hz): {one_by_one / 10:.1f} and {batched / 10:.1f} % of a core at 1 kHz."
+        f"(JointState at the default 200 Hz): {one_by_one / 10:.1f} and {batched / 10:.1f} % of a core at 1 kHz; "
+        f"the whole core step, {rows[-1][1] / 10:.1f} %."
     )
 
 
