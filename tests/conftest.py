@@ -1,4 +1,9 @@
-"""Shared fixtures. DDS stays on this machine, and each test process gets its own domain."""
+"""Shared fixtures. DDS stays on this machine, and each test process gets its own domain.
+
+The suite runs on pytest-xdist's workers (pyproject.toml: ``-n auto --dist loadgroup``). Every test
+marked ``realtime`` (a pty, DDS, ``osor up`` as a subprocess) joins one group, which one worker runs
+in order: two of them never share the CPUs, nor a ROS domain, while the simulated-time tests run
+on the other workers."""
 
 from __future__ import annotations
 
@@ -18,6 +23,12 @@ from osor_kinematics import HandKinematics, load_hand_kinematics
 from osor_sim.firmware import ControllerFirmware, build_firmware
 from osor_sim.pty_server import PtyServer
 from osor_sim.settings import SimSettings, load_sim_settings
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    for item in items:
+        if item.get_closest_marker("realtime") is not None:
+            item.add_marker(pytest.mark.xdist_group("realtime"))
 
 
 @pytest.fixture(scope="session")

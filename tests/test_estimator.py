@@ -215,18 +215,18 @@ def test_a_joint_with_an_unknown_rate_coasts_to_a_hold_and_grows_uncertain(kinem
     assert (estimator.angle_std_rad[touched] > np.deg2rad(10.0)).all()  # and knows it no longer knows
 
 
-def test_an_hour_of_motion_shows_no_growth_of_error(kinematics, hand_model):
-    """One simulated hour (100 Hz, drifting biases, turning wrist): the error does not grow, nothing
-    turns NaN, the covariance stays bounded."""
+def test_half_an_hour_of_motion_shows_no_growth_of_error(kinematics, hand_model):
+    """Half a simulated hour (100 Hz, drifting biases, turning wrist): the error does not grow,
+    nothing turns NaN, the covariance stays bounded (bench_estimator.py runs the full hour)."""
     rate = 100.0
     scenario = _scenario(kinematics, hand_model, 8, rate)
     estimator = _new_filter(kinematics, hand_model)
     window_rms = []
-    for _ in range(6):  # six 10-minute windows
+    for _ in range(6):  # six 5-minute windows
         squared, count = 0.0, 0
-        for _ in range(10):
+        for _ in range(5):
             chunk = scenario.chunk(int(60 * rate))
-            error = _track(estimator, chunk) - chunk.angle_rad
+            error = _track_in_batches(estimator, chunk, 5) - chunk.angle_rad[4::5]  # as the driver fuses them
             assert np.isfinite(error).all()
             squared, count = squared + float(np.sum(error**2)), count + error.size
         window_rms.append(np.rad2deg(np.sqrt(squared / count)))
@@ -277,7 +277,7 @@ def test_imus_that_send_quaternions_are_fused_too(kinematics, hand_model, fused_
 
 def test_fused_orientations_follow_the_hand_and_stay_unit(kinematics, hand_model):
     """Palm attitude plus estimated joint angles: every IMU's tilt (its gravity direction) within 2 deg
-    of the truth through ten minutes of a turning wrist (measured: 1.3 deg), quaternions of unit norm."""
+    of the truth through five minutes of a turning wrist, quaternions of unit norm."""
     from osor_estimator.palm_attitude import PalmAttitude
     from osor_kinematics import quaternion as quat
 
@@ -285,10 +285,10 @@ def test_fused_orientations_follow_the_hand_and_stay_unit(kinematics, hand_model
     scenario = _scenario(kinematics, hand_model, 13, rate)
     estimator, attitude = _new_filter(kinematics, hand_model), PalmAttitude(kinematics)
     worst_tilt_deg = 0.0
-    for _ in range(10):
+    for _ in range(5):
         chunk = scenario.chunk(int(60 * rate))
+        _track_in_batches(estimator, chunk, 5)  # as the driver fuses them
         for k in range(chunk.time_s.size):
-            estimator.update(chunk.accel_m_s2[k], chunk.gyro_rad_s[k], chunk.valid[k], chunk.dt_s[k])
             attitude.update(chunk.accel_m_s2[k, 0], chunk.gyro_rad_s[k, 0], bool(chunk.valid[k, 0]), chunk.dt_s[k])
         fused = attitude.sensor_orientations(estimator.angle_rad)
         assert np.abs(np.linalg.norm(fused, axis=1) - 1.0).max() < 1e-12

@@ -36,6 +36,8 @@ from osor_record.node import RecorderNode, message_class
 
 from .rosutil import call, call_gesture, reached, spin_until
 
+pytestmark = pytest.mark.realtime
+
 
 @pytest.fixture
 def graph(sim_server, kinematics, hand_model, tmp_path):

@@ -67,3 +67,11 @@ def test_rotation_between_takes_one_vector_onto_the_other(source, target):
         np.testing.assert_allclose(rotation @ source, goal, atol=1e-9)
         np.testing.assert_allclose(rotation @ rotation.T, np.eye(3), atol=1e-9)
         assert abs(np.linalg.det(rotation) - 1.0) < 1e-9
+
+
+def test_rotation_between_nearly_opposite_vectors_lands_on_the_target():
+    """Opposite up to rounding (as hypothesis found): the half turn must be about their bisector."""
+    source, target = np.array([1.0, 0.0, 5.56219693e-08]), np.array([-1.0, 5.6655389e-16, 0.0])
+    rotation = rotation_between(source / np.linalg.norm(source), target / np.linalg.norm(target))
+    np.testing.assert_allclose(rotation @ (source / np.linalg.norm(source)), target, atol=1e-9)
+    np.testing.assert_allclose(rotation @ rotation.T, np.eye(3), atol=1e-12)

@@ -44,12 +44,17 @@ class Host:
     def send_bytes(self, data):
         self._collect(self.firmware.receive(data, self.time_s))
 
-    def run(self, seconds, heartbeat=True):
-        for _ in range(round(seconds / DT)):
-            self.time_s += DT
+    def run(self, seconds, heartbeat=True, decode=True):
+        """Tick for ``seconds``, 10 periods at a time (a heartbeat every 100 ms); ``decode``: keep
+        every message received, for the test to look at."""
+        for _ in range(round(seconds / DT / 10)):
+            times = self.time_s + DT * np.arange(1, 11)
+            self.time_s = float(times[-1])
             if heartbeat and round(self.time_s / DT) % 100 == 0:
                 self.send(Heartbeat())
-            self._collect(self.firmware.tick(self.time_s, DT))
+            for frames in self.firmware.ticks(times, np.full(10, DT)):
+                if decode:
+                    self._collect(frames)
 
     def _collect(self, data):
         self.received += [CODEC.decode(f.msg_type, f.payload) for f in self.decoder.feed(data)]
@@ -188,7 +193,7 @@ def test_recorded_pressure_angle_curves_show_loops_and_spread(firmware):
     samples = []
     for pressure in path:
         host.send(Setpoints(np.full(12, pressure)))
-        host.run(0.4)  # slow steps: quasi-static
+        host.run(0.4, decode=False)  # slow steps: quasi-static
         samples.append((plant.pressure_pa.copy(), plant.angle_rad.copy()))
     pressures = np.array([p for p, _ in samples])
     angles = np.array([a for _, a in samples])

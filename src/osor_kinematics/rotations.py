@@ -39,8 +39,10 @@ def from_yaw_pitch_roll(yaw_pitch_roll_rad: np.ndarray) -> np.ndarray:
 
 
 def rotation_between(source: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """The smallest rotations (..., 3, 3) taking unit vectors ``source`` onto unit ``target``
-    (Rodrigues' formula; a half turn about a perpendicular axis where they are opposite)."""
+    """The smallest rotations (..., 3, 3) taking unit vectors ``source`` onto unit ``target``.
+
+    Rodrigues' formula; where they are (nearly) opposite, a half turn about their bisector, which
+    takes one exactly onto the other, or, where they are exactly opposite, about any perpendicular."""
     source, target = np.broadcast_arrays(np.asarray(source, float), np.asarray(target, float))
     v = np.cross(source, target)
     c = np.sum(source * target, axis=-1)
@@ -52,7 +54,10 @@ def rotation_between(source: np.ndarray, target: np.ndarray) -> np.ndarray:
     if not np.any(opposite):
         return turn
     helper = np.where(np.abs(source[..., :1]) < 0.9, np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
-    axis = np.cross(source, helper)
+    perpendicular = np.cross(source, helper)
+    bisector = source + target
+    length = np.linalg.norm(bisector, axis=-1, keepdims=True)
+    axis = np.where(length > 1e-12, bisector / np.maximum(length, 1e-300), perpendicular)
     axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
     half_turn = 2.0 * axis[..., :, None] * axis[..., None, :] - np.eye(3)  # pi about axis
     return np.where(opposite[..., None, None], half_turn, turn)
