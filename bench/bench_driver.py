@@ -4,7 +4,7 @@ Three processes, as ``osor up`` runs them: the simulated hand (A) timestamps eve
 just before and just after its write; the driver (B, this process) runs alone on the executor under
 test, SCHED_FIFO at osor up's default priority unless stated, and timestamps every JointState
 publish and every setpoint frame it writes; a user process (C) subscribes to every OSOR topic, runs
-the gesture node (or the driver's process does, as ``osor up`` ran it before it gave the driver a
+the gesture node (or the driver's process does, a row that shows why ``osor up`` gives the driver a
 process of its own) and calls a gesture service every 0.5 s, timestamping each call. CLOCK_MONOTONIC
 is system wide, so the joins (on device time, and call -> next setpoint write) are exact.
 
@@ -20,7 +20,7 @@ samples to the executor, which publishes from a 1 kHz timer (the alternative); t
 JointState at 1 kHz; the design with the DDS event thread left to preempt the read thread
 (osor_driver.realtime's measure undone); with a lighter user process; with the user subscribing best effort
 (REP 2003's advice for sensor data); holding one gesture (a single call, then no command
-stream: the condition of the issue's CPU target), also with best-effort subscribers; with the
+stream: the CPU of a hand at rest), also with best-effort subscribers; with the
 MCAP recorder or the gesture node in the driver's process; with the driver on a core of its own
 (the simulated hand and the user process on the other, as ``taskset`` would place them),
 real-time and not; under a competing load (two busy processes, one per core), real-time and not.

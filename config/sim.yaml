@@ -2,10 +2,10 @@
 # The actuators themselves are the AOB model of config/actuators.yaml.
 seed: 1                         # one seed drives every random draw; same seed, same run
 telemetry_rate_hz: 1000         # telemetry frames per second (and physics steps)
-ticks_per_wake: 4               # ticks computed together per wake-up (IMUs and telemetry in one batch),
-                                # each frame still written at its own time (in the driver benchmark 29-38 %
-                                # of a core, against 39-51 % one tick at a time; docs/BENCHMARKS.md); host
-                                # messages take effect up to this many periods later
+ticks_per_wake: 4               # ticks computed together per wake-up (IMUs and telemetry in one batch,
+                                # far cheaper than one at a time: docs/BENCHMARKS.md), each frame still
+                                # written at its own time; host messages take effect up to this many
+                                # periods later
 status_rate_hz: 10              # STATUS frames per second
 firmware_version: 1
 watchdog_timeout_s: 0.5         # no host message for this long: vent everything, latch the fault

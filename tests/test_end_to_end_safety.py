@@ -63,9 +63,9 @@ def domain() -> int:
 
 
 def test_the_maximum_holds_without_a_fault_and_gestures_are_refused_during_an_estop(domain, monkeypatch):
-    """140 kPa on every chamber, the documented maximum, held for 8 s (it used to trip the
-    overpressure guard within 1-8 s); then an e-stop: a gesture call answers success false with the
-    driver's reason; enabled again, the same call moves the hand."""
+    """140 kPa on every chamber, the documented maximum, held for 8 s without tripping the
+    overpressure guard (regulation ripple stays inside the controller's margin); then an e-stop: a
+    gesture call answers success false with the driver's reason; enabled again, it moves the hand."""
     process = _osor("up", "--duration", "90", domain=domain)
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     try:

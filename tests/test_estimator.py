@@ -39,7 +39,7 @@ def _new_filter(kinematics, hand_model, settings: EstimatorSettings = TOLD) -> H
 
 @pytest.mark.parametrize("seed", [4, 5])
 def test_tracks_fast_motion_and_a_turning_wrist_within_the_targets(kinematics, hand_model, seed):
-    """The issue's targets (0.7 deg RMS, 3 deg max) with no rest calibration, after 1 s to converge."""
+    """The estimator's targets (0.7 deg RMS, 3 deg max) with no rest calibration, after 1 s to converge."""
     rate = 200.0
     chunk = _scenario(kinematics, hand_model, seed, rate).chunk(int(20 * rate))
     error = np.rad2deg(_track(_new_filter(kinematics, hand_model), chunk) - chunk.angle_rad)[int(rate) :]

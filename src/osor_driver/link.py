@@ -6,7 +6,7 @@ the core's). Every error of the port, whatever raised it (pyserial, the OS), com
 :class:`LinkError` naming the port, so a caller handles exactly one type as "the link failed".
 
 Where the port has a file descriptor, reads and writes go straight to it, as pyserial itself does,
-without its per-call overhead (at 1 kHz that overhead was a fifth of the driver's CPU).
+without its per-call overhead, which at 1 kHz telemetry is a large part of the read thread's work.
 """
 
 from __future__ import annotations

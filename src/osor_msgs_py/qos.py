@@ -1,15 +1,14 @@
-"""QoS profiles of the OSOR topics (the one module of the contract that imports rclpy).
+"""QoS profiles of the OSOR topics (with ``convert``, the part of the contract that imports ROS).
 
 Everything is RELIABLE and VOLATILE so that ``ros2 topic echo``, ``ros2 bag record`` and a plain
 ``create_subscription(..., 10)`` all match without flags; depth bounds the queue so a slow
-subscriber never grows memory. The setpoints topic is TRANSIENT_LOCAL so a late joiner sees
-what the hand is currently commanded to do.
+subscriber never grows memory. The latched topics (``names.LATCHED_TOPICS``: the setpoints in force
+and the driver's state) are TRANSIENT_LOCAL, so a late joiner sees their last message.
 
 Publishers and consumers follow REP 2003: a driver offers its sensor streams reliable, and their
 consumers subscribe best effort (``SENSOR_CONSUMER_QOS``), which a reliable publisher serves too.
 A reliable subscriber costs the driver a wake-up of Fast DDS's event thread per message and a
-stream of acknowledgements: about 5 points of a core with every stream subscribed at the default
-rates, where the driver shares its cores (docs/BENCHMARKS.md).
+stream of acknowledgements (docs/realtime.md).
 """
 
 from __future__ import annotations

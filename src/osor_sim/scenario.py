@@ -32,7 +32,7 @@ class JointMotionSettings:
     time_constants_s: tuple[float, float] = (0.06, 0.04)  # the two smoothing lags
 
 
-#: The benchmark's scenario: the issue's sensor errors, wrist motion that turns hinges vertical.
+#: The benchmark's scenario: its sensor errors, wrist motion that turns hinges vertical.
 BENCHMARK_IMU = ImuSettings(
     accel_noise_m_s2=0.02 * G,
     gyro_noise_rad_s=np.deg2rad(0.3),
