@@ -319,3 +319,30 @@ def test_driver_cpus_outside_the_allowed_ones_are_refused(domain):
     output = process.communicate(timeout=60)[0]
     assert process.returncode == 1, output
     assert "leaving at least one for the rest" in output, output
+
+
+def test_each_node_runs_on_its_own_from_its_entry_point(domain, monkeypatch):
+    """``osor-driver`` given a port it cannot open says so and exits 1; ``osor-gestures`` serves its
+    gestures until Ctrl-C, then exits 0."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain + 11), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    driver = subprocess.run(
+        [sys.executable, "-m", "osor_driver.node", "--ros-args", "-p", "port:=/dev/does-not-exist"],
+        env=env, capture_output=True, text=True, timeout=60, check=False,
+    )  # fmt: skip
+    assert driver.returncode == 1 and "cannot open '/dev/does-not-exist'" in driver.stderr, driver.stderr
+    gestures = subprocess.Popen(
+        [sys.executable, "-m", "osor_gestures.node"],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain + 11))
+    try:
+        with user_node("entry_point_user") as (executor, node):
+            names = call(executor, node.create_client(Trigger, GESTURE_LIST_SERVICE), Trigger.Request(), 30.0).message
+            assert "number_5" in names.split(", ")
+    finally:
+        gestures.send_signal(signal.SIGINT)
+        output = gestures.communicate(timeout=30)[0]
+    assert gestures.returncode == 0, output
