@@ -86,8 +86,14 @@ def test_the_maximum_holds_without_a_fault_and_gestures_are_refused_during_an_es
             command = node.create_publisher(Float64MultiArray, PRESSURE_COMMAND_TOPIC, COMMAND_QOS)
             accepting = lambda: bool(states) and states[-1].message == "accepting commands"  # noqa: E731
             assert spin_until(executor, lambda: accepting() and command.get_subscription_count() > 0, 30.0)
-            command.publish(chamber_array_msg(np.full(12, 140e3)))
-            assert spin_until(executor, lambda: bool(pressures) and pressures[-1].min() > 135e3, 15.0)
+            # Published until the driver acts on it: the publisher may see the driver's subscription a
+            # moment before the driver's side has matched the publisher, and drop what comes first.
+            holding = lambda: bool(pressures) and pressures[-1].min() > 135e3  # noqa: E731
+            for _ in range(20):
+                command.publish(chamber_array_msg(np.full(12, 140e3)))
+                if spin_until(executor, holding, 1.0):
+                    break
+            assert spin_until(executor, holding, 15.0)
             spin_until(executor, lambda: False, 8.0)
             assert accepting() and safety and safety[-1] == "enabled", (states[-1].message, safety[-3:])
             assert np.abs(pressures[-1] - 140e3).max() < 3e3

@@ -260,6 +260,7 @@ def test_a_gesture_during_an_estop_is_refused_with_the_reason_and_logged_once(gr
     assert spin_until(executor, lambda: driver.core.counters.commands_rejected >= rejected + 30, 2.0)
     assert call(executor, user.create_client(SetBool, ENABLE_SERVICE), SetBool.Request(data=True)).success
     assert call_gesture(executor, user, "number_8").success
+    assert spin_until(executor, lambda: bool(driver.core.target_pa.any()), 5.0)  # its first command, accepted
     log = capfd.readouterr().err  # from the e-stop on: the ramp's last commands in flight, then these 30
     assert log.count("pressure command rejected: command refused: e-stop latched") == 1, log
     assert re.search(r"(\d+) pressure commands rejected in all", log), log

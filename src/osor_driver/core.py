@@ -46,7 +46,7 @@ from osor_estimator import EstimatorSettings, HingeFilter, JointFrames
 from osor_estimator.palm_attitude import PalmAttitude
 from osor_estimator.quaternion_imus import QuaternionImus
 from osor_kinematics import HandKinematics
-from osor_msgs_py.layout import NUM_CHAMBERS, NUM_IMUS
+from osor_msgs_py.layout import IMU_NAMES, JOINT_CHILD_IMU, JOINT_NAMES, JOINT_PARENT_IMU, NUM_CHAMBERS, NUM_IMUS
 from osor_protocol.errors import MessageError
 from osor_protocol.frames import SEQ_MODULO, DecoderStats, Frame, FrameDecoder, encode_frame
 from osor_protocol.messages import (
@@ -252,6 +252,7 @@ class DriverCore:
         self._vent_deadline_s = np.inf
         self._vented_since_s: float | None = None
         self._since_slow_checks_s = 0.0
+        self._faulty_imus = np.zeros(NUM_IMUS, dtype=bool)  # as last reported
 
     # ---- the link ------------------------------------------------------------------------------------
 
@@ -633,6 +634,8 @@ class DriverCore:
         if slow_checks_due:
             health.check_hinges(accel[-1], gyro[-1], accepted[-1], self.estimator.angle_rad, self._since_slow_checks_s)
         joint_valid = health.joint_valid(self.estimator.angle_std_rad)
+        if health.faulty.any() or self._faulty_imus.any():
+            self._report_imu_changes(out)
         angle, velocity = self.estimator.angle_rad, self.estimator.velocity_rad_s
         if not joint_valid.all():
             angle, velocity = np.where(joint_valid, angle, np.nan), np.where(joint_valid, velocity, np.nan)
@@ -665,6 +668,32 @@ class DriverCore:
         self._guard(batch, self._since_slow_checks_s if slow_checks_due else None, out)
         if slow_checks_due:
             self._since_slow_checks_s = 0.0
+
+    def _report_imu_changes(self, out: StepResult) -> None:
+        """One event when an IMU turns faulty (with the cause and the joints it leaves unknown), one
+        when it is trusted again."""
+        health = self.imu_health
+        new, back = health.faulty & ~self._faulty_imus, self._faulty_imus & ~health.faulty
+        self._faulty_imus = health.faulty.copy()
+        for imu in np.flatnonzero(new).tolist():
+            cause = [
+                kind
+                for kind, mask in (
+                    ("stale", health.stale),
+                    ("implausible", health.implausible),
+                    ("frozen", health.frozen),
+                )
+                if mask[imu]
+            ]
+            joints = [name for j, name in enumerate(JOINT_NAMES) if imu in (JOINT_PARENT_IMU[j], JOINT_CHILD_IMU[j])]
+            out.events.append(
+                Event(
+                    Level.WARNING,
+                    f"IMU {IMU_NAMES[imu]} is {', '.join(cause)}: not fused; unknown: {', '.join(joints)}",
+                )
+            )
+        for imu in np.flatnonzero(back).tolist():
+            out.events.append(Event(Level.INFO, f"IMU {IMU_NAMES[imu]} is trusted again"))
 
     def _imu_samples(
         self, batch: TelemetryBatch, steps_s: list[float], dt_s: np.ndarray
