@@ -203,11 +203,32 @@ def _driver_and_user(sim_server, kinematics, user_name: str, *overrides: Paramet
         rclpy.try_shutdown(context=context)
 
 
-def test_fused_orientations_are_published_when_asked(sim_server, kinematics):
+@pytest.fixture
+def slow_sim_server(sim_settings):
+    """The simulated hand at 250 Hz, in this process: it shares the interpreter with the driver and
+    the executor here (not so under ``osor up``), and at 1 kHz on a busy machine the driver falls
+    behind, so that its frames come late and, as they must, are not published as fresh."""
+    import dataclasses
+    import threading
+
+    from osor_sim.firmware import build_firmware
+    from osor_sim.pty_server import PtyServer
+
+    server = PtyServer(build_firmware(dataclasses.replace(sim_settings, telemetry_rate_hz=250)))
+    stop = threading.Event()
+    thread = threading.Thread(target=server.run, args=(stop,), daemon=True)
+    thread.start()
+    yield server
+    stop.set()
+    thread.join(timeout=2.0)
+    server.close()
+
+
+def test_fused_orientations_are_published_when_asked(slow_sim_server, kinematics):
     from sensor_msgs.msg import Imu
 
     orientations = Parameter("publish_orientations", value=True)
-    with _driver_and_user(sim_server, kinematics, "orientation_user", orientations) as (executor, user):
+    with _driver_and_user(slow_sim_server, kinematics, "orientation_user", orientations) as (executor, user):
         received: list[Imu] = []
         user.create_subscription(Imu, "imu/index_distal", received.append, STATE_QOS)
         assert spin_until(executor, lambda: len(received) > 5, 10.0)
