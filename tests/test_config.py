@@ -138,3 +138,8 @@ def test_export_refuses_to_overwrite_unless_asked_and_reports_an_unusable_folder
     with pytest.raises(ConfigError, match="cannot write the configuration to"):
         export_configuration(blocker / "config", overwrite=False)
     shutil.rmtree(tmp_path / "mine")
+
+
+def test_a_value_given_by_the_caller_still_leaves_the_files_key_known(config):
+    """An override (the benchmark's quadrature order) is not a reason to call the file's key unknown."""
+    assert load_hand_model(quadrature_order=8) is not None

@@ -96,7 +96,8 @@ def load_hand_model(
     config = load_config("actuators.yaml", directory)
     material, units = config.node("material"), config.node("units")
     finger_unit, palm_unit = units.node("finger"), units.node("palm")
-    order = quadrature_order or config.integer("quadrature_order", low=2, high=256)
+    configured_order = config.integer("quadrature_order", low=2, high=256)  # read (and checked) either way
+    order = quadrature_order or configured_order
     digits, palms = config.node("digits"), config.node("palms")
     rest = np.zeros(NUM_JOINTS)
     closing = []
