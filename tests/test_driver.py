@@ -12,8 +12,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from osor_driver.commands import CommandError, PressureLimits
+from osor_driver.commands import CommandError, PressureLimits, validate_command
 from osor_driver.core import DriverCore, DriverSettings, LinkState
+from osor_driver.diagnostics import Level as DiagnosticLevel
+from osor_driver.diagnostics import chamber_report, safety_report
 from osor_driver.link import LinkError
 from osor_estimator import JointFrames
 from osor_msgs_py.layout import IMU_NAMES
@@ -90,6 +92,12 @@ def test_bad_commands_never_reach_the_wire(make):
         hand.runner.command(np.zeros(11))
     assert hand.link.bytes_written == written
     assert hand.core.counters.commands_rejected == 2
+
+
+def test_commands_are_clamped_to_the_configured_limits():
+    command = validate_command(np.array([-90e3, 200e3] + [10e3] * 10), PressureLimits.uniform(-50e3, 140e3))
+    assert command.pressure_pa[:2].tolist() == [-50e3, 140e3]
+    assert command.clamp_report() == "clamped to limits: pinky_proximal, pinky_distal"
 
 
 @pytest.mark.parametrize(
@@ -194,8 +202,11 @@ def test_a_host_frozen_past_the_watchdog_finds_the_hand_vented_and_the_next_comm
     assert np.array_equal(hand.setpoints[-1], np.zeros(12))  # what the controller holds now
     assert hand.run(3.0, lambda h: np.abs(h.samples[-1].pressure_pa).max() < 3e3)
     assert hand.core.enabled and not hand.core.fault  # venting by the watchdog is not a valve fault
+    assert safety_report(hand.core).message.startswith("the controller's watchdog vented the hand")
+    assert chamber_report(hand.core).level is DiagnosticLevel.OK  # no valve blamed
     hand.command(60e3)
     assert hand.run(3.0, lambda h: np.abs(h.samples[-1].pressure_pa - 60e3).max() < 3e3)
+    assert safety_report(hand.core).message == "enabled"
 
 
 def test_a_stall_just_short_of_the_watchdog_keeps_the_hand_pressurised(make):
