@@ -140,7 +140,7 @@ def test_info_reports_a_corrupt_recording_clearly(tmp_path, domain):
     process = _osor("info", str(broken), domain=domain + 3)
     output, _ = process.communicate(timeout=30)
     assert process.returncode == 1
-    assert "not a readable MCAP file" in output
+    assert "broken.mcap: not an MCAP file" in output
 
 
 def test_an_unreachable_port_exits_cleanly_and_still_finalises_the_recording(tmp_path, domain):
@@ -149,7 +149,9 @@ def test_an_unreachable_port_exits_cleanly_and_still_finalises_the_recording(tmp
     output, _ = process.communicate(timeout=60)
     assert process.returncode == 1, output
     assert "cannot open '/dev/does-not-exist'" in output
-    assert summarize(recording) == []  # a complete, empty MCAP file, not a truncated one
+    summary = summarize(recording)  # a complete MCAP file, not a truncated one
+    assert summary.from_summary_section
+    assert {row.topic for row in summary} <= {"/diagnostics"}  # at most the recorder's own report: no hand data
 
 
 def test_the_graph_can_be_split_across_processes(tmp_path, domain, monkeypatch, hand_model):

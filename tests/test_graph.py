@@ -32,7 +32,8 @@ from osor_msgs_py.names import (
     qualified,
 )
 from osor_msgs_py.qos import COMMAND_QOS, LATCHED_QOS, SENSOR_CONSUMER_QOS, STATE_QOS
-from osor_record.node import RecorderNode, message_class
+from osor_record.node import RecorderNode
+from osor_record.ros_types import message_class
 
 from .rosutil import call, call_gesture, reached, spin_until
 
@@ -115,7 +116,7 @@ def test_gesture_call_moves_the_joints_and_everything_is_recorded(graph, hand_mo
         for connection, _, raw in reader.messages():
             reader.deserialize(raw, connection.msgtype)
             count += 1
-    assert count == recorder.writer.message_count > 100
+    assert count == recorder.recording.messages > 100
 
 
 def test_estop_latches_until_enabled_and_parameters_are_validated(graph):
@@ -154,10 +155,12 @@ def test_estop_latches_until_enabled_and_parameters_are_validated(graph):
 
     reports: list[DiagnosticArray] = []
     user.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, reports.append, 10)
-    assert spin_until(executor, lambda: bool(reports), 3.0)
-    names = {status.name for status in reports[-1].status}
+    driver_reports = lambda: [r for r in reports if r.status[0].name.startswith("/osor/driver")]  # noqa: E731
+    assert spin_until(executor, lambda: bool(driver_reports()), 3.0)  # the recorder reports here too
+    report = driver_reports()[-1]
+    names = {status.name for status in report.status}
     assert names == {"/osor/driver: link", "/osor/driver: safety", "/osor/driver: chambers", "/osor/driver: imus"}
-    link = next(s for s in reports[-1].status if s.name == "/osor/driver: link")
+    link = next(s for s in report.status if s.name == "/osor/driver: link")
     values = {kv.key: kv.value for kv in link.values}
     assert float(values["latency_p99_ms"]) < 50
     assert values["low_latency_mode"] == "not available on this port"  # a pty refuses ASYNC_LOW_LATENCY

@@ -95,9 +95,15 @@ def test_a_corrupt_or_truncated_file_gives_a_clear_error(tmp_path: Path):
         writer.write("/osor/joint_states", _joint_state_cdr(i), log_time_ns=i + 1)
     writer.close()
     data = path.read_bytes()
-    broken = tmp_path / "broken.mcap"
-    broken.write_bytes(data[: len(data) // 2])
-    with pytest.raises(RecordingReadError, match="not a readable MCAP file"):
-        summarize(broken)
+    garbage = tmp_path / "garbage.mcap"
+    garbage.write_bytes(b"not an mcap file at all" * 10)
+    with pytest.raises(RecordingReadError, match=re.escape("garbage.mcap: not an MCAP file")):
+        summarize(garbage)
     with pytest.raises(RecordingReadError, match="No such file"):
         summarize(tmp_path / "missing.mcap")
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    summary = summarize(cut)  # the summary section is cut off; the chunk before it is whole
+    assert not summary.from_summary_section
+    assert [(row.topic, row.message_count) for row in summary] == [("/osor/joint_states", 50)]
+    assert "a record cut off at the end of the file" in summary.scan_stopped

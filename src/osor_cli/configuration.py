@@ -8,6 +8,8 @@ Also ``osor config export``: the packaged defaults, copied to a folder to edit.
 
 from __future__ import annotations
 
+import datetime
+import importlib.metadata
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +26,8 @@ from osor_gestures.parameters import DEMO_PARAMETERS, GESTURE_PARAMETERS
 from osor_kinematics import load_hand_kinematics
 from osor_msgs_py.names import DEMO_NODE, DRIVER_NODE, GESTURES_NODE, RECORDER_NODE
 from osor_record.parameters import RECORDER_PARAMETERS
+from osor_record.recording import check_output, default_path
+from osor_record.writer import RecordingError
 from osor_sim.settings import load_sim_settings
 
 NODE_PARAMETERS = {
@@ -33,21 +37,65 @@ NODE_PARAMETERS = {
     DEMO_NODE: DEMO_PARAMETERS,
 }
 CONFIG_FILE_SUFFIX = ".yaml"
+CONFIGURATION_FILES = ("nodes.yaml", "gestures.yaml", "actuators.yaml", "kinematics.yaml", "sim.yaml")
 
 
 @dataclass(frozen=True)
 class GraphConfiguration:
     params_file: Path
     parameters: dict[str, dict[str, Value]]  # per node: the file's values, checked and typed
+    joint_frames_file: Path | None = None
 
     def overrides(self, node: str) -> dict[str, Value]:
         return dict(self.parameters.get(node, {}))
 
+    def files_to_attach(self) -> list[str]:
+        """What a recording carries: the configuration files in use and the joint frames file."""
+        folder = config_dir()
+        files = [self.params_file, *(folder / name for name in CONFIGURATION_FILES if name != "nodes.yaml")]
+        if self.joint_frames_file is not None:
+            files.append(self.joint_frames_file)
+        return [str(path) for path in files if path.is_file()]
 
-def check_configuration(params_file: Path | None, nodes: list[str], simulated: bool) -> GraphConfiguration:
-    """Read and check everything ``nodes`` will read; ConfigError at the first problem."""
+
+def new_recording_path() -> Path:
+    """A new name from the start time in ``recordings/`` (created for it): ``--record`` without a
+    path, so that running the same command twice never meets the first run's file."""
+    path = default_path(datetime.datetime.now())
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def recording_metadata(namespace: str, configuration: GraphConfiguration) -> dict[str, dict[str, str]]:
+    """What a recording says of the graph that made it (an MCAP metadata record)."""
+    return {
+        "osor_hand": {
+            "software_version": importlib.metadata.version("osor-hand"),
+            "namespace": namespace,
+            "parameters_file": str(configuration.params_file),
+            "configuration_folder": str(config_dir()),
+            "joint_frames_file": str(configuration.joint_frames_file or ""),
+        }
+    }
+
+
+def check_configuration(
+    params_file: Path | None,
+    nodes: list[str],
+    simulated: bool,
+    recording: Path | None = None,
+    overwrite: bool = False,
+) -> GraphConfiguration:
+    """Read and check everything ``nodes`` will read, and where the recorder will write; ConfigError
+    at the first problem."""
     params_file = params_file or config_dir() / "nodes.yaml"
     parameters = read_node_parameters(params_file, NODE_PARAMETERS)
+    if RECORDER_NODE in nodes and recording is not None:
+        try:
+            check_output(recording, overwrite)
+        except RecordingError as error:
+            raise ConfigError(str(error)) from None
+    frames_file = None
     kinematics = load_hand_kinematics()
     if DRIVER_NODE in nodes:
         values = with_defaults(DRIVER_PARAMETERS, parameters.get(DRIVER_NODE, {}))
@@ -56,7 +104,8 @@ def check_configuration(params_file: Path | None, nodes: list[str], simulated: b
         except ConfigError as error:
             raise ConfigError(f"{params_file}: {DRIVER_NODE}: {error}") from None
         if values["joint_frames_file"]:
-            load_joint_frames(Path(values["joint_frames_file"]), JointFrames.from_kinematics(kinematics))
+            frames_file = Path(values["joint_frames_file"])
+            load_joint_frames(frames_file, JointFrames.from_kinematics(kinematics))
     load_hand_model()
     load_fast_path_settings()
     load_hysteresis()
@@ -64,7 +113,7 @@ def check_configuration(params_file: Path | None, nodes: list[str], simulated: b
         load_gesture_library()
     if simulated:
         load_sim_settings()
-    return GraphConfiguration(params_file, parameters)
+    return GraphConfiguration(params_file, parameters, frames_file)
 
 
 def export_configuration(folder: Path, overwrite: bool) -> list[Path]:

@@ -2,7 +2,10 @@
 
 osor up         start the graph (simulated hand by default) and run it
 osor sim        run only the simulated hand on a pseudo-terminal
+osor replay     republish a recording with its timing
 osor info       summarise an MCAP recording
+osor recover    rebuild a complete, indexed MCAP file from one cut short
+osor analyze    pressure-angle curves, step responses, tracking and re-estimation of a recording
 osor calibrate  fit the joints' hinge axes and zero offsets to a recorded motion
 osor model      pressure-angle curves of the AOB model
 osor config     export the default configuration to edit
@@ -19,7 +22,11 @@ from osor_config import CONFIG_DIR_ENV, ConfigError
 from osor_driver.realtime import DEFAULT_REALTIME_PRIORITY
 from osor_msgs_py.names import DEFAULT_NAMESPACE, check_namespace
 
+from . import recordings, replay
+
 NODE_CHOICES = ("driver", "gestures", "recorder", "demo")
+#: ``--record`` without a path: a new name from the start time (osor_record.recording.default_path).
+NAMED_BY_START_TIME = ""
 
 
 def _node_list(text: str) -> list[str]:
@@ -83,7 +90,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     up.add_argument("--demo", action="store_true", help="count 0-9 with the number gestures, relax, then exit")
     up.add_argument("--duration", type=_positive, metavar="SECONDS", help="exit after this many seconds")
-    up.add_argument("--record", type=Path, metavar="PATH", help="record every OSOR topic to this MCAP file")
+    up.add_argument(
+        "--record",
+        type=Path,
+        nargs="?",
+        const=NAMED_BY_START_TIME,
+        metavar="PATH",
+        help="record the graph's topics to this MCAP file (without PATH: recordings/osor_<start time>.mcap)",
+    )
+    up.add_argument("--overwrite", action="store_true", help="with --record: replace the file if it exists")
     up.add_argument("--params", type=Path, help="ros__parameters YAML (default: <config>/nodes.yaml)")
     up.add_argument("--sim-link", type=Path, help="also expose the simulated hand's pty at this symlink")
     up.add_argument(
@@ -121,8 +136,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--link", type=Path, help="create a stable symlink to the pty at this path")
     sim.add_argument("--seed", type=int, help="override the seed of config/sim.yaml")
 
-    info = commands.add_parser("info", help="summarise an MCAP recording")
-    info.add_argument("path", type=Path)
+    recordings.add_commands(commands, _namespace)
+    replay.add_command(commands)
 
     config = commands.add_parser("config", help="export the default configuration to a folder, to edit")
     config_commands = config.add_subparsers(dest="config_command", required=True)
@@ -179,29 +194,26 @@ def main(argv: list[str] | None = None) -> int:
             written = export_configuration(args.folder, args.force)
             print(f"wrote {len(written)} files to {args.folder}; use them with: osor --config-dir {args.folder} ...")
             return 0
-        if args.command == "info":
-            from osor_record.summary import RecordingReadError, format_summary, summarize
-
-            try:
-                print(format_summary(args.path, summarize(args.path)))
-            except RecordingReadError as error:
-                print(f"osor info: {error}", file=sys.stderr)
-                return 1
-            return 0
+        if args.command in ("info", "recover", "analyze"):
+            return recordings.run(args)
+        if args.command == "replay":
+            return replay.run_replay(args)
+        from .configuration import new_recording_path
         from .up import UpOptions, run_up
 
-        nodes = args.nodes or ["driver", "gestures"] + (["recorder"] if args.record else []) + (
+        nodes = args.nodes or ["driver", "gestures"] + (["recorder"] if args.record is not None else []) + (
             ["demo"] if args.demo else []
         )
         if "recorder" in nodes and args.record is None:
-            print("osor up: the recorder needs --record PATH", file=sys.stderr)
+            print("osor up: the recorder needs --record [PATH]", file=sys.stderr)
             return 2
+        record = new_recording_path() if args.record == NAMED_BY_START_TIME else args.record
         options = UpOptions(
             nodes,
             args.port,
             args.demo,
             args.duration,
-            args.record,
+            record,
             args.params,
             args.sim_link,
             args.executor,
@@ -209,6 +221,7 @@ def main(argv: list[str] | None = None) -> int:
             args.parent_pid,
             args.driver_cpus,
             args.namespace,
+            args.overwrite,
         )
         return run_up(options)
     except ConfigError as error:

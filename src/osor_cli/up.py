@@ -54,7 +54,7 @@ from osor_kinematics import load_hand_kinematics
 from osor_msgs_py.names import DEFAULT_NAMESPACE, DEMO_NODE, DRIVER_NODE, GESTURES_NODE, RECORDER_NODE
 from osor_ros.params import overrides
 
-from .configuration import GraphConfiguration, check_configuration
+from .configuration import GraphConfiguration, check_configuration, recording_metadata
 from .exclusive import GraphInUseError, StartError, find_running, node_locks
 from .sim import DEVICE_LINE_PREFIX
 
@@ -81,6 +81,7 @@ class UpOptions:
     parent_pid: int | None = None  # stop (venting) when this process is gone: the driver's own process
     driver_cpus: frozenset[int] = frozenset()  # the driver alone on these; everything else on the others
     namespace: str = DEFAULT_NAMESPACE
+    overwrite: bool = False  # the recording may replace an existing file
 
 
 class SimulatorProcess:
@@ -148,18 +149,26 @@ class DriverProcess:
 
 def run_up(options: UpOptions) -> int:
     """Check, claim, start, run, shut down; the exit status (2: configuration, 1: any other failure)."""
-    configuration = check_configuration(options.params, options.nodes, options.port is None)
+    configuration = check_configuration(
+        options.params, options.nodes, options.port is None, options.record, options.overwrite
+    )
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
     # The driver's own process runs under its parent's claim.
     claimed = [] if options.parent_pid is not None else [NODE_NAMES[n] for n in options.nodes]
+    nodes: dict[str, Node] = {}  # the recording's outcome is known only once the shutdown has closed it
     try:
         with node_locks(options.namespace, claimed), contextlib.ExitStack() as cleanup:
-            return _run_graph(options, configuration, stop, cleanup)
+            status = _run_graph(options, configuration, stop, cleanup, nodes)
     except (LinkError, StartError) as error:
         print(f"osor up: {error}", file=sys.stderr)
         return 1
+    recorder = nodes.get("recorder")
+    if recorder is not None and recorder.recording.failed:
+        print(f"osor up: {recorder.recording.failed}", file=sys.stderr)
+        return 1
+    return status
 
 
 def _placement(driver_cpus: frozenset[int]) -> tuple[set[int], set[int]]:
@@ -181,7 +190,11 @@ def _placement(driver_cpus: frozenset[int]) -> tuple[set[int], set[int]]:
 
 
 def _run_graph(
-    options: UpOptions, configuration: GraphConfiguration, stop: threading.Event, cleanup: contextlib.ExitStack
+    options: UpOptions,
+    configuration: GraphConfiguration,
+    stop: threading.Event,
+    cleanup: contextlib.ExitStack,
+    nodes: dict[str, Node],
 ) -> int:
     own_cpus, simulator_cpus = _placement(options.driver_cpus)
     simulator = None
@@ -224,7 +237,6 @@ def _run_graph(
     executor_class = EventsExecutor if options.executor == "events" else SingleThreadedExecutor
     executor = executor_class(context=context)
     cleanup.callback(executor.shutdown)
-    nodes: dict[str, Node] = {}
     cleanup.callback(lambda: [node.destroy_node() for node in nodes.values()])
     cleanup.callback(_shut_down, executor, nodes, driver_process, simulator)
     _create_nodes(options, configuration, port, context, nodes)
@@ -285,8 +297,14 @@ def _create_nodes(
         assert options.record is not None
         nodes["recorder"] = RecorderNode(
             namespace=namespace,
+            metadata=recording_metadata(namespace, configuration),
             context=context,
-            parameter_overrides=parameters(RECORDER_NODE, path=str(options.record)),
+            parameter_overrides=parameters(
+                RECORDER_NODE,
+                path=str(options.record),
+                overwrite=options.overwrite,
+                attachments=configuration.files_to_attach(),
+            ),
         )
     if "driver" in options.nodes:
         from osor_driver.node import DriverNode

@@ -1,88 +1,162 @@
-"""ROS 2 shell of the recorder: raw subscriptions to the graph's topics, written to MCAP.
+"""ROS 2 shell of the recorder: raw subscriptions to the graph's topics, written to MCAP
+(``recording.py`` decides what, where and how).
 
 Subscriptions are ``raw=True``, so the CDR bytes are written exactly as published (re-serialising
-can add padding that strict readers reject). A topic's channel is registered with its first
-message, under its absolute name, using the QoS its publishers offer at that moment, as rosbag2
-does. Latched topics are subscribed transient local, so their last message is recorded however
-late the recorder starts.
+can add padding that strict readers reject). The contract's topics are subscribed from the start,
+with the QoS the contract gives them (latched topics transient local, so their last message is
+recorded however late the recorder starts); any other topic that matches the patterns is
+subscribed once a publisher of it appears, with the QoS its publishers offer. A topic's channel is
+registered with its first message, with the QoS its publishers offer at that moment, as rosbag2
+does. A failed write stops the recording, with one error on the log and on /diagnostics; it never
+raises into the executor, so it cannot stop the graph.
+
+    osor-recorder --ros-args -p path:=run.mcap [-p topics:='["*", "/diagnostics"]']
 """
 
 from __future__ import annotations
 
-import importlib
 import sys
 from pathlib import Path
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from osor_config import ConfigError
-from osor_msgs_py.names import DEFAULT_NAMESPACE, LATCHED_TOPICS, RECORDER_NODE, TOPIC_TYPES
-from osor_msgs_py.qos import LATCHED_QOS
+from osor_msgs_py.convert import stamp_from_ns
+from osor_msgs_py.names import DEFAULT_NAMESPACE, DIAGNOSTICS_TOPIC, LATCHED_TOPICS, RECORDER_NODE, TOPIC_TYPES
+from osor_msgs_py.qos import DIAGNOSTICS_QOS
 from osor_ros.params import declare_parameters, file_overrides
 from osor_ros.spin import spin_until_stopped
 
 from .parameters import RECORDER_PARAMETERS
-from .writer import QosSpec, RecordingError, Ros2McapWriter
+from .recording import Recording, RecordingSettings, check_output, subscription_qos, wanted
+from .ros_types import message_class, qos_profile, qos_spec
+from .writer import QosSpec, RecordingError
 
-#: Deep enough that a 1 kHz topic survives a 100 ms executor stall without loss.
-SUBSCRIPTION_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=200,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
-
-
-def message_class(type_name: str) -> type:
-    """The Python class of 'pkg/msg/Type'."""
-    package, interface, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{package}.{interface}"), name)
-
-
-def _qos_spec(profile: QoSProfile) -> QosSpec:
-    return QosSpec(
-        history=profile.history.name.lower(),
-        depth=profile.depth,
-        reliability=profile.reliability.name.lower(),
-        durability=profile.durability.name.lower(),
-    )
+DISCOVERY_PERIOD_S = 1.0  # how often the graph is looked at for topics that appeared
 
 
 class RecorderNode(Node):
-    def __init__(self, *, namespace: str = DEFAULT_NAMESPACE, **node_kwargs: object) -> None:
+    def __init__(
+        self, *, namespace: str = DEFAULT_NAMESPACE, metadata: dict | None = None, **node_kwargs: object
+    ) -> None:
         super().__init__(RECORDER_NODE, namespace=namespace, **node_kwargs)
         values = declare_parameters(self, RECORDER_PARAMETERS)
         where = self.get_fully_qualified_name()
         if not values["path"]:
             raise ConfigError(f"{where}: parameter 'path' is required")
-        unknown = [t for t in values["topics"] if t not in TOPIC_TYPES]
-        if unknown:
-            raise ConfigError(f"{where}: cannot record {unknown}: not OSOR topics ({', '.join(TOPIC_TYPES)})")
         self.path = Path(values["path"])
-        self.writer = Ros2McapWriter(self.path, values["compression"])
-        for topic in values["topics"]:
-            message_type = message_class(TOPIC_TYPES[topic])
-            qos = LATCHED_QOS if topic in LATCHED_TOPICS else SUBSCRIPTION_QOS
-            absolute = self.resolve_topic_name(topic)
-            self.create_subscription(message_type, topic, self._callback(absolute, TOPIC_TYPES[topic]), qos, raw=True)
-        self.get_logger().info(f"recording {len(values['topics'])} topics to {self.path}")
+        check_output(self.path, values["overwrite"])
+        self._include = tuple(self._absolute(p) for p in values["topics"] if p)
+        self._exclude = tuple(self._absolute(p) for p in values["exclude"] if p)
+        attachments = tuple((Path(p).name, Path(p).read_bytes()) for p in values["attachments"] if p)
+        settings = RecordingSettings(
+            path=self.path,
+            compression=values["compression"],
+            chunk_seconds=values["chunk_seconds"],
+            split_bytes=round(values["split_size_mb"] * 1e6) if values["split_size_mb"] else None,
+            split_seconds=values["split_duration_s"] or None,
+            include=self._include,
+            exclude=self._exclude,
+            metadata=metadata or {},
+            attachments=attachments,
+        )
+        self.recording = Recording(settings)
+        self._reported_failure = False
+        self._subscribed: set[str] = set()
+        for topic, type_name in TOPIC_TYPES.items():
+            contract_qos = (
+                QosSpec(depth=1, durability="transient_local") if topic in LATCHED_TOPICS else QosSpec(depth=200)
+            )
+            self._subscribe(self.resolve_topic_name(topic), type_name, contract_qos)
+        self._diagnostics = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DIAGNOSTICS_QOS)
+        self.create_timer(DISCOVERY_PERIOD_S, self._discover)
+        self.create_timer(settings.chunk_seconds / 2, self._tick)
+        self.create_timer(1.0, self._publish_diagnostics)
+        self.get_logger().info(
+            f"recording {', '.join(self._include)} to {self.recording.files[-1] if self.recording.files else self.path}"
+        )
+        self._report_failure()
+
+    def _absolute(self, pattern: str) -> str:
+        """A pattern relative to the graph's namespace unless it starts with '/'."""
+        return pattern if pattern.startswith("/") else f"{self.get_namespace().rstrip('/')}/{pattern}"
+
+    def _subscribe(self, topic: str, type_name: str, qos: QosSpec) -> None:
+        if topic in self._subscribed or not wanted(topic, self._include, self._exclude):
+            return
+        try:
+            message_type = message_class(type_name)
+        except (ImportError, AttributeError, ValueError):
+            self.get_logger().warning(f"not recording {topic}: its type {type_name} is not installed")
+            self._subscribed.add(topic)
+            return
+        self._subscribed.add(topic)
+        self.create_subscription(message_type, topic, self._callback(topic, type_name), qos_profile(qos), raw=True)
+
+    def _discover(self) -> None:
+        """Subscribe to topics that appeared and match, with the QoS their publishers offer."""
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._subscribed or not types or not wanted(topic, self._include, self._exclude):
+                continue
+            offered = [qos_spec(info.qos_profile) for info in self.get_publishers_info_by_topic(topic)]
+            if offered:
+                self._subscribe(topic, types[0], subscription_qos(offered))
 
     def _callback(self, topic: str, type_name: str):
         def record(cdr: bytes) -> None:
-            if not self.writer.has_topic(topic):
-                offered = [_qos_spec(info.qos_profile) for info in self.get_publishers_info_by_topic(topic)]
-                self.writer.add_topic(topic, type_name, offered or [QosSpec()])
-            self.writer.write(topic, cdr, self.get_clock().now().nanoseconds)
+            recording = self.recording
+            if not recording.has_topic(topic):
+                offered = [qos_spec(info.qos_profile) for info in self.get_publishers_info_by_topic(topic)]
+                recording.add_topic(topic, type_name, offered or [QosSpec()])
+            recording.write(topic, cdr, self.get_clock().now().nanoseconds)
+            if recording.failed and not self._reported_failure:
+                self._report_failure()
 
         return record
 
+    def _tick(self) -> None:
+        self.recording.tick(self.get_clock().now().nanoseconds)
+        self._report_failure()
+
+    def _report_failure(self) -> None:
+        if self.recording.failed and not self._reported_failure:
+            self._reported_failure = True
+            self.get_logger().error(f"{self.recording.failed}; the graph goes on unrecorded")
+
+    def _publish_diagnostics(self) -> None:
+        recording = self.recording
+        if recording.failed:
+            level, message = DiagnosticStatus.ERROR, recording.failed
+        else:
+            level, message = DiagnosticStatus.OK, f"recording to {recording.files[-1]}"
+        msg = DiagnosticArray()
+        msg.header.stamp = stamp_from_ns(self.get_clock().now().nanoseconds)
+        msg.status = [
+            DiagnosticStatus(
+                level=level,
+                name=f"{self.get_fully_qualified_name()}: recording",
+                message=message,
+                hardware_id="osor_hand",
+                values=[
+                    KeyValue(key="messages", value=str(recording.messages)),
+                    KeyValue(key="dropped_after_a_failure", value=str(recording.dropped)),
+                    KeyValue(key="files", value=" ".join(str(f) for f in recording.files)),
+                    KeyValue(key="topics", value=str(len(self._subscribed))),
+                ],
+            )
+        ]
+        self._diagnostics.publish(msg)
+
     def close(self) -> int:
-        """Finalise the MCAP file; returns the number of messages written."""
-        self.writer.close()
-        self.get_logger().info(f"wrote {self.writer.message_count} messages to {self.path}")
-        return self.writer.message_count
+        """Finish the file in progress; returns the number of messages written."""
+        self.recording.close()
+        self._report_failure()
+        if not self.recording.failed:
+            files = ", ".join(str(f) for f in self.recording.files)
+            self.get_logger().info(f"wrote {self.recording.messages} messages to {files}")
+        return self.recording.messages
 
 
 def main(args: list[str] | None = None) -> int:
@@ -92,7 +166,7 @@ def main(args: list[str] | None = None) -> int:
     try:
         node = RecorderNode(parameter_overrides=file_overrides(args, RECORDER_NODE, RECORDER_PARAMETERS))
         spin_until_stopped(node)
-    except (ValueError, RecordingError) as error:  # configuration and parameter errors, an unwritable file
+    except (ValueError, RecordingError, OSError) as error:  # configuration, an unwritable path
         print(f"osor-recorder: {error}", file=sys.stderr)
         return 1
     finally:
@@ -100,7 +174,7 @@ def main(args: list[str] | None = None) -> int:
             node.close()
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return 1 if node is not None and node.recording.failed else 0
 
 
 if __name__ == "__main__":

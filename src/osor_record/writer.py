@@ -8,6 +8,7 @@ readers see what the publisher sent. Times are integers passed in; nothing reads
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO
@@ -61,24 +62,31 @@ def qos_yaml(profiles: list[QosSpec]) -> str:
 
 
 class Ros2McapWriter:
-    """Explicit lifecycle: construct (writes the header), add topics, write messages, close."""
+    """Explicit lifecycle: construct (writes the header), add topics, write messages, close.
 
-    def __init__(self, output: Path | BinaryIO, compression: str = "zstd") -> None:
+    I/O errors (a full disk) come out as OSError from whichever call met them; :meth:`abandon` then
+    gives the file up, leaving what was written for ``osor recover``."""
+
+    def __init__(self, output: Path | BinaryIO, compression: str = "zstd", *, chunk_bytes: int = 1 << 20) -> None:
         if compression not in COMPRESSION:
             raise RecordingError(f"compression {compression!r} is not one of {', '.join(COMPRESSION)}")
         if isinstance(output, Path):
-            output.parent.mkdir(parents=True, exist_ok=True)
             self._stream: BinaryIO = output.open("wb")
             self._owns_stream = True
         else:
             self._stream, self._owns_stream = output, False
-        self._writer = Writer(self._stream, compression=COMPRESSION[compression])
+        self._writer = Writer(self._stream, chunk_size=chunk_bytes, compression=COMPRESSION[compression])
         self._writer.start(profile="ros2", library="osor_record")
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self._sequence: dict[int, int] = {}
         self.message_count = 0
         self._closed = False
+
+    @property
+    def bytes_written(self) -> int:
+        """What has reached the output so far (the chunk in progress not included)."""
+        return self._stream.tell()
 
     def add_topic(self, topic: str, type_name: str, offered_qos: list[QosSpec]) -> None:
         """Register ``topic`` of ``type_name`` (e.g. 'sensor_msgs/msg/Imu'); idempotent."""
@@ -100,6 +108,14 @@ class Ros2McapWriter:
     def has_topic(self, topic: str) -> bool:
         return topic in self._channels
 
+    def add_metadata(self, name: str, values: dict[str, str]) -> None:
+        """A named set of strings (MCAP Metadata record), e.g. the software's version."""
+        self._writer.add_metadata(name, values)
+
+    def add_attachment(self, name: str, data: bytes, media_type: str = "application/yaml", time_ns: int = 0) -> None:
+        """A file carried in the recording (MCAP Attachment record), e.g. the configuration used."""
+        self._writer.add_attachment(time_ns, time_ns, name, media_type, data)
+
     def write(self, topic: str, cdr: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
         """Add one serialized message of a registered topic."""
         if self._closed:
@@ -117,6 +133,10 @@ class Ros2McapWriter:
         )
         self.message_count += 1
 
+    def flush(self) -> None:
+        """Close the chunk in progress and hand everything to the OS: a kill loses nothing before this."""
+        self._writer.flush()
+
     def close(self) -> None:
         """Write the summary and footer; the file is complete only after this."""
         if self._closed:
@@ -125,3 +145,10 @@ class Ros2McapWriter:
         self._writer.finish()
         if self._owns_stream:
             self._stream.close()
+
+    def abandon(self) -> None:
+        """Give the file up after a failed write: close it as it is, unfinished."""
+        self._closed = True
+        if self._owns_stream:
+            with contextlib.suppress(OSError):
+                self._stream.close()
