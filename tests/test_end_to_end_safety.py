@@ -27,10 +27,12 @@ from osor_msgs_py.names import (
     ESTOP_SERVICE,
     JOINT_STATES_TOPIC,
     PRESSURE_COMMAND_TOPIC,
+    PRESSURE_SETPOINTS_TOPIC,
     gesture_service,
 )
 from osor_msgs_py.qos import COMMAND_QOS, LATCHED_QOS
 
+from .domains import END_TO_END_SAFETY, worker_domain
 from .rosutil import call, call_gesture, spin_until, user_node
 
 pytestmark = pytest.mark.realtime
@@ -59,7 +61,7 @@ def _stop(process: subprocess.Popen) -> str:
 
 @pytest.fixture
 def domain() -> int:
-    return 120 + os.getpid() % 50
+    return worker_domain(END_TO_END_SAFETY)
 
 
 def test_the_maximum_holds_without_a_fault_and_gestures_are_refused_during_an_estop(domain, monkeypatch):
@@ -83,6 +85,13 @@ def test_the_maximum_holds_without_a_fault_and_gestures_are_refused_during_an_es
                 lambda m: safety.extend(s.message for s in m.status if s.name.endswith("safety")),
                 10,
             )
+            sent: list[np.ndarray] = []
+            node.create_subscription(
+                Float64MultiArray,
+                PRESSURE_SETPOINTS_TOPIC,
+                lambda m: sent.append(chamber_array_from_msg(m)),
+                LATCHED_QOS,
+            )
             command = node.create_publisher(Float64MultiArray, PRESSURE_COMMAND_TOPIC, COMMAND_QOS)
             accepting = lambda: bool(states) and states[-1].message == "accepting commands"  # noqa: E731
             assert spin_until(executor, lambda: accepting() and command.get_subscription_count() > 0, 30.0)
@@ -93,7 +102,13 @@ def test_the_maximum_holds_without_a_fault_and_gestures_are_refused_during_an_es
                 command.publish(chamber_array_msg(np.full(12, 140e3)))
                 if spin_until(executor, holding, 1.0):
                     break
-            assert spin_until(executor, holding, 15.0)
+            assert spin_until(executor, holding, 15.0), (
+                len(pressures),
+                pressures[-1:],
+                sent[-1:],
+                states[-1].message,
+                safety[-3:],
+            )
             spin_until(executor, lambda: False, 8.0)
             assert accepting() and safety and safety[-1] == "enabled", (states[-1].message, safety[-3:])
             assert np.abs(pressures[-1] - 140e3).max() < 3e3

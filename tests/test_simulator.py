@@ -7,6 +7,7 @@ import pytest
 
 from osor_protocol.frames import FrameDecoder, encode_frame
 from osor_protocol.messages import (
+    OVERPRESSURE_MARGIN_PA,
     ClearFaults,
     Codec,
     Heartbeat,
@@ -90,6 +91,26 @@ def test_setpoints_are_clamped_to_the_firmware_limits(firmware):
     host.run(2.0)
     pressure = host.last(Telemetry).pressure_pa
     assert pressure.max() < 140e3 + 2.5e3
+
+
+def test_periods_an_emulator_starved_of_cpu_runs_unsent_still_regulate(firmware):
+    """A pty server that fell 300 ms behind while every chamber fills to the maximum: those periods
+    still regulate, so no chamber passes the overpressure margin, and the stream resumes after them."""
+    host = Host(firmware)
+    host.send(Hello())
+    host.send(Setpoints(np.full(12, 140e3)))
+    highest_pa = np.zeros(12)
+    for _ in range(20):
+        host.run(0.05)
+        host.send(Heartbeat())  # read before the stall, as the server reads before it catches up
+        firmware.run_unsent(host.time_s, host.time_s + 0.3)
+        host.time_s += 0.3
+        highest_pa = np.maximum(highest_pa, firmware.plant.measured_pressure_pa())
+    host.run(0.05)
+    assert highest_pa.max() < 140e3 + OVERPRESSURE_MARGIN_PA
+    assert highest_pa.min() > 135e3
+    assert not any(m.status & StatusFlag.OVERPRESSURE for m in host.received if isinstance(m, Telemetry))
+    assert host.last(Telemetry).device_time_us == pytest.approx(host.time_s * 1e6, abs=2e3)
 
 
 def test_watchdog_vents_and_latches_until_cleared(firmware):

@@ -106,6 +106,13 @@ class DriverNode(Node):
         clock = SystemClock(stamp_ns=(lambda: self.get_clock().now().nanoseconds) if simulated_time else time.time_ns)
         self.runner = DriverRunner(self.core, self.link, self._publish, self.get_logger(), clock)
         hello = self.runner.connect()
+        limits = settings.limits
+        state = "enabled" if settings.start_enabled else "e-stop engaged until enabled"
+        self.get_logger().info(
+            f"connected to {port}: firmware {hello.firmware_version}, {hello.num_channels} channels, "
+            f"{hello.num_imus} IMUs at {hello.telemetry_rate_hz} Hz; limits {limits.min_pa.min() / 1e3:.0f}.."
+            f"{limits.max_pa.max() / 1e3:.0f} kPa; {state}"
+        )
         self._set_decimation()
         moved = keep_dds_event_threads_from_preempting()
         self.get_logger().debug(f"{moved} DDS event thread(s) moved to SCHED_BATCH, off the read thread's core time")
@@ -115,13 +122,6 @@ class DriverNode(Node):
         self.create_service(Trigger, ESTOP_SERVICE, self._on_estop)
         self.create_service(SetBool, ENABLE_SERVICE, self._on_enable)
         self.create_timer(1.0 / self._values["diagnostics_rate_hz"], self._publish_diagnostics)
-        limits = settings.limits
-        state = "enabled" if settings.start_enabled else "e-stop engaged until enabled"
-        self.get_logger().info(
-            f"connected to {port}: firmware {hello.firmware_version}, {hello.num_channels} channels, "
-            f"{hello.num_imus} IMUs at {hello.telemetry_rate_hz} Hz; limits {limits.min_pa.min() / 1e3:.0f}.."
-            f"{limits.max_pa.max() / 1e3:.0f} kPa; {state}"
-        )
 
     @property
     def failed(self) -> BaseException | None:

@@ -16,6 +16,7 @@ Behaviour a host can rely on, identical to the real controller's:
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -46,7 +47,7 @@ from osor_protocol.messages import (
     Vent,
 )
 
-from .plant import HandPlant, build_plant
+from .plant import MAX_SUBSTEP_S, HandPlant, build_plant
 from .settings import SimSettings
 
 ALL_CHANNELS_MASK = (1 << NUM_CHAMBERS) - 1
@@ -194,6 +195,18 @@ class ControllerFirmware:
         for k in range(count):
             self._control_period(float(time_s[k]), float(dt_s[k]), periods, k)
         return self._frames(time_s, dt_s, periods)
+
+    def run_unsent(self, start_s: float, end_s: float) -> None:
+        """The control periods from ``start_s`` to ``end_s``, for an emulator that fell behind real
+        time: their frames are never sent, but the watchdog, the regulation and the physics still
+        run, so the hand does what a controller that kept time would have made it do. They run in
+        steps of the plant's longest sub-step rather than one per period: the same cost as one long
+        step of the plant, with the valves regulated every 2 ms instead of held open for all of it."""
+        count = max(1, math.ceil((end_s - start_s) / MAX_SUBSTEP_S))
+        dt_s = (end_s - start_s) / count
+        periods = _Periods(count)
+        for k in range(count):
+            self._control_period(start_s + (k + 1) * dt_s, dt_s, periods, k)
 
     def _control_period(self, now_s: float, dt_s: float, periods: _Periods, k: int) -> None:
         self._now_s = now_s

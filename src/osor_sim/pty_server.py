@@ -25,7 +25,8 @@ import numpy as np
 from .firmware import ControllerFirmware
 from .output import ControllerOutput
 
-#: If the loop falls this far behind real time it resynchronises instead of bursting to catch up.
+#: If the loop falls this far behind real time it runs the missed periods without sending their
+#: frames, instead of bursting them out late.
 MAX_LAG_S = 0.05
 
 
@@ -72,16 +73,14 @@ class PtyServer:
         sim_time_s = 0.0
         deadline = time.monotonic()
         loss_at = self._faults.port_loss_at_s
-        step_s = period_s
+        dt_s = np.full(ticks_per_wake, period_s)
         while not stop.is_set():
             if loss_at is not None and self.port_losses == 0 and sim_time_s >= loss_at:
                 self._lose_port(stop)
                 deadline = time.monotonic()
             self._send(self.firmware.receive(self._read_available(), sim_time_s), sim_time_s, tick=False)
-            dt_s = np.full(ticks_per_wake, period_s)
-            dt_s[0] = step_s
-            times_s = sim_time_s + np.cumsum(dt_s)
-            sim_time_s, step_s = float(times_s[-1]), period_s
+            times_s = sim_time_s + period_s * np.arange(1, ticks_per_wake + 1)
+            sim_time_s = float(times_s[-1])
             ticks = zip(times_s.tolist(), self.firmware.ticks(times_s, dt_s), strict=True)
             for index, (tick_time_s, frames) in enumerate(ticks):
                 if index:  # the first tick's frames go out now, as with one tick per wake-up
@@ -94,12 +93,16 @@ class PtyServer:
             if delay > 0:
                 time.sleep(delay)
             elif delay < -MAX_LAG_S:
-                # Starved of CPU: skip ahead. The device clock and the physics keep wall time, as
-                # a real controller's do (the next tick covers the gap); only the skipped frames
-                # are missing.
+                # Starved of CPU: the periods missed still run (watchdog, regulation, physics), as
+                # a real controller's would, but their frames are never sent. One long step with
+                # the valves as they were would carry a filling chamber far past its setpoint.
+                # The device clock keeps wall time: what the catch-up itself costs is caught up
+                # on the next pass.
                 self.overruns += 1
-                step_s = period_s - delay
                 deadline = time.monotonic()
+                self._send(self.firmware.receive(self._read_available(), sim_time_s), sim_time_s, tick=False)
+                self.firmware.run_unsent(sim_time_s, sim_time_s - delay)
+                sim_time_s -= delay
 
     def _lose_port(self, stop: threading.Event) -> None:
         """The device vanishes (unplugged) for port_loss_s, then comes back as a new device."""
