@@ -14,9 +14,10 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
+from .domains import IN_PROCESS, worker_domain
+
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-# Distinct per process so suites running side by side never see each other's graph.
-os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
+os.environ["ROS_DOMAIN_ID"] = str(worker_domain(IN_PROCESS))  # set in the controller too: workers inherit it
 
 from osor_actuator import HandModel, load_hand_model
 from osor_kinematics import HandKinematics, load_hand_kinematics

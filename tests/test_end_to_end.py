@@ -26,6 +26,7 @@ from osor_msgs_py.names import (
 )
 from osor_record.summary import summarize
 
+from .domains import END_TO_END, worker_domain
 from .rosutil import call, call_gesture, reached, spin_until, user_node
 
 pytestmark = pytest.mark.realtime
@@ -51,7 +52,7 @@ def _osor(*args: str, domain: int) -> subprocess.Popen:
 @pytest.fixture
 def domain() -> int:
     """A domain of its own, different from the in-process tests' one."""
-    return 101 + os.getpid() % 100
+    return worker_domain(END_TO_END)
 
 
 def test_a_separate_process_reads_joint_states_and_calls_gestures(tmp_path, domain, monkeypatch, hand_model):
