@@ -31,6 +31,7 @@ from .writer import QosSpec
 #: rosbag2's older metadata spells policies as the numbers of rmw's enums.
 _RELIABILITY_NUMBERS = {1: "reliable", 2: "best_effort"}
 _DURABILITY_NUMBERS = {1: "transient_local", 2: "volatile"}
+REPLAY_MIN_DEPTH = 1000
 
 
 @dataclass(frozen=True)
@@ -109,13 +110,20 @@ def parse_offered_qos(text: str) -> list[QosSpec]:
 
 
 def replay_qos(offered: list[QosSpec]) -> QosSpec:
-    """The QoS a replayed topic is published with, from what its recorded publishers offered."""
+    """The QoS a replayed topic is published with, from what its recorded publishers offered.
+
+    A reliable, volatile topic keeps at least REPLAY_MIN_DEPTH messages: a subscriber whose side of
+    the match completes a moment after the replay's side still gets the first messages resent. A
+    transient-local topic keeps its recorded depth, which is what late subscribers get."""
     if not offered:
-        return QosSpec()
+        offered = [QosSpec()]
+    durable = all(q.durability == "transient_local" for q in offered)
+    best_effort = all(q.reliability == "best_effort" for q in offered)
+    depth = max(q.depth for q in offered)
     return QosSpec(
-        depth=max(q.depth for q in offered),
-        reliability="best_effort" if all(q.reliability == "best_effort" for q in offered) else "reliable",
-        durability="transient_local" if all(q.durability == "transient_local" for q in offered) else "volatile",
+        depth=depth if durable or best_effort else max(depth, REPLAY_MIN_DEPTH),
+        reliability="best_effort" if best_effort else "reliable",
+        durability="transient_local" if durable else "volatile",
     )
 
 
@@ -177,7 +185,7 @@ def messages(files: list[Path], topics: set[str], start_ns: int | None) -> Itera
                 summary = None
             if summary is not None and summary.chunk_indexes:
                 stream.seek(0)
-                for _, channel, message in make_reader(stream).iter_messages(topics=topics, start_time=start_ns):
+                for _, channel, message in make_reader(stream).iter_messages(topics=topics, starting_at=start_ns):
                     yield message.log_time, channel.topic, message.data
                 continue
             stream.seek(0)
