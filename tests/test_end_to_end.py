@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
@@ -20,6 +21,7 @@ from std_srvs.srv import Trigger
 from osor_driver.realtime import PARTLY_PREEMPTIBLE, kernel_preemption_model
 from osor_msgs_py.convert import joint_positions_from_msg
 from osor_msgs_py.names import (
+    DIAGNOSTICS_TOPIC,
     GESTURE_LIST_SERVICE,
     JOINT_STATES_TOPIC,
     PRESSURE_COMMAND_TOPIC,
@@ -153,6 +155,91 @@ def test_an_unreachable_port_exits_cleanly_and_still_finalises_the_recording(tmp
     summary = summarize(recording)  # a complete MCAP file, not a truncated one
     assert summary.from_summary_section
     assert {row.topic for row in summary} <= {"/diagnostics"}  # at most the recorder's own report: no hand data
+
+
+def _joint_state_span_s(recording: Path) -> float:
+    """Seconds from the first to the last joint state in ``recording``, read with rosbags."""
+    with AnyReader([recording]) as reader:
+        joints = [c for c in reader.connections if c.topic == "/osor/joint_states"]
+        times_ns = [log_time for _, log_time, _ in reader.messages(connections=joints)]
+    return (times_ns[-1] - times_ns[0]) * 1e-9
+
+
+def _recover(recording: Path, output: Path) -> None:
+    result = subprocess.run(
+        [sys.executable, "-m", "osor_cli.main", "recover", str(recording), "-o", str(output)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_a_recording_killed_with_the_graph_is_recovered_but_for_its_last_second(tmp_path, domain):
+    """SIGKILL (a power cut, an OOM kill) during ``osor up --record``: chunks are closed by time,
+    so ``osor recover`` gets back all but the last second, in a file rosbags reads."""
+    recording = tmp_path / "killed.mcap"
+    process = _osor("up", "--record", str(recording), domain=domain + 7)
+    try:
+        while "[osor.driver]: connected to" not in (line := process.stdout.readline()):
+            assert line, "osor up ended before the driver connected"
+        time.sleep(11.0)  # the session to lose: eleven seconds of the hand's topics
+    finally:
+        os.killpg(process.pid, signal.SIGKILL)
+        process.communicate(timeout=30)
+    recovered = tmp_path / "recovered.mcap"
+    _recover(recording, recovered)
+    assert _joint_state_span_s(recovered) > 9.0
+
+
+def test_a_disk_that_fills_mid_run_stops_the_recording_not_the_hand(tmp_path, domain, monkeypatch):
+    """Files limited to 300 KiB (``ulimit -f``: a write beyond it fails as on a full disk): the
+    recorder reports it once, joint states go on, ``osor up`` exits 1, and what was written recovers."""
+    recording = tmp_path / "full.mcap"
+    limit = 300 * 1024
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain + 8), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env["ROS_LOG_DIR"] = str(tmp_path / "log")  # ROS's own log files stay small, but start empty
+    command = f"ulimit -f {limit // 1024} && exec {sys.executable} -m osor_cli.main up --record {recording}"
+    process = subprocess.Popen(
+        ["bash", "-c", command],
+        cwd=REPO,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        process_group=0,
+    )
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain + 8))
+    try:
+        with user_node("full_disk_user") as (executor, node):
+            states: list[JointState] = []
+            recorder_errors: list[str] = []
+            node.create_subscription(JointState, JOINT_STATES_TOPIC, states.append, 10)
+            node.create_subscription(
+                DiagnosticArray,
+                DIAGNOSTICS_TOPIC,
+                lambda m: recorder_errors.extend(
+                    s.message for s in m.status if "recorder" in s.name and s.level == DiagnosticStatus.ERROR
+                ),
+                10,
+            )
+            assert spin_until(executor, lambda: bool(recorder_errors), 60.0), (
+                "the recorder never reported the full disk"
+            )
+            after = len(states)
+            assert spin_until(executor, lambda: len(states) > after + 400, 30.0), (
+                "joint states stopped with the recording"
+            )
+    finally:
+        os.killpg(process.pid, signal.SIGINT)
+        output, _ = process.communicate(timeout=60)
+    assert process.returncode == 1, output
+    assert output.count(f"[osor.recorder]: recording to {recording} stopped") == 1, output
+    assert "[osor.driver]: chambers vented" in output, output
+    recovered = tmp_path / "recovered.mcap"
+    _recover(recording, recovered)
+    assert _joint_state_span_s(recovered) > 1.0
 
 
 def test_the_graph_can_be_split_across_processes(tmp_path, domain, monkeypatch, hand_model):
