@@ -53,6 +53,7 @@ from osor_driver.realtime import (
 from osor_kinematics import load_hand_kinematics
 from osor_msgs_py.names import DEFAULT_NAMESPACE, DEMO_NODE, DRIVER_NODE, GESTURES_NODE, RECORDER_NODE
 from osor_ros.params import overrides
+from osor_ros.spin import spin_for
 
 from .configuration import GraphConfiguration, check_configuration, recording_metadata
 from .exclusive import GraphInUseError, StartError, find_running, node_locks
@@ -342,7 +343,7 @@ def _spin_until_done(
     start = time.monotonic()
     demo, driver = nodes.get("demo"), nodes.get("driver")
     while not stop.is_set():
-        executor.spin_once(timeout_sec=0.05)
+        spin_for(executor, 0.05)
         if options.duration_s is not None and time.monotonic() - start >= options.duration_s:
             break
         if options.demo and demo is not None and demo.finished:

@@ -2,7 +2,12 @@
 (``recording.py`` decides what, where and how).
 
 Subscriptions are ``raw=True``, so the CDR bytes are written exactly as published (re-serialising
-can add padding that strict readers reject). The contract's topics are subscribed from the start,
+can add padding that strict readers reject). They belong to a second node that no executor spins:
+the recording thread takes what has arrived on all of them every ``TAKE_PERIOD_S`` and writes it,
+so a message costs a take and a write, not a pass through the executor and a Python callback (a
+third of the cost at 15 kHz), and the log time is when DDS received it. Writing never happens on
+the executor's thread, so a slow disk cannot hold up the graph's other nodes either. The
+contract's topics are subscribed from the start,
 with the QoS the contract gives them (latched topics transient local, so their last message is
 recorded however late the recorder starts); any other topic that matches the patterns is
 subscribed once a publisher of it appears, with the QoS its publishers offer. A topic's channel is
@@ -16,11 +21,14 @@ raises into the executor, so it cannot stop the graph.
 from __future__ import annotations
 
 import sys
+import threading
+import time
 from pathlib import Path
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
+from rclpy.subscription import Subscription
 
 from osor_config import ConfigError
 from osor_msgs_py.convert import stamp_from_ns
@@ -35,6 +43,9 @@ from .ros_types import message_class, qos_profile, qos_spec
 from .writer import QosSpec, RecordingError
 
 DISCOVERY_PERIOD_S = 1.0  # how often the graph is looked at for topics that appeared
+#: How often the recording thread takes what arrived: 10 messages of a 1 kHz topic, far below the
+#: subscriptions' depth of 200.
+TAKE_PERIOD_S = 0.01
 
 
 class RecorderNode(Node):
@@ -63,8 +74,19 @@ class RecorderNode(Node):
             attachments=attachments,
         )
         self.recording = Recording(settings)
+        # Log times: when DDS received the message (the system clock); with use_sim_time, the
+        # node's clock when the recording thread takes it.
+        self._simulated_time = bool(self.get_parameter("use_sim_time").value)
         self._reported_failure = False
         self._subscribed: set[str] = set()
+        self._inbox = rclpy.create_node(
+            f"{RECORDER_NODE}_inbox",
+            namespace=namespace,
+            context=self.context,
+            start_parameter_services=False,
+            enable_rosout=False,
+        )
+        self._takes: tuple[tuple[str, str, Subscription], ...] = ()  # replaced whole when a topic is added
         for topic, type_name in TOPIC_TYPES.items():
             contract_qos = (
                 QosSpec(depth=1, durability="transient_local") if topic in LATCHED_TOPICS else QosSpec(depth=200)
@@ -72,12 +94,14 @@ class RecorderNode(Node):
             self._subscribe(self.resolve_topic_name(topic), type_name, contract_qos)
         self._diagnostics = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DIAGNOSTICS_QOS)
         self.create_timer(DISCOVERY_PERIOD_S, self._discover)
-        self.create_timer(settings.chunk_seconds / 2, self._tick)
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(
             f"recording {', '.join(self._include)} to {self.recording.files[-1] if self.recording.files else self.path}"
         )
         self._report_failure()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._record, name="recorder", daemon=True)
+        self._thread.start()
 
     def _absolute(self, pattern: str) -> str:
         """A pattern relative to the graph's namespace unless it starts with '/'."""
@@ -93,7 +117,10 @@ class RecorderNode(Node):
             self._subscribed.add(topic)
             return
         self._subscribed.add(topic)
-        self.create_subscription(message_type, topic, self._callback(topic, type_name), qos_profile(qos), raw=True)
+        subscription = self._inbox.create_subscription(
+            message_type, topic, _taken_by_the_recording_thread, qos_profile(qos), raw=True
+        )
+        self._takes = (*self._takes, (topic, type_name, subscription))
 
     def _discover(self) -> None:
         """Subscribe to topics that appeared and match, with the QoS their publishers offer."""
@@ -104,21 +131,31 @@ class RecorderNode(Node):
             if offered:
                 self._subscribe(topic, types[0], subscription_qos(offered))
 
-    def _callback(self, topic: str, type_name: str):
-        def record(cdr: bytes) -> None:
-            recording = self.recording
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds if self._simulated_time else time.time_ns()
+
+    def _record(self) -> None:
+        """The recording thread: take and write what arrived, close chunks on time, until stopped."""
+        while not self._stop.wait(TAKE_PERIOD_S):
+            self._take_all()
+            self.recording.tick(self._now_ns())
+            self._report_failure()
+        self._take_all()
+
+    def _take_all(self) -> None:
+        recording = self.recording
+        for topic, type_name, subscription in self._takes:
+            cdrs, log_times_ns = [], []
+            with subscription.handle:
+                while (taken := subscription.handle.take_message(subscription.msg_type, True)) is not None:
+                    cdrs.append(taken[0])
+                    log_times_ns.append(self._now_ns() if self._simulated_time else taken[1]["received_timestamp"])
+            if not cdrs:
+                continue
             if not recording.has_topic(topic):
                 offered = [qos_spec(info.qos_profile) for info in self.get_publishers_info_by_topic(topic)]
                 recording.add_topic(topic, type_name, offered or [QosSpec()])
-            recording.write(topic, cdr, self.get_clock().now().nanoseconds)
-            if recording.failed and not self._reported_failure:
-                self._report_failure()
-
-        return record
-
-    def _tick(self) -> None:
-        self.recording.tick(self.get_clock().now().nanoseconds)
-        self._report_failure()
+            recording.write_batch(topic, cdrs, log_times_ns)
 
     def _report_failure(self) -> None:
         if self.recording.failed and not self._reported_failure:
@@ -150,13 +187,24 @@ class RecorderNode(Node):
         self._diagnostics.publish(msg)
 
     def close(self) -> int:
-        """Finish the file in progress; returns the number of messages written."""
+        """Write what has arrived and finish the file in progress; returns the number of messages written."""
+        if self._thread.is_alive():
+            self._stop.set()
+            self._thread.join()
         self.recording.close()
         self._report_failure()
         if not self.recording.failed:
             files = ", ".join(str(f) for f in self.recording.files)
             self.get_logger().info(f"wrote {self.recording.messages} messages to {files}")
         return self.recording.messages
+
+    def destroy_node(self) -> None:
+        self._inbox.destroy_node()
+        super().destroy_node()
+
+
+def _taken_by_the_recording_thread(_message: bytes) -> None:
+    """The inbox's subscriptions are never spun: the recording thread takes their messages."""
 
 
 def main(args: list[str] | None = None) -> int:

@@ -108,10 +108,8 @@ class Recording:
         self._topics: dict[str, tuple[str, list[QosSpec]]] = {}  # registered: type and offered QoS
         self._file_started_ns: int | None = None
         self._chunk_started_ns: int | None = None
-        self._open(split_path(settings.path, 0) if self._splits() else settings.path)
-
-    def _splits(self) -> bool:
-        return self.settings.split_bytes is not None or self.settings.split_seconds is not None
+        self._splits = settings.split_bytes is not None or settings.split_seconds is not None
+        self._open(split_path(settings.path, 0) if self._splits else settings.path)
 
     def _open(self, path: Path) -> None:
         self._guard(lambda: self._start(path))
@@ -141,15 +139,23 @@ class Recording:
 
     def write(self, topic: str, cdr: bytes, log_time_ns: int) -> None:
         """Add one message of a registered topic; never raises for the disk's sake."""
-        if self._writer is None:
-            self.dropped += 1
+        self.write_batch(topic, [cdr], [log_time_ns])
+
+    def write_batch(self, topic: str, cdrs: list[bytes], log_times_ns: list[int]) -> None:
+        """Add messages of one registered topic, oldest first; never raises for the disk's sake."""
+        writer = self._writer
+        if writer is None:
+            self.dropped += len(cdrs)
             return
         if self._file_started_ns is None:
-            self._file_started_ns = self._chunk_started_ns = log_time_ns
-        self._guard(lambda: self._writer.write(topic, cdr, log_time_ns))
-        if self._writer is not None:
-            self.messages += 1
-            self.tick(log_time_ns)
+            self._file_started_ns = self._chunk_started_ns = log_times_ns[0]
+        try:
+            writer.write_batch(topic, cdrs, log_times_ns)
+        except (OSError, RecordingError) as error:
+            self._stop(error)
+            return
+        self.messages += len(cdrs)
+        self.tick(log_times_ns[-1])
 
     def tick(self, now_ns: int) -> None:
         """Close the chunk in progress if it is ``chunk_seconds`` old; split if due."""
@@ -159,7 +165,7 @@ class Recording:
         if now_ns - self._chunk_started_ns >= s.chunk_seconds * 1e9:
             self._guard(writer.flush)
             self._chunk_started_ns = now_ns
-        if self._writer is not None and self._split_due(now_ns):
+        if self._splits and self._writer is not None and self._split_due(now_ns):
             self._guard(self._writer.close)
             if self._writer is not None:
                 self._writer = None
@@ -179,13 +185,17 @@ class Recording:
             self._writer = None
 
     def _guard(self, action) -> None:
-        """Run a write; on a failure, stop the recording: one error, the file closed as far as it goes."""
+        """Run a write; on a failure, stop the recording."""
         try:
             action()
         except (OSError, RecordingError) as error:
-            detail = error.strerror if isinstance(error, OSError) and error.strerror else str(error)
-            where = self.files[-1] if self.files else self.settings.path
-            self.failed = f"recording to {where} stopped: {detail}"
-            writer, self._writer = self._writer, None
-            if writer is not None:
-                writer.abandon()
+            self._stop(error)
+
+    def _stop(self, error: OSError | RecordingError) -> None:
+        """One error, the file closed as far as it goes, and nothing more written."""
+        detail = error.strerror if isinstance(error, OSError) and error.strerror else str(error)
+        where = self.files[-1] if self.files else self.settings.path
+        self.failed = f"recording to {where} stopped: {detail}"
+        writer, self._writer = self._writer, None
+        if writer is not None:
+            writer.abandon()

@@ -118,20 +118,24 @@ class Ros2McapWriter:
 
     def write(self, topic: str, cdr: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
         """Add one serialized message of a registered topic."""
+        self.write_batch(topic, [cdr], [log_time_ns], None if publish_time_ns is None else [publish_time_ns])
+
+    def write_batch(
+        self, topic: str, cdrs: list[bytes], log_times_ns: list[int], publish_times_ns: list[int] | None = None
+    ) -> None:
+        """Add serialized messages of one registered topic, in order (publish times default to
+        the log times)."""
         if self._closed:
             raise RecordingError("recording is closed")
         channel_id = self._channels.get(topic)
         if channel_id is None:
             raise RecordingError(f"topic {topic!r} was not added to the recording")
-        self._sequence[channel_id] += 1
-        self._writer.add_message(
-            channel_id=channel_id,
-            log_time=log_time_ns,
-            publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
-            data=cdr,
-            sequence=self._sequence[channel_id],
-        )
-        self.message_count += 1
+        add, sequence = self._writer.add_message, self._sequence[channel_id]
+        for cdr, log_time_ns, publish_time_ns in zip(cdrs, log_times_ns, publish_times_ns or log_times_ns, strict=True):
+            sequence += 1
+            add(channel_id=channel_id, log_time=log_time_ns, publish_time=publish_time_ns, data=cdr, sequence=sequence)
+        self._sequence[channel_id] = sequence
+        self.message_count += len(cdrs)
 
     def flush(self) -> None:
         """Close the chunk in progress and hand everything to the OS: a kill loses nothing before this."""
