@@ -94,6 +94,38 @@ def test_directions_ignore_noise_and_follow_real_reversals(rng):
     assert np.count_nonzero(np.diff(direction)) == 1  # one reversal, not one per noise wiggle
 
 
+def _directions_sample_by_sample(pressure_pa: np.ndarray, band_pa: float) -> np.ndarray:
+    """The definition, one sample at a time: turn once the pressure leaves the band around the
+    extreme reached since the last turn."""
+    out, direction, low, high = [], LOADING, np.inf, -np.inf
+    for p in pressure_pa.tolist():
+        if direction == LOADING:
+            high = max(high, p)
+            if p < high - band_pa:
+                direction, low = UNLOADING, p
+        else:
+            low = min(low, p)
+            if p > low + band_pa:
+                direction, high = LOADING, p
+        out.append(direction)
+    return np.array(out, dtype=np.int8)
+
+
+def test_directions_equal_their_definition_sample_by_sample(rng):
+    walk = np.cumsum(rng.normal(0.0, 800.0, 5000))
+    np.testing.assert_array_equal(directions(walk, band_pa=2e3), _directions_sample_by_sample(walk, 2e3))
+
+
+def test_the_hysteresis_over_a_series_equals_its_update_row_by_row(rng):
+    series = np.cumsum(rng.normal(0.0, 3e3, (3000, 12)), axis=0)
+    one_by_one, whole = load_hysteresis(), load_hysteresis()
+    one_by_one.reset(series[0] - 5e3)
+    whole.reset(series[0] - 5e3)
+    expected = np.array([one_by_one.update(row) for row in series])
+    np.testing.assert_allclose(whole.series(series), expected, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(whole.state, one_by_one.state, rtol=0, atol=1e-6)
+
+
 def test_the_models_own_hand_matches_the_model_curve_and_shows_its_hysteresis(hand_model):
     """Angles made by the model (through its hysteresis) from a loading-unloading sweep."""
     hysteresis = load_hysteresis()
@@ -101,7 +133,7 @@ def test_the_models_own_hand_matches_the_model_curve_and_shows_its_hysteresis(ha
     chamber = 100e3 * np.sin(np.pi * time_s / 4.0) ** 2  # 0 -> 100 kPa -> 0, twice
     pressure = np.zeros((time_s.size, 12))
     pressure[:, INDEX_DISTAL] = chamber
-    angle = hand_model.equilibrium(effective_pressures(pressure, hysteresis)).angle_rad
+    angle = hand_model.equilibrium(effective_pressures(pressure, hysteresis, list(range(12)))).angle_rad
     hand = _hand(Series(time_s, pressure), Series(time_s[:1], np.zeros((1, 12))), Series(time_s, angle))
     (curve,) = joint_curves(hand, [INDEX_DISTAL], hand_model, load_hysteresis(), list(JOINT_NAMES))
     assert curve.loading.pressure_pa.size > 15 and curve.unloading.pressure_pa.size > 15

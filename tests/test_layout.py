@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from osor_msgs_py import layout, names
+from osor_msgs_py.layout import NUM_CHAMBERS, NUM_JOINTS, coupled_chambers, joint_index
 
 
 def test_twelve_joints_each_driven_by_its_own_chamber():
@@ -76,3 +77,16 @@ def test_unknown_names_are_reported_with_the_valid_choices():
         assert "thumb_distal" in str(error)
     else:
         raise AssertionError("joint_index accepted an unknown joint")
+
+
+def test_a_joints_angle_depends_only_on_its_coupled_chambers(hand_model, rng):
+    """What the analysis relies on to run the hysteresis of only the chambers it needs."""
+    pressure = rng.uniform(-50e3, 140e3, (20, NUM_CHAMBERS))
+    angle = hand_model.equilibrium(pressure).angle_rad
+    for joint in range(NUM_JOINTS):
+        alone = np.zeros_like(pressure)
+        chambers = list(coupled_chambers(joint))
+        alone[:, chambers] = pressure[:, chambers]
+        np.testing.assert_array_equal(hand_model.equilibrium(alone).angle_rad[:, joint], angle[:, joint])
+    assert coupled_chambers(joint_index("index_distal")) == (joint_index("index_proximal"), joint_index("index_distal"))
+    assert coupled_chambers(joint_index("left_palm")) == (joint_index("left_palm"),)

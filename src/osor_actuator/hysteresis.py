@@ -38,6 +38,18 @@ class PlayHysteresis:
         """Start without memory at the given pressures."""
         self.state[:] = np.asarray(pressure_pa)[:, None]
 
+    def series(self, pressure_pa: np.ndarray) -> np.ndarray:
+        """The effective pressures (n, C) along pressures (n, C), as ``update`` row by row gives
+        them, from the current state, which ends at the last row's."""
+        p = np.asarray(pressure_pa, dtype=np.float64)
+        if not len(p):
+            return p.copy()
+        states = play_series(p, self.thresholds, self.state)
+        self.state = states[-1].copy()
+        offset = np.sum(self.weights * (states - p[:, :, None]), axis=2)
+        magnitude = np.abs(p)
+        return p + magnitude / (magnitude + self.fade_pa) * offset
+
     def update(self, pressure_pa: np.ndarray) -> np.ndarray:
         """Advance to ``pressure_pa`` (C,) and return the effective pressures (C,)."""
         p = np.asarray(pressure_pa, dtype=np.float64)[:, None]
@@ -45,3 +57,23 @@ class PlayHysteresis:
         offset = np.sum(self.weights * (self.state - p), axis=1)
         magnitude = np.abs(p[:, 0])
         return p[:, 0] + magnitude / (magnitude + self.fade_pa) * offset
+
+
+def play_series(pressure_pa: np.ndarray, thresholds: np.ndarray, initial: np.ndarray) -> np.ndarray:
+    """Play operators' outputs (n, C, K) along ``pressure_pa`` (n, C), from ``initial`` (C, K).
+
+    Step k clamps the output to [p_k - r, p_k + r]. A chain of clamps is a clamp, and clamping
+    into [a1, b1] then [a2, b2] is clamping into [clip(a1, a2, b2), clip(b1, a2, b2)]: the prefix
+    compositions of the n steps come from log2(n) vectorised passes (a Hillis-Steele scan), not a
+    Python loop over the samples."""
+    p = pressure_pa[:, :, None]
+    low, high = p - thresholds, p + thresholds
+    shift = 1
+    while shift < len(p):
+        earlier_low, earlier_high = low[:-shift], high[:-shift]
+        later_low, later_high = low[shift:], high[shift:]
+        composed_low = np.clip(earlier_low, later_low, later_high)
+        composed_high = np.clip(earlier_high, later_low, later_high)
+        low[shift:], high[shift:] = composed_low, composed_high
+        shift *= 2
+    return np.clip(np.broadcast_to(initial, low.shape), low, high)

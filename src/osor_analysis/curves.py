@@ -5,8 +5,9 @@ sample is on the loading branch while its chamber's pressure last moved up (by m
 ``DIRECTION_BAND_PA``: sensor noise does not flip the branch), on the unloading branch while it
 last moved down. Each branch is averaged in ``BIN_WIDTH_PA`` pressure bins (bins with fewer than
 ``MIN_SAMPLES`` samples are left out). The model's curve is the AOB model's equilibrium at each
-bin's mean pressure vector, all 12 chambers, taken through the model's hysteresis operator along
-the recorded pressures: what the model says the hand should have done under the same pressures.
+bin's mean pressures of the chambers that set the joint (``layout.coupled_chambers``), taken
+through the model's hysteresis operator along the recorded pressures: what the model says the hand
+should have done under the same pressures.
 The samples include the motion between holds, so the recorded loop is the quasi-static loop
 widened by the hand's lag.
 """
@@ -18,8 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from osor_actuator import HandModel
-from osor_actuator.hysteresis import PlayHysteresis
-from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA, NUM_CHAMBERS
+from osor_actuator.hysteresis import PlayHysteresis, play_series
+from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA, NUM_CHAMBERS, coupled_chambers
 
 from .recorded import RecordedHand
 
@@ -67,26 +68,32 @@ class JointCurve:
 def directions(pressure_pa: np.ndarray, band_pa: float = DIRECTION_BAND_PA) -> np.ndarray:
     """+1 where the pressure last moved up by more than ``band_pa``, -1 where down (int8, (n,)).
 
-    The samples before the first such move count as loading (a recording starts vented)."""
-    out = np.empty(pressure_pa.size, dtype=np.int8)
-    direction, low, high = LOADING, np.inf, -np.inf
-    for k, p in enumerate(pressure_pa.tolist()):  # a play operator: sequential by nature
-        if direction == LOADING:
-            high = max(high, p)
-            if p < high - band_pa:
-                direction, low = UNLOADING, p
-        else:
-            low = min(low, p)
-            if p > low + band_pa:
-                direction, high = LOADING, p
-        out[k] = direction
+    The samples before the first such move count as loading (a recording starts vented). This is
+    the direction of a play operator of half-width ``band_pa / 2`` that starts as if loaded: it
+    turns down once the pressure falls ``band_pa`` below its highest since the last turn, and up
+    once it rises ``band_pa`` above its lowest."""
+    p = np.asarray(pressure_pa, dtype=np.float64)
+    if not p.size:
+        return np.zeros(0, dtype=np.int8)
+    half = np.array([band_pa / 2])
+    output = play_series(p[:, None], half, np.array([[p[0] - half[0]]]))[:, 0, 0]
+    step = np.sign(np.diff(output, prepend=output[0]))
+    moved = np.flatnonzero(step)
+    last = np.zeros(p.size, dtype=np.intp)  # index of the latest move at or before each sample
+    last[moved] = moved
+    np.maximum.accumulate(last, out=last)
+    out = np.where(step[last] < 0, UNLOADING, LOADING).astype(np.int8)
     return out
 
 
-def effective_pressures(pressure_pa: np.ndarray, hysteresis: PlayHysteresis) -> np.ndarray:
-    """(n, 12) the model's effective pressures along a recorded pressure series."""
-    hysteresis.reset(np.zeros(NUM_CHAMBERS))
-    return np.array([hysteresis.update(row) for row in pressure_pa]) if len(pressure_pa) else pressure_pa.copy()
+def effective_pressures(pressure_pa: np.ndarray, hysteresis: PlayHysteresis, chambers: list[int]) -> np.ndarray:
+    """(n, 12) the model's effective pressures along a recorded pressure series, for ``chambers``
+    (the other columns 0)."""
+    effective = np.zeros_like(pressure_pa)
+    if chambers:
+        operator = PlayHysteresis(hysteresis.thresholds, hysteresis.weights, hysteresis.fade_pa, len(chambers))
+        effective[:, chambers] = operator.series(pressure_pa[:, chambers])
+    return effective
 
 
 def joint_curves(
@@ -97,7 +104,8 @@ def joint_curves(
     finite = np.isfinite(pressure.values).all(axis=1)
     time_s, values = pressure.time_s[finite], pressure.values[finite]
     angle = hand.angle_rad.at(time_s)
-    effective = effective_pressures(values, hysteresis)
+    chambers = sorted({c for j in joints for c in coupled_chambers(j)})
+    effective = effective_pressures(values, hysteresis, chambers)
     edges_low = DEFAULT_MIN_PRESSURE_PA - BIN_WIDTH_PA / 2
     bins = np.floor((values - edges_low) / BIN_WIDTH_PA).astype(np.int64)
     bin_count = int(np.ceil((DEFAULT_MAX_PRESSURE_PA - edges_low) / BIN_WIDTH_PA)) + 1

@@ -132,6 +132,16 @@ DEFAULT_MIN_PRESSURE_PA = -50_000.0
 DEFAULT_MAX_PRESSURE_PA = 140_000.0
 
 
+def coupled_chambers(joint: int) -> tuple[int, ...]:
+    """The chambers whose pressures set a joint's angle: its finger's two (the distal unit is fed
+    together with the proximal unit's ventilation chamber), or a palm joint's own."""
+    spec = JOINTS[joint]
+    if spec.kind is ChamberKind.PALM:
+        return (joint,)
+    finger = spec.name.split("_")[0]
+    return tuple(j.index for j in JOINTS if j.kind is not ChamberKind.PALM and j.name.split("_")[0] == finger)
+
+
 def joint_index(name: str) -> int:
     """Index of a joint (or chamber) by name; raises KeyError naming the valid choices."""
     try:

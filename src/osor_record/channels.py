@@ -24,11 +24,11 @@ from pathlib import Path
 import lz4.frame
 import numpy as np
 import zstandard
-from mcap.reader import make_reader
 from mcap.records import Channel, Message, Schema
 
 from .scan import BROKEN_INPUT, RecordScan
 from .summary import RecordingReadError
+from .summary_section import summary_section
 
 _RECORD_HEADER = 9  # opcode u8 + length u64
 _MESSAGE_DATA = _RECORD_HEADER + 2 + 4 + 8 + 8  # where a Message record's data starts
@@ -65,7 +65,7 @@ def read_channels(path: Path, topics: Iterable[str], progress: Progress | None =
     try:
         with path.open("rb") as stream:
             try:
-                summary = make_reader(stream).get_summary()
+                summary = summary_section(stream, path)
             except BROKEN_INPUT:
                 summary = None
             if summary is not None and summary.chunk_indexes and _indexed(summary):
@@ -218,7 +218,7 @@ def read_log_times(path: Path) -> dict[str, np.ndarray]:
     try:
         with path.open("rb") as stream:
             try:
-                summary = make_reader(stream).get_summary()
+                summary = summary_section(stream, path)
             except BROKEN_INPUT:
                 summary = None
             if summary is None or not summary.chunk_indexes or not _indexed(summary):

@@ -90,11 +90,19 @@ def _doubles(rows: np.ndarray, field: _Field) -> np.ndarray:
 
 
 def _fixed_rows(rows: np.ndarray, variable: list[tuple[int, int]]) -> np.ndarray:
-    """Which rows equal the first outside the ``variable`` byte ranges (where the layout holds)."""
-    mask = np.ones(rows.shape[1], dtype=bool)
+    """Which rows equal the first outside the ``variable`` byte ranges (where the layout holds).
+
+    Compared 8 bytes at a time: the rows padded to whole words, the variable bytes masked out."""
+    width = rows.shape[1]
+    words = -(-width // 8)
+    padded = np.zeros((rows.shape[0], words * 8), dtype=np.uint8)
+    padded[:, :width] = rows
+    keep = np.full(words * 8, 0xFF, dtype=np.uint8)
+    keep[width:] = 0
     for start, end in variable:
-        mask[start:end] = False
-    return (rows[:, mask] == rows[0, mask]).all(axis=1)
+        keep[start:end] = 0
+    as_words, keep_words = padded.view("<u8"), keep.view("<u8")
+    return ~((as_words ^ as_words[0]) & keep_words).any(axis=1)
 
 
 # --- sensor_msgs/msg/JointState -------------------------------------------------------------------

@@ -12,10 +12,10 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-from mcap.reader import make_reader
 from mcap.records import Channel, Header, Message, Schema
 
 from .scan import BROKEN_INPUT, RecordScan
+from .summary_section import summary_section
 
 
 class RecordingReadError(RuntimeError):
@@ -53,7 +53,7 @@ def summarize(path: Path) -> RecordingSummary:
     """Topic summaries of an MCAP file, from its summary section if it has one."""
     try:
         with path.open("rb") as stream:
-            summary = make_reader(stream).get_summary()
+            summary = summary_section(stream, path)
         if summary is not None and summary.statistics is not None and summary.chunk_indexes:
             return RecordingSummary(_from_summary(summary), True)
     except OSError as error:

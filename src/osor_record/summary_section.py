@@ -1,0 +1,31 @@
+"""A file's MCAP summary section, parsed once per version of the file.
+
+An analysis asks for it three times (topic counts, log times, the channels it decodes), and on a
+10-minute recording at 1 kHz parsing it costs about a second. A file that changed (its size or
+modification time) is parsed again.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import BinaryIO
+
+from mcap.reader import make_reader
+from mcap.summary import Summary
+
+_PARSED_LIMIT = 4  # files whose summaries are kept
+_parsed: dict[tuple[str, int, int], Summary | None] = {}
+
+
+def summary_section(stream: BinaryIO, path: Path) -> Summary | None:
+    """The summary of ``stream`` (``path``, open for reading); None if it has none. Raises what
+    mcap's reader raises on a damaged file."""
+    status = os.fstat(stream.fileno())
+    key = (str(path.resolve()), status.st_size, status.st_mtime_ns)
+    if key not in _parsed:
+        summary = make_reader(stream).get_summary()
+        if len(_parsed) >= _PARSED_LIMIT:
+            _parsed.clear()
+        _parsed[key] = summary
+    return _parsed[key]
