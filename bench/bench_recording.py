@@ -210,7 +210,7 @@ def section_kill(folder: Path) -> list[str]:
         "|---:|---:|---:|---:|",
         f"| {path.stat().st_size / 1e6:.1f} MB | {times.size} | {span_s:.2f} s | {recover_s:.2f} s |",
         "",
-        f"Recovery report: {report}",
+        f"`osor recover` copied {report.messages} messages in {report.chunks} complete chunks; {report.stopped}.",
         "",
     ]
 
