@@ -123,6 +123,25 @@ def test_the_demo_runs_to_the_end_and_leaves_a_complete_recording(tmp_path, doma
     assert rows["/osor/pressure_command"].message_count > 10
 
 
+def test_record_without_a_path_names_a_new_file_by_the_start_time_each_run(tmp_path, domain):
+    """The README's run command ends in ``--record``: run twice, it writes two files."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain + 9), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    for _ in range(2):
+        result = subprocess.run(
+            [sys.executable, "-m", "osor_cli.main", "up", "--nodes", "recorder", "--record", "--duration", "1"],
+            cwd=tmp_path,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=60,
+            check=False,
+        )
+        assert result.returncode == 0, result.stdout + result.stderr
+    files = sorted((tmp_path / "recordings").glob("osor_*.mcap"))
+    assert len(files) == 2, files
+    assert all(summarize(f).from_summary_section for f in files)
+
+
 def test_bad_configuration_fails_fast_with_the_key(tmp_path, domain):
     config = tmp_path / "config"
     config.mkdir()

@@ -26,7 +26,8 @@ from . import recordings, replay
 
 NODE_CHOICES = ("driver", "gestures", "recorder", "demo")
 #: ``--record`` without a path: a new name from the start time (osor_record.recording.default_path).
-NAMED_BY_START_TIME = ""
+#: Not a string: argparse would pass a string ``const`` through ``type`` (``Path("")`` is ``.``).
+NAMED_BY_START_TIME = object()
 
 
 def _node_list(text: str) -> list[str]:
@@ -207,7 +208,7 @@ def main(argv: list[str] | None = None) -> int:
         if "recorder" in nodes and args.record is None:
             print("osor up: the recorder needs --record [PATH]", file=sys.stderr)
             return 2
-        record = new_recording_path() if args.record == NAMED_BY_START_TIME else args.record
+        record = new_recording_path() if args.record is NAMED_BY_START_TIME else args.record
         options = UpOptions(
             nodes,
             args.port,
