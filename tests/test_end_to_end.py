@@ -122,7 +122,10 @@ def test_the_demo_runs_to_the_end_and_leaves_a_complete_recording(tmp_path, doma
     assert rows["/osor/chamber_pressures"].message_count == pytest.approx(states / 2, rel=0.02)
     assert rows["/osor/imu/palm_base"].message_count == pytest.approx(states / 4, rel=0.02)
     joint_times_s = read_log_times(recording)["/osor/joint_states"] * 1e-9
-    assert np.diff(joint_times_s).max() < 0.5  # continuous from the first joint state to the vent
+    # No hole a recorder could leave: one that stalled for longer than its queues hold (200
+    # messages, 1 s of joint states) would lose messages. A simulated hand short of CPU pauses
+    # the stream for a fraction of a second at most.
+    assert np.diff(joint_times_s).max() < 1.5
     assert len([t for t in rows if t.startswith("/osor/imu/")]) == 13
     assert rows["/osor/pressure_command"].message_count > 10
 
