@@ -8,13 +8,13 @@ on the other workers."""
 from __future__ import annotations
 
 import os
-import threading
 from collections.abc import Iterator
 
 import numpy as np
 import pytest
 
 from .domains import IN_PROCESS, worker_domain
+from .ptyhand import serving
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ["ROS_DOMAIN_ID"] = str(worker_domain(IN_PROCESS))  # set in the controller too: workers inherit it
@@ -56,14 +56,8 @@ def firmware(sim_settings: SimSettings) -> ControllerFirmware:
 @pytest.fixture
 def sim_server(firmware: ControllerFirmware) -> Iterator[PtyServer]:
     """The simulated hand running in real time on a pty, in a background thread."""
-    server = PtyServer(firmware)
-    stop = threading.Event()
-    thread = threading.Thread(target=server.run, args=(stop,), daemon=True)
-    thread.start()
-    yield server
-    stop.set()
-    thread.join(timeout=2.0)
-    server.close()
+    with serving(firmware) as server:
+        yield server
 
 
 @pytest.fixture

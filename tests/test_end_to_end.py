@@ -30,26 +30,10 @@ from osor_record.channels import read_log_times
 from osor_record.summary import summarize
 
 from .domains import END_TO_END, worker_domain
+from .processes import REPO, osor
 from .rosutil import call, call_gesture, reached, spin_until, user_node
 
 pytestmark = pytest.mark.realtime
-
-REPO = Path(__file__).resolve().parents[1]
-
-
-def _osor(*args: str, domain: int) -> subprocess.Popen:
-    """``osor`` in a process group of its own, as a shell starts a command (``os.killpg`` then
-    signals what a Ctrl-C at the terminal would)."""
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    return subprocess.Popen(
-        [sys.executable, "-m", "osor_cli.main", *args],
-        cwd=REPO,
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        process_group=0,
-    )
 
 
 @pytest.fixture
@@ -61,7 +45,7 @@ def domain() -> int:
 def test_a_separate_process_reads_joint_states_and_calls_gestures(tmp_path, domain, monkeypatch, hand_model):
     """... and a Ctrl-C vents the pressurised hand, recorded, before the recording is finalised."""
     recording = tmp_path / "up.mcap"
-    process = _osor("up", "--duration", "60", "--record", str(recording), domain=domain)
+    process = osor("up", "--duration", "60", "--record", str(recording), domain=domain)
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     try:
         with user_node("e2e_user") as (executor, node):
@@ -108,7 +92,7 @@ def test_a_separate_process_reads_joint_states_and_calls_gestures(tmp_path, doma
 
 def test_the_demo_runs_to_the_end_and_leaves_a_complete_recording(tmp_path, domain):
     recording = tmp_path / "demo.mcap"
-    process = _osor("up", "--demo", "--record", str(recording), domain=domain + 1)
+    process = osor("up", "--demo", "--record", str(recording), domain=domain + 1)
     output, _ = process.communicate(timeout=120)
     assert process.returncode == 0, output
     assert output.count("[osor.demo]: showing number_") == 10
@@ -157,7 +141,7 @@ def test_bad_configuration_fails_fast_with_the_key(tmp_path, domain):
     (config / "sim.yaml").write_text(
         (REPO / "config" / "sim.yaml").read_text().replace("telemetry_rate_hz: 1000", "telemetry_rate_hz: 5")
     )
-    process = _osor("--config-dir", str(config), "sim", domain=domain + 2)
+    process = osor("--config-dir", str(config), "sim", domain=domain + 2)
     output, _ = process.communicate(timeout=30)
     assert process.returncode == 2
     assert "telemetry_rate_hz: 5 is outside [50, 2000]" in output
@@ -166,7 +150,7 @@ def test_bad_configuration_fails_fast_with_the_key(tmp_path, domain):
 def test_info_reports_a_corrupt_recording_clearly(tmp_path, domain):
     broken = tmp_path / "broken.mcap"
     broken.write_bytes(b"\x89MCAP0\r\n" + b"\x00" * 40)
-    process = _osor("info", str(broken), domain=domain + 3)
+    process = osor("info", str(broken), domain=domain + 3)
     output, _ = process.communicate(timeout=30)
     assert process.returncode == 1
     assert "broken.mcap: not an MCAP file" in output
@@ -174,7 +158,7 @@ def test_info_reports_a_corrupt_recording_clearly(tmp_path, domain):
 
 def test_an_unreachable_port_exits_cleanly_and_still_finalises_the_recording(tmp_path, domain):
     recording = tmp_path / "failed.mcap"
-    process = _osor("up", "--port", "/dev/does-not-exist", "--record", str(recording), domain=domain + 4)
+    process = osor("up", "--port", "/dev/does-not-exist", "--record", str(recording), domain=domain + 4)
     output, _ = process.communicate(timeout=60)
     assert process.returncode == 1, output
     assert "cannot open '/dev/does-not-exist'" in output
@@ -206,7 +190,7 @@ def test_a_recording_killed_with_the_graph_is_recovered_but_for_its_last_second(
     """SIGKILL (a power cut, an OOM kill) during ``osor up --record``: chunks are closed by time,
     so ``osor recover`` gets back all but the last second, in a file rosbags reads."""
     recording = tmp_path / "killed.mcap"
-    process = _osor("up", "--record", str(recording), domain=domain + 7)
+    process = osor("up", "--record", str(recording), domain=domain + 7)
     try:
         while "[osor.driver]: connected to" not in (line := process.stdout.readline()):
             assert line, "osor up ended before the driver connected"
@@ -220,21 +204,12 @@ def test_a_recording_killed_with_the_graph_is_recovered_but_for_its_last_second(
 
 
 def test_a_disk_that_fills_mid_run_stops_the_recording_not_the_hand(tmp_path, domain, monkeypatch):
-    """Files limited to 300 KiB (``ulimit -f``: a write beyond it fails as on a full disk): the
+    """Files limited to 300 KiB (``prlimit --fsize``: a write beyond it fails as on a full disk): the
     recorder reports it once, joint states go on, ``osor up`` exits 1, and what was written recovers."""
     recording = tmp_path / "full.mcap"
-    limit = 300 * 1024
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain + 8), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    env["ROS_LOG_DIR"] = str(tmp_path / "log")  # ROS's own log files stay small, but start empty
-    command = f"ulimit -f {limit // 1024} && exec {sys.executable} -m osor_cli.main up --record {recording}"
-    process = subprocess.Popen(
-        ["bash", "-c", command],
-        cwd=REPO,
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        process_group=0,
+    log_folder = {"ROS_LOG_DIR": str(tmp_path / "log")}  # ROS's own log files start empty too
+    process = osor(
+        "up", "--record", str(recording), domain=domain + 8, env=log_folder, file_size_limit_bytes=300 * 1024
     )
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain + 8))
     try:
@@ -272,9 +247,9 @@ def test_the_graph_can_be_split_across_processes(tmp_path, domain, monkeypatch, 
     """Driver and recorder on one side (the driver in a child process), gestures on the other: DDS
     connects them."""
     recording = tmp_path / "split.mcap"
-    hand_side = _osor("up", "--nodes", "driver,recorder", "--record", str(recording), domain=domain + 5)
+    hand_side = osor("up", "--nodes", "driver,recorder", "--record", str(recording), domain=domain + 5)
     # The planner side on the SingleThreadedExecutor, the hand side on the default EventsExecutor.
-    planner_side = _osor("up", "--nodes", "gestures", "--executor", "single", domain=domain + 5)
+    planner_side = osor("up", "--nodes", "gestures", "--executor", "single", domain=domain + 5)
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain + 5))
     try:
         with user_node("split_user") as (executor, node):
@@ -377,7 +352,7 @@ def _gone(pid: int) -> bool:
 def test_the_driver_runs_in_a_process_of_its_own_and_stops_when_osor_up_is_killed(domain):
     """Nothing shares the driver's interpreter; it runs real-time where permitted; and a killed
     ``osor up`` (SIGKILL: no orderly shutdown) leaves neither the driver nor the simulator behind."""
-    process = _osor("up", "--duration", "60", domain=domain + 8)
+    process = osor("up", "--duration", "60", domain=domain + 8)
     try:
         lines, driver, simulator = _connected_graph(process)
         assert os.getpgid(driver) != os.getpgid(process.pid)  # a Ctrl-C reaches only osor up, which orders the stop
@@ -417,7 +392,7 @@ def test_real_time_scheduling_that_is_not_permitted_is_reported_and_skipped():
 @pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="needs two CPUs")
 def test_driver_cpus_gives_the_driver_its_cpus_and_everything_else_the_others(domain):
     driver_cpu = max(os.sched_getaffinity(0))
-    process = _osor("up", "--duration", "60", "--driver-cpus", str(driver_cpu), domain=domain + 9)
+    process = osor("up", "--duration", "60", "--driver-cpus", str(driver_cpu), domain=domain + 9)
     try:
         lines, driver, simulator = _connected_graph(process)
         assert _cpus_allowed(driver) == {driver_cpu}
@@ -431,7 +406,7 @@ def test_driver_cpus_gives_the_driver_its_cpus_and_everything_else_the_others(do
 
 def test_driver_cpus_outside_the_allowed_ones_are_refused(domain):
     every_cpu = ",".join(str(cpu) for cpu in sorted(os.sched_getaffinity(0)))
-    process = _osor("up", "--driver-cpus", every_cpu, domain=domain + 10)
+    process = osor("up", "--driver-cpus", every_cpu, domain=domain + 10)
     output = process.communicate(timeout=60)[0]
     assert process.returncode == 1, output
     assert "leaving at least one for the rest" in output, output

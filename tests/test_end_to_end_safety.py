@@ -33,24 +33,10 @@ from osor_msgs_py.names import (
 from osor_msgs_py.qos import COMMAND_QOS, LATCHED_QOS
 
 from .domains import END_TO_END_SAFETY, worker_domain
+from .processes import REPO, osor
 from .rosutil import call, call_gesture, spin_until, user_node
 
 pytestmark = pytest.mark.realtime
-
-REPO = Path(__file__).resolve().parents[1]
-
-
-def _osor(*args: str, domain: int, cwd: Path = REPO, env: dict[str, str] | None = None) -> subprocess.Popen:
-    environment = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", **(env or {}))
-    return subprocess.Popen(
-        [sys.executable, "-m", "osor_cli.main", *args],
-        cwd=cwd,
-        env=environment,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        process_group=0,
-    )
 
 
 def _stop(process: subprocess.Popen) -> str:
@@ -68,7 +54,7 @@ def test_the_maximum_holds_without_a_fault_and_gestures_are_refused_during_an_es
     """140 kPa on every chamber, the documented maximum, held for 8 s without tripping the
     overpressure guard (regulation ripple stays inside the controller's margin); then an e-stop: a
     gesture call answers success false with the driver's reason; enabled again, it moves the hand."""
-    process = _osor("up", "--duration", "90", domain=domain)
+    process = osor("up", "--duration", "90", domain=domain)
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     try:
         with user_node("max_user") as (executor, node):
@@ -137,7 +123,7 @@ def test_after_a_port_loss_the_driver_reconnects_to_the_link_it_was_given(domain
     sim = config / "sim.yaml"
     sim.write_text(sim.read_text().replace("port_loss_at_s: null", "port_loss_at_s: 3.0"))
     link = tmp_path / "hand"
-    process = _osor("--config-dir", str(config), "up", "--nodes", "driver", "--sim-link", str(link), domain=domain + 1)
+    process = osor("--config-dir", str(config), "up", "--nodes", "driver", "--sim-link", str(link), domain=domain + 1)
     lines: list[str] = []
     try:
         while not any("reconnected" in line for line in lines[-1:]):
@@ -153,7 +139,7 @@ def test_after_a_port_loss_the_driver_reconnects_to_the_link_it_was_given(domain
 def test_a_second_graph_on_a_name_in_use_refuses_and_another_namespace_runs_beside_it(domain, monkeypatch, hand_model):
     """Two hands on one network: a second ``osor up`` under /osor refuses with a clear message; one
     under /right_hand starts, and a fist called on /osor moves only the /osor hand."""
-    first = _osor("up", "--duration", "90", domain=domain + 2)
+    first = osor("up", "--duration", "90", domain=domain + 2)
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain + 2))
     second = right = None
     try:
@@ -164,12 +150,12 @@ def test_a_second_graph_on_a_name_in_use_refuses_and_another_namespace_runs_besi
             node.create_subscription(JointState, f"/right_hand/{JOINT_STATES_TOPIC}", right_states.append, 10)
             assert spin_until(executor, lambda: bool(left_states), 30.0)
             assert np.isfinite(joint_positions_from_msg(left_states[0])).all()  # no unknown joint, from the first
-            second = _osor("up", "--duration", "30", domain=domain + 2)
+            second = osor("up", "--duration", "30", domain=domain + 2)
             refused = second.communicate(timeout=60)[0]
             assert second.returncode == 1, refused
             assert "/osor/driver already runs" in refused and "--namespace" in refused, refused
             assert "simulated hand on" not in refused  # refused before starting anything
-            right = _osor("up", "--namespace", "right_hand", "--duration", "90", domain=domain + 2)
+            right = osor("up", "--namespace", "right_hand", "--duration", "90", domain=domain + 2)
             assert spin_until(executor, lambda: bool(right_states), 30.0)
             right_before = joint_positions_from_msg(right_states[-1])
             left_before = joint_positions_from_msg(left_states[-1])
@@ -207,7 +193,7 @@ def test_a_regular_install_runs_the_demo_from_another_folder(installed, tmp_path
         check=True,
     ).stdout.strip()
     assert where.startswith(str(installed)), where
-    process = _osor("up", "--demo", domain=domain + 3, cwd=tmp_path, env=env)
+    process = osor("up", "--demo", domain=domain + 3, cwd=tmp_path, env=env)
     output = process.communicate(timeout=180)[0]
     assert process.returncode == 0, output
     assert output.count("[osor.demo]: showing number_") == 10, output
@@ -219,7 +205,7 @@ def test_a_regular_install_runs_the_demo_from_another_folder(installed, tmp_path
 def test_a_misspelled_parameter_stops_osor_up_before_anything_starts(tmp_path, domain):
     nodes = tmp_path / "nodes.yaml"
     nodes.write_text((REPO / "config" / "nodes.yaml").read_text().replace("max_pressure_kpa:", "max_presure_kpa:"))
-    process = _osor("up", "--params", str(nodes), domain=domain + 4)
+    process = osor("up", "--params", str(nodes), domain=domain + 4)
     output = process.communicate(timeout=60)[0]
     assert process.returncode == 2, output
     assert "unknown parameter 'max_presure_kpa'; did you mean 'max_pressure_kpa'?" in output, output

@@ -35,6 +35,7 @@ from osor_msgs_py.qos import COMMAND_QOS, LATCHED_QOS, SENSOR_CONSUMER_QOS, STAT
 from osor_record.node import RecorderNode
 from osor_record.ros_types import message_class
 
+from .ptyhand import serving
 from .rosutil import call, call_gesture, reached, spin_until
 
 pytestmark = pytest.mark.realtime
@@ -212,19 +213,11 @@ def slow_sim_server(sim_settings):
     the executor here (not so under ``osor up``), and at 1 kHz on a busy machine the driver falls
     behind, so that its frames come late and, as they must, are not published as fresh."""
     import dataclasses
-    import threading
 
     from osor_sim.firmware import build_firmware
-    from osor_sim.pty_server import PtyServer
 
-    server = PtyServer(build_firmware(dataclasses.replace(sim_settings, telemetry_rate_hz=250)))
-    stop = threading.Event()
-    thread = threading.Thread(target=server.run, args=(stop,), daemon=True)
-    thread.start()
-    yield server
-    stop.set()
-    thread.join(timeout=2.0)
-    server.close()
+    with serving(build_firmware(dataclasses.replace(sim_settings, telemetry_rate_hz=250))) as server:
+        yield server
 
 
 def test_fused_orientations_are_published_when_asked(slow_sim_server, kinematics):

@@ -28,7 +28,7 @@ from mcap.records import Channel, Message, Schema
 
 from .scan import BROKEN_INPUT, RecordScan
 from .summary import RecordingReadError
-from .summary_section import summary_section
+from .summary_section import readable_summary
 
 _RECORD_HEADER = 9  # opcode u8 + length u64
 _MESSAGE_DATA = _RECORD_HEADER + 2 + 4 + 8 + 8  # where a Message record's data starts
@@ -64,10 +64,7 @@ def read_channels(path: Path, topics: Iterable[str], progress: Progress | None =
     wanted = set(topics)
     try:
         with path.open("rb") as stream:
-            try:
-                summary = summary_section(stream, path)
-            except BROKEN_INPUT:
-                summary = None
+            summary = readable_summary(stream, path)
             if summary is not None and summary.chunk_indexes and _indexed(summary):
                 return _by_index(stream, summary, wanted, progress)
             stream.seek(0)
@@ -217,10 +214,7 @@ def read_log_times(path: Path) -> dict[str, np.ndarray]:
     them (no chunk is decompressed), else from a scan of every complete record."""
     try:
         with path.open("rb") as stream:
-            try:
-                summary = summary_section(stream, path)
-            except BROKEN_INPUT:
-                summary = None
+            summary = readable_summary(stream, path)
             if summary is None or not summary.chunk_indexes or not _indexed(summary):
                 stream.seek(0)
                 found = _by_scan(stream, path.stat().st_size, None, None)

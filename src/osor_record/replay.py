@@ -24,8 +24,9 @@ import yaml
 from mcap.reader import make_reader
 from mcap.records import Channel, Message, Schema
 
-from .scan import BROKEN_INPUT, RecordScan
+from .scan import RecordScan
 from .summary import RecordingReadError
+from .summary_section import readable_summary
 from .writer import QosSpec
 
 #: rosbag2's older metadata spells policies as the numbers of rmw's enums.
@@ -153,7 +154,7 @@ def _channels(path: Path) -> list[tuple[Channel, str, int]]:
     """(channel, type name, message count or -1) of each channel of one file."""
     try:
         with path.open("rb") as stream:
-            summary = make_reader(stream).get_summary()
+            summary = readable_summary(stream, path)
         if summary is not None and summary.chunk_indexes:
             counts = summary.statistics.channel_message_counts if summary.statistics else {}
             return [
@@ -162,8 +163,6 @@ def _channels(path: Path) -> list[tuple[Channel, str, int]]:
             ]
     except OSError as error:
         raise RecordingReadError(f"{path}: cannot read: {error.strerror}") from None
-    except BROKEN_INPUT:
-        pass
     schemas: dict[int, str] = {}
     channels = []
     with path.open("rb") as stream:
@@ -179,10 +178,7 @@ def messages(files: list[Path], topics: set[str], start_ns: int | None) -> Itera
     """(log time, recorded topic, data) of ``topics``, from ``start_ns`` on, file after file."""
     for path in files:
         with path.open("rb") as stream:
-            try:
-                summary = make_reader(stream).get_summary()
-            except BROKEN_INPUT:
-                summary = None
+            summary = readable_summary(stream, path)
             if summary is not None and summary.chunk_indexes:
                 stream.seek(0)
                 for _, channel, message in make_reader(stream).iter_messages(topics=topics, starting_at=start_ns):
@@ -210,10 +206,7 @@ def first_log_time(files: list[Path]) -> int | None:
     times = []
     for path in files:
         with path.open("rb") as stream:
-            try:
-                summary = make_reader(stream).get_summary()
-            except BROKEN_INPUT:
-                summary = None
+            summary = readable_summary(stream, path)
         if summary is not None and summary.statistics is not None and summary.statistics.message_count:
             times.append(summary.statistics.message_start_time)
         else:

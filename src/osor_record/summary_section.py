@@ -14,6 +14,8 @@ from typing import BinaryIO
 from mcap.reader import make_reader
 from mcap.summary import Summary
 
+from .scan import BROKEN_INPUT
+
 _PARSED_LIMIT = 4  # files whose summaries are kept
 _parsed: dict[tuple[str, int, int], Summary | None] = {}
 
@@ -29,3 +31,12 @@ def summary_section(stream: BinaryIO, path: Path) -> Summary | None:
             _parsed.clear()
         _parsed[key] = summary
     return _parsed[key]
+
+
+def readable_summary(stream: BinaryIO, path: Path) -> Summary | None:
+    """The summary of ``stream``, or None when the file has none or it is damaged (a file cut
+    short: its records are then read by a scan)."""
+    try:
+        return summary_section(stream, path)
+    except BROKEN_INPUT:
+        return None
