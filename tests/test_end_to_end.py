@@ -167,12 +167,11 @@ def test_an_unreachable_port_exits_cleanly_and_still_finalises_the_recording(tmp
     assert {row.topic for row in summary} <= {"/diagnostics"}  # at most the recorder's own report: no hand data
 
 
-def _joint_state_span_s(recording: Path) -> float:
-    """Seconds from the first to the last joint state in ``recording``, read with rosbags."""
+def _joint_state_log_times_s(recording: Path) -> np.ndarray:
+    """The log times of the joint states in ``recording`` (system clock, s), read with rosbags."""
     with AnyReader([recording]) as reader:
         joints = [c for c in reader.connections if c.topic == "/osor/joint_states"]
-        times_ns = [log_time for _, log_time, _ in reader.messages(connections=joints)]
-    return (times_ns[-1] - times_ns[0]) * 1e-9
+        return np.array([log_time for _, log_time, _ in reader.messages(connections=joints)]) * 1e-9
 
 
 def _recover(recording: Path, output: Path) -> None:
@@ -194,13 +193,16 @@ def test_a_recording_killed_with_the_graph_is_recovered_but_for_its_last_second(
     try:
         while "[osor.driver]: connected to" not in (line := process.stdout.readline()):
             assert line, "osor up ended before the driver connected"
-        time.sleep(11.0)  # the session to lose: eleven seconds of the hand's topics
+        time.sleep(13.0)  # the session to lose; the recorder's first joint state may come seconds later
     finally:
+        killed_s = time.time()
         os.killpg(process.pid, signal.SIGKILL)
         process.communicate(timeout=30)
     recovered = tmp_path / "recovered.mcap"
     _recover(recording, recovered)
-    assert _joint_state_span_s(recovered) > 9.0
+    times_s = _joint_state_log_times_s(recovered)
+    assert times_s[-1] - times_s[0] > 9.0
+    assert killed_s - times_s[-1] < 1.0  # lost: at most the chunk in progress
 
 
 def test_a_disk_that_fills_mid_run_stops_the_recording_not_the_hand(tmp_path, domain, monkeypatch):
@@ -240,7 +242,8 @@ def test_a_disk_that_fills_mid_run_stops_the_recording_not_the_hand(tmp_path, do
     assert "[osor.driver]: chambers vented" in output, output
     recovered = tmp_path / "recovered.mcap"
     _recover(recording, recovered)
-    assert _joint_state_span_s(recovered) > 1.0
+    times_s = _joint_state_log_times_s(recovered)
+    assert times_s[-1] - times_s[0] > 1.0
 
 
 def test_the_graph_can_be_split_across_processes(tmp_path, domain, monkeypatch, hand_model):
