@@ -17,7 +17,9 @@ import atheris
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-with atheris.instrument_imports():
+# Coverage of the project's own modules guides the search; instrumenting numpy too would cost
+# a quarter of a minute at every start and steer toward numpy's branches, not the decoder's.
+with atheris.instrument_imports(include=["targets", "osor_protocol", "osor_driver", "osor_msgs_py"]):
     import targets
 
 TARGETS = {"decoder": targets.decode_stream, "commands": targets.validate_command_bytes}

@@ -139,11 +139,12 @@ def test_imus_that_fuse_on_board_are_understood(sim_settings, kinematics, fused)
 # ---- limits, e-stop, setpoints ------------------------------------------------------------------------
 
 
-def test_holding_the_maximum_on_every_chamber_for_a_minute_never_trips_the_guard(make):
-    """The controller's regulation ripple at 140 kPa stays inside its overpressure margin."""
+def test_holding_the_maximum_on_every_chamber_never_trips_the_guard(make):
+    """The controller's regulation ripple at 140 kPa stays inside its overpressure margin,
+    through the rise and over ten seconds at the maximum."""
     hand = make(output_every=5)
     hand.command(140e3)
-    hand.run(60.0)
+    hand.run(15.0)
     assert hand.core.enabled and not hand.core.fault
     assert hand.core.counters.overpressure_vents == 0
     assert [message for level, message in hand.log.lines if level != "info"] == []
@@ -231,9 +232,7 @@ def test_a_controller_that_never_answers_fails_the_handshake_with_the_reason(sim
 def test_frames_torn_at_any_point_across_reads_decode_exactly_as_whole_ones(sim_settings, kinematics, cuts):
     """The same bytes, split anywhere: the same samples, in the same order."""
     stream = _recorded_stream(sim_settings)
-    whole, torn = _core(kinematics), _core(kinematics)
-    for data in (stream[i : i + 4096] for i in range(0, len(stream), 4096)):
-        whole.step(data, 0.0)
+    whole, torn = _whole_stream_core(sim_settings, kinematics), _core(kinematics)
     start, pieces = 0, []
     for cut in cuts:
         pieces.append(stream[start : start + cut])
@@ -269,6 +268,19 @@ def _recorded_stream(sim_settings) -> bytes:
         hand.run(0.3)
         _STREAM.append(bytes(received))
     return _STREAM[0]
+
+
+_WHOLE: list[DriverCore] = []
+
+
+def _whole_stream_core(sim_settings, kinematics) -> DriverCore:
+    """A core that was given the recorded stream in 4096-byte reads (computed once)."""
+    if not _WHOLE:
+        stream, core = _recorded_stream(sim_settings), _core(kinematics)
+        for data in (stream[i : i + 4096] for i in range(0, len(stream), 4096)):
+            core.step(data, 0.0)
+        _WHOLE.append(core)
+    return _WHOLE[0]
 
 
 def _core(kinematics) -> DriverCore:

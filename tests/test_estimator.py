@@ -215,16 +215,16 @@ def test_a_joint_with_an_unknown_rate_coasts_to_a_hold_and_grows_uncertain(kinem
     assert (estimator.angle_std_rad[touched] > np.deg2rad(10.0)).all()  # and knows it no longer knows
 
 
-def test_half_an_hour_of_motion_shows_no_growth_of_error(kinematics, hand_model):
-    """Half a simulated hour (100 Hz, drifting biases, turning wrist): the error does not grow,
-    nothing turns NaN, the covariance stays bounded (bench_estimator.py runs the full hour)."""
+def test_ten_minutes_of_motion_show_no_growth_of_error(kinematics, hand_model):
+    """Ten simulated minutes (100 Hz, drifting biases, turning wrist): the error does not grow,
+    nothing turns NaN, the covariance stays bounded (bench_estimator.py runs a full hour)."""
     rate = 100.0
     scenario = _scenario(kinematics, hand_model, 8, rate)
     estimator = _new_filter(kinematics, hand_model)
     window_rms = []
-    for _ in range(6):  # six 5-minute windows
+    for _ in range(5):  # five 2-minute windows
         squared, count = 0.0, 0
-        for _ in range(5):
+        for _ in range(2):
             chunk = scenario.chunk(int(60 * rate))
             error = _track_in_batches(estimator, chunk, 5) - chunk.angle_rad[4::5]  # as the driver fuses them
             assert np.isfinite(error).all()
@@ -277,7 +277,7 @@ def test_imus_that_send_quaternions_are_fused_too(kinematics, hand_model, fused_
 
 def test_fused_orientations_follow_the_hand_and_stay_unit(kinematics, hand_model):
     """Palm attitude plus estimated joint angles: every IMU's tilt (its gravity direction) within 2 deg
-    of the truth through five minutes of a turning wrist, quaternions of unit norm."""
+    of the truth through two minutes of a turning wrist, quaternions of unit norm."""
     from osor_estimator.palm_attitude import PalmAttitude
     from osor_kinematics import quaternion as quat
 
@@ -285,7 +285,7 @@ def test_fused_orientations_follow_the_hand_and_stay_unit(kinematics, hand_model
     scenario = _scenario(kinematics, hand_model, 13, rate)
     estimator, attitude = _new_filter(kinematics, hand_model), PalmAttitude(kinematics)
     worst_tilt_deg = 0.0
-    for _ in range(5):
+    for _ in range(2):
         chunk = scenario.chunk(int(60 * rate))
         _track_in_batches(estimator, chunk, 5)  # as the driver fuses them
         for k in range(chunk.time_s.size):

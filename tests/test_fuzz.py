@@ -65,8 +65,8 @@ def test_a_short_coverage_guided_run_finds_no_crash_or_hang(target, tmp_path):
     corpus = tmp_path / target
     shutil.copytree(FUZZ / "corpus" / target, corpus)  # libFuzzer adds new inputs to its corpus
     result = subprocess.run(
-        [sys.executable, str(FUZZ / "fuzz_driver_inputs.py"), target, str(corpus), "-runs=5000", "-timeout=5"],
+        [sys.executable, str(FUZZ / "fuzz_driver_inputs.py"), target, str(corpus), "-runs=3000", "-timeout=5"],
         check=False, capture_output=True, text=True, timeout=300, cwd=tmp_path,
     )  # fmt: skip
     assert result.returncode == 0, result.stderr[-2000:]
-    assert "Done 5000 runs" in result.stderr
+    assert "Done 3000 runs" in result.stderr

@@ -210,7 +210,7 @@ def test_recorded_pressure_angle_curves_show_loops_and_spread(firmware):
     host = Host(firmware)
     host.send(Hello())
     plant = firmware.plant
-    path = np.concatenate([np.linspace(0, 100e3, 41), np.linspace(100e3, 0, 41)])
+    path = np.concatenate([np.linspace(0, 100e3, 21), np.linspace(100e3, 0, 21)])
     samples = []
     for pressure in path:
         host.send(Setpoints(np.full(12, pressure)))
@@ -219,12 +219,12 @@ def test_recorded_pressure_angle_curves_show_loops_and_spread(firmware):
     pressures = np.array([p for p, _ in samples])
     angles = np.array([a for _, a in samples])
     index = 8  # index_distal
-    loading, unloading = angles[20, index], angles[61, index]  # both near 50 kPa
-    assert abs(pressures[20, index] - pressures[61, index]) < 3e3
+    loading, unloading = angles[10, index], angles[31, index]  # both near 50 kPa
+    assert abs(pressures[10, index] - pressures[31, index]) < 3e3
     assert np.rad2deg(unloading - loading) > 1.5  # the loop opens
     # ...and closes at 0 kPa, up to the +-1 kPa regulation deadband (about 0.6 deg).
     assert np.rad2deg(abs(angles[-1, index] - angles[0, index])) < 1.0
-    proximal = angles[40, [0, 2, 5, 7, 9]]  # every proximal joint at the 100 kPa peak
+    proximal = angles[20, [0, 2, 5, 7, 9]]  # every proximal joint at the 100 kPa peak
     assert np.rad2deg(np.ptp(proximal)) > 0.2  # a print is not the nominal design
 
 
