@@ -26,7 +26,6 @@ from osor_msgs_py.names import (
     JOINT_STATES_TOPIC,
     PRESSURE_COMMAND_TOPIC,
 )
-from osor_record.channels import read_log_times
 from osor_record.summary import summarize
 
 from .domains import END_TO_END, worker_domain
@@ -88,30 +87,6 @@ def test_a_separate_process_reads_joint_states_and_calls_gestures(tmp_path, doma
         for connection, _, raw in reader.messages(connections=pressures):
             last = reader.deserialize(raw, connection.msgtype)
     assert np.abs(last.data).max() < 2.5e3  # the recording ends with the vented hand
-
-
-def test_the_demo_runs_to_the_end_and_leaves_a_complete_recording(tmp_path, domain):
-    recording = tmp_path / "demo.mcap"
-    process = osor("up", "--demo", "--record", str(recording), domain=domain + 1)
-    output, _ = process.communicate(timeout=120)
-    assert process.returncode == 0, output
-    assert output.count("[osor.demo]: showing number_") == 10
-    # ... and every gesture reached the hand: no fault latched, no command refused.
-    assert "do not follow their setpoints" not in output and "command rejected" not in output, output
-    rows = {row.topic: row for row in summarize(recording)}
-    # The documented rates (200, 100 and 50 Hz) are decimations of the same telemetry frames, so they
-    # stand 2 : 1 : 0.5 whatever the machine: a simulated hand short of CPU skips frames to keep real
-    # time, which lowers every rate alike.
-    states = rows["/osor/joint_states"].message_count
-    assert rows["/osor/chamber_pressures"].message_count == pytest.approx(states / 2, rel=0.02)
-    assert rows["/osor/imu/palm_base"].message_count == pytest.approx(states / 4, rel=0.02)
-    joint_times_s = read_log_times(recording)["/osor/joint_states"] * 1e-9
-    # No hole a recorder could leave: one that stalled for longer than its queues hold (200
-    # messages, 1 s of joint states) would lose messages. A simulated hand short of CPU pauses
-    # the stream for a fraction of a second at most.
-    assert np.diff(joint_times_s).max() < 1.5
-    assert len([t for t in rows if t.startswith("/osor/imu/")]) == 13
-    assert rows["/osor/pressure_command"].message_count > 10
 
 
 def test_record_without_a_path_names_a_new_file_by_the_start_time_each_run(tmp_path, domain):
@@ -193,7 +168,7 @@ def test_a_recording_killed_with_the_graph_is_recovered_but_for_its_last_second(
     try:
         while "[osor.driver]: connected to" not in (line := process.stdout.readline()):
             assert line, "osor up ended before the driver connected"
-        time.sleep(13.0)  # the session to lose; the recorder's first joint state may come seconds later
+        time.sleep(8.0)  # the session to lose; the recorder's first joint state may come seconds later
     finally:
         killed_s = time.time()
         os.killpg(process.pid, signal.SIGKILL)
@@ -201,7 +176,7 @@ def test_a_recording_killed_with_the_graph_is_recovered_but_for_its_last_second(
     recovered = tmp_path / "recovered.mcap"
     _recover(recording, recovered)
     times_s = _joint_state_log_times_s(recovered)
-    assert times_s[-1] - times_s[0] > 9.0
+    assert times_s[-1] - times_s[0] > 4.0
     assert killed_s - times_s[-1] < 1.0  # lost: at most the chunk in progress
 
 

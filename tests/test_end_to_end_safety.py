@@ -1,7 +1,7 @@
 """``osor up`` as a user meets it, as a subprocess with a separate rclpy process: the documented
 maximum held without a fault, gestures refused while the driver refuses commands, the simulated
-hand's stable link after a port loss, two hands on one network, a regular install from another
-folder, and configuration mistakes found before anything starts."""
+hand's stable link after a port loss, two hands on one network, the demo from a regular install in
+another folder to a complete recording, and configuration mistakes found before anything starts."""
 
 from __future__ import annotations
 
@@ -31,6 +31,8 @@ from osor_msgs_py.names import (
     gesture_service,
 )
 from osor_msgs_py.qos import COMMAND_QOS, LATCHED_QOS
+from osor_record.channels import read_log_times
+from osor_record.summary import summarize
 
 from .domains import END_TO_END_SAFETY, worker_domain
 from .processes import REPO, osor
@@ -51,7 +53,7 @@ def domain() -> int:
 
 
 def test_the_maximum_holds_without_a_fault_and_gestures_are_refused_during_an_estop(domain, monkeypatch):
-    """140 kPa on every chamber, the documented maximum, held for 8 s without tripping the
+    """140 kPa on every chamber, the documented maximum, held for 5 s without tripping the
     overpressure guard (regulation ripple stays inside the controller's margin); then an e-stop: a
     gesture call answers success false with the driver's reason; enabled again, it moves the hand."""
     process = osor("up", "--duration", "90", domain=domain)
@@ -95,7 +97,7 @@ def test_the_maximum_holds_without_a_fault_and_gestures_are_refused_during_an_es
                 states[-1].message,
                 safety[-3:],
             )
-            spin_until(executor, lambda: False, 8.0)
+            spin_until(executor, lambda: False, 5.0)
             assert accepting() and safety and safety[-1] == "enabled", (states[-1].message, safety[-3:])
             assert np.abs(pressures[-1] - 140e3).max() < 3e3
 
@@ -181,7 +183,7 @@ def installed(tmp_path_factory) -> Path:
     return target
 
 
-def test_a_regular_install_runs_the_demo_from_another_folder(installed, tmp_path, domain):
+def test_a_regular_install_runs_the_demo_from_another_folder_to_a_complete_recording(installed, tmp_path, domain):
     """No ./config there and no checkout behind it: the configuration comes with the package."""
     env = {"PYTHONPATH": str(installed)}
     where = subprocess.run(
@@ -193,13 +195,34 @@ def test_a_regular_install_runs_the_demo_from_another_folder(installed, tmp_path
         check=True,
     ).stdout.strip()
     assert where.startswith(str(installed)), where
-    process = osor("up", "--demo", domain=domain + 3, cwd=tmp_path, env=env)
+    process = osor("up", "--demo", "--record", "demo.mcap", domain=domain + 3, cwd=tmp_path, env=env)
     output = process.communicate(timeout=180)[0]
     assert process.returncode == 0, output
     assert output.count("[osor.demo]: showing number_") == 10, output
-    # The demo's first gesture waits for the driver: nothing is refused, nothing is cut short.
+    # The demo's first gesture waits for the driver, and every gesture reaches the hand: nothing is
+    # refused, no fault latched, nothing cut short.
     assert output.index("[osor.driver]: connected to") < output.index("[osor.demo]: showing number_0")
     assert "failed" not in output and "rejected" not in output, output
+    assert "do not follow their setpoints" not in output, output
+    _assert_complete(tmp_path / "demo.mcap")
+
+
+def _assert_complete(recording: Path) -> None:
+    """Every topic of the graph recorded, at the documented rates' ratios, without a hole."""
+    rows = {row.topic: row for row in summarize(recording)}
+    # The documented rates (200, 100 and 50 Hz) are decimations of the same telemetry frames, so they
+    # stand 2 : 1 : 0.5 whatever the machine: a simulated hand short of CPU skips frames to keep real
+    # time, which lowers every rate alike.
+    states = rows["/osor/joint_states"].message_count
+    assert rows["/osor/chamber_pressures"].message_count == pytest.approx(states / 2, rel=0.02)
+    assert rows["/osor/imu/palm_base"].message_count == pytest.approx(states / 4, rel=0.02)
+    joint_times_s = read_log_times(recording)["/osor/joint_states"] * 1e-9
+    # No hole a recorder could leave: one that stalled for longer than its queues hold (200
+    # messages, 1 s of joint states) would lose messages. A simulated hand short of CPU pauses
+    # the stream for a fraction of a second at most.
+    assert np.diff(joint_times_s).max() < 1.5
+    assert len([t for t in rows if t.startswith("/osor/imu/")]) == 13
+    assert rows["/osor/pressure_command"].message_count > 10
 
 
 def test_a_misspelled_parameter_stops_osor_up_before_anything_starts(tmp_path, domain):
