@@ -12,7 +12,7 @@ filter gets neither: it starts from the vented hand's rest angles and learns its
 Errors exclude the first second (every method converging). Costs are per tick for 13 IMUs,
 including angle extraction. Prints Markdown for docs/BENCHMARKS.md.
 
-    .venv/bin/python bench/bench_estimator.py [--seconds 60] [--seeds 1 2 3] [--sections compare noise pareto hour]
+    .venv/bin/python bench/bench_estimator.py [--seconds 60] [--seeds 1 2 3] [--sections compare noise gyro pareto hour]
 """
 
 from __future__ import annotations
@@ -58,8 +58,8 @@ class Run:
     rate_hz: float
 
 
-def make_run(seed: int, rate_hz: float, seconds: float, accel_noise_g: float = 0.02) -> Run:
-    imu = dataclasses.replace(BENCHMARK_IMU, accel_noise_m_s2=accel_noise_g * G)
+def make_run(seed: int, rate_hz: float, seconds: float, accel_noise_g: float = 0.02, **imu_changes: float) -> Run:
+    imu = dataclasses.replace(BENCHMARK_IMU, accel_noise_m_s2=accel_noise_g * G, **imu_changes)
     start = np.random.default_rng(seed + 1000).uniform(REACH[:, 0], REACH[:, 1])
     scenario = Scenario(ScenarioSettings(seed=seed, rate_hz=rate_hz, imu=imu), KINEMATICS, REACH, start)
     rest = scenario.rest_chunk(int(REST_S * rate_hz))
@@ -132,11 +132,15 @@ def run_imufusion(run: Run, gain: float, ticks: int | None = None) -> tuple[np.n
     c = run.chunk
     gyro_dps, accel_g = np.rad2deg(c.gyro_rad_s - rest_bias(run)), c.accel_m_s2 / G
     out = np.empty((c.time_s.size, NUM_IMUS, 4))
+    waited_s = np.zeros(NUM_IMUS)  # a dropped sample's interval goes to the next sample's update
     start = time.perf_counter()
     for k in range(ticks or c.time_s.size):
         for i, ahrs in enumerate(filters):
-            ahrs.set_sample_period(c.dt_s[k])
-            ahrs.update_no_magnetometer(gyro_dps[k, i], accel_g[k, i])
+            waited_s[i] += c.dt_s[k]
+            if c.valid[k, i]:
+                ahrs.set_sample_period(waited_s[i])
+                ahrs.update_no_magnetometer(gyro_dps[k, i], accel_g[k, i])
+                waited_s[i] = 0.0
             out[k, i] = ahrs.get_quaternion()
     return out, (time.perf_counter() - start) / (ticks or c.time_s.size) * 1e6
 
@@ -281,6 +285,26 @@ def noise_levels(args: argparse.Namespace, best: dict[str, object]) -> None:
     print()
 
 
+def gyro_noise(args: argparse.Namespace, best: dict[str, object]) -> None:
+    """A noise density, not a per-sample noise: at 1 kHz a sample carries sqrt(10) times the
+    200-Hz one, and the lever-arm term differentiates it."""
+    print("### Gyro noise density and dropped samples: hinge filter vs imufusion\n")
+    print("| gyro noise | rate | dropped | seed | hinge RMS / max deg | imufusion RMS / max deg |")
+    print("|---|---|---|---|---|---|")
+    for density_deg in (0.005, 0.1):
+        for rate, dropped in itertools.product((100.0, 200.0, 1000.0), (0.0, 0.1)):
+            gyro_noise_rad_s = float(np.deg2rad(density_deg) * np.sqrt(rate))
+            for seed in args.seeds:
+                run = make_run(seed, rate, args.seconds, gyro_noise_rad_s=gyro_noise_rad_s, drop_probability=dropped)
+                ours = errors(run, run_hinge(run, hinge_settings(gyro_noise_rad_s=gyro_noise_rad_s))[0])
+                theirs, _ = evaluate_library(run, "imufusion", best.get("imufusion", 0.5))
+                print(
+                    f"| {density_deg} deg/s/sqrt(Hz) | {rate:.0f} Hz | {dropped:.0%} | {seed} | "
+                    f"{ours['rms']:.2f} / {ours['max']:.2f} | {theirs['rms']:.2f} / {theirs['max']:.2f} |"
+                )
+    print()
+
+
 def pareto(args: argparse.Namespace) -> None:
     print("### Pareto: the hinge filter's own settings (seed 1, 1 kHz)\n")
     print("| settings | us/tick | RMS deg | max deg |\n|---|---|---|---|")
@@ -332,7 +356,7 @@ def hour(args: argparse.Namespace) -> None:
     print()
 
 
-SECTIONS = ("compare", "noise", "pareto", "hour")
+SECTIONS = ("compare", "noise", "gyro", "pareto", "hour")
 
 
 def main() -> None:
@@ -346,11 +370,13 @@ def main() -> None:
     parser.add_argument("--sections", nargs="+", choices=SECTIONS, default=list(SECTIONS))
     args = parser.parse_args()
     print(f"Machine: {platform.machine()}, Python {platform.python_version()}, numpy {np.__version__}\n")
-    best = sweep_anchors(args) if {"compare", "noise"} & set(args.sections) else {}
+    best = sweep_anchors(args) if {"compare", "noise", "gyro"} & set(args.sections) else {}
     if "compare" in args.sections:
         compare(args, best)
     if "noise" in args.sections:
         noise_levels(args, best)
+    if "gyro" in args.sections:
+        gyro_noise(args, best)
     if "pareto" in args.sections:
         pareto(args)
     if "hour" in args.sections:

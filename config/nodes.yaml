@@ -35,8 +35,8 @@ driver:
       dynamic_noise_gain: 1.0
       gate_sigma: 5.0
       reacquire_after_s: 0.25
-      coast_time_s: 0.05
-      joint_accel_std_rad_s2: 200.0
+      coast_time_s: 0.2
+      joint_accel_std_rad_s2: 50.0
       max_joint_rate_rad_s: 10.0
       gravity_every: 2
 gestures:

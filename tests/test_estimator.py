@@ -47,6 +47,29 @@ def test_tracks_fast_motion_and_a_turning_wrist_within_the_targets(kinematics, h
     assert np.abs(error).max() < 3.0
 
 
+#: A noisy MEMS gyro (0.1 deg/s/sqrt(Hz), about 3 deg/s per sample at 1 kHz), seeds the filter was never tuned on.
+NOISY_GYRO_DEG_S_SQRT_HZ = 0.1
+
+
+@pytest.mark.parametrize(("rate", "dropped"), [(1000.0, 0.0), (200.0, 0.1)])
+def test_a_noisy_gyro_at_the_full_rate_and_dropped_samples_stay_within_the_targets(
+    kinematics, hand_model, rate, dropped
+):
+    """The lever-arm term's angular acceleration differentiates the gyro: told its noise, the
+    filter is as accurate at 1 kHz as at 200 Hz (0.7 deg RMS, 3 deg max); with 10 % of the
+    samples lost, 1 deg RMS and 4 deg max."""
+    gyro_noise_rad_s = np.deg2rad(NOISY_GYRO_DEG_S_SQRT_HZ) * np.sqrt(rate)
+    settings = dataclasses.replace(TOLD, gyro_noise_rad_s=gyro_noise_rad_s)
+    for seed in (11, 12):
+        scenario = _scenario(
+            kinematics, hand_model, seed, rate, gyro_noise_rad_s=gyro_noise_rad_s, drop_probability=dropped
+        )
+        chunk = scenario.chunk(int(10 * rate))
+        error = np.rad2deg(_track(_new_filter(kinematics, hand_model, settings), chunk) - chunk.angle_rad)[int(rate) :]
+        rms_deg, max_deg = float(np.sqrt(np.mean(error**2))), float(np.abs(error).max())
+        assert rms_deg < (1.0 if dropped else 0.7) and max_deg < (4.0 if dropped else 3.0), (seed, rms_deg, max_deg)
+
+
 def _track_in_batches(estimator: HingeFilter, chunk, size: int) -> np.ndarray:
     """The estimate after each batch of ``size`` samples (the driver's way: one batch per output)."""
     out = []

@@ -15,7 +15,11 @@ vertical. A joint is one rotational DOF about a known axis, and everything it ne
   and the bias learnt before keeps the gyro path accurate until it turns back.
 * **Dynamics.** Turning segments accelerate their IMUs differently: each IMU's lever-arm
   acceleration ``w' x r + w x (w x r)`` (gyro rates, the kinematics' IMU positions) is removed, so
-  both forces are the hinge point's. What remains shows in its out-of-plane and radial parts,
+  both forces are the hinge point's. The angular acceleration ``w'`` is the gyro's difference
+  since the previous angle measurement, not since the previous sample: differentiating noise over
+  one 1-ms sample would add ``sqrt(2) sigma_g / dt`` of it, about 0.2 g on a 4-cm lever at a
+  0.1 deg/s/sqrt(Hz) gyro. What remains of that noise, ``2 sigma_g^2 |r|^2 / T^2`` over the
+  baseline ``T``, is part of each IMU's force noise. What remains shows in its out-of-plane and radial parts,
   ``|f_c[y] - f_p[y]|`` and ``|rho_c - rho_p|``, which inflate the measurement noise (acceleration
   rejection by evidence, not by a threshold on |f| - g);
   innovations beyond ``gate_sigma`` are rejected, and a joint that rejects everything for
@@ -51,8 +55,8 @@ class EstimatorSettings:
     dynamic_noise_gain: float = 1.0  # weight of the two IMUs' disagreement in the angle noise
     gate_sigma: float = 5.0  # innovations beyond this many sigma are rejected ...
     reacquire_after_s: float = 0.25  # ... but this long without an accepted one resets the angle's prior
-    coast_time_s: float = 0.05  # while a gyro sample is missing, the last rate is kept, fading ...
-    joint_accel_std_rad_s2: float = 200.0  # ... and its uncertainty grows at this joint acceleration ...
+    coast_time_s: float = 0.2  # while a gyro sample is missing, the last rate is kept, fading ...
+    joint_accel_std_rad_s2: float = 50.0  # ... and its uncertainty grows at this joint acceleration ...
     max_joint_rate_rad_s: float = 10.0  # ... up to this joint rate
     gravity_every: int = 2  # fuse the angle measurement on every n-th sample only (cheaper)
 
@@ -105,8 +109,12 @@ class HingeFilter:
         self._lever_m = np.concatenate([frames.parent_lever_m, frames.child_lever_m])  # (24, 3) chip frames
         if gravity_only_imus is not None:  # IMUs reporting fused gravity feel no lever-arm acceleration
             self._lever_m[np.asarray(gravity_only_imus, dtype=bool)[self._pair_imus]] = 0.0
-        self._previous_rate: np.ndarray | None = None
-        self._previous_known = self._all_usable
+        self._lever_sq_m2 = np.einsum("ij,ij->i", self._lever_m, self._lever_m)  # (24,)
+        # Each IMU's gyro rate where its angular acceleration is measured from, and how long ago:
+        # taken at every angle measurement from the IMUs whose gyro sample was usable then.
+        self._baseline_rate = np.zeros((2 * NUM_JOINTS, 3))
+        self._baseline_age_s = np.full(2 * NUM_JOINTS, np.inf)  # none yet
+        self._baseline_complete = False  # every row's baseline from the latest measurement
         self._since_measurement_s = 0.0  # time since the last angle measurement was fused
         self._measurement: tuple | None = None  # the arguments of a measurement held back (predict_batch)
         # Projection rows (24, 2, 6): the hinge plane as a complex row and the hinge axis, next to
@@ -152,28 +160,30 @@ class HingeFilter:
         if not (np.isfinite(dt_s) and dt_s > 0.0):
             return  # no time has passed that could be integrated; nothing is fused
         self._since_measurement_s += dt_s
+        self._baseline_age_s += dt_s
         sample = np.concatenate((accel_m_s2, gyro_rad_s), axis=1)  # (13, 6)
         good = np.abs(sample) < self._full_scale  # False for NaN and inf too
         if good.all() and imu_valid.all():
             pair = sample[self._pair_imus]
             rate_known = usable = self._all_usable
+            gyro_rows = None  # every row's gyro sample usable
         else:
             ok = good.reshape(-1, 2, 3).all(axis=2) & imu_valid[:, None]  # (13, [accel, gyro])
             pair = np.where(good, sample, 0.0)[self._pair_imus]
             rate_known = ok[JOINT_PARENT_IMU, 1] & ok[JOINT_CHILD_IMU, 1]
-            usable = ok[JOINT_PARENT_IMU, 0] & ok[JOINT_CHILD_IMU, 0]
+            # The lever-arm term needs both gyros now (w) and at the baseline (w').
+            usable = ok[JOINT_PARENT_IMU, 0] & ok[JOINT_CHILD_IMU, 0] & rate_known
+            gyro_rows = ok[self._pair_imus, 1]
         rate = pair[:, 3:]
         rate_y = np.einsum("ib,ib->i", self._axis_row, rate)
         self._predict(rate_y[NUM_JOINTS:] - rate_y[:NUM_JOINTS], rate_known, dt_s)
-        previous_rate = rate if self._previous_rate is None else self._previous_rate
-        # The lever-arm term needs this and the previous gyro pair (w and w'): without them, no measurement.
-        if not (rate_known is self._all_usable and self._previous_known is self._all_usable):
-            usable = usable & rate_known & self._previous_known
-        self._previous_rate, self._previous_known = rate, rate_known
         self._unmeasured += 1
         if self._unmeasured >= self.settings.gravity_every:
             self._unmeasured = 0
-            self._measurement = (pair[:, :3], rate, previous_rate, usable, dt_s)
+            if not self._baseline_complete:
+                usable = usable & self._baseline_fresh()
+            self._measurement = (pair[:, :3], rate, self._baseline_rate, self._baseline_age_s.copy(), usable)
+            self._take_baseline(rate, gyro_rows)
             if not defer_measurement:
                 self.measure_pending()
         else:
@@ -207,8 +217,7 @@ class HingeFilter:
             return
         sample = np.concatenate((accel_m_s2, gyro_rad_s), axis=2)  # (n, 13, 6)
         clean = (
-            self._previous_known is self._all_usable
-            and self._previous_rate is not None
+            self._baseline_complete
             and imu_valid.all()
             and (np.abs(sample) < self._full_scale).all()
             and dt_s.min() > 0.0
@@ -222,12 +231,14 @@ class HingeFilter:
         rate = pair[:, :, 3:]
         rate_y = np.einsum("ib,nib->ni", self._axis_row, rate)
         self._predict_clean(rate_y[:, NUM_JOINTS:] - rate_y[:, :NUM_JOINTS], dt_s, total_s)
-        previous_rate, self._previous_rate = rate[-2], rate[-1]
         self._since_measurement_s += total_s
+        self._baseline_age_s += total_s
         self._unmeasured += len(dt_s)
         if self._unmeasured >= self.settings.gravity_every:
             self._unmeasured = 0
-            self._measurement = (pair[-1, :, :3], rate[-1], previous_rate, self._all_usable, float(dt_s[-1]))
+            baseline = (self._baseline_rate, self._baseline_age_s.copy())
+            self._measurement = (pair[-1, :, :3], rate[-1], *baseline, self._all_usable)
+            self._take_baseline(rate[-1], None)
         else:
             self.gravity_used = self.rejected = self._none
 
@@ -237,23 +248,53 @@ class HingeFilter:
             self._measure_hinge_force(*self._measurement)
             self._measurement = None
 
+    def _take_baseline(self, rate: np.ndarray, gyro_rows: np.ndarray | None) -> None:
+        """Measure later angular accelerations from ``rate`` (24, 3), on the rows whose gyro
+        sample was usable (``gyro_rows``, None: all)."""
+        if gyro_rows is None:
+            self._baseline_rate = rate
+            self._baseline_age_s = np.zeros(2 * NUM_JOINTS)
+            self._baseline_complete = True
+        else:
+            self._baseline_rate = np.where(gyro_rows[:, None], rate, self._baseline_rate)
+            self._baseline_age_s = np.where(gyro_rows, 0.0, self._baseline_age_s)
+            self._baseline_complete = False
+
+    def _baseline_fresh(self) -> np.ndarray:
+        """Joints (12,) whose two baselines are recent enough for an angular acceleration: at
+        most twice the time since the last measurement (a gyro that missed the last one), not an
+        average over an outage, in which the joint's acceleration can have changed sign."""
+        fresh = self._baseline_age_s <= 2.0 * self._since_measurement_s
+        return fresh[:NUM_JOINTS] & fresh[NUM_JOINTS:]
+
     def _measure_hinge_force(
-        self, force: np.ndarray, rate: np.ndarray, previous_rate: np.ndarray, usable: np.ndarray, dt_s: float
+        self,
+        force: np.ndarray,
+        rate: np.ndarray,
+        baseline_rate: np.ndarray,
+        baseline_s: np.ndarray,
+        usable: np.ndarray,
     ) -> None:
         """Fuse the specific force at each hinge, (24, 3) IMU force and rate rows, parent then child.
 
         The force common to both segments is the IMU's minus the rotation-induced acceleration of
         its lever arm r, w' x r + w (w . r) - r |w|^2, taken straight onto the two rows needed (the
-        hinge plane and the hinge axis)."""
+        hinge plane and the hinge axis); w' is the rate's change since ``baseline_rate``, (24,)
+        ``baseline_s`` ago."""
         lever = self._lever_m
         along = np.einsum("ij,ij->i", rate, lever)[:, None]
         spin = np.einsum("ij,ij->i", rate, rate)[:, None]
+        inverse_baseline = 1.0 / np.maximum(baseline_s, 1e-6)
         # [f - w (w . r) + r |w|^2, -w'] against the rows [R, R [r]x]: R (f - w' x r - ...).
         force_and_turn = np.concatenate(
-            (force - along * rate + spin * lever, (previous_rate - rate) * (1.0 / dt_s)), axis=1
+            (force - along * rate + spin * lever, (baseline_rate - rate) * inverse_baseline[:, None]), axis=1
         )
         projected = np.einsum("ikb,ib->ik", self._rows, force_and_turn)
-        self._measure(projected[:, 0], projected[:, 1].real, usable, self._since_measurement_s)
+        # Per IMU and axis: the accelerometer's noise, and the gyro noise of w' at both ends of the baseline.
+        force_var = self.settings.accel_noise_m_s2**2 + (
+            2.0 * self.settings.gyro_noise_rad_s**2 * self._lever_sq_m2 * inverse_baseline**2
+        )
+        self._measure(projected[:, 0], projected[:, 1].real, force_var, usable, self._since_measurement_s)
         self._since_measurement_s = 0.0
 
     def _predict_clean(self, gyro_rate: np.ndarray, dt_s: np.ndarray, total_s: float) -> None:
@@ -301,23 +342,26 @@ class HingeFilter:
         self.velocity_rad_s = rate
         self.rate_known = rate_known
 
-    def _measure(self, plane: np.ndarray, force_y: np.ndarray, usable: np.ndarray, period_s: float) -> None:
+    def _measure(
+        self, plane: np.ndarray, force_y: np.ndarray, force_var: np.ndarray, usable: np.ndarray, period_s: float
+    ) -> None:
         """Fuse the common specific force's in-plane direction, parent minus child.
 
-        ``plane`` (24,) holds each IMU's in-plane force as ``rho e^{i psi}``; the complex product
-        gives the innovation already wrapped to (-pi, pi]."""
+        ``plane`` (24,) holds each IMU's in-plane force as ``rho e^{i psi}``, ``force_var`` (24,)
+        its noise per axis; the complex product gives the innovation already wrapped to (-pi, pi]."""
         s = self.settings
         parent, child = plane[:NUM_JOINTS], plane[NUM_JOINTS:]
         innovation = np.angle(parent * child.conj() * np.exp(-1j * self.angle_rad))
         rho = np.abs(plane)
         inverse_rho_sq = 1.0 / np.maximum(rho * rho, 1e-12)
         disagreement = (force_y[NUM_JOINTS:] - force_y[:NUM_JOINTS]) ** 2 + (rho[NUM_JOINTS:] - rho[:NUM_JOINTS]) ** 2
-        noise_sq = s.accel_noise_m_s2**2
+        pair_var = force_var[:NUM_JOINTS] + force_var[NUM_JOINTS:]
         noise_var = (
-            noise_sq * (inverse_rho_sq[:NUM_JOINTS] + inverse_rho_sq[NUM_JOINTS:])
+            force_var[:NUM_JOINTS] * inverse_rho_sq[:NUM_JOINTS]
+            + force_var[NUM_JOINTS:] * inverse_rho_sq[NUM_JOINTS:]
             + (
                 s.dynamic_noise_gain  # the disagreement relative to the weaker in-plane force
-                * np.maximum(disagreement - 4.0 * noise_sq, 0.0)
+                * np.maximum(disagreement - 2.0 * pair_var, 0.0)
                 * np.maximum(inverse_rho_sq[:NUM_JOINTS], inverse_rho_sq[NUM_JOINTS:])
             )
         )
