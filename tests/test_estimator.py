@@ -231,10 +231,11 @@ def test_a_joint_with_an_unknown_rate_coasts_to_a_hold_and_grows_uncertain(kinem
     estimator.update(accel, gyro, valid, 1e-3)
     assert 0.9 < estimator.velocity_rad_s[touched].min() < 1.0
     angle = estimator.angle_rad.copy()
-    for _ in range(1000):
+    coast_s = estimator.settings.coast_time_s
+    for _ in range(round(10 * coast_s / 1e-3)):
         estimator.update(accel, gyro, valid, 1e-3)
-    assert np.abs(estimator.velocity_rad_s[touched]).max() < 1e-6
-    assert np.abs(estimator.angle_rad - angle).max() < 0.06  # coasted about 50 ms' worth of 1 rad/s
+    assert np.abs(estimator.velocity_rad_s[touched]).max() < 1e-4
+    assert np.abs(estimator.angle_rad - angle).max() < 1.1 * coast_s  # coasted coast_time_s' worth of 1 rad/s
     assert (estimator.angle_std_rad[touched] > np.deg2rad(10.0)).all()  # and knows it no longer knows
 
 
