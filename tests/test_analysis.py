@@ -10,7 +10,7 @@ import pytest
 from osor_actuator import load_hysteresis
 from osor_analysis.analysis import AnalysisInputs, analyze
 from osor_analysis.curves import LOADING, UNLOADING, directions, effective_pressures, joint_curves
-from osor_analysis.recorded import RecordedHand, Series
+from osor_analysis.recorded import RecordedHand, Series, read_recorded_hand
 from osor_analysis.steps import respond, step_responses
 from osor_analysis.topics import topic_stats
 from osor_analysis.tracking import tracking
@@ -197,3 +197,45 @@ def test_the_command_line_writes_json_csv_and_plots(session, tmp_path: Path, cap
     assert main(["analyze", str(session.path), "--only", "curves,nonsense"]) == 2
     assert main(["analyze", str(tmp_path / "missing.mcap")]) == 1
     assert "missing.mcap: cannot read" in capsys.readouterr().err
+
+
+def test_osor_estimate_writes_the_angles_a_recording_reader_and_the_analysis_read_back(session, tmp_path: Path, capsys):
+    """The IMU topics (50 Hz here) estimated again: as joint_states in an MCAP file that rosbags
+    and ``osor analyze`` read, and as a CSV table; both near the angles the driver recorded."""
+    from rosbags.highlevel import AnyReader
+
+    estimated = tmp_path / "estimated.mcap"
+    assert main(["estimate", str(session.path), "-o", str(estimated)]) == 0
+    assert "wrote" in capsys.readouterr().out
+    with AnyReader([estimated]) as reader:
+        connections = [c for c in reader.connections if c.topic == "/osor/joint_states"]
+        messages = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(connections=connections)]
+    assert list(messages[0].name) == list(JOINT_NAMES)
+    stamps_ns = np.array([m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in messages])
+    angles = np.array([m.position for m in messages])
+    recorded = read_recorded_hand(session.path, "/osor", pressures=False)
+    truth = np.array(
+        [np.interp(stamps_ns, recorded.angle_stamp_ns, column) for column in recorded.angle_rad.values.T]
+    ).T
+    converged = (stamps_ns - stamps_ns[0]) > 1e9
+    assert np.rad2deg(np.abs(angles - truth)[converged]).max() < 6.0
+    assert np.sqrt(np.mean(np.rad2deg(angles - truth)[converged] ** 2)) < 2.0
+    assert main(["analyze", str(estimated), "--only", "topics"]) == 0  # the analysis reads its own output
+
+    table = tmp_path / "estimated.csv"
+    assert main(["estimate", str(session.path), "-o", str(table)]) == 0
+    rows = table.read_text().splitlines()
+    assert rows[0].split(",")[:2] == ["stamp_ns", f"{JOINT_NAMES[0]}_rad"] and len(rows) == len(messages) + 1
+    assert np.allclose([float(v) for v in rows[-1].split(",")[1:13]], angles[-1])
+
+
+def test_osor_estimate_refuses_what_it_cannot_write_or_read(session, tmp_path: Path, capsys):
+    assert main(["estimate", str(session.path), "-o", str(tmp_path / "angles.txt")]) == 2
+    assert "must end in .mcap or .csv" in capsys.readouterr().err
+    existing = tmp_path / "taken.mcap"
+    existing.write_bytes(b"keep")
+    assert main(["estimate", str(session.path), "-o", str(existing)]) == 1
+    assert "exists" in capsys.readouterr().err and existing.read_bytes() == b"keep"
+    no_imus = tmp_path / "no_imus.mcap"
+    assert main(["estimate", str(session.path), "-o", str(no_imus), "--namespace", "/elsewhere"]) == 1
+    assert "holds no /elsewhere/imu/* frames" in capsys.readouterr().err and not no_imus.exists()

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from osor_estimator import EstimatorSettings, HingeFilter, JointFrames
+from osor_estimator import EstimatorSettings, JointFrames
+from osor_estimator.offline import estimate_series
 from osor_msgs_py.layout import NUM_JOINTS
 
 from .recorded import RecordedHand
@@ -38,15 +39,9 @@ def reestimate(hand: RecordedHand, frames: JointFrames, settings: EstimatorSetti
     imu = hand.imu
     if imu is None or imu.stamp_ns.size < 3 or len(hand.angle_rad) < 2:
         return None
-    estimator = HingeFilter(frames, settings)
-    dt_s = np.diff(imu.stamp_ns) * 1e-9
-    dt_s = np.concatenate([[np.median(dt_s)], dt_s])
-    angle = np.empty((imu.stamp_ns.size, NUM_JOINTS))
-    accel = np.where(imu.valid[..., None], imu.accel_m_s2, 0.0)
-    gyro = np.where(imu.valid[..., None], imu.gyro_rad_s, 0.0)
-    for k in range(imu.stamp_ns.size):  # a recursive filter: one frame after the other
-        estimator.update(accel[k], gyro[k], imu.valid[k], float(dt_s[k]))
-        angle[k] = estimator.angle_rad
+    angle = estimate_series(
+        imu.stamp_ns, imu.accel_m_s2, imu.gyro_rad_s, imu.valid, frames=frames, settings=settings
+    ).angle_rad
     recorded = np.empty_like(angle)
     stamps = hand.angle_stamp_ns.astype(np.float64)
     for j in range(NUM_JOINTS):

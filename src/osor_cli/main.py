@@ -6,6 +6,7 @@ osor replay     republish a recording with its timing
 osor info       summarise an MCAP recording
 osor recover    rebuild a complete, indexed MCAP file from one cut short
 osor analyze    pressure-angle curves, step responses, tracking and re-estimation of a recording
+osor estimate   the joint angles again, offline, from a recording's IMU topics
 osor calibrate  fit the joints' hinge axes and zero offsets to a recorded motion
 osor model      pressure-angle curves of the AOB model
 osor config     export the default configuration to edit
@@ -195,7 +196,7 @@ def main(argv: list[str] | None = None) -> int:
             written = export_configuration(args.folder, args.force)
             print(f"wrote {len(written)} files to {args.folder}; use them with: osor --config-dir {args.folder} ...")
             return 0
-        if args.command in ("info", "recover", "analyze"):
+        if args.command in ("info", "recover", "analyze", "estimate"):
             return recordings.run(args)
         if args.command == "replay":
             return replay.run_replay(args)

@@ -1,9 +1,12 @@
-"""The commands that work on recordings: ``osor info``, ``osor recover``, ``osor analyze``.
+"""The commands that work on recordings: ``osor info``, ``osor recover``, ``osor analyze``,
+``osor estimate``.
 
 osor info FILE                        topics, counts, rates (from the summary section)
 osor recover FILE [-o OUT]            a complete, indexed copy of a file cut short
 osor analyze FILE [--joint J ...]     curves, step responses, tracking, re-estimation
         [--only PARTS] [--json] [--plot DIR] [--csv DIR] [--frames FILE] [--params FILE]
+osor estimate FILE -o OUT.mcap|OUT.csv   the joint angles again from the recorded IMU topics
+        [--frames FILE] [--params FILE]
 """
 
 from __future__ import annotations
@@ -50,12 +53,26 @@ def add_commands(commands: argparse._SubParsersAction, namespace_type) -> None:
         "--namespace", type=namespace_type, default=DEFAULT_NAMESPACE, help="the recorded graph's namespace"
     )
 
+    estimate = commands.add_parser("estimate", help="the joint angles again, offline, from the recorded IMU topics")
+    estimate.add_argument("path", type=Path)
+    estimate.add_argument(
+        "-o", "--output", type=Path, required=True, help="OUT.mcap (joint_states) or OUT.csv (angles and 1 sigma)"
+    )
+    estimate.add_argument("--overwrite", action="store_true", help="replace the output if it exists")
+    estimate.add_argument("--frames", type=Path, help="joint frames file (default: kinematics.yaml's)")
+    estimate.add_argument(
+        "--params", type=Path, help="estimator settings from this ros__parameters file (default: nodes.yaml)"
+    )
+    estimate.add_argument(
+        "--namespace", type=namespace_type, default=DEFAULT_NAMESPACE, help="the recorded graph's namespace"
+    )
+
 
 def run(args: argparse.Namespace) -> int:
     from osor_record.summary import RecordingReadError
     from osor_record.writer import RecordingError
 
-    command = {"info": _info, "recover": _recover, "analyze": _analyze}[args.command]
+    command = {"info": _info, "recover": _recover, "analyze": _analyze, "estimate": _estimate}[args.command]
     try:
         return command(args)
     except (RecordingReadError, RecordingError) as error:
@@ -125,6 +142,21 @@ def _analyze(args: argparse.Namespace) -> int:
             written = write_plots(analysis, folder)
         print(f"wrote {len(written)} files to {folder}", file=sys.stderr)
     return 0
+
+
+def _estimate(args: argparse.Namespace) -> int:
+    from .estimate import run_estimate
+
+    inputs = _inputs(args.frames, args.params)
+    return run_estimate(
+        args.path,
+        args.output,
+        frames=inputs.frames,
+        settings=inputs.estimator,
+        initial_angle_rad=inputs.model.rest_angle_rad,
+        namespace=args.namespace,
+        overwrite=args.overwrite,
+    )
 
 
 def _inputs(frames_file: Path | None, params_file: Path | None):

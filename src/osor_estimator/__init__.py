@@ -2,7 +2,7 @@
 
 ``angles``: angle utilities (quaternions and rotations live in ``osor_kinematics``); ``frames``:
 how each joint sees its two IMUs; ``hinge_filter``: the vectorised estimator; ``quaternion_imus``:
-IMUs that fuse on board;
+IMUs that fuse on board; ``offline``: the filter over a recorded series;
 ``calibration``: hinge axes and zero offsets from a short motion.
 """
 
