@@ -71,8 +71,8 @@ def test_the_fixed_layout_decoders_equal_rosbags(session):
     states = decode_joint_states(channels[JOINTS])
     _, reference = _rosbags(session.path, JOINTS)
     assert states.names == tuple(reference[0].name)
-    assert np.array_equal(states.position, np.array([m.position for m in reference]))
-    assert np.array_equal(states.velocity, np.array([m.velocity for m in reference]))
+    assert np.array_equal(states.position, np.array([m.position for m in reference]), equal_nan=True)
+    assert np.array_equal(states.velocity, np.array([m.velocity for m in reference]), equal_nan=True)
     assert states.stamp_ns.tolist() == [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in reference]
     _, reference = _rosbags(session.path, PRESSURES)
     assert np.array_equal(decode_arrays(channels[PRESSURES]), np.array([m.data for m in reference]))
