@@ -18,11 +18,13 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from .geometry import Bank
+from .geometry import Bank, ModelDomainError
 from .solve import bracketed_root
 
 DEFAULT_QUADRATURE_ORDER = 16
 STOP_MARGIN_RAD = np.deg2rad(15.0)  # bracket cap above a travel stop (aob_model.md section 6)
+MONOTONICITY_GRID_POINTS = 2048  # samples of P(beta) over the bracket, checked at construction
+_BISECTIONS = 48  # refining the bracket's ends between two grid points: to ~1e-17 of the range
 STIFF_FACTOR = 50.0  # contact barrier and travel stops are 50x the rest stiffness
 # Coarse table of beta(p) per chamber that starts every exact solve in a narrow bracket.
 WARM_START_LOW_PA, WARM_START_HIGH_PA, WARM_START_POINTS = -100e3, 250e3, 71
@@ -100,6 +102,7 @@ class ChamberBank:
         self._stop_stiffness = np.zeros(size)
         self._stop_stiffness = STIFF_FACTOR * self.rest_stiffness
         self._coarse: tuple[np.ndarray, np.ndarray] | None = None
+        self.bracket  # noqa: B018 -- its monotonicity check runs now, not at the first solve
 
     def _warm_start(self, pressure: np.ndarray, moment: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(guess, half width) of a starting bracket: a coarse beta(p) table, moment added linearly.
@@ -333,11 +336,67 @@ class ChamberBank:
 
     @cached_property
     def bracket(self) -> tuple[np.ndarray, np.ndarray]:
-        """(beta_lo, beta_hi) of the forward solve, rad (section 6)."""
+        """(beta_lo, beta_hi) of the forward solve, rad (section 6), on which P(beta) rises strictly.
+
+        A geometry's P(beta) may peak near the flat-wall limit and fall again (a stiff stop, or a
+        unit whose creases stiffen more slowly than its volume grows), or dip deep in the closing
+        contact: there a pressure would have two equilibria, and the solve could return the far
+        one. So the bracket ends at the first maximum of P above the rest angle and starts at the
+        last minimum below it (sampled on a grid, refined by bisection on the sign of P'); beyond
+        those pressures the chamber is flagged saturated, as at the geometric limits."""
         m = self.g.m
         low = 2 * m * self.g.phi_low
         high = np.minimum(2 * m * self.g.phi_flat * (1 - 1e-9), self.stop_high + STOP_MARGIN_RAD)
+        fraction = np.linspace(0.0, 1.0, MONOTONICITY_GRID_POINTS)[:, None]
+        beta = low + (high - low) * fraction
+        with np.errstate(invalid="ignore", divide="ignore"):
+            pressure = self._unbounded_pressure(beta)
+        broken = ~np.isfinite(pressure).all(axis=0)
+        if broken.any():
+            chamber = int(np.flatnonzero(broken)[0])
+            raise ModelDomainError(
+                f"chamber {chamber}: the model is not finite over its angle range (a degenerate geometry, "
+                f"e.g. Z walls that barely fold: (b2 - a2) / 2 = {self.g.dz[chamber] * 1e3:.4g} mm)"
+            )
+        falls = np.diff(pressure, axis=0) <= 0.0  # between grid points k and k + 1
+        opening, closing = falls & (beta[:-1] >= 0.0), falls & (beta[1:] <= 0.0)
+        columns, last = np.arange(self.size), MONOTONICITY_GRID_POINTS - 1
+        if opening.any():
+            first = np.argmax(opening, axis=0)  # P rises up to grid point ``first``, not to ``first + 1``
+            peak = self._peak(beta[np.maximum(first - 1, 0), columns], beta[first + 1, columns])
+            high = np.where(opening.any(axis=0), peak, high)
+        if closing.any():
+            final = last - 1 - np.argmax(closing[::-1], axis=0)  # P rises from grid point ``final + 1`` on
+            trough = self._trough(beta[final, columns], beta[np.minimum(final + 2, last), columns])
+            low = np.where(closing.any(axis=0), trough, low)
         return low, high
+
+    def _rising(self, beta: np.ndarray) -> np.ndarray:
+        return self._unbounded_pressure(beta + _FD_STEP) > self._unbounded_pressure(beta - _FD_STEP)
+
+    def _peak(self, below: np.ndarray, above: np.ndarray) -> np.ndarray:
+        """The end of the rise that starts at ``below``, before ``above``: a maximum of P, or a
+        pole where V' changes sign (P rising to +inf, then coming back from -inf)."""
+        start = self._unbounded_pressure(below)
+        for _ in range(_BISECTIONS):
+            middle = (below + above) / 2
+            on_rise = self._rising(middle) & (self._unbounded_pressure(middle) > start)
+            below, above = np.where(on_rise, middle, below), np.where(on_rise, above, middle)
+        return below
+
+    def _trough(self, below: np.ndarray, above: np.ndarray) -> np.ndarray:
+        """The start of the rise that ends at ``above``, after ``below``: a minimum of P, or a pole."""
+        end = self._unbounded_pressure(above)
+        for _ in range(_BISECTIONS):
+            middle = (below + above) / 2
+            on_rise = self._rising(middle) & (self._unbounded_pressure(middle) < end)
+            below, above = np.where(on_rise, below, middle), np.where(on_rise, middle, above)
+        return above
+
+    def _unbounded_pressure(self, beta: np.ndarray) -> np.ndarray:
+        """P(beta) = U'(beta) / V'(beta) without the bracket (for finding the bracket)."""
+        volume_slope, energy_slope = self.slopes(beta)
+        return energy_slope / volume_slope
 
     def solve(
         self, pressure_pa: np.ndarray, moment_nm: np.ndarray | float = 0.0, xtol_rad: float = 1e-12

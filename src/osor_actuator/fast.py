@@ -100,7 +100,10 @@ class FastHand:
 
     def angles(self, pressure_pa: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(joint angles (12,), outside-the-table flags (12,)) for 12 chamber pressures, contract order."""
-        line = np.asarray(pressure_pa, dtype=np.float64)[_ORDER]
+        pressure = np.asarray(pressure_pa, dtype=np.float64)
+        if pressure.shape != (12,) or not np.isfinite(pressure).all():
+            raise ValueError(f"FastHand.angles takes 12 finite chamber pressures, got {pressure!r}")
+        line = pressure[_ORDER]
         effective = line.copy()
         effective[_P] *= self._f_a
         effective[_P] += (1 - self._f_a) * line[_D]

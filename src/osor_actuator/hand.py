@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from osor_msgs_py.layout import FINGERS, joint_index
+from osor_msgs_py.layout import CHAMBER_NAMES, FINGERS, JOINT_NAMES, joint_index
 
 from .chamber import ChamberBank
 
@@ -60,7 +60,6 @@ class HandModel:
         if (proximal.size, distal.size, palm.size) != (len(FINGERS), len(FINGERS), 2):
             raise ValueError("a hand has 5 proximal, 5 distal and 2 palm chambers")
         self.proximal, self.distal, self.palm = proximal, distal, palm
-        self._independent = ChamberBank.concatenate([proximal, palm])
         self._independent = ChamberBank.concatenate([proximal, palm])  # solved together, before the distal
         self.finger = finger
         self.rest_angle_rad = np.asarray(rest_angle_rad, dtype=np.float64)
@@ -78,8 +77,10 @@ class HandModel:
 
     def equilibrium(self, pressure_pa: np.ndarray, moment_nm: np.ndarray | float = 0.0) -> HandSolution:
         """Exact equilibrium angles for 12 chamber pressures and external joint moments."""
-        pressure = np.asarray(pressure_pa, dtype=np.float64)
-        moment = np.broadcast_to(np.asarray(moment_nm, dtype=np.float64), pressure.shape)
+        pressure = _twelve_finite(pressure_pa, CHAMBER_NAMES, "pressure")
+        moment = _twelve_finite(
+            np.broadcast_to(np.asarray(moment_nm, dtype=np.float64), pressure.shape), JOINT_NAMES, "moment"
+        )
         p_prox, p_dist, p_palm = self._split(pressure)
         m_prox, m_dist, m_palm = self._split(moment)
         # Proximal and palm segments do not depend on each other: one solve. Then the distal ones,
@@ -99,13 +100,18 @@ class HandModel:
         saturated[..., DISTAL] = distal.saturated_open | distal.saturated_closed
         return HandSolution(self.rest_angle_rad + beta, saturated)
 
-    def pressures_for(self, angle_rad: np.ndarray) -> np.ndarray:
+    def pressures_for(
+        self, angle_rad: np.ndarray, distal_limits_pa: tuple[float, float] = (-np.inf, np.inf)
+    ) -> np.ndarray:
         """Closed-form inverse: the 12 pressures that hold 12 joint angles (no external load).
 
         Per finger the two equilibria are linear in (p_prox, p_dist):
         f_a p_prox + (1 - f_a) p_dist = P_D(b_D) and p_dist V_S' + chi f_a p_prox V_D' = U_S'.
+        An angle that no pressure holds gets +inf or -inf (never NaN). Each distal pressure is
+        clamped to ``distal_limits_pa`` before the proximal one is solved for it, so a finger
+        whose distal target is out of reach still gets the proximal pressure for its angle.
         """
-        beta = np.asarray(angle_rad, dtype=np.float64) - self.rest_angle_rad
+        beta = _twelve_finite(angle_rad, JOINT_NAMES, "angle") - self.rest_angle_rad
         b_prox, b_dist, b_palm = self._split(beta)
         f_a, chi = self.finger.actuation_fraction, self.finger.coupling
         v_d, u_d = self.proximal.slopes(_clip_to(self.proximal, b_prox))
@@ -115,9 +121,12 @@ class HandModel:
         # Angles beyond a segment's model domain cannot be held by any pressure.
         p_d = np.where(np.isfinite(self.proximal.pressure(b_prox)), p_d, self.proximal.pressure(b_prox))
         p_dist = np.where(np.isfinite(self.distal.pressure(b_dist)), p_dist, self.distal.pressure(b_dist))
+        p_dist = np.clip(p_dist, *distal_limits_pa)
         pressure = np.empty(beta.shape)
         pressure[..., DISTAL] = p_dist
-        pressure[..., PROXIMAL] = (p_d - (1 - f_a) * p_dist) / f_a
+        with np.errstate(invalid="ignore"):  # inf - inf where both are out of reach: the proximal one decides
+            proximal = (p_d - (1 - f_a) * p_dist) / f_a
+        pressure[..., PROXIMAL] = np.where(np.isinf(p_d), p_d, proximal)
         pressure[..., PALMS] = self.palm.pressure(b_palm)
         return pressure
 
@@ -137,6 +146,18 @@ class HandModel:
         """Force of each palm held at rest against a contact at ``palm_contact_lever_m``, (..., 2)."""
         moment = self.palm.blocked_moment(np.asarray(pressure_pa, dtype=np.float64), np.zeros(2))
         return moment / self.palm_contact_lever_m
+
+
+def _twelve_finite(values: np.ndarray, names: tuple[str, ...], what: str) -> np.ndarray:
+    """``values`` (..., 12) as floats; ValueError naming the joints or chambers that are not finite."""
+    values = np.asarray(values, dtype=np.float64)
+    if values.shape[-1:] != (len(names),):
+        raise ValueError(f"expected {len(names)} {what} values (last axis), got shape {values.shape}")
+    bad = ~np.isfinite(values)
+    if bad.any():
+        named = [names[i] for i in np.flatnonzero(bad.reshape(-1, len(names)).any(axis=0))]
+        raise ValueError(f"{what} is not finite for {', '.join(named)}")
+    return values
 
 
 def _clip_to(bank: ChamberBank, beta: np.ndarray) -> np.ndarray:

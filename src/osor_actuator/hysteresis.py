@@ -6,7 +6,9 @@
 The fade factor makes the loop close at p = 0, so a vented actuator returns to rest. The effective
 pressure moves in the direction of p (no spurious reversals) when
 ``1 - sum(w r) / p_sigma - sum(w) > 0``; construction rejects parameters that violate it
-(aob_model.md section 9). State is (C, K): C chambers, K thresholds; time never enters.
+(aob_model.md section 9). State is (C, K): C chambers, K thresholds; time never enters. A pressure
+that is not finite (a gap in a recording) gives a NaN effective pressure and leaves that chamber's
+memory as it was, so one missing sample cannot poison every later one.
 """
 
 from __future__ import annotations
@@ -44,6 +46,8 @@ class PlayHysteresis:
         p = np.asarray(pressure_pa, dtype=np.float64)
         if not len(p):
             return p.copy()
+        if not np.isfinite(p).all():  # rare: the scan cannot skip samples, single updates can
+            return np.array([self.update(row) for row in p])
         states = play_series(p, self.thresholds, self.state)
         self.state = states[-1].copy()
         offset = np.sum(self.weights * (states - p[:, :, None]), axis=2)
@@ -53,7 +57,9 @@ class PlayHysteresis:
     def update(self, pressure_pa: np.ndarray) -> np.ndarray:
         """Advance to ``pressure_pa`` (C,) and return the effective pressures (C,)."""
         p = np.asarray(pressure_pa, dtype=np.float64)[:, None]
-        self.state = np.minimum(p + self.thresholds, np.maximum(p - self.thresholds, self.state))
+        played = np.minimum(p + self.thresholds, np.maximum(p - self.thresholds, self.state))
+        known = np.isfinite(p)
+        self.state = played if known.all() else np.where(known, played, self.state)
         offset = np.sum(self.weights * (self.state - p), axis=1)
         magnitude = np.abs(p[:, 0])
         return p[:, 0] + magnitude / (magnitude + self.fade_pa) * offset

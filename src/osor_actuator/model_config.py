@@ -15,7 +15,7 @@ from osor_config import ConfigError, ConfigNode, load_config
 from osor_msgs_py.layout import FINGERS, NUM_JOINTS, joint_index
 
 from .chamber import ChamberBank
-from .geometry import Bank, UnitParameters
+from .geometry import Bank, ModelDomainError, UnitParameters
 from .hand import FingerMechanics, HandModel
 from .hysteresis import HysteresisError, PlayHysteresis
 
@@ -84,6 +84,24 @@ def load_fast_path_settings(directory: Path | None = None) -> FastPathSettings:
     return FastPathSettings(low * 1e3, high * 1e3, points, kind)
 
 
+def _palm_bank(geometry: Bank, palm_nodes: list[ConfigNode], order: int) -> ChamberBank:
+    """The two palms: their own closing factor, passive spring and travel stops."""
+    return ChamberBank(
+        geometry,
+        closing_factor=np.array(
+            [n.number("closing_factor", low=0.05, high=20.0) if "closing_factor" in n else 1.0 for n in palm_nodes]
+        ),
+        passive_stiffness_nm_per_rad=np.array([n.number("passive_stiffness", low=0.0, high=100.0) for n in palm_nodes]),
+        stop_low_rad=np.deg2rad(
+            [n.number("stop_low_deg", low=-180.0, high=0.0) if "stop_low_deg" in n else -np.inf for n in palm_nodes]
+        ),
+        stop_high_rad=np.deg2rad(
+            [n.number("stop_high_deg", low=0.0, high=180.0) if "stop_high_deg" in n else np.inf for n in palm_nodes]
+        ),
+        quadrature_order=order,
+    )
+
+
 def load_hand_model(
     directory: Path | None = None,
     *,
@@ -121,22 +139,15 @@ def load_hand_model(
     s_unit = _unit(finger_unit, material, z_walls=2, corners=4)
     d_unit = replace(s_unit, z_walls=3, corner_creases=6)
     p_unit = _unit(palm_unit, material, z_walls=2, corners=4)
-    proximal = ChamberBank(bank(d_unit, 5), closing_factor=np.array(closing), quadrature_order=order)
-    distal = ChamberBank(bank(s_unit, 5), closing_factor=np.array(closing), quadrature_order=order)
-    palm = ChamberBank(
-        bank(p_unit, 2),
-        closing_factor=np.array(
-            [n.number("closing_factor", low=0.05, high=20.0) if "closing_factor" in n else 1.0 for n in palm_nodes]
-        ),
-        passive_stiffness_nm_per_rad=np.array([n.number("passive_stiffness", low=0.0, high=100.0) for n in palm_nodes]),
-        stop_low_rad=np.deg2rad(
-            [n.number("stop_low_deg", low=-180.0, high=0.0) if "stop_low_deg" in n else -np.inf for n in palm_nodes]
-        ),
-        stop_high_rad=np.deg2rad(
-            [n.number("stop_high_deg", low=0.0, high=180.0) if "stop_high_deg" in n else np.inf for n in palm_nodes]
-        ),
-        quadrature_order=order,
-    )
+    try:
+        proximal = ChamberBank(bank(d_unit, 5), closing_factor=np.array(closing), quadrature_order=order)
+        distal = ChamberBank(bank(s_unit, 5), closing_factor=np.array(closing), quadrature_order=order)
+    except ModelDomainError as error:
+        raise units.error("finger", str(error)) from None
+    try:
+        palm = _palm_bank(bank(p_unit, 2), palm_nodes, order)
+    except ModelDomainError as error:
+        raise units.error("palm", str(error)) from None
     fingers = config.node("finger")
     links = fingers.numbers("link_lengths_mm", length=2)
     if min(links) <= 0:

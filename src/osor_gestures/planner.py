@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from osor_actuator import HandModel
+from osor_actuator.hand import DISTAL
 from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA, JOINT_NAMES
 
 from .library import Gesture
@@ -50,9 +51,14 @@ def plan_gesture(
     max_pressure_pa: float = DEFAULT_MAX_PRESSURE_PA,
 ) -> PressurePlan:
     """Chamber pressures that hold ``gesture``'s targets (quasi-static, no load), within the limits."""
-    needed = model.pressures_for(gesture.resolved_targets(model.rest_angle_rad))
-    pressure = np.clip(needed, min_pressure_pa, max_pressure_pa)
-    unreachable = tuple(JOINT_NAMES[i] for i in np.flatnonzero(~(np.abs(pressure - needed) <= 1e-6)))
+    targets = gesture.resolved_targets(model.rest_angle_rad)
+    limits = (min_pressure_pa, max_pressure_pa)
+    needed = model.pressures_for(targets, distal_limits_pa=limits)  # proximal ones for the distal ones sent
+    pressure = np.clip(needed, *limits)
+    beyond = ~(np.abs(pressure - needed) <= 1e-6)
+    free_distal = model.pressures_for(targets)[DISTAL]
+    beyond[DISTAL] |= ~(np.abs(np.clip(free_distal, *limits) - free_distal) <= 1e-6)
+    unreachable = tuple(JOINT_NAMES[i] for i in np.flatnonzero(beyond))
     return PressurePlan(gesture.name, pressure, unreachable)
 
 
