@@ -54,12 +54,13 @@ class LoopHingeFilter:
         self.angle, self.bias = [float(a) for a in initial], [0.0] * 12
         self.p_aa = [settings.initial_angle_std_rad**2] * 12
         self.p_ab, self.p_bb = [0.0] * 12, [settings.initial_bias_std_rad_s**2] * 12
-        self.rejecting, self.previous, self.ticks = [0.0] * 12, None, 0
+        self.rejecting, self.ticks = [0.0] * 12, 0
+        self.baseline, self.baseline_age = None, 0.0  # the gyros at the last angle measurement, and since when
 
     @staticmethod
-    def _hinge_force(accel, w, previous, lever, rotation, *, dt):
+    def _hinge_force(accel, w, baseline, lever, rotation, *, age):
         """The hinge point's specific force in the joint frame: (plane as complex, axis component)."""
-        wd = [(w[k] - previous[k]) / dt for k in range(3)]
+        wd = [(w[k] - baseline[k]) / age for k in range(3)]
         along = sum(w[k] * lever[k] for k in range(3))
         spin = sum(w[k] * w[k] for k in range(3))
         cross = [
@@ -73,9 +74,10 @@ class LoopHingeFilter:
 
     def update(self, accel: list[list[float]], gyro: list[list[float]], dt: float) -> None:
         s = self.s
-        previous = gyro if self.previous is None else self.previous
         self.ticks += 1
+        self.baseline_age += dt
         measure = self.ticks % s.gravity_every == 0
+        first = measure and self.baseline is None  # no angular acceleration yet: nothing is fused
         for j, (p, rot_p, lever_p, c, rot_c, lever_c) in enumerate(self.sides):
             rate = sum(rot_c[1][k] * gyro[c][k] for k in range(3)) - sum(rot_p[1][k] * gyro[p][k] for k in range(3))
             self.angle[j] += (rate - self.bias[j]) * dt
@@ -85,15 +87,21 @@ class LoopHingeFilter:
             self.p_aa[j], self.p_ab[j], self.p_bb[j] = p_aa, p_ab, p_bb
             if not measure:
                 continue
-            zp, fy_p = self._hinge_force(accel[p], gyro[p], previous[p], lever_p, rot_p, dt=dt)
-            zc, fy_c = self._hinge_force(accel[c], gyro[c], previous[c], lever_c, rot_c, dt=dt)
+            if first:
+                self.rejecting[j] = 0.0
+                continue
+            age = self.baseline_age
+            zp, fy_p = self._hinge_force(accel[p], gyro[p], self.baseline[p], lever_p, rot_p, age=age)
+            zc, fy_c = self._hinge_force(accel[c], gyro[c], self.baseline[c], lever_c, rot_c, age=age)
             innovation = cmath.phase(zp * zc.conjugate() * cmath.exp(-1j * self.angle[j]))
             rho_p, rho_c = max(abs(zp) ** 2, 1e-12), max(abs(zc) ** 2, 1e-12)
             disagreement = (fy_c - fy_p) ** 2 + (abs(zc) - abs(zp)) ** 2
-            noise = s.accel_noise_m_s2**2
-            noise_var = noise * (1 / rho_p + 1 / rho_c) + s.dynamic_noise_gain * max(disagreement - 4 * noise, 0) / min(
-                rho_p, rho_c
-            )
+            # Each IMU's force noise: the accelerometer's, and the gyro's in the angular acceleration.
+            turn = 2 * s.gyro_noise_rad_s**2 / (age * age)
+            var_p = s.accel_noise_m_s2**2 + turn * sum(x * x for x in lever_p)
+            var_c = s.accel_noise_m_s2**2 + turn * sum(x * x for x in lever_c)
+            excess = max(disagreement - 2 * (var_p + var_c), 0)
+            noise_var = var_p / rho_p + var_c / rho_c + s.dynamic_noise_gain * excess / min(rho_p, rho_c)
             variance = p_aa + noise_var
             if innovation**2 > s.gate_sigma**2 * variance and p_aa < 0.25:
                 self.rejecting[j] += dt * s.gravity_every
@@ -105,7 +113,8 @@ class LoopHingeFilter:
             self.angle[j] += gain_a * innovation
             self.bias[j] += gain_b * innovation
             self.p_aa[j], self.p_ab[j], self.p_bb[j] = (1 - gain_a) * p_aa, (1 - gain_a) * p_ab, p_bb - gain_b * p_ab
-        self.previous = gyro
+        if measure:
+            self.baseline, self.baseline_age = gyro, 0.0
 
 
 def recorded_stream(firmware: ControllerFirmware, codec: Codec) -> tuple[list[Telemetry], np.ndarray]:

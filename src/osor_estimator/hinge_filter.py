@@ -109,11 +109,14 @@ class HingeFilter:
         self._lever_m = np.concatenate([frames.parent_lever_m, frames.child_lever_m])  # (24, 3) chip frames
         if gravity_only_imus is not None:  # IMUs reporting fused gravity feel no lever-arm acceleration
             self._lever_m[np.asarray(gravity_only_imus, dtype=bool)[self._pair_imus]] = 0.0
-        self._lever_sq_m2 = np.einsum("ij,ij->i", self._lever_m, self._lever_m)  # (24,)
+        # Per IMU and axis, the force noise of the lever-arm term per 1/T^2 of its baseline T: the gyro
+        # noise at both ends of the baseline, on the lever.
+        self._turn_var = 2.0 * settings.gyro_noise_rad_s**2 * np.einsum("ij,ij->i", self._lever_m, self._lever_m)
         # Each IMU's gyro rate where its angular acceleration is measured from, and how long ago:
         # taken at every angle measurement from the IMUs whose gyro sample was usable then.
         self._baseline_rate = np.zeros((2 * NUM_JOINTS, 3))
-        self._baseline_age_s = np.full(2 * NUM_JOINTS, np.inf)  # none yet
+        self._clock_s = 0.0  # time integrated so far: what baselines are dated by
+        self._baseline_taken_s = np.full(2 * NUM_JOINTS, -np.inf)  # none yet
         self._baseline_complete = False  # every row's baseline from the latest measurement
         self._since_measurement_s = 0.0  # time since the last angle measurement was fused
         self._measurement: tuple | None = None  # the arguments of a measurement held back (predict_batch)
@@ -160,7 +163,7 @@ class HingeFilter:
         if not (np.isfinite(dt_s) and dt_s > 0.0):
             return  # no time has passed that could be integrated; nothing is fused
         self._since_measurement_s += dt_s
-        self._baseline_age_s += dt_s
+        self._clock_s += dt_s
         sample = np.concatenate((accel_m_s2, gyro_rad_s), axis=1)  # (13, 6)
         good = np.abs(sample) < self._full_scale  # False for NaN and inf too
         if good.all() and imu_valid.all():
@@ -182,7 +185,7 @@ class HingeFilter:
             self._unmeasured = 0
             if not self._baseline_complete:
                 usable = usable & self._baseline_fresh()
-            self._measurement = (pair[:, :3], rate, self._baseline_rate, self._baseline_age_s.copy(), usable)
+            self._measurement = (pair[:, :3], rate, self._baseline_rate, self._baseline_ages(), usable)
             self._take_baseline(rate, gyro_rows)
             if not defer_measurement:
                 self.measure_pending()
@@ -232,11 +235,11 @@ class HingeFilter:
         rate_y = np.einsum("ib,nib->ni", self._axis_row, rate)
         self._predict_clean(rate_y[:, NUM_JOINTS:] - rate_y[:, :NUM_JOINTS], dt_s, total_s)
         self._since_measurement_s += total_s
-        self._baseline_age_s += total_s
+        self._clock_s += total_s
         self._unmeasured += len(dt_s)
         if self._unmeasured >= self.settings.gravity_every:
             self._unmeasured = 0
-            baseline = (self._baseline_rate, self._baseline_age_s.copy())
+            baseline = (self._baseline_rate, self._baseline_ages())
             self._measurement = (pair[-1, :, :3], rate[-1], *baseline, self._all_usable)
             self._take_baseline(rate[-1], None)
         else:
@@ -248,23 +251,29 @@ class HingeFilter:
             self._measure_hinge_force(*self._measurement)
             self._measurement = None
 
+    def _baseline_ages(self) -> float | np.ndarray:
+        """How long ago each row's baseline was taken: one number while they were taken together."""
+        if self._baseline_complete:
+            return self._clock_s - float(self._baseline_taken_s[0])
+        return self._clock_s - self._baseline_taken_s
+
     def _take_baseline(self, rate: np.ndarray, gyro_rows: np.ndarray | None) -> None:
         """Measure later angular accelerations from ``rate`` (24, 3), on the rows whose gyro
         sample was usable (``gyro_rows``, None: all)."""
         if gyro_rows is None:
             self._baseline_rate = rate
-            self._baseline_age_s = np.zeros(2 * NUM_JOINTS)
+            self._baseline_taken_s[:] = self._clock_s
             self._baseline_complete = True
         else:
             self._baseline_rate = np.where(gyro_rows[:, None], rate, self._baseline_rate)
-            self._baseline_age_s = np.where(gyro_rows, 0.0, self._baseline_age_s)
+            self._baseline_taken_s = np.where(gyro_rows, self._clock_s, self._baseline_taken_s)
             self._baseline_complete = False
 
     def _baseline_fresh(self) -> np.ndarray:
         """Joints (12,) whose two baselines are recent enough for an angular acceleration: at
         most twice the time since the last measurement (a gyro that missed the last one), not an
         average over an outage, in which the joint's acceleration can have changed sign."""
-        fresh = self._baseline_age_s <= 2.0 * self._since_measurement_s
+        fresh = self._clock_s - self._baseline_taken_s <= 2.0 * self._since_measurement_s
         return fresh[:NUM_JOINTS] & fresh[NUM_JOINTS:]
 
     def _measure_hinge_force(
@@ -272,28 +281,24 @@ class HingeFilter:
         force: np.ndarray,
         rate: np.ndarray,
         baseline_rate: np.ndarray,
-        baseline_s: np.ndarray,
+        baseline_s: float | np.ndarray,
         usable: np.ndarray,
     ) -> None:
         """Fuse the specific force at each hinge, (24, 3) IMU force and rate rows, parent then child.
 
         The force common to both segments is the IMU's minus the rotation-induced acceleration of
         its lever arm r, w' x r + w (w . r) - r |w|^2, taken straight onto the two rows needed (the
-        hinge plane and the hinge axis); w' is the rate's change since ``baseline_rate``, (24,)
-        ``baseline_s`` ago."""
+        hinge plane and the hinge axis); w' is the rate's change since ``baseline_rate``, taken
+        ``baseline_s`` ago (one time for all rows, or (24,))."""
         lever = self._lever_m
         along = np.einsum("ij,ij->i", rate, lever)[:, None]
         spin = np.einsum("ij,ij->i", rate, rate)[:, None]
-        inverse_baseline = 1.0 / np.maximum(baseline_s, 1e-6)
+        inverse = 1.0 / np.maximum(baseline_s, 1e-6)
+        per_row = inverse if np.ndim(inverse) == 0 else inverse[:, None]
         # [f - w (w . r) + r |w|^2, -w'] against the rows [R, R [r]x]: R (f - w' x r - ...).
-        force_and_turn = np.concatenate(
-            (force - along * rate + spin * lever, (baseline_rate - rate) * inverse_baseline[:, None]), axis=1
-        )
+        force_and_turn = np.concatenate((force - along * rate + spin * lever, (baseline_rate - rate) * per_row), axis=1)
         projected = np.einsum("ikb,ib->ik", self._rows, force_and_turn)
-        # Per IMU and axis: the accelerometer's noise, and the gyro noise of w' at both ends of the baseline.
-        force_var = self.settings.accel_noise_m_s2**2 + (
-            2.0 * self.settings.gyro_noise_rad_s**2 * self._lever_sq_m2 * inverse_baseline**2
-        )
+        force_var = self.settings.accel_noise_m_s2**2 + self._turn_var * (inverse * inverse)  # per IMU and axis
         self._measure(projected[:, 0], projected[:, 1].real, force_var, usable, self._since_measurement_s)
         self._since_measurement_s = 0.0
 
