@@ -124,13 +124,16 @@ class VirtualLink:
 
 
 class SimulatedClock:
-    """The runner's clock: the virtual link's; resting advances it."""
+    """The runner's clock: the virtual link's; resting advances it. ``offset_s`` shifts the host's
+    monotonic clock against the controller's (a controller clock that stepped back, seen from the
+    host)."""
 
     def __init__(self, link: VirtualLink) -> None:
         self.link = link
+        self.offset_s = 0.0
 
     def monotonic_s(self) -> float:
-        return self.link.now_s
+        return self.link.now_s + self.offset_s
 
     def stamp_ns(self) -> int:
         return round(self.link.now_s * 1e9)
@@ -186,7 +189,8 @@ class SimulatedHand:
         self.samples: list[HandSample] = []
         self.setpoints: list[np.ndarray] = []
         self.refusals: list[str] = []
-        self.runner = DriverRunner(self.core, self.link, self._publish, self.log, SimulatedClock(self.link))
+        self.clock = SimulatedClock(self.link)
+        self.runner = DriverRunner(self.core, self.link, self._publish, self.log, self.clock)
         if connect:
             self.runner.connect()
 

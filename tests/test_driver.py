@@ -151,6 +151,22 @@ def test_holding_the_maximum_on_every_chamber_never_trips_the_guard(make):
     assert np.abs(hand.samples[-1].pressure_pa - 140e3).max() < 2.5e3
 
 
+def test_a_controller_clock_that_steps_back_is_resynchronised_and_the_stream_goes_on(make):
+    """Every frame's delay jumps by 0.3 s at once: at first a backlog, not published as fresh; still
+    late after a backlog would have drained, the clock is taken to have stepped, with a warning."""
+    hand = make(output_every=5)
+    hand.run(1.0)
+    hand.clock.offset_s = 0.3
+    published = len(hand.samples)
+    hand.run(0.5)
+    assert len(hand.samples) == published  # late: fused, not published
+    hand.run(2.0)
+    assert hand.core.counters.clock_resyncs == 1
+    assert any("resynchronised" in message for message in hand.log.messages("warning"))
+    assert len(hand.samples) - published > 0.8 * 200  # published again, at 200 Hz, for most of the last second
+    assert hand.core.enabled and not hand.core.fault
+
+
 def test_lowering_a_limit_while_holding_slews_the_hand_down_without_a_fault(make):
     hand = make(output_every=5)
     hand.command(123e3)

@@ -71,7 +71,7 @@ from osor_protocol.messages import (
 )
 
 from .commands import CommandError, PressureLimits, SlewLimiter, ValidatedCommand, validate_command
-from .freshness import advance_baseline, is_late, unwrap_steps
+from .freshness import advance_baseline, is_late, late_since, resync_due, unwrap_steps
 from .guard import ChamberWatch, FaultKind, GuardSettings, fault_beyond_controller, watch_chambers
 from .imu_health import ImuHealth, ImuHealthSettings
 
@@ -163,6 +163,7 @@ class DriverCounters:
     reconnects: int = 0
     reconnect_failures: int = 0
     late_frames: int = 0  # decoded but not published: older than max_frame_lag_s
+    clock_resyncs: int = 0  # frames late for longer than a backlog lasts: the device clock stepped or drifted
     overpressure_vents: int = 0
     tracking_faults: int = 0
     estops: int = 0
@@ -246,6 +247,7 @@ class DriverCore:
         self._device_clock_us: int | None = None
         self._device_time_s = 0.0
         self._baseline_s: float | None = None
+        self._late_since_s: float | None = None
         self._pending: list[bytes] = []  # telemetry payloads not decoded yet ...
         self._pending_read_s: list[float] = []  # ... and when each was read
         self._next_output_s: float | None = None  # earliest the next output frame can be read
@@ -619,6 +621,10 @@ class DriverCore:
             self._device_time_s += step
             self._baseline_s = advance_baseline(self._baseline_s, read, self._device_time_s, step)
             late = is_late(self._baseline_s, read, self._device_time_s, max_lag_s)
+            self._late_since_s = late_since(self._late_since_s, late, read)
+            if resync_due(self._late_since_s, read):
+                self._resync_clock(read, out)
+                late = False
             self.counters.late_frames += late
         dt_s = np.array(steps_s)
         total_s = sum(steps_s)
@@ -668,6 +674,14 @@ class DriverCore:
         self._guard(batch, self._since_slow_checks_s if slow_checks_due else None, out)
         if slow_checks_due:
             self._since_slow_checks_s = 0.0
+
+    def _resync_clock(self, read_s: float, out: StepResult) -> None:
+        lag_s = read_s - self._device_time_s - self._baseline_s
+        self._baseline_s, self._late_since_s = read_s - self._device_time_s, None
+        self.counters.clock_resyncs += 1
+        out.events.append(
+            Event(Level.WARNING, f"controller clock {lag_s * 1e3:.0f} ms behind its earlier pace: resynchronised")
+        )
 
     def _report_imu_changes(self, out: StepResult) -> None:
         """One event when an IMU turns faulty (with the cause and the joints it leaves unknown), one
