@@ -162,8 +162,11 @@ def test_a_second_graph_on_a_name_in_use_refuses_and_another_namespace_runs_besi
             right_before = joint_positions_from_msg(right_states[-1])
             left_before = joint_positions_from_msg(left_states[-1])
             assert call_gesture(executor, node, "fist", 30.0).success
-            spin_until(executor, lambda: False, 2.0)
-            assert np.abs(joint_positions_from_msg(left_states[-1]) - left_before).max() > np.deg2rad(20)
+            # Waited for by condition: two graphs and their simulated hands share the CPUs here.
+            closed = lambda: np.abs(joint_positions_from_msg(left_states[-1]) - left_before).max() > np.deg2rad(20)  # noqa: E731
+            assert spin_until(executor, closed, 15.0), np.rad2deg(
+                joint_positions_from_msg(left_states[-1]) - left_before
+            )
             assert np.abs(joint_positions_from_msg(right_states[-1]) - right_before).max() < np.deg2rad(3)
     finally:
         outputs = [_stop(p) for p in (first, right) if p is not None]
