@@ -32,6 +32,18 @@ def test_fast_path_matches_the_exact_model_within_a_millidegree(fast, hand_model
     assert np.abs(approx - exact).max() < 1e-3 * DEG
 
 
+def test_fast_path_is_as_accurate_across_a_palms_travel_stops(fast, hand_model, rng):
+    """A stop kinks beta(p); each palm's grid puts its stops' pressures on nodes."""
+    palm = hand_model.palm
+    for stop in (palm.stop_low[0], palm.stop_high[0]):  # the left palm has both
+        kink_pa = float(palm.pressure(np.full(2, stop))[0])
+        pressure = np.full((200, 12), 20e3)
+        pressure[:, [joint_index("left_palm"), joint_index("right_palm")]] = kink_pa + rng.uniform(-2e3, 2e3, (200, 2))
+        exact = hand_model.equilibrium(pressure).angle_rad
+        approx = np.array([fast.angles(p)[0] for p in pressure])
+        assert np.abs(approx - exact).max() < 1e-4 * DEG, kink_pa
+
+
 def test_fast_path_flags_pressures_beyond_its_table(fast):
     angles, outside = fast.angles(np.full(12, 250e3))
     assert outside.all() and np.all(np.isfinite(angles))

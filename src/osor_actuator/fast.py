@@ -1,8 +1,9 @@
 """The hand's fast path: 12 quasi-static joint angles from 12 pressures in two table lookups.
 
-Every column is tabulated against its own effective pressure on one uniform grid with 0 Pa on a
-node (the closing factor puts a kink in beta(p) there): proximal columns against
-f_a p_prox + (1 - f_a) p_dist, distal and palm columns against their line pressure. The one other
+Every column is tabulated against its own effective pressure on a uniform grid of its own, placed
+so that the pressures where beta(p) kinks lie on nodes (0 Pa, where the closing factor switches;
+a palm's travel stops): proximal columns against f_a p_prox + (1 - f_a) p_dist, distal and palm
+columns against their line pressure. The one other
 input, the moment M = chi f_a p_prox V_D'(b_D) that the proximal pressure leaks onto the distal
 segment, is an equivalent pressure shift: ``P_S(b) - M / V_S'(b) = p`` means the distal segment
 sits where it would at ``p + M / V_S'(b)``. V_S' is smooth (the closing factor acts on energy
@@ -30,11 +31,30 @@ _TO_JOINTS = np.argsort(_ORDER)  # joint -> internal column
 _P, _D = slice(0, 5), slice(5, 10)
 
 
-def zero_aligned_grid(low_pa: float, high_pa: float, points: int) -> np.ndarray:
-    """``points`` uniform pressures covering [low, high] with 0 Pa exactly on a node."""
+def kink_aligned_grid(low_pa: float, high_pa: float, points: int, kinks_pa: list[float]) -> tuple[float, float]:
+    """(first node, step) of ``points`` uniform pressures covering about [low, high] with the first
+    two of ``kinks_pa`` (sorted) exactly on nodes: the step is adjusted by less than one part in
+    the number of intervals between them."""
     step = (high_pa - low_pa) / (points - 1)
-    start = -round(-low_pa / step) * step
-    return start + step * np.arange(points)
+    if len(kinks_pa) >= 2:
+        intervals = max(1, round((kinks_pa[1] - kinks_pa[0]) / step))
+        step = (kinks_pa[1] - kinks_pa[0]) / intervals
+    anchor = kinks_pa[0] if kinks_pa else 0.0
+    return anchor - round((anchor - low_pa) / step) * step, step
+
+
+def _kinks_pa(bank, low_pa: float, high_pa: float) -> list[list[float]]:
+    """Per chamber of ``bank``, the pressures inside [low, high] where beta(p) has a kink, sorted."""
+    kinks = []
+    for c in range(bank.size):
+        found = [] if bank.closing_factor[c] == 1.0 else [0.0]
+        for stop in (bank.stop_low[c], bank.stop_high[c]):
+            if np.isfinite(stop):
+                pressure = float(bank.pressure(np.full(bank.size, stop))[c])
+                if low_pa < pressure < high_pa:
+                    found.append(pressure)
+        kinks.append(sorted(found))
+    return kinks
 
 
 class FastHand:
@@ -44,14 +64,17 @@ class FastHand:
         self, model: HandModel, low_pa: float, high_pa: float, points: int, interpolation: str = "hermite"
     ) -> None:
         self.model = model
-        grid = zero_aligned_grid(low_pa, high_pa, points)
-        self.low_pa, self.step_pa, self.points = float(grid[0]), float(grid[1] - grid[0]), points
+        banks = ((_P, model.proximal), (_D, model.distal), (slice(10, 12), model.palm))
+        kinks = [k for _, bank in banks for k in _kinks_pa(bank, low_pa, high_pa)]  # per internal column
+        first, step = np.array([kink_aligned_grid(low_pa, high_pa, points, k) for k in kinks]).T
+        self.points = points
+        grid = first + step * np.arange(points)[:, None]  # (points, 12)
         values = np.zeros((points, 12, 3))
         right = np.zeros((points, 12))
         left = np.zeros((points, 12))
         middle = np.zeros((points - 1, 12))  # exact beta at each interval's midpoint
-        for columns, bank in ((_P, model.proximal), (_D, model.distal), (slice(10, 12), model.palm)):
-            pressure = np.broadcast_to(grid[:, None], (points, bank.size))
+        for columns, bank in banks:
+            pressure = grid[:, columns]
             beta = bank.solve(pressure).beta_rad
             middle[:, columns] = bank.solve((pressure[:-1] + pressure[1:]) / 2).beta_rad
             right[:, columns] = equilibrium_slope(bank, beta, pressure, side=+1)
@@ -63,16 +86,17 @@ class FastHand:
             values[:, columns, 2] = curvature / volume_slope * right[:, columns]
         # beta: cubic through exact values and one-sided slopes; V' and kappa only shift the
         # distal pressure by ~1 kPa, so linear interpolation is ample for them.
-        beta_coefficients = interval_coefficients(values[:, :, 0], right, self.step_pa, interpolation, left)
+        beta_coefficients = interval_coefficients(values[:, :, 0], right, step, interpolation, left)
         if interpolation == "hermite":
-            # A kink inside an interval (a palm's travel stop) makes the cubic overshoot; there the
-            # chord is closer. Keep, per interval, whichever is closer to the exact midpoint.
-            linear = interval_coefficients(values[:, :, 0], right, self.step_pa, "linear")
+            # A kink inside an interval (a palm's second stop, if its grid could not hold both)
+            # makes the cubic overshoot; there the chord is closer. Keep, per interval, whichever
+            # is closer to the exact midpoint.
+            linear = interval_coefficients(values[:, :, 0], right, step, "linear")
             at_middle = (beta_coefficients * 0.5 ** np.arange(4)).sum(-1)
             chord_better = np.abs(linear[..., 0] + 0.5 * linear[..., 1] - middle) < np.abs(at_middle - middle)
             beta_coefficients = np.where(chord_better[..., None], linear, beta_coefficients)
         self._coefficients = np.concatenate(
-            [beta_coefficients[:, :, None, :], interval_coefficients(values[:, :, 1:], None, self.step_pa, "linear")],
+            [beta_coefficients[:, :, None, :], interval_coefficients(values[:, :, 1:], None, step, "linear")],
             axis=2,
         )  # (N-1, 12, 3, 4)
         # Flat layouts for np.take, row = interval * columns + column, polynomial order last.
@@ -84,14 +108,18 @@ class FastHand:
         self._f_a = model.finger.actuation_fraction
         self._leak = model.finger.coupling * self._f_a
         self._rest = model.rest_angle_rad
-        self._inverse_step = 1.0 / self.step_pa
+        self._first_pa, self._inverse_step = first, 1.0 / step
+        self._first_distal_pa, self._inverse_step_distal = first[_D], 1.0 / step[_D]
         self._intervals = intervals
         self._volumes = _VolumeTables(model, values[[0, -1], :, 0], VOLUME_POINTS)
 
-    def _evaluate(self, table: np.ndarray, pressure: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(outputs (C, K), outside (C,)) of a flat table at one pressure per column."""
+    def _evaluate(
+        self, table: np.ndarray, pressure: np.ndarray, first_pa: np.ndarray, inverse_step: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(outputs (C, K), outside (C,)) of a flat table at one pressure per column, on each
+        column's grid (first node, 1 / step)."""
         columns = len(pressure)
-        u = (pressure - self.low_pa) * self._inverse_step
+        u = (pressure - first_pa) * inverse_step
         clipped = np.minimum(np.maximum(u, 0.0), self._intervals)
         index = np.minimum(clipped.astype(np.intp), self._intervals - 1)
         powers = (clipped - index)[:, None] ** self._powers  # (C, 4): 1, s, s^2, s^3
@@ -107,9 +135,14 @@ class FastHand:
         effective = line.copy()
         effective[_P] *= self._f_a
         effective[_P] += (1 - self._f_a) * line[_D]
-        out, outside = self._evaluate(self._rows, effective)  # (12, 3): beta, V', kappa
+        out, outside = self._evaluate(self._rows, effective, self._first_pa, self._inverse_step)  # beta, V', kappa
         shift = self._leak * line[_P] * out[_P, 1] / out[_D, 1]
-        distal, outside_d = self._evaluate(self._rows_distal, line[_D] + shift * (1 - out[_D, 2] * shift))
+        distal, outside_d = self._evaluate(
+            self._rows_distal,
+            line[_D] + shift * (1 - out[_D, 2] * shift),
+            self._first_distal_pa,
+            self._inverse_step_distal,
+        )
         beta = out[:, 0]
         beta[_D] = distal[:, 0]
         outside[_D] |= outside_d
