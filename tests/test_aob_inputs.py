@@ -15,7 +15,7 @@ from osor_gestures.library import Gesture
 from osor_gestures.planner import plan_gesture
 from osor_msgs_py.layout import joint_index
 
-MM = 1e-3
+from .aob_sets import MM
 
 
 @st.composite

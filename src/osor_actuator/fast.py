@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .chamber import ChamberBank
 from .hand import DISTAL, PALMS, PROXIMAL, HandModel
 from .tables import equilibrium_slope, interval_coefficients
 
@@ -43,17 +44,15 @@ def kink_aligned_grid(low_pa: float, high_pa: float, points: int, kinks_pa: list
     return anchor - round((anchor - low_pa) / step) * step, step
 
 
-def _kinks_pa(bank, low_pa: float, high_pa: float) -> list[list[float]]:
-    """Per chamber of ``bank``, the pressures inside [low, high] where beta(p) has a kink, sorted."""
+def _kinks_pa(bank: ChamberBank, low_pa: float, high_pa: float) -> list[list[float]]:
+    """Per chamber of ``bank``, the pressures inside [low, high] where beta(p) has a kink, sorted:
+    0 Pa where a closing factor switches, and the pressures that reach the travel stops."""
+    stops = np.stack([bank.stop_low, bank.stop_high])  # (2, C), infinite where there is none
+    at_stops = np.where(np.isfinite(stops), bank.pressure(np.where(np.isfinite(stops), stops, 0.0)), np.nan)
     kinks = []
     for c in range(bank.size):
-        found = [] if bank.closing_factor[c] == 1.0 else [0.0]
-        for stop in (bank.stop_low[c], bank.stop_high[c]):
-            if np.isfinite(stop):
-                pressure = float(bank.pressure(np.full(bank.size, stop))[c])
-                if low_pa < pressure < high_pa:
-                    found.append(pressure)
-        kinks.append(sorted(found))
+        found = [float(p) for p in at_stops[:, c] if low_pa < p < high_pa]  # NaN compares false
+        kinks.append(sorted(found + ([] if bank.closing_factor[c] == 1.0 else [0.0])))
     return kinks
 
 

@@ -19,9 +19,9 @@ vertical. A joint is one rotational DOF about a known axis, and everything it ne
   since the previous angle measurement, not since the previous sample: differentiating noise over
   one 1-ms sample would add ``sqrt(2) sigma_g / dt`` of it, about 0.2 g on a 4-cm lever at a
   0.1 deg/s/sqrt(Hz) gyro. What remains of that noise, ``2 sigma_g^2 |r|^2 / T^2`` over the
-  baseline ``T``, is part of each IMU's force noise. What remains shows in its out-of-plane and radial parts,
-  ``|f_c[y] - f_p[y]|`` and ``|rho_c - rho_p|``, which inflate the measurement noise (acceleration
-  rejection by evidence, not by a threshold on |f| - g);
+  baseline ``T``, is part of each IMU's force noise. Accelerations the model misses show in the
+  out-of-plane and radial parts, ``|f_c[y] - f_p[y]|`` and ``|rho_c - rho_p|``, which inflate
+  the measurement noise (acceleration rejection by evidence, not by a threshold on |f| - g);
   innovations beyond ``gate_sigma`` are rejected, and a joint that rejects everything for
   ``reacquire_after_s`` forgets its angle and re-acquires it (a wrong first lock cannot persist).
 * **Continuity.** Innovations are wrapped to (-pi, pi]; the angle itself never is.

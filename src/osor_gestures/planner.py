@@ -53,11 +53,13 @@ def plan_gesture(
     """Chamber pressures that hold ``gesture``'s targets (quasi-static, no load), within the limits."""
     targets = gesture.resolved_targets(model.rest_angle_rad)
     limits = (min_pressure_pa, max_pressure_pa)
-    needed = model.pressures_for(targets, distal_limits_pa=limits)  # proximal ones for the distal ones sent
+    needed = model.pressures_for(targets)
+    distal_beyond = ~(np.abs(np.clip(needed[DISTAL], *limits) - needed[DISTAL]) <= 1e-6)
+    if distal_beyond.any():  # the proximal pressures for the distal ones that will be sent
+        needed = model.pressures_for(targets, distal_limits_pa=limits)
     pressure = np.clip(needed, *limits)
     beyond = ~(np.abs(pressure - needed) <= 1e-6)
-    free_distal = model.pressures_for(targets)[DISTAL]
-    beyond[DISTAL] |= ~(np.abs(np.clip(free_distal, *limits) - free_distal) <= 1e-6)
+    beyond[DISTAL] |= distal_beyond
     unreachable = tuple(JOINT_NAMES[i] for i in np.flatnonzero(beyond))
     return PressurePlan(gesture.name, pressure, unreachable)
 

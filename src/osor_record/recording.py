@@ -58,7 +58,7 @@ def check_output(path: Path, overwrite: bool) -> None:
     if path.is_dir():
         raise RecordingError(f"{path} is a folder; give the recording a file name, e.g. {path / 'run.mcap'}")
     if path.exists() and not overwrite:
-        raise RecordingError(f"{path} exists; choose another name, or overwrite it (osor up --overwrite)")
+        raise RecordingError(f"{path} exists; choose another name, or overwrite it (--overwrite)")
     folder = path.parent
     if folder.exists() and not folder.is_dir():
         raise RecordingError(f"cannot record to {path}: {folder} is a file, not a folder")
