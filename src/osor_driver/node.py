@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -85,6 +86,11 @@ class DriverNode(Node):
         self._pressure_pub = self.create_publisher(Float64MultiArray, CHAMBER_PRESSURES_TOPIC, STATE_QOS)
         self._setpoint_pub = self.create_publisher(Float64MultiArray, PRESSURE_SETPOINTS_TOPIC, LATCHED_QOS)
         self._state_pub = self.create_publisher(DiagnosticStatus, DRIVER_STATE_TOPIC, LATCHED_QOS)
+        # The driver's state is announced only once its command subscription exists: "accepting
+        # commands" during the handshake would let a client send commands nobody receives yet.
+        self._state_lock = threading.Lock()
+        self._state_announced = False
+        self._refusal = ""  # the latest state, announced or not
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DIAGNOSTICS_QOS)
         self._imu_pubs = (
             [self.create_publisher(Imu, imu_topic(name), STATE_QOS) for name in IMU_NAMES]
@@ -116,12 +122,16 @@ class DriverNode(Node):
         self._set_decimation()
         moved = keep_dds_event_threads_from_preempting()
         self.get_logger().debug(f"{moved} DDS event thread(s) moved to SCHED_BATCH, off the read thread's core time")
+        self._refusal = self.core.refusal()  # no other thread steps the core yet
         self.runner.start()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_subscription(Float64MultiArray, PRESSURE_COMMAND_TOPIC, self._on_command, COMMAND_QOS)
         self.create_service(Trigger, ESTOP_SERVICE, self._on_estop)
         self.create_service(SetBool, ENABLE_SERVICE, self._on_enable)
         self.create_timer(1.0 / self._values["diagnostics_rate_hz"], self._publish_diagnostics)
+        with self._state_lock:
+            self._state_announced = True
+            self._state_pub.publish(self._driver_state(self._refusal))
 
     @property
     def failed(self) -> BaseException | None:
@@ -183,7 +193,10 @@ class DriverNode(Node):
         if result.setpoints_pa is not None:
             self._setpoint_pub.publish(self._chamber_cdr.encode(result.setpoints_pa))
         if result.refusal is not None:
-            self._state_pub.publish(self._driver_state(result.refusal))
+            with self._state_lock:
+                self._refusal = result.refusal
+                if self._state_announced:
+                    self._state_pub.publish(self._driver_state(result.refusal))
 
     def _publish_imus(self, sample) -> None:
         """Every accepted IMU sample; an orientation only where every joint above the IMU is known."""
