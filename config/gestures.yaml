@@ -13,9 +13,9 @@
 # with a straight proximal joint.
 
 postures:            # per-finger shapes: proximal and distal joint angle, deg
-  extended: {proximal: 28.0, distal: 21.0}      # vacuum straightens the finger (within every digit's reach)
-  curled: {proximal: 88.0, distal: 100.0}       # closed into the palm
-  hooked: {proximal: 72.0, distal: 104.0}       # distal joint closed as far as it goes, proximal as open as it can be
+  extended: {proximal: 32.0, distal: 25.0}      # vacuum straightens the finger (a margin inside every digit's reach)
+  curled: {proximal: 80.0, distal: 92.0}        # closed into the palm, a margin inside every print's reach
+  hooked: {proximal: 72.0, distal: 98.0}        # distal joint closed (a margin inside its reach), proximal as open as it can be
   pinch: {proximal: 62.0, distal: 70.0}         # fingertip toward the thumb tip
   thumb_across: {proximal: 80.0, distal: 85.0}  # thumb folded over the palm
 
@@ -29,29 +29,29 @@ gestures:
   fist:
     description: all fingers closed, thumb over them, palm cupped
     fingers: {pinky: curled, ring: curled, middle: curled, index: curled, thumb: thumb_across}
-    joints: {left_palm: 60.0, right_palm: 20.0}
+    joints: {left_palm: 60.0, right_palm: 15.0}
 
   # Chinese number gestures 0-9 (paper Fig. 9c).
   number_0:
     description: "零: closed fist"
     fingers: {pinky: curled, ring: curled, middle: curled, index: curled, thumb: thumb_across}
-    joints: {left_palm: 60.0, right_palm: 20.0}
+    joints: {left_palm: 60.0, right_palm: 15.0}
   number_1:
     description: "一: index finger up"
     fingers: {pinky: curled, ring: curled, middle: curled, index: extended, thumb: thumb_across}
-    joints: {left_palm: 55.0, right_palm: 20.0}
+    joints: {left_palm: 55.0, right_palm: 15.0}
   number_2:
     description: "二: index and middle fingers up"
     fingers: {pinky: curled, ring: curled, middle: extended, index: extended, thumb: thumb_across}
-    joints: {left_palm: 55.0, right_palm: 20.0}
+    joints: {left_palm: 55.0, right_palm: 15.0}
   number_3:
     description: "三: index, middle and ring fingers up, thumb holds the pinky"
     fingers: {pinky: curled, ring: extended, middle: extended, index: extended, thumb: thumb_across}
-    joints: {left_palm: 50.0, right_palm: 20.0}
+    joints: {left_palm: 50.0, right_palm: 15.0}
   number_4:
     description: "四: four fingers up, thumb folded across the palm"
     fingers: {pinky: extended, ring: extended, middle: extended, index: extended, thumb: thumb_across}
-    joints: {left_palm: 40.0, right_palm: 20.0}
+    joints: {left_palm: 40.0, right_palm: 15.0}
   number_5:
     description: "五: open hand"
     fingers: {pinky: extended, ring: extended, middle: extended, index: extended, thumb: extended}
@@ -63,7 +63,7 @@ gestures:
   number_7:
     description: "七: thumb, index and middle fingertips pinched together"
     fingers: {pinky: curled, ring: curled, middle: pinch, index: pinch, thumb: pinch}
-    joints: {left_palm: 55.0, right_palm: 20.0}
+    joints: {left_palm: 55.0, right_palm: 15.0}
   number_8:
     description: "八: thumb and index finger out (an L)"
     fingers: {pinky: curled, ring: curled, middle: curled, index: extended, thumb: extended}
@@ -71,4 +71,4 @@ gestures:
   number_9:
     description: "九: index finger hooked, the rest closed"
     fingers: {pinky: curled, ring: curled, middle: curled, index: hooked, thumb: thumb_across}
-    joints: {left_palm: 55.0, right_palm: 20.0}
+    joints: {left_palm: 55.0, right_palm: 15.0}

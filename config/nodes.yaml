@@ -43,9 +43,12 @@ gestures:
   ros__parameters:
     transition_time_s: 0.6
     command_rate_hz: 50.0
+    closed_loop: true              # trim pressures from the measured joint angles (false: the model's plan alone)
+    tolerance_deg: 1.5             # a move has settled once every targeted joint is this close and still
+    settle_timeout_s: 3.0          # ... or this long after its transition: answered "not reached"
 demo:
   ros__parameters:
-    hold_time_s: 1.2
+    hold_time_s: 0.5               # after the gesture's answer (which comes once it has settled)
     retry_time_s: 10.0
 recorder:
   ros__parameters:

@@ -38,9 +38,15 @@ def call(executor: Executor, client, request, timeout_s: float = 5.0):
     return future.result()
 
 
+def moved(response) -> bool:
+    """A gesture's answer says the hand moved (reached or not), rather than refusing the call."""
+    return ": nothing moved: " not in response.message
+
+
 def call_gesture(executor: Executor, node: Node, name: str, timeout_s: float = 15.0):
     """Call gesture ``name``, retrying while it is refused because no driver is matched yet (as the
-    demo does); returns the last response."""
+    demo does); returns the first answer of a move (which comes once it has settled or timed out),
+    or the last refusal."""
     from std_srvs.srv import Trigger
 
     from osor_msgs_py.names import gesture_service
@@ -49,7 +55,7 @@ def call_gesture(executor: Executor, node: Node, name: str, timeout_s: float = 1
     deadline = time.monotonic() + timeout_s
     while True:
         response = call(executor, client, Trigger.Request(), timeout_s)
-        if response.success or time.monotonic() > deadline:
+        if moved(response) or time.monotonic() > deadline:
             return response
         spin_until(executor, lambda: False, 0.1)
 

@@ -120,8 +120,8 @@ def test_a_gesture_given_twice_is_an_error_not_a_replacement(config):
 def test_a_misspelled_gesture_key_is_an_error(config):
     _edit(
         config / "gestures.yaml",
-        "    joints: {left_palm: 60.0, right_palm: 20.0}",
-        "    joint: {left_palm: 60.0, right_palm: 20.0}",
+        "    joints: {left_palm: 60.0, right_palm: 15.0}",
+        "    joint: {left_palm: 60.0, right_palm: 15.0}",
     )
     with pytest.raises(ConfigError, match=r"gestures\.fist\.joint: unknown key; did you mean 'joints'\?"):
         load_gesture_library()

@@ -30,7 +30,7 @@ from osor_record.summary import summarize
 
 from .domains import END_TO_END, worker_domain
 from .processes import REPO, osor
-from .rosutil import call, call_gesture, reached, spin_until, user_node
+from .rosutil import call, call_gesture, moved, reached, spin_until, user_node
 
 pytestmark = pytest.mark.realtime
 
@@ -66,12 +66,12 @@ def test_a_separate_process_reads_joint_states_and_calls_gestures(tmp_path, doma
 
             names = call(executor, node.create_client(Trigger, GESTURE_LIST_SERVICE), Trigger.Request(), 15.0).message
             assert {"number_5", "fist", "relax"} <= set(names.split(", "))
-            assert call_gesture(executor, node, "number_5").success
+            assert moved(call_gesture(executor, node, "number_5"))
             from osor_gestures.library import load_gesture_library
 
             target = load_gesture_library()["number_5"].resolved_targets(hand_model.rest_angle_rad)
-            moved = spin_until(executor, lambda: reached(states, target), 5.0)
-            assert moved, np.rad2deg(joint_positions_from_msg(states[-1]) - target)
+            arrived = spin_until(executor, lambda: reached(states, target), 5.0)
+            assert arrived, np.rad2deg(joint_positions_from_msg(states[-1]) - target)
     finally:
         os.killpg(process.pid, signal.SIGINT)  # Ctrl-C: every process of the terminal's group gets it
         output, _ = process.communicate(timeout=30)
@@ -242,7 +242,7 @@ def test_the_graph_can_be_split_across_processes(tmp_path, domain, monkeypatch, 
             library = load_gesture_library()
             for gesture in ("fist", "open"):
                 reply = call_gesture(executor, node, gesture, 30.0)
-                assert reply.success, reply.message
+                assert moved(reply), reply.message
                 target = library[gesture].resolved_targets(hand_model.rest_angle_rad)
                 assert spin_until(executor, lambda t=target: reached(states, t), 8.0)
     finally:

@@ -36,7 +36,7 @@ from osor_record.summary import summarize
 
 from .domains import END_TO_END_SAFETY, worker_domain
 from .processes import REPO, osor
-from .rosutil import call, call_gesture, spin_until, user_node
+from .rosutil import call, call_gesture, moved, spin_until, user_node
 
 pytestmark = pytest.mark.realtime
 
@@ -107,7 +107,7 @@ def test_the_maximum_holds_without_a_fault_and_gestures_are_refused_during_an_es
             assert not refused.success and "e-stop latched" in refused.message, refused.message
             assert call(executor, node.create_client(SetBool, ENABLE_SERVICE), SetBool.Request(data=True)).success
             assert spin_until(executor, accepting, 5.0)
-            assert call_gesture(executor, node, "number_8").success
+            assert moved(call_gesture(executor, node, "number_8"))
     finally:
         output = _stop(process)
     assert process.returncode == 0, output
@@ -161,7 +161,7 @@ def test_a_second_graph_on_a_name_in_use_refuses_and_another_namespace_runs_besi
             assert spin_until(executor, lambda: bool(right_states), 30.0)
             right_before = joint_positions_from_msg(right_states[-1])
             left_before = joint_positions_from_msg(left_states[-1])
-            assert call_gesture(executor, node, "fist", 30.0).success
+            assert moved(call_gesture(executor, node, "fist", 30.0))
             # Waited for by condition: two graphs and their simulated hands share the CPUs here.
             closed = lambda: np.abs(joint_positions_from_msg(left_states[-1]) - left_before).max() > np.deg2rad(20)  # noqa: E731
             assert spin_until(executor, closed, 15.0), np.rad2deg(

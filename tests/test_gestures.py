@@ -61,6 +61,11 @@ def test_ramp_is_smooth_and_ends_on_target():
     np.testing.assert_array_equal(ramp.at(9.0), np.zeros(12))
     np.testing.assert_array_equal(ramp.at(11.0), np.full(12, 100e3))
     assert ramp.finished(10.5) and not ramp.finished(10.49)
+    # Minimum jerk: halfway at the middle, and the rate (and acceleration) vanish at both ends.
+    np.testing.assert_allclose(ramp.at(10.25), np.full(12, 50e3))
+    rate = np.gradient(samples[:, 0], 0.01)
+    assert abs(rate[0]) < 0.01 * rate.max() and abs(rate[-1]) < 0.01 * rate.max()
+    np.testing.assert_allclose(rate.max(), 1.875 * 100e3 / 0.5, rtol=0.01)
 
 
 @pytest.mark.parametrize(
@@ -77,14 +82,14 @@ def test_ramp_is_smooth_and_ends_on_target():
             r"gestures\.open\.joints\.wrist: unknown joint",
         ),
         (
-            "thumb: thumb_across}\n    joints: {left_palm: 60.0, right_palm: 20.0}\n\n",
-            "thumb: clenched}\n    joints: {left_palm: 60.0, right_palm: 20.0}\n\n",
+            "thumb: thumb_across}\n    joints: {left_palm: 60.0, right_palm: 15.0}\n\n",
+            "thumb: clenched}\n    joints: {left_palm: 60.0, right_palm: 15.0}\n\n",
             "unknown posture 'clenched'",
         ),
         ("  relax:\n", "  Relax-Now:\n", "gesture name 'Relax-Now' must match"),
         (
-            "extended: {proximal: 28.0, distal: 21.0}",
-            "extended: {proximal: fast, distal: 21.0}",
+            "extended: {proximal: 32.0, distal: 25.0}",
+            "extended: {proximal: fast, distal: 25.0}",
             r"postures\.extended\.proximal: expected a finite number, got 'fast'",
         ),
     ],

@@ -36,7 +36,7 @@ from osor_record.node import RecorderNode
 from osor_record.ros_types import message_class
 
 from .ptyhand import serving
-from .rosutil import call, call_gesture, reached, spin_until
+from .rosutil import call, call_gesture, moved, reached, spin_until
 
 pytestmark = pytest.mark.realtime
 
@@ -81,14 +81,19 @@ def test_gesture_call_moves_the_joints_and_everything_is_recorded(graph, hand_mo
     listing = call(executor, user.create_client(Trigger, GESTURE_LIST_SERVICE), Trigger.Request())
     assert "number_5" in listing.message.split(", ")
     reply = call_gesture(executor, user, "number_5")
-    assert reply.success, reply.message
+    assert moved(reply), reply.message
+    assert reply.message.startswith("number_5: "), reply.message
 
     target = load_gesture_library()["number_5"].resolved_targets(hand_model.rest_angle_rad)
-    assert spin_until(executor, lambda: reached(states, target), 5.0)
-    assert spin_until(executor, lambda: bool(setpoints), 2.0)
-    np.testing.assert_allclose(chamber_array_from_msg(setpoints[-1]), driver.core.last_command.pressure_pa)
+    assert spin_until(executor, lambda: reached(states, target), 10.0)
+    # The closed loop keeps trimming the command; the latched setpoints follow what the driver sent.
+    in_force = lambda: bool(setpoints) and np.allclose(  # noqa: E731
+        chamber_array_from_msg(setpoints[-1]), driver.core.last_command.pressure_pa
+    )
+    assert spin_until(executor, in_force, 2.0)
 
-    # Bad commands are rejected with a reason and change nothing.
+    # Bad commands are rejected with a reason and change nothing (relaxed: the closed loop trims nothing).
+    assert call_gesture(executor, user, "relax").success
     publisher = user.create_publisher(Float64MultiArray, PRESSURE_COMMAND_TOPIC, COMMAND_QOS)
     before = driver.core.last_command.pressure_pa.copy()
     bad = Float64MultiArray(data=[1.0] * 5)
@@ -265,7 +270,7 @@ def test_a_gesture_during_an_estop_is_refused_with_the_reason_and_logged_once(gr
     from osor_msgs_py.names import ENABLE_SERVICE, ESTOP_SERVICE
 
     executor, driver, _, user, _ = graph
-    assert call_gesture(executor, user, "number_5").success
+    assert moved(call_gesture(executor, user, "number_5"))
     capfd.readouterr()
     assert call(executor, user.create_client(Trigger, ESTOP_SERVICE), Trigger.Request()).success
     refused = call(executor, user.create_client(Trigger, gesture_service("number_8")), Trigger.Request())
@@ -279,7 +284,7 @@ def test_a_gesture_during_an_estop_is_refused_with_the_reason_and_logged_once(gr
         spin_until(executor, lambda: False, 0.01)
     assert spin_until(executor, lambda: driver.core.counters.commands_rejected >= rejected + 30, 2.0)
     assert call(executor, user.create_client(SetBool, ENABLE_SERVICE), SetBool.Request(data=True)).success
-    assert call_gesture(executor, user, "number_8").success
+    assert moved(call_gesture(executor, user, "number_8"))
     assert spin_until(executor, lambda: bool(driver.core.target_pa.any()), 5.0)  # its first command, accepted
     log = capfd.readouterr().err  # from the e-stop on: the ramp's last commands in flight, then these 30
     assert log.count("pressure command rejected: command refused: e-stop latched") == 1, log
@@ -290,7 +295,7 @@ def test_lowering_a_limit_at_run_time_while_holding_a_fist_slews_down_without_a_
     from rcl_interfaces.srv import SetParameters
 
     executor, driver, _, user, _ = graph
-    assert call_gesture(executor, user, "fist").success
+    assert moved(call_gesture(executor, user, "fist"))
     assert spin_until(executor, lambda: driver.core.last_sample.pressure_pa.max() > 100e3, 5.0)
     setter = user.create_client(SetParameters, "/osor/driver/set_parameters")
     lower = Parameter("max_pressure_kpa", value=[60.0] * 12).to_parameter_msg()

@@ -1,9 +1,11 @@
 """The demo client: calls gesture services in sequence, like any user of the graph would.
 
 It talks to the gesture node only through its ROS services (nothing in-process), waits for each
-service by condition, holds each gesture for ``hold_time_s`` and reports when the sequence is done.
-A refused call (the driver is not connected yet, or refuses commands) is retried every
-``RETRY_INTERVAL_S`` for up to ``retry_time_s`` before the demo reports it and moves on.
+service by condition, holds each gesture for ``hold_time_s`` after its answer (which comes once the
+move has settled) and ends with a table of what each gesture reached. A refused call (the driver is
+not connected yet, or refuses commands: "nothing moved") is retried every ``RETRY_INTERVAL_S`` for
+up to ``retry_time_s`` before the demo reports it as failed and moves on; a gesture that moved but
+did not reach its targets is reported, not failed.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from osor_ros.spin import spin_until_stopped
 from .parameters import DEMO_PARAMETERS
 
 RETRY_INTERVAL_S = 0.25
+NOTHING_MOVED = ": nothing moved: "
 
 
 class DemoNode(Node):
@@ -39,6 +42,7 @@ class DemoNode(Node):
         self._first_attempt_s: float | None = None
         self._pending = None
         self.failures = 0
+        self.results: list[tuple[str, str]] = []  # (gesture, its answer)
         self.finished = not self._sequence
         self._timer = self.create_timer(0.02, self._step)
 
@@ -51,6 +55,7 @@ class DemoNode(Node):
         if self._index == len(self._sequence):
             self.finished = True  # the last gesture has been held too
             self._timer.cancel()
+            self.get_logger().info(results_table(self.results))
             return
         name = self._sequence[self._index]
         client = self._gesture_clients[name]
@@ -65,17 +70,32 @@ class DemoNode(Node):
         self._pending = None
         result = future.result()
         now_s = self._now_s()
-        if result is not None and result.success:
-            self.get_logger().info(f"showing {result.message}")
+        refused = result is None or NOTHING_MOVED in result.message
+        if not refused:
+            shown = result.message.removeprefix(f"{name}: ")
+            self.results.append((name, shown))
+            if result.success:
+                self.get_logger().info(f"showing {name}: {shown}")
+            else:
+                self.get_logger().warning(f"showing {name}: {shown}")
         elif now_s - self._first_attempt_s < self._retry_s:
             self._next_call_s = now_s + RETRY_INTERVAL_S
             return
         else:
             self.failures += 1
-            self.get_logger().error(f"gesture {name} failed: {getattr(result, 'message', 'no response')}")
+            message = getattr(result, "message", "no response")
+            self.results.append((name, f"failed: {message.removeprefix(f'{name}: ')}"))
+            self.get_logger().error(f"gesture {name} failed: {message}")
         self._index += 1
         self._first_attempt_s = None
         self._next_call_s = now_s + self._hold_s
+
+
+def results_table(results: list[tuple[str, str]]) -> str:
+    """The demo's closing table: each gesture and what its answer said."""
+    width = max((len(name) for name, _ in results), default=7)
+    lines = [f"{'gesture':<{width}}  result", *(f"{name:<{width}}  {text}" for name, text in results)]
+    return "demo finished:\n" + "\n".join(lines)
 
 
 def main(args: list[str] | None = None) -> int:

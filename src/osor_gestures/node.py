@@ -1,11 +1,15 @@
-"""ROS 2 shell of the gesture planner: one std_srvs/Trigger service per gesture, plus a list service.
+"""ROS 2 shell of the gesture planner: one std_srvs/Trigger service per gesture, a list service, and
+a std_msgs/String command topic.
 
-A call plans the gesture's pressures and ramps the pressure command there over
-``transition_time_s``; the timer that publishes the ramp runs only while a ramp is in progress.
-The node follows the driver's state (a latched topic): a call while the driver refuses commands
-(an e-stop, a fault, no controller, shutting down) or while no driver is there at all is answered
-``success: false`` with the driver's reason, and a ramp stops the moment the driver starts
-refusing, rather than publishing into the void and reporting the move as done.
+A call plans the gesture's pressures and ramps the pressure command there (minimum jerk, over
+``transition_time_s``); then the closed loop trims the pressures from the measured joint angles
+(osor_gestures.closed_loop) for as long as the gesture is held. The Trigger answer comes once the
+move has settled or timed out (osor_gestures.motion): ``success`` says whether every targeted joint
+reached its target, the message names the worst joint and its error. The command timer runs only
+while a gesture is moving or held. The node follows the driver's state (a latched topic): a call
+while the driver refuses commands (an e-stop, a fault, no controller, shutting down) or while no
+driver is there at all is answered ``success: false`` with the driver's reason, and a move stops
+the moment the driver starts refusing, rather than publishing into the void and reporting it done.
 
     osor-gestures [--ros-args -r __ns:=/left_hand]
 """
@@ -18,30 +22,43 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
-from std_msgs.msg import Float64MultiArray
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from osor_actuator import HandModel, load_hand_model
 from osor_msgs_py.cdr import ChamberArrayCdr
-from osor_msgs_py.layout import NUM_CHAMBERS
+from osor_msgs_py.convert import ContractError, chamber_array_from_msg, joint_state_to_arrays
+from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA, NUM_CHAMBERS
 from osor_msgs_py.names import (
+    CHAMBER_PRESSURES_TOPIC,
     DEFAULT_NAMESPACE,
     DRIVER_STATE_TOPIC,
+    GESTURE_COMMAND_TOPIC,
     GESTURE_LIST_SERVICE,
     GESTURE_SERVICE_PREFIX,
     GESTURES_NODE,
+    JOINT_STATES_TOPIC,
     PRESSURE_COMMAND_TOPIC,
     gesture_service,
 )
-from osor_msgs_py.qos import COMMAND_QOS, LATCHED_QOS
+from osor_msgs_py.qos import COMMAND_QOS, LATCHED_QOS, SENSOR_CONSUMER_QOS
+from osor_ros.deferred import PendingAnswer, create_deferred_service
 from osor_ros.params import declare_parameters, file_overrides
 from osor_ros.spin import spin_until_stopped
 
+from .closed_loop import ClosedLoopSettings
 from .library import GestureLibrary, load_gesture_library
+from .motion import GestureMove, SettleSettings
 from .parameters import GESTURE_PARAMETERS
-from .planner import PressurePlan, PressureRamp, plan_gesture
+from .planner import PressurePlan, plan_gesture
 
 NO_DRIVER = "no driver is running (nothing publishes its state)"
+#: A held gesture republishes its command only when it moved by more than this (or once a second).
+REPUBLISH_ABOVE_PA = 50.0
+LIMITS_PA = (DEFAULT_MIN_PRESSURE_PA, DEFAULT_MAX_PRESSURE_PA)
+#: Measurements older than this are not used: the loop runs open until fresh ones arrive.
+STALE_AFTER_S = 0.2
 
 
 class GestureNode(Node):
@@ -52,6 +69,10 @@ class GestureNode(Node):
         values = declare_parameters(self, GESTURE_PARAMETERS)
         self._transition_s = values["transition_time_s"]
         self._command_period_s = 1.0 / values["command_rate_hz"]
+        self._closed_loop = ClosedLoopSettings() if values["closed_loop"] else None
+        self._settle = SettleSettings(
+            tolerance_rad=float(np.deg2rad(values["tolerance_deg"])), timeout_s=values["settle_timeout_s"]
+        )
         self._library = library
         self._plans: dict[str, PressurePlan] = {name: plan_gesture(g, model) for name, g in library.gestures.items()}
         for plan in self._plans.values():
@@ -60,13 +81,22 @@ class GestureNode(Node):
         self._publisher = self.create_publisher(Float64MultiArray, PRESSURE_COMMAND_TOPIC, COMMAND_QOS)
         self._command_cdr = ChamberArrayCdr()  # bytes: a third of a message's cost, at 50 Hz
         self._commanded_pa = np.zeros(NUM_CHAMBERS)
-        self._ramp: PressureRamp | None = None
+        self._published_s = -np.inf
+        self._move: GestureMove | None = None
+        self._answer: PendingAnswer | None = None
+        self._angle_rad: np.ndarray | None = None
+        self._velocity_rad_s: np.ndarray | None = None
+        self._pressure_pa: np.ndarray | None = None
+        self._angle_time_s = self._pressure_time_s = -np.inf
         self._refusal = NO_DRIVER  # why the driver refuses commands; empty while it accepts them
         self.create_subscription(DiagnosticStatus, DRIVER_STATE_TOPIC, self._on_driver_state, LATCHED_QOS)
-        self._timer = self.create_timer(self._command_period_s, self._step_ramp)
+        self.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_joint_state, SENSOR_CONSUMER_QOS)
+        self.create_subscription(Float64MultiArray, CHAMBER_PRESSURES_TOPIC, self._on_pressures, SENSOR_CONSUMER_QOS)
+        self.create_subscription(String, GESTURE_COMMAND_TOPIC, self._on_command, COMMAND_QOS)
+        self._timer = self.create_timer(self._command_period_s, self._step)
         self._timer.cancel()
         for name in library.names:
-            self.create_service(Trigger, gesture_service(name), self._handler(name))
+            create_deferred_service(self, Trigger, gesture_service(name), self._handler(name))
         self.create_service(Trigger, GESTURE_LIST_SERVICE, self._list)
         self.get_logger().info(
             f"{len(library.names)} gestures under {self.get_namespace()}/{GESTURE_SERVICE_PREFIX}: "
@@ -79,52 +109,120 @@ class GestureNode(Node):
     def _on_driver_state(self, state: DiagnosticStatus) -> None:
         accepting = any(value.key == "accepting" and value.value == "true" for value in state.values)
         refusal = "" if accepting else state.message
-        if refusal and self._ramp is not None:
-            self.get_logger().warning(f"gesture stopped: the driver refuses commands ({refusal})")
-            self._ramp = None
-            self._timer.cancel()
+        if refusal and self._move is not None:
+            stopped = f"{self._move.plan.gesture}: stopped: the driver refuses commands ({refusal})"
+            self.get_logger().warning(stopped)
+            self._stop(stopped)
         self._refusal = refusal
         if accepting:
             self._commanded_pa = np.zeros(NUM_CHAMBERS)  # a driver that just (re)started holds 0 Pa
 
+    def _on_joint_state(self, message: JointState) -> None:
+        try:
+            self._angle_rad, self._velocity_rad_s = joint_state_to_arrays(message)
+            self._angle_time_s = self._now_s()
+        except ContractError as error:  # another publisher's message: not a measurement of this hand
+            self._angle_rad = self._velocity_rad_s = None
+            self.get_logger().error(f"{JOINT_STATES_TOPIC} ignored: {error}", throttle_duration_sec=5.0)
+
+    def _on_pressures(self, message: Float64MultiArray) -> None:
+        try:
+            self._pressure_pa = chamber_array_from_msg(message)
+            self._pressure_time_s = self._now_s()
+        except ContractError as error:
+            self._pressure_pa = None
+            self.get_logger().error(f"{CHAMBER_PRESSURES_TOPIC} ignored: {error}", throttle_duration_sec=5.0)
+
+    def _refused(self) -> str:
+        if not self._refusal and self._publisher.get_subscription_count() == 0:
+            return f"the driver does not subscribe to {PRESSURE_COMMAND_TOPIC} yet"
+        return self._refusal
+
     def _handler(self, name: str):
-        def handle(_request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-            refusal = self._refusal
-            if not refusal and self._publisher.get_subscription_count() == 0:
-                refusal = f"the driver does not subscribe to {PRESSURE_COMMAND_TOPIC} yet"
+        def handle(_request: Trigger.Request, answer: PendingAnswer) -> None:
+            refusal = self._refused()
             if refusal:
-                response.success = False
-                response.message = f"{name}: nothing moved: {refusal}"
-                return response
-            plan = self._plans[name]
-            self.move_to(plan)
-            response.success = True
-            response.message = plan.summary()
-            return response
+                answer.send(Trigger.Response(success=False, message=f"{name}: nothing moved: {refusal}"))
+                return
+            self.move_to(self._plans[name], answer)
 
         return handle
 
-    def move_to(self, plan: PressurePlan) -> None:
-        """Ramp from the current command to ``plan``'s pressures; the first step goes out at once.
+    def _on_command(self, message: String) -> None:
+        name = message.data.strip()
+        if name not in self._plans:
+            known = ", ".join(self._plans)
+            self.get_logger().error(f"{GESTURE_COMMAND_TOPIC}: unknown gesture {name!r}; known: {known}")
+            return
+        refusal = self._refused()
+        if refusal:
+            self.get_logger().error(f"{name}: nothing moved: {refusal}")
+            return
+        self.move_to(self._plans[name], None)
+
+    def move_to(self, plan: PressurePlan, answer: PendingAnswer | None) -> None:
+        """Start a move to ``plan`` (answering ``answer`` once it settles); the first step goes out at
+        once. A move still unanswered is answered as superseded.
 
         The ramp counts as started one command period ago, so the call's first command already
-        moves the hand (a smoothstep evaluated at its start would repeat the current command)."""
+        moves the hand (a ramp evaluated at its start would repeat the current command)."""
+        if self._move is not None and self._move.outcome is None:
+            self._reply(False, f"{self._move.plan.gesture}: superseded by {plan.gesture} before it settled")
         start_s = self._now_s() - self._command_period_s
-        self._ramp = PressureRamp(self._commanded_pa.copy(), plan.pressure_pa, start_s, self._transition_s)
-        self._step_ramp()
+        self._move = GestureMove(
+            plan,
+            self._commanded_pa.copy(),
+            start_s,
+            duration_s=self._transition_s,
+            limits_pa=LIMITS_PA,
+            closed_loop=self._closed_loop,
+            settle=self._settle,
+        )
+        self._answer = answer
+        self.get_logger().info(plan.summary())
+        self._step()
         self._timer.reset()
 
-    def _step_ramp(self) -> None:
-        ramp = self._ramp
-        if ramp is None:
+    def _step(self) -> None:
+        move = self._move
+        if move is None:
             self._timer.cancel()
             return
         now_s = self._now_s()
-        self._commanded_pa = ramp.at(now_s)
-        self._publisher.publish(self._command_cdr.encode(self._commanded_pa))
-        if ramp.finished(now_s):
-            self._ramp = None
+        fresh_angles = now_s - self._angle_time_s <= STALE_AFTER_S
+        fresh_pressures = now_s - self._pressure_time_s <= STALE_AFTER_S
+        command = move.step(
+            now_s,
+            self._angle_rad if fresh_angles else None,
+            self._velocity_rad_s if fresh_angles else None,
+            self._pressure_pa if fresh_pressures else None,
+        )
+        if now_s < move.ramping_until_s or self._republish_due(command, now_s):
+            self._publish(command, now_s)
+        if move.outcome is not None and self._answer is not None:
+            self.get_logger().info(move.outcome.summary())
+            self._reply(move.outcome.reached, move.outcome.summary())
+        if move.outcome is not None and self._closed_loop is None:
+            self._move = None  # open loop: nothing changes while the gesture is held
             self._timer.cancel()
+
+    def _republish_due(self, command: np.ndarray, now_s: float) -> bool:
+        return bool(np.abs(command - self._commanded_pa).max() > REPUBLISH_ABOVE_PA) or now_s - self._published_s >= 1.0
+
+    def _publish(self, command: np.ndarray, now_s: float) -> None:
+        self._commanded_pa = command
+        self._published_s = now_s
+        self._publisher.publish(self._command_cdr.encode(command))
+
+    def _reply(self, success: bool, message: str) -> None:
+        if self._answer is not None:
+            self._answer.send(Trigger.Response(success=success, message=message))
+            self._answer = None
+
+    def _stop(self, message: str) -> None:
+        self._reply(False, message)
+        self._move = None
+        self._timer.cancel()
 
     def _list(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         response.success = True

@@ -7,7 +7,10 @@ from osor_config.parameters import ParameterSpec
 
 GESTURE_PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec("transition_time_s", 0.6, "time to ramp pressures to a new gesture (s)", 0.0, 10.0),
-    ParameterSpec("command_rate_hz", 50.0, "pressure command rate during a transition (Hz)", 1.0, 500.0),
+    ParameterSpec("command_rate_hz", 50.0, "pressure command rate while a gesture moves or is held (Hz)", 1.0, 500.0),
+    ParameterSpec("closed_loop", True, "trim the pressures from the measured joint angles"),
+    ParameterSpec("tolerance_deg", 1.5, "a targeted joint this close to its target has reached it (deg)", 0.1, 20.0),
+    ParameterSpec("settle_timeout_s", 3.0, "after the transition, how long a move may take to settle (s)", 0.1, 60.0),
 )
 
 #: The demo's default sequence: the Chinese number gestures, then the hand relaxes.
@@ -15,6 +18,6 @@ DEFAULT_SEQUENCE = (*(f"number_{digit}" for digit in range(10)), "relax")
 
 DEMO_PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec("sequence", DEFAULT_SEQUENCE, "gestures to show, in order"),
-    ParameterSpec("hold_time_s", 1.2, "time each gesture is held (s)", 0.1, 60.0),
+    ParameterSpec("hold_time_s", 0.5, "time each gesture is held once it has settled (s)", 0.0, 60.0),
     ParameterSpec("retry_time_s", 10.0, "how long a refused gesture call is retried (s)", 0.0, 120.0),
 )

@@ -2,8 +2,8 @@
 
 The angle -> pressure map is the AOB model's closed-form coupled inverse (osor_actuator.HandModel:
 a finger's two chambers are solved together, since the distal line also feeds the proximal
-segment's ventilation chamber). Closed-loop correction and calibration will refine it behind the
-same call.
+segment's ventilation chamber). The plan also carries the inverse's local slope, which the
+closed loop (closed_loop.py) moves the pressures along.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA
 from .library import Gesture
 
 VENTED_BELOW_PA = 500.0  # a chamber planned within this of 0 Pa is vented
+SLOPE_STEP_RAD = np.deg2rad(0.5)  # finite-difference step of the inverse's slope
 
 
 @dataclass(frozen=True)
@@ -28,6 +29,9 @@ class PressurePlan:
     gesture: str
     pressure_pa: np.ndarray
     unreachable: tuple[str, ...]
+    target_rad: np.ndarray  # (12,) every joint's target, resting joints at their rest angle
+    active: np.ndarray  # (12,) bool: the joints the gesture targets (the others rest)
+    slope_pa_per_rad: np.ndarray  # (12 chambers, 12 joints): d pressure / d angle at the plan
 
     def summary(self) -> str:
         """What the plan sets, e.g. 'number_8: 8 chambers pressurised, 4 under vacuum'."""
@@ -52,21 +56,32 @@ def plan_gesture(
 ) -> PressurePlan:
     """Chamber pressures that hold ``gesture``'s targets (quasi-static, no load), within the limits."""
     targets = gesture.resolved_targets(model.rest_angle_rad)
+    active = ~np.isnan(gesture.target_rad)
     limits = (min_pressure_pa, max_pressure_pa)
-    needed = model.pressures_for(targets)
-    distal_beyond = ~(np.abs(np.clip(needed[DISTAL], *limits) - needed[DISTAL]) <= 1e-6)
-    if distal_beyond.any():  # the proximal pressures for the distal ones that will be sent
-        needed = model.pressures_for(targets, distal_limits_pa=limits)
+    # One batched inverse: the targets, then each targeted joint nudged (for the slope).
+    nudged = np.flatnonzero(active)
+    angles = np.repeat(targets[None, :], 1 + nudged.size, axis=0)
+    angles[1 + np.arange(nudged.size), nudged] += SLOPE_STEP_RAD
+    free = model.pressures_for(angles)
+    distal_beyond = ~(np.abs(np.clip(free[0, DISTAL], *limits) - free[0, DISTAL]) <= 1e-6)
+    # A distal chamber beyond reach: the proximal pressures for the distal ones that will be sent.
+    solved = model.pressures_for(angles, distal_limits_pa=limits) if distal_beyond.any() else free
+    needed = solved[0]
     pressure = np.clip(needed, *limits)
     beyond = ~(np.abs(pressure - needed) <= 1e-6)
     beyond[DISTAL] |= distal_beyond
+    slope = np.zeros((len(JOINT_NAMES), len(JOINT_NAMES)))
+    with np.errstate(invalid="ignore"):  # inf - inf beyond reach: no slope there
+        slope[:, nudged] = ((free[1:] - free[0]) / SLOPE_STEP_RAD).T
+    slope[~np.isfinite(slope)] = 0.0
     unreachable = tuple(JOINT_NAMES[i] for i in np.flatnonzero(beyond))
-    return PressurePlan(gesture.name, pressure, unreachable)
+    return PressurePlan(gesture.name, pressure, unreachable, targets, active, slope)
 
 
 @dataclass(frozen=True)
 class PressureRamp:
-    """A smooth (smoothstep) transition from one pressure vector to another over ``duration_s``."""
+    """A minimum-jerk transition from one pressure vector to another over ``duration_s``: zero rate
+    and zero acceleration of the command at both ends (10 x^3 - 15 x^4 + 6 x^5)."""
 
     start_pa: np.ndarray
     end_pa: np.ndarray
@@ -78,7 +93,7 @@ class PressureRamp:
         if self.duration_s <= 0.0:
             return self.end_pa
         x = np.clip((time_s - self.start_time_s) / self.duration_s, 0.0, 1.0)
-        blend = x * x * (3.0 - 2.0 * x)
+        blend = x * x * x * (10.0 + x * (6.0 * x - 15.0))
         return self.start_pa + blend * (self.end_pa - self.start_pa)
 
     def finished(self, time_s: float) -> bool:

@@ -13,7 +13,7 @@ from builtin_interfaces.msg import Time
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from .layout import CHAMBER_DIMENSION_LABEL, CHAMBER_NAMES, JOINT_NAMES, NUM_CHAMBERS
+from .layout import CHAMBER_DIMENSION_LABEL, CHAMBER_NAMES, JOINT_NAMES, NUM_CHAMBERS, NUM_JOINTS
 from .names import HAND_FRAME
 
 
@@ -57,6 +57,17 @@ def joint_positions_from_msg(msg: JointState) -> np.ndarray:
     if missing:
         raise ContractError(f"JointState lacks joints {missing}")
     return np.array([by_name[name] for name in JOINT_NAMES], dtype=np.float64)
+
+
+def joint_state_to_arrays(msg: JointState) -> tuple[np.ndarray, np.ndarray]:
+    """The 12 joint angles (rad) and rates (rad/s) in contract order; rates NaN if not sent."""
+    position = joint_positions_from_msg(msg)
+    if len(msg.velocity) != len(msg.name):
+        return position, np.full(NUM_JOINTS, np.nan)
+    if list(msg.name) == list(JOINT_NAMES):
+        return position, np.asarray(msg.velocity, dtype=np.float64)
+    by_name = dict(zip(msg.name, msg.velocity, strict=True))
+    return position, np.array([by_name[name] for name in JOINT_NAMES], dtype=np.float64)
 
 
 def chamber_array_msg(values_pa: np.ndarray) -> Float64MultiArray:

@@ -46,6 +46,9 @@ IMU_TOPICS: tuple[str, ...] = tuple(imu_topic(name) for name in IMU_NAMES)
 GESTURE_SERVICE_PREFIX = "gestures"
 #: std_srvs/Trigger: the response message lists the gesture names, comma separated.
 GESTURE_LIST_SERVICE = f"{GESTURE_SERVICE_PREFIX}/list"
+#: std_msgs/String (input): a gesture's name moves the hand there, as its Trigger service would,
+#: without an answer (the gesture node logs it).
+GESTURE_COMMAND_TOPIC = f"{GESTURE_SERVICE_PREFIX}/command"
 
 
 def gesture_service(gesture_name: str) -> str:
@@ -72,6 +75,7 @@ TOPIC_TYPES: dict[str, str] = {
     JOINT_STATES_TOPIC: "sensor_msgs/msg/JointState",
     CHAMBER_PRESSURES_TOPIC: "std_msgs/msg/Float64MultiArray",
     PRESSURE_COMMAND_TOPIC: "std_msgs/msg/Float64MultiArray",
+    GESTURE_COMMAND_TOPIC: "std_msgs/msg/String",
     PRESSURE_SETPOINTS_TOPIC: "std_msgs/msg/Float64MultiArray",
     DRIVER_STATE_TOPIC: "diagnostic_msgs/msg/DiagnosticStatus",
     DIAGNOSTICS_TOPIC: "diagnostic_msgs/msg/DiagnosticArray",

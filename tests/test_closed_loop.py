@@ -1,0 +1,148 @@
+"""The gesture closed loop and a move's answer, in simulated time, without ROS.
+
+The plant is one seeded print with twice the default manufacturing spread (the simulator's own
+actuator tables, another seed than the simulator's default), behind first-order pressure and
+joint lags: what the loop must correct is the print's difference from the nominal model.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from osor_gestures.closed_loop import ClosedLoopSettings
+from osor_gestures.library import Gesture, load_gesture_library
+from osor_gestures.motion import GestureMove, MoveOutcome, SettleSettings
+from osor_gestures.planner import plan_gesture
+from osor_msgs_py.layout import JOINT_NAMES, joint_index
+from osor_sim.plant import build_plant
+from osor_sim.settings import ManufacturingSpread, SimSettings
+
+LIMITS_PA = (-50e3, 140e3)
+PERIOD_S = 0.02  # the gesture node's default command rate, 50 Hz
+PRESSURE_LAG_S = 0.15
+CLOSED_LOOP = ClosedLoopSettings()
+JOINT_LAG_S = 0.05
+
+
+class LaggedPrint:
+    """Chamber pressures follow the command with a lag, joints follow the print's quasi-static angles."""
+
+    def __init__(self, seed: int, kinematics) -> None:
+        spread = ManufacturingSpread(modulus_relative_std=0.06, rest_angle_std_rad=float(np.deg2rad(2.0)))
+        self._actuators = build_plant(
+            dataclasses.replace(SimSettings(), seed=seed, spread=spread), kinematics
+        ).actuators
+        self.pressure_pa = np.zeros(12)
+        self.angle_rad = self._actuators.angles(self.pressure_pa)[0]
+        self.velocity_rad_s = np.zeros(12)
+        self.blocked_at_rad = np.full(12, np.inf)  # an object stops a joint here
+
+    def step(self, command_pa: np.ndarray, dt_s: float) -> None:
+        self.pressure_pa += (command_pa - self.pressure_pa) * (1.0 - np.exp(-dt_s / PRESSURE_LAG_S))
+        free = self._actuators.angles(self.pressure_pa)[0]
+        new = self.angle_rad + (free - self.angle_rad) * (1.0 - np.exp(-dt_s / JOINT_LAG_S))
+        new = np.minimum(new, self.blocked_at_rad)
+        self.velocity_rad_s = (new - self.angle_rad) / dt_s
+        self.angle_rad = new
+
+
+def run_move(plant: LaggedPrint, move: GestureMove, seconds: float, measured=lambda a: a) -> MoveOutcome | None:
+    time_s = move.ramping_until_s - 0.6
+    command = move.step(time_s, None, None, None)
+    for _ in range(int(seconds / PERIOD_S)):
+        plant.step(command, PERIOD_S)
+        time_s += PERIOD_S
+        command = move.step(time_s, measured(plant.angle_rad.copy()), plant.velocity_rad_s, plant.pressure_pa)
+    return move.outcome
+
+
+def new_move(plan, closed_loop: ClosedLoopSettings | None = CLOSED_LOOP) -> GestureMove:
+    return GestureMove(
+        plan, np.zeros(12), 0.0, duration_s=0.6, limits_pa=LIMITS_PA, closed_loop=closed_loop, settle=SettleSettings()
+    )
+
+
+@pytest.fixture(scope="module")
+def library():
+    return load_gesture_library()
+
+
+@pytest.fixture(scope="module")
+def plant_factory(kinematics):
+    return lambda seed=31: LaggedPrint(seed, kinematics)
+
+
+@pytest.mark.parametrize("name", ["fist", "number_1", "number_7"])
+def test_closed_loop_reaches_what_the_open_loop_misses(plant_factory, library, hand_model, name):
+    plan = plan_gesture(library[name], hand_model)
+    errors = {}
+    for mode, settings in (("open", None), ("closed", ClosedLoopSettings())):
+        plant = plant_factory()
+        outcome = run_move(plant, new_move(plan, closed_loop=settings), 4.0)
+        assert outcome is not None
+        errors[mode] = np.abs(plant.angle_rad - plan.target_rad)[plan.active]
+    assert np.rad2deg(errors["closed"].max()) < 1.5, np.rad2deg(errors["closed"])
+    assert errors["closed"].max() < 0.5 * errors["open"].max()
+
+
+def test_the_answer_says_reached_with_the_worst_joint(plant_factory, library, hand_model):
+    plan = plan_gesture(library["fist"], hand_model)
+    outcome = run_move(plant_factory(), new_move(plan), 4.0)
+    assert outcome.reached and outcome.worst_joint in JOINT_NAMES
+    assert outcome.worst_error_rad <= SettleSettings().tolerance_rad
+    assert outcome.summary().startswith("fist: reached in ")
+
+
+def test_a_target_beyond_reach_times_out_at_the_limit_without_winding_up(plant_factory, hand_model):
+    target = np.full(12, np.nan)
+    target[joint_index("index_distal")] = np.deg2rad(104.0)  # at the nominal reach: beyond this print's
+    plan = plan_gesture(Gesture("far", "", target), hand_model)
+    move = new_move(plan)
+    outcome = run_move(plant_factory(), move, 6.0)
+    assert outcome is not None and not outcome.reached
+    assert "index_distal" in outcome.saturated and "at a pressure limit: index_distal" in outcome.summary()
+    # Anti-windup: the offset stopped growing once the chamber hit the limit.
+    assert np.rad2deg(abs(move._trim.offset_rad[joint_index("index_distal")])) < 10.0
+
+
+def test_a_joint_without_measurement_stays_open_loop_and_is_not_called_reached(plant_factory, library, hand_model):
+    plan = plan_gesture(library["number_1"], hand_model)
+    lost = joint_index("middle_distal")
+
+    def without_imu(angle_rad):
+        angle_rad[lost] = np.nan
+        return angle_rad
+
+    move = new_move(plan)
+    outcome = run_move(plant_factory(), move, 4.0, measured=without_imu)
+    assert outcome is not None and not outcome.reached
+    assert "middle_distal" in outcome.unmeasured
+    assert move._trim.offset_rad[lost] == 0.0
+    np.testing.assert_allclose(
+        move.step(10.0, np.full(12, np.nan), np.zeros(12), np.zeros(12))[lost], plan.pressure_pa[lost]
+    )
+
+
+def test_a_joint_stopped_by_an_object_is_held_instead_of_pressed_harder(plant_factory, library, hand_model):
+    plan = plan_gesture(library["fist"], hand_model)
+    plant = plant_factory()
+    index = joint_index("index_proximal")
+    plant.blocked_at_rad[index] = plan.target_rad[index] - np.deg2rad(15.0)
+    move = new_move(plan)
+    outcome = run_move(plant, move, 4.0)
+    assert outcome is not None and "index_proximal" in outcome.held
+    pressure_when_held = move.step(20.0, plant.angle_rad, np.zeros(12), plant.pressure_pa)[index]
+    run_move(plant, move, 2.0)
+    assert move.step(30.0, plant.angle_rad, np.zeros(12), plant.pressure_pa)[index] <= pressure_when_held + 1.0
+
+
+def test_no_measurement_at_all_times_out_honestly(library, hand_model):
+    plan = plan_gesture(library["fist"], hand_model)
+    move = new_move(plan)
+    for step in range(300):
+        move.step(step * PERIOD_S, None, None, None)
+    assert move.outcome is not None and not move.outcome.reached
+    assert "no joint angle measured" in move.outcome.summary()
