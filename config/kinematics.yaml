@@ -18,8 +18,9 @@ joint_attach_yaw_pitch_roll_deg:
   ring_proximal: [85.0, 0.0, 0.0]
   middle_proximal: [0.0, 0.0, 0.0]
   index_proximal: [6.0, 0.0, 0.0]
-  # The thumb leaves the right palm at 45 deg toward the fingers.
-  thumb_proximal: [-45.0, 0.0, 0.0]
+  # The thumb leaves the right palm at 60 deg toward the fingers, rolled 50 deg about its own axis
+  # so that it flexes across the palm toward the fingertips (the oppositions of paper Fig. 9b).
+  thumb_proximal: [-60.0, 0.0, -50.0]
   pinky_distal: [0.0, 0.0, 0.0]
   ring_distal: [0.0, 0.0, 0.0]
   middle_distal: [0.0, 0.0, 0.0]
@@ -76,3 +77,11 @@ imu_mounting_yaw_pitch_roll_deg:
   index_distal: [90.0, 0.0, 180.0]
   thumb_proximal: [0.0, 0.0, 90.0]
   thumb_distal: [0.0, 0.0, 0.0]
+
+# Each fingertip (the pad that touches in an opposition) in its distal segment's frame (mm).
+fingertip_mm:
+  pinky: [22.0, 0.0, 0.0]
+  ring: [26.0, 0.0, 0.0]
+  middle: [28.0, 0.0, 0.0]
+  index: [26.0, 0.0, 0.0]
+  thumb: [30.0, 0.0, 0.0]

@@ -37,7 +37,9 @@ def test_calibration_recovers_the_mountings_from_a_short_motion(kinematics, hand
         (result.frames.child_from_sensor, true.child_from_sensor),
     ):
         axis_error = np.arccos(np.clip(np.sum(fitted[:, 1] * actual[:, 1], axis=1), -1, 1))
-        assert np.rad2deg(axis_error).max() < 0.5
+        # The opposable thumb's hinge leans 50 deg out of the palm: the motion turns it least.
+        assert np.rad2deg(axis_error).max() < 1.0
+        assert np.median(np.rad2deg(axis_error)) < 0.3
     assert np.rad2deg(result.axis_change_rad).max() > 1.0  # there was something to correct
     assert "axes moved" in result.summary()
 

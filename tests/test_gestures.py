@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from osor_config import ConfigError, config_dir
-from osor_gestures.library import load_gesture_library
+from osor_gestures.library import KINDS, load_gesture_library
 from osor_gestures.planner import PressureRamp, plan_gesture
-from osor_msgs_py.layout import joint_index
+from osor_msgs_py.layout import FINGERS, JOINT_NAMES, joint_index
 
 
 @pytest.fixture(scope="module")
@@ -17,9 +17,30 @@ def library():
     return load_gesture_library()
 
 
-def test_library_has_open_relax_fist_and_the_ten_numbers(library):
+def test_library_has_what_the_paper_shows(library):
     for name in ["open", "relax", "fist", *(f"number_{d}" for d in range(10))]:
         assert name in library.names
+    kinds = {g.kind for g in library.gestures.values()}
+    assert kinds == set(KINDS)
+    oppositions = [g for g in library.gestures.values() if g.kind == "opposition"]
+    assert len(oppositions) == 4
+    grasps = [g for g in library.gestures.values() if g.kind == "grasp" and g.description.split(",")[0].isdigit()]
+    assert sorted(int(g.description.split(",")[0]) for g in grasps) == list(range(1, 17))  # Cutkosky's 16
+    for name in ["pinch_tissue", "pinch_stick", "ball_thumb_index", "ball_thumb_middle", "ball_thumb_pinky"]:
+        assert library[name].kind == "pinch"
+    assert library["palm_grasp"].kind == "palm"
+    assert {"hook_index", "large_wrap_two_finger"} <= set(library.names)
+
+
+def test_oppositions_bring_the_thumb_tip_to_each_fingertip(library, hand_model, kinematics):
+    for finger in ["index", "middle", "ring", "pinky"]:
+        gesture = library[f"thumb_to_{finger}"]
+        tips = kinematics.fingertip_positions(gesture.resolved_targets(hand_model.rest_angle_rad))
+        apart = np.linalg.norm(tips[FINGERS.index("thumb")] - tips[FINGERS.index(finger)])
+        assert apart < 5e-3, (finger, apart)
+    ball = library["ball_thumb_middle"].resolved_targets(hand_model.rest_angle_rad)
+    tips = kinematics.fingertip_positions(ball)
+    assert np.linalg.norm(tips[FINGERS.index("thumb")] - tips[FINGERS.index("middle")]) == pytest.approx(0.06, abs=3e-3)
 
 
 def test_every_configured_gesture_is_within_reach_and_the_limits(library, hand_model):
@@ -87,6 +108,32 @@ def test_ramp_is_smooth_and_ends_on_target():
             "unknown posture 'clenched'",
         ),
         ("  relax:\n", "  Relax-Now:\n", "gesture name 'Relax-Now' must match"),
+        ("  relax:\n    kind: basic", "  relax:\n    kind: dance", "gestures.relax.kind: unknown kind 'dance'"),
+        (
+            "joints: {left_palm: 66.0, right_palm: 18.0}",
+            "joints: {left_palm: 66.0, right_palm: 35.0}",
+            r"palm_grasp\.joints\.right_palm: right_palm at 35\.0 deg is beyond the joint's reach -20\.\d\.\.20",
+        ),
+        (
+            "opposition: {finger: index}",
+            "opposition: {finger: thumb}",
+            r"gestures\.thumb_to_index\.opposition\.finger: 'thumb': the thumb opposes one of",
+        ),
+        (
+            "opposition: {finger: index, gap_mm: 8.0}",
+            "opposition: {finger: index, gap_mm: 8.0, speed: 2}",
+            r"gestures\.pinch_stick\.opposition\.speed: unknown key; valid: finger, gap_mm",
+        ),
+        (
+            "    opposition: {finger: index, gap_mm: 8.0}\n    fingers: {middle: pinch}",
+            "    opposition: {finger: index, gap_mm: 8.0}\n    fingers: {index: pinch}",
+            r"gestures\.pinch_stick\.fingers\.index: the opposition already sets index_proximal",
+        ),
+        (
+            "opposition: {finger: pinky, gap_mm: 60.0}",
+            "opposition: {finger: pinky, gap_mm: 140.0}",
+            r"gestures\.ball_thumb_pinky\.opposition\.finger: the thumb tip comes no closer than",
+        ),
         (
             "extended: {proximal: 32.0, distal: 25.0}",
             "extended: {proximal: fast, distal: 25.0}",
@@ -109,3 +156,32 @@ def test_unreadable_yaml_is_a_config_error(tmp_path: Path):
     path.write_text("postures: [unclosed\n")
     with pytest.raises(ConfigError, match="not valid YAML"):
         load_gesture_library(path)
+
+
+def test_osor_gestures_json_lists_every_gesture_with_its_targets(capsys, library):
+    import json
+
+    from osor_cli.main import main
+
+    assert main(["gestures", "--json"]) == 0
+    document = json.loads(capsys.readouterr().out)
+    listed = {entry["name"]: entry for entry in document["gestures"]}
+    assert list(listed) == list(library.names)
+    fist = listed["fist"]
+    assert fist["kind"] == "basic" and fist["description"]
+    assert fist["targets_deg"]["index_proximal"] == pytest.approx(80.0)
+    assert listed["relax"]["targets_deg"]["index_proximal"] is None
+    assert set(fist["targets_deg"]) == set(JOINT_NAMES)
+
+
+def test_osor_gestures_names_a_bad_file(tmp_path: Path, capsys, monkeypatch):
+    from osor_cli.main import main
+    from osor_config import CONFIG_DIR_ENV
+
+    for name in ("actuators.yaml", "kinematics.yaml", "gestures.yaml"):
+        shutil.copy(config_dir() / name, tmp_path / name)
+    path = tmp_path / "gestures.yaml"
+    path.write_text(path.read_text().replace("opposition: {finger: ring}", "opposition: {finger: toe}"))
+    monkeypatch.setenv(CONFIG_DIR_ENV, str(tmp_path))  # as --config-dir sets it, undone after the test
+    assert main(["gestures"]) == 2
+    assert "gestures.thumb_to_ring.opposition.finger: 'toe'" in capsys.readouterr().err

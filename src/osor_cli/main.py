@@ -9,6 +9,7 @@ osor analyze    pressure-angle curves, step responses, tracking and re-estimatio
 osor estimate   the joint angles again, offline, from a recording's IMU topics
 osor calibrate  fit the joints' hinge axes and zero offsets to a recorded motion
 osor model      pressure-angle curves of the AOB model
+osor gestures   the gesture library: names, kinds, descriptions, targets
 osor config     export the default configuration to edit
 """
 
@@ -157,6 +158,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--namespace", type=_namespace, default=DEFAULT_NAMESPACE, help="the recorded graph's namespace"
     )
 
+    gestures = commands.add_parser("gestures", help="list the gesture library (names, kinds, descriptions)")
+    gestures.add_argument("--json", action="store_true", help="print every gesture's joint targets as JSON")
+
     model = commands.add_parser("model", help="pressure-angle curves and inverse values of the AOB model")
     model.add_argument("--joint", help="pressurise only this joint's chamber (default: all chambers together)")
     model.add_argument(
@@ -186,6 +190,10 @@ def main(argv: list[str] | None = None) -> int:
             from .model import run_model
 
             return run_model(args.joint, args.pressures, args.angles, args.json, args.plot)
+        if args.command == "gestures":
+            from .gestures import run_gestures
+
+            return run_gestures(args.json)
         if args.command == "calibrate":
             from .calibrate import run_calibrate
 

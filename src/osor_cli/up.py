@@ -320,9 +320,10 @@ def _create_nodes(
         from osor_gestures.library import load_gesture_library
         from osor_gestures.node import GestureNode
 
+        model = load_hand_model()
         nodes["gestures"] = GestureNode(
-            load_gesture_library(),
-            load_hand_model(),
+            load_gesture_library(model=model),
+            model,
             namespace=namespace,
             context=context,
             parameter_overrides=parameters(GESTURES_NODE),

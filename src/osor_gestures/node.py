@@ -235,9 +235,10 @@ def main(args: list[str] | None = None) -> int:
     rclpy.init(args=args)
     node = None
     try:
+        model = load_hand_model()
         node = GestureNode(
-            load_gesture_library(),
-            load_hand_model(),
+            load_gesture_library(model=model),
+            model,
             parameter_overrides=file_overrides(args, GESTURES_NODE, GESTURE_PARAMETERS),
         )
         spin_until_stopped(node)

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from osor_config import load_config
-from osor_msgs_py.layout import IMU_NAMES, JOINT_CHILD_IMU, JOINT_NAMES, JOINT_PARENT_IMU, NUM_IMUS, NUM_JOINTS
+from osor_msgs_py.layout import FINGERS, IMU_NAMES, JOINT_CHILD_IMU, JOINT_NAMES, JOINT_PARENT_IMU, NUM_IMUS, NUM_JOINTS
 
 from .rotations import from_yaw_pitch_roll, rot_y
 
@@ -45,9 +45,11 @@ class HandKinematics:
     joint_origin_m: np.ndarray  # (12, 3) hinge of each joint in its parent's frame
     imu_position_m: np.ndarray  # (13, 3) each IMU in its segment's frame
     imu_mounting: np.ndarray  # (13, 3, 3) segment-from-sensor rotation of each IMU
+    fingertip_m: np.ndarray  # (5, 3) each finger's tip in its distal segment's frame, FINGERS order
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_levels", _tree_levels())
+        object.__setattr__(self, "_distal", np.array([IMU_NAMES.index(f"{f}_distal") for f in FINGERS]))
 
     def segment_orientations(self, angle_rad: np.ndarray, palm_base_in_world: np.ndarray | None = None) -> np.ndarray:
         """World-from-segment rotations of the 13 segments, shape (..., 13, 3, 3)."""
@@ -88,14 +90,25 @@ class HandKinematics:
                 omega[..., children, :] = child
         return world, omega
 
-    def imu_positions(self, world_from_segment: np.ndarray) -> np.ndarray:
-        """World positions of the 13 IMUs relative to the palm base origin, shape (..., 13, 3)."""
+    def segment_origins(self, world_from_segment: np.ndarray) -> np.ndarray:
+        """World positions of the 13 segment origins (hinges) relative to the palm base origin, (..., 13, 3)."""
         origin = np.zeros((*world_from_segment.shape[:-3], NUM_IMUS, 3))
         for level in self._levels:
             parents, children = JOINT_PARENT_IMU[level], JOINT_CHILD_IMU[level]
             offset = (world_from_segment[..., parents, :, :] @ self.joint_origin_m[level, :, None])[..., 0]
             origin[..., children, :] = origin[..., parents, :] + offset
+        return origin
+
+    def imu_positions(self, world_from_segment: np.ndarray) -> np.ndarray:
+        """World positions of the 13 IMUs relative to the palm base origin, shape (..., 13, 3)."""
+        origin = self.segment_origins(world_from_segment)
         return origin + (world_from_segment @ self.imu_position_m[:, :, None])[..., 0]
+
+    def fingertip_positions(self, angle_rad: np.ndarray) -> np.ndarray:
+        """World positions of the 5 fingertips (FINGERS order) relative to the palm base origin, (..., 5, 3)."""
+        world = self.segment_orientations(angle_rad)
+        origin = self.segment_origins(world)[..., self._distal, :]
+        return origin + (world[..., self._distal, :, :] @ self.fingertip_m[:, :, None])[..., 0]
 
 
 def load_hand_kinematics(directory: Path | None = None) -> HandKinematics:
@@ -114,5 +127,6 @@ def load_hand_kinematics(directory: Path | None = None) -> HandKinematics:
     imu_position_m = per_name("imu_position_mm", IMU_NAMES, "IMU") * 1e-3
     mounting = from_yaw_pitch_roll(np.deg2rad(per_name("imu_mounting_yaw_pitch_roll_deg", IMU_NAMES, "IMU")))
     palm = from_yaw_pitch_roll(np.deg2rad(config.numbers("palm_base_yaw_pitch_roll_deg", length=3)))
+    fingertip_m = per_name("fingertip_mm", FINGERS, "finger") * 1e-3
     config.check_unknown_keys()
-    return HandKinematics(attach, palm, origin_m, imu_position_m, mounting)
+    return HandKinematics(attach, palm, origin_m, imu_position_m, mounting, fingertip_m)
