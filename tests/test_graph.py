@@ -86,10 +86,13 @@ def test_gesture_call_moves_the_joints_and_everything_is_recorded(graph, hand_mo
 
     target = load_gesture_library()["number_5"].resolved_targets(hand_model.rest_angle_rad)
     assert spin_until(executor, lambda: reached(states, target), 10.0)
+
     # The closed loop keeps trimming the command; the latched setpoints follow what the driver sent.
-    in_force = lambda: bool(setpoints) and np.allclose(  # noqa: E731
-        chamber_array_from_msg(setpoints[-1]), driver.core.last_command.pressure_pa
-    )
+    def in_force() -> bool:
+        return bool(setpoints) and np.allclose(
+            chamber_array_from_msg(setpoints[-1]), driver.core.last_command.pressure_pa
+        )
+
     assert spin_until(executor, in_force, 2.0)
 
     # Bad commands are rejected with a reason and change nothing (relaxed: the closed loop trims nothing).
