@@ -1,0 +1,132 @@
+"""Gestures on simulated prints, closed loop against open loop, and what planning costs.
+
+Each print is one seeded simulated hand (the project's simulator: pneumatics, actuators, IMUs) with
+twice the default manufacturing spread, on seeds the tests and the tuning never used; the driver's
+core estimates the joint angles from its IMUs and the gesture's move (osor_gestures.motion) runs at
+the gesture node's 50 Hz on them, everything in simulated time. Every gesture of the library is
+reached from the previous one, in library order, and held ``--hold`` seconds: the error is the
+published (estimated) angle against the target at the end, over the gesture's targeted joints; the
+settle time is the move's answer. References in the same run: the open loop (the model's plan
+alone) on the same prints; for planning, one call of the model's inverse.
+
+    .venv/bin/python bench/bench_gestures.py [--seeds 41 42] [--hold 3.5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from tests.simhand import SimulatedHand
+
+from osor_actuator import load_hand_model
+from osor_gestures.closed_loop import ClosedLoopSettings
+from osor_gestures.library import load_gesture_library
+from osor_gestures.motion import GestureMove, SettleSettings
+from osor_gestures.planner import plan_gesture
+from osor_kinematics import load_hand_kinematics
+from osor_sim.settings import ManufacturingSpread, load_sim_settings
+from timing import per_call_us
+
+PERIOD_S = 0.02
+TRANSITION_S = 0.6
+LIMITS_PA = (-50e3, 140e3)
+
+
+def run_print(seed: int, closed: bool, hold_s: float, *, library, model, kinematics) -> dict[str, tuple]:
+    """{gesture: (RMS error deg, worst error deg, settle time s or None)} on one print."""
+    base = load_sim_settings()
+    spread = ManufacturingSpread(
+        modulus_relative_std=2 * base.spread.modulus_relative_std,
+        rest_angle_std_rad=2 * base.spread.rest_angle_std_rad,
+    )
+    settings = dataclasses.replace(base, seed=seed, ticks_per_wake=4, spread=spread)
+    hand = SimulatedHand(settings, kinematics, output_every=5)
+    hand.run(1.0)
+    command = np.zeros(12)
+    results = {}
+    for name, gesture in library.gestures.items():
+        plan = plan_gesture(gesture, model)
+        move = GestureMove(
+            plan,
+            command,
+            hand.now_s,
+            duration_s=TRANSITION_S,
+            limits_pa=LIMITS_PA,
+            closed_loop=ClosedLoopSettings() if closed else None,
+            settle=SettleSettings(),
+        )
+        end_s = hand.now_s + hold_s
+        while hand.now_s < end_s:
+            hand.run(PERIOD_S)
+            sample = hand.samples[-1]
+            command = move.step(hand.now_s, sample.angle_rad, sample.velocity_rad_s, sample.pressure_pa)
+            hand.command(command)
+        error = np.rad2deg(hand.samples[-1].angle_rad - plan.target_rad)[plan.active]
+        outcome = move.outcome
+        settle = outcome.elapsed_s if outcome is not None and outcome.reached else None
+        if error.size:
+            results[name] = (float(np.sqrt(np.nanmean(error**2))), float(np.nanmax(np.abs(error))), settle)
+        hand.samples.clear()
+    return results
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[41, 42])
+    parser.add_argument("--hold", type=float, default=3.5, help="seconds per gesture (default 3.5)")
+    args = parser.parse_args()
+    model, kinematics = load_hand_model(), load_hand_kinematics()
+    library = load_gesture_library(model=model, kinematics=kinematics)
+    runs = {
+        (seed, closed): run_print(seed, closed, args.hold, library=library, model=model, kinematics=kinematics)
+        for seed in args.seeds
+        for closed in (True, False)
+    }
+    git = ["git", "rev-parse", "--short", "HEAD"]
+    commit = subprocess.run(git, check=False, capture_output=True, text=True).stdout.strip()
+    machine = f"{platform.machine()}, Python {platform.python_version()}"
+    print(f"Measured {time.strftime('%Y-%m-%d')} at commit {commit} on {machine};")
+    print(f"prints (seeds) {', '.join(map(str, args.seeds))}, spread twice the default, {args.hold} s per gesture.\n")
+    print("| gesture | closed loop: RMS / worst (deg) | settled in (s) | open loop: RMS / worst (deg) |")
+    print("|---|---:|---:|---:|")
+    all_closed, all_open, worst_gesture = [], [], 0.0
+    for name in runs[(args.seeds[0], True)]:
+        closed = [runs[(seed, True)][name] for seed in args.seeds]
+        opened = [runs[(seed, False)][name] for seed in args.seeds]
+        rms_c = float(np.sqrt(np.mean([r[0] ** 2 for r in closed])))
+        rms_o = float(np.sqrt(np.mean([r[0] ** 2 for r in opened])))
+        all_closed.append(rms_c)
+        all_open.append(rms_o)
+        worst_gesture = max(worst_gesture, rms_c)
+        settles = [r[2] for r in closed]
+        settle = "not settled" if any(s is None for s in settles) else f"{max(settles):.2f}"
+        print(
+            f"| {name} | {rms_c:.2f} / {max(r[1] for r in closed):.2f} | {settle} | "
+            f"{rms_o:.2f} / {max(r[1] for r in opened):.2f} |"
+        )
+    print(
+        f"\nOver all gestures: closed loop {np.sqrt(np.mean(np.square(all_closed))):.2f} deg RMS (worst gesture "
+        f"{worst_gesture:.2f}), open loop {np.sqrt(np.mean(np.square(all_open))):.2f} deg RMS.\n"
+    )
+    fist = library["fist"]
+    plan_us = per_call_us(lambda: plan_gesture(fist, model), 50)
+    inverse_us = per_call_us(lambda: model.pressures_for(fist.resolved_targets(model.rest_angle_rad)), 50)
+    load_s = time.perf_counter()
+    load_gesture_library(model=model, kinematics=kinematics)
+    load_s = time.perf_counter() - load_s
+    print("| planning a gesture | one call of the inverse (reference) | ratio | loading the library |")
+    print("|---:|---:|---:|---:|")
+    print(f"| {plan_us / 1e3:.2f} ms | {inverse_us / 1e3:.2f} ms | {plan_us / inverse_us:.1f}× | {load_s:.2f} s |")
+
+
+if __name__ == "__main__":
+    main()
