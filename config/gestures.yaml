@@ -231,3 +231,24 @@ gestures:
     description: two-finger large wrap of a 100 mm bottle (index and middle, thumb opposite)
     fingers: {middle: wrap_large, index: wrap_large, thumb: wrap_large}
     joints: {right_palm: 10.0}
+
+# Sequences: gestures in order, each held hold_s (s) once it has settled; a step may give its own
+# hold_s and transition_s. Each sequence is a Trigger service too, answered once the last step has
+# settled.
+sequences:
+  counting:
+    description: counting 0 to 9 with the number gestures
+    hold_s: 0.5
+    steps: [number_0, number_1, number_2, number_3, number_4, number_5, number_6, number_7, number_8, number_9]
+  fingertip_rolling:
+    description: the thumb tip rolls across the fingertips, index to pinky and back
+    hold_s: 0.3
+    steps: [thumb_to_index, thumb_to_middle, thumb_to_ring, thumb_to_pinky, thumb_to_ring, thumb_to_middle,
+            thumb_to_index]
+  pick_and_place:
+    description: approach open, close around a 50 mm object, hold it, release, rest
+    steps:
+      - {gesture: open, hold_s: 0.5}
+      - {gesture: medium_wrap, hold_s: 3.0, transition_s: 1.0}
+      - {gesture: open, hold_s: 0.5}
+      - relax

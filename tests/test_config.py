@@ -112,7 +112,10 @@ def test_an_unknown_key_in_a_configuration_file_is_an_error(config, file, old, n
 
 def test_a_gesture_given_twice_is_an_error_not_a_replacement(config):
     text = (config / "gestures.yaml").read_text()
-    (config / "gestures.yaml").write_text(text + "  fist:\n    description: another fist\n")
+    assert "\ngestures:\n" in text
+    (config / "gestures.yaml").write_text(
+        text.replace("\ngestures:\n", "\ngestures:\n  fist:\n    description: another fist\n", 1)
+    )
     with pytest.raises(ConfigError, match="duplicate key 'fist'"):
         load_gesture_library()
 

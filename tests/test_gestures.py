@@ -185,3 +185,57 @@ def test_osor_gestures_names_a_bad_file(tmp_path: Path, capsys, monkeypatch):
     monkeypatch.setenv(CONFIG_DIR_ENV, str(tmp_path))  # as --config-dir sets it, undone after the test
     assert main(["gestures"]) == 2
     assert "gestures.thumb_to_ring.opposition.finger: 'toe'" in capsys.readouterr().err
+
+
+def test_sequences_name_known_gestures_and_run_step_by_step(library):
+    from osor_gestures.motion import MoveOutcome
+    from osor_gestures.sequence import SequenceRun
+
+    assert {"counting", "fingertip_rolling", "pick_and_place"} <= set(library.sequences)
+    counting = library.sequences["counting"]
+    assert [step.gesture for step in counting.steps] == [f"number_{d}" for d in range(10)]
+    place = library.sequences["pick_and_place"].steps
+    assert place[1].gesture == "medium_wrap" and place[1].hold_s == 3.0 and place[1].transition_s == 1.0
+
+    run = SequenceRun(library.sequences["pick_and_place"])
+    time_s, seen = 0.0, [run.step.gesture]
+    for reached in (True, False, True, True):
+        assert run.next_due(time_s) is None  # nothing is due while a step moves
+        run.settled(MoveOutcome(run.step.gesture, reached, 1.0, "index_distal", 0.05, 0.02, (), ()), time_s)
+        assert run.next_due(time_s + run.step.hold_s - 0.01) is None
+        step = run.next_due(time_s + run.step.hold_s)
+        time_s += 5.0
+        if step is not None:
+            seen.append(step.gesture)
+    assert seen == ["open", "medium_wrap", "open", "relax"] and run.finished
+    success, summary = run.summary()
+    assert not success and summary.startswith("pick_and_place: 4 steps, 3 reached; medium_wrap: not reached")
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        (
+            "steps: [number_0, number_1,",
+            "steps: [number_0, number_11,",
+            r"sequences\.counting\.steps\[1\]: unknown gesture",
+        ),
+        (
+            "      - {gesture: open, hold_s: 0.5}",
+            "      - {gesture: open, hold: 0.5}",
+            r"steps\[0\]\.hold: unknown key",
+        ),
+        (
+            "  counting:\n    description",
+            "  fist:\n    description",
+            r"sequences\.fist: 'fist' is a gesture's name too",
+        ),
+    ],
+)
+def test_bad_sequences_are_rejected_naming_the_step(tmp_path: Path, old, new, message):
+    path = tmp_path / "gestures.yaml"
+    text = (config_dir() / "gestures.yaml").read_text()
+    assert old in text
+    path.write_text(text.replace(old, new, 1))
+    with pytest.raises(ConfigError, match=message):
+        load_gesture_library(path)

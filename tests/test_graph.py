@@ -13,7 +13,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from osor_driver.node import DriverNode
@@ -22,6 +22,7 @@ from osor_gestures.node import GestureNode
 from osor_msgs_py.convert import chamber_array_from_msg, chamber_array_msg
 from osor_msgs_py.names import (
     DEFAULT_NAMESPACE,
+    GESTURE_COMMAND_TOPIC,
     GESTURE_LIST_SERVICE,
     JOINT_STATES_TOPIC,
     PRESSURE_COMMAND_TOPIC,
@@ -106,6 +107,13 @@ def test_gesture_call_moves_the_joints_and_everything_is_recorded(graph, hand_mo
         publisher.publish(msg)
     spin_until(executor, lambda: False, 0.3)
     np.testing.assert_array_equal(driver.core.last_command.pressure_pa, before)
+
+    # A gesture by name on the command topic moves the hand as its service would.
+    commands = user.create_publisher(String, GESTURE_COMMAND_TOPIC, COMMAND_QOS)
+    assert spin_until(executor, lambda: commands.get_subscription_count() >= 1, 5.0)
+    commands.publish(String(data="number_8"))
+    target = load_gesture_library()["number_8"].resolved_targets(hand_model.rest_angle_rad)
+    assert spin_until(executor, lambda: reached(states, target), 10.0)
 
     assert driver.shutdown()
     spin_until(executor, lambda: False, 0.2)

@@ -56,6 +56,9 @@ class ConfigNode:
         self._children: list[ConfigNode] = []
 
     def _key_path(self, key: str) -> str:
+        """``path.key``; the node's own path for the empty key."""
+        if not key:
+            return self.path or "top level"
         return f"{self.path}.{key}" if self.path else key
 
     def error(self, key: str, message: str) -> ConfigError:

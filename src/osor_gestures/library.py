@@ -10,6 +10,7 @@ file are degrees of flexion from straight (see osor_msgs_py.layout); here radian
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import re
 from dataclasses import dataclass
@@ -157,8 +158,59 @@ def _gesture(name: str, node: ConfigNode, postures: dict[str, tuple[float, float
 
 
 @dataclass(frozen=True)
+class SequenceStep:
+    """One gesture of a sequence: moved to over ``transition_s`` (None: the node's default), then
+    held ``hold_s`` once its move has settled."""
+
+    gesture: str
+    hold_s: float
+    transition_s: float | None = None
+
+
+@dataclass(frozen=True)
+class Sequence:
+    """Named gestures in order, answered as one call once the last has settled."""
+
+    name: str
+    description: str
+    steps: tuple[SequenceStep, ...]
+
+
+def _sequence(name: str, node: ConfigNode, gestures: dict[str, Gesture]) -> Sequence:
+    if not GESTURE_NAME.match(name) or name in RESERVED_NAMES:
+        raise node.error("", f"sequence name {name!r} must match {GESTURE_NAME.pattern}")
+    if name in gestures:
+        raise node.error("", f"{name!r} is a gesture's name too: a service name can be only one")
+    hold_s = node.number("hold_s", low=0.0, high=600.0) if "hold_s" in node else 0.5
+    items = node.raw("steps")
+    if not isinstance(items, list) or not items:
+        raise node.error("steps", "expected a list of gesture names or {gesture, hold_s, transition_s} mappings")
+    steps = []
+    for position, item in enumerate(items):
+        where = f"steps[{position}]"
+        if isinstance(item, str):
+            step = SequenceStep(item, hold_s)
+        elif isinstance(item, dict):
+            entry = ConfigNode(item, node.source, f"{node.path}.{where}")
+            step = SequenceStep(
+                entry.string("gesture"),
+                entry.number("hold_s", low=0.0, high=600.0) if "hold_s" in entry else hold_s,
+                entry.number("transition_s", low=0.0, high=10.0) if "transition_s" in entry else None,
+            )
+            entry.check_unknown_keys()
+        else:
+            raise node.error(where, f"expected a gesture name or a mapping, got {item!r}")
+        if step.gesture not in gestures:
+            raise node.error(where, f"unknown gesture {step.gesture!r}")
+        steps.append(step)
+    description = node.string("description") if "description" in node else ""
+    return Sequence(name, description, tuple(steps))
+
+
+@dataclass(frozen=True)
 class GestureLibrary:
     gestures: dict[str, Gesture]
+    sequences: dict[str, Sequence] = dataclasses.field(default_factory=dict)
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -184,7 +236,11 @@ def load_gesture_library(
     postures = _postures(config.node("postures"))
     gestures_node = config.node("gestures")
     gestures = {name: _gesture(name, gestures_node.node(name), postures, reach) for name in gestures_node}
+    sequences = {}
+    if "sequences" in config:
+        sequences_node = config.node("sequences")
+        sequences = {name: _sequence(name, sequences_node.node(name), gestures) for name in sequences_node}
     config.check_unknown_keys()
     if not gestures:
         raise ConfigError(f"{config.source}: gestures: no gesture defined")
-    return GestureLibrary(gestures)
+    return GestureLibrary(gestures, sequences)

@@ -1,11 +1,12 @@
-"""ROS 2 shell of the gesture planner: one std_srvs/Trigger service per gesture, a list service, and
-a std_msgs/String command topic.
+"""ROS 2 shell of the gesture planner: one std_srvs/Trigger service per gesture and per sequence, a
+list service, and a std_msgs/String command topic.
 
 A call plans the gesture's pressures and ramps the pressure command there (minimum jerk, over
 ``transition_time_s``); then the closed loop trims the pressures from the measured joint angles
 (osor_gestures.closed_loop) for as long as the gesture is held. The Trigger answer comes once the
 move has settled or timed out (osor_gestures.motion): ``success`` says whether every targeted joint
-reached its target, the message names the worst joint and its error. The command timer runs only
+reached its target, the message names the worst joint and its error; a sequence's answer comes
+after its last step (osor_gestures.sequence). The command timer runs only
 while a gesture is moving or held. The node follows the driver's state (a latched topic): a call
 while the driver refuses commands (an e-stop, a fault, no controller, shutting down) or while no
 driver is there at all is answered ``success: false`` with the driver's reason, and a move stops
@@ -52,6 +53,7 @@ from .library import GestureLibrary, load_gesture_library
 from .motion import GestureMove, SettleSettings
 from .parameters import GESTURE_PARAMETERS
 from .planner import PressurePlan, plan_gesture
+from .sequence import SequenceRun
 
 NO_DRIVER = "no driver is running (nothing publishes its state)"
 #: A held gesture republishes its command only when it moved by more than this (or once a second).
@@ -83,7 +85,9 @@ class GestureNode(Node):
         self._commanded_pa = np.zeros(NUM_CHAMBERS)
         self._published_s = -np.inf
         self._move: GestureMove | None = None
-        self._answer: PendingAnswer | None = None
+        self._outcome_told = False  # the current move's outcome has been logged (and answered)
+        self._sequence: SequenceRun | None = None
+        self._answer: PendingAnswer | None = None  # of the call under way: a gesture or a sequence
         self._angle_rad: np.ndarray | None = None
         self._velocity_rad_s: np.ndarray | None = None
         self._pressure_pa: np.ndarray | None = None
@@ -95,12 +99,12 @@ class GestureNode(Node):
         self.create_subscription(String, GESTURE_COMMAND_TOPIC, self._on_command, COMMAND_QOS)
         self._timer = self.create_timer(self._command_period_s, self._step)
         self._timer.cancel()
-        for name in library.names:
+        for name in (*library.names, *library.sequences):
             create_deferred_service(self, Trigger, gesture_service(name), self._handler(name))
         self.create_service(Trigger, GESTURE_LIST_SERVICE, self._list)
         self.get_logger().info(
-            f"{len(library.names)} gestures under {self.get_namespace()}/{GESTURE_SERVICE_PREFIX}: "
-            f"{', '.join(library.names)}"
+            f"{len(library.names)} gestures and {len(library.sequences)} sequences under "
+            f"{self.get_namespace()}/{GESTURE_SERVICE_PREFIX}: {', '.join((*library.names, *library.sequences))}"
         )
 
     def _now_s(self) -> float:
@@ -110,7 +114,7 @@ class GestureNode(Node):
         accepting = any(value.key == "accepting" and value.value == "true" for value in state.values)
         refusal = "" if accepting else state.message
         if refusal and self._move is not None:
-            stopped = f"{self._move.plan.gesture}: stopped: the driver refuses commands ({refusal})"
+            stopped = f"{self._running_name()}: stopped: the driver refuses commands ({refusal})"
             self.get_logger().warning(stopped)
             self._stop(stopped)
         self._refusal = refusal
@@ -144,41 +148,57 @@ class GestureNode(Node):
             if refusal:
                 answer.send(Trigger.Response(success=False, message=f"{name}: nothing moved: {refusal}"))
                 return
-            self.move_to(self._plans[name], answer)
+            self.start(name, answer)
 
         return handle
 
     def _on_command(self, message: String) -> None:
         name = message.data.strip()
-        if name not in self._plans:
-            known = ", ".join(self._plans)
+        if name not in self._plans and name not in self._library.sequences:
+            known = ", ".join((*self._plans, *self._library.sequences))
             self.get_logger().error(f"{GESTURE_COMMAND_TOPIC}: unknown gesture {name!r}; known: {known}")
             return
         refusal = self._refused()
         if refusal:
             self.get_logger().error(f"{name}: nothing moved: {refusal}")
             return
-        self.move_to(self._plans[name], None)
+        self.start(name, None)
 
-    def move_to(self, plan: PressurePlan, answer: PendingAnswer | None) -> None:
-        """Start a move to ``plan`` (answering ``answer`` once it settles); the first step goes out at
-        once. A move still unanswered is answered as superseded.
+    def start(self, name: str, answer: PendingAnswer | None) -> None:
+        """Move to gesture or sequence ``name``, answering ``answer`` once it has settled (a
+        sequence: its last step). A call still unanswered is answered as superseded."""
+        if self._answer is not None:
+            self._reply(False, f"{self._running_name()}: superseded by {name} before it settled")
+        self._answer = answer
+        self._sequence = None
+        if name in self._library.sequences:
+            self._sequence = SequenceRun(self._library.sequences[name])
+            self._move_to(self._sequence.step.gesture, self._sequence.step.transition_s)
+        else:
+            self._move_to(name, None)
+
+    def _running_name(self) -> str:
+        if self._sequence is not None:
+            return self._sequence.sequence.name
+        return self._move.plan.gesture if self._move is not None else "the last call"
+
+    def _move_to(self, gesture: str, transition_s: float | None) -> None:
+        """Start a move to ``gesture``; the first command goes out at once.
 
         The ramp counts as started one command period ago, so the call's first command already
         moves the hand (a ramp evaluated at its start would repeat the current command)."""
-        if self._move is not None and self._move.outcome is None:
-            self._reply(False, f"{self._move.plan.gesture}: superseded by {plan.gesture} before it settled")
+        plan = self._plans[gesture]
         start_s = self._now_s() - self._command_period_s
         self._move = GestureMove(
             plan,
             self._commanded_pa.copy(),
             start_s,
-            duration_s=self._transition_s,
+            duration_s=self._transition_s if transition_s is None else transition_s,
             limits_pa=LIMITS_PA,
             closed_loop=self._closed_loop,
             settle=self._settle,
         )
-        self._answer = answer
+        self._outcome_told = False
         self.get_logger().info(plan.summary())
         self._step()
         self._timer.reset()
@@ -199,12 +219,29 @@ class GestureNode(Node):
         )
         if now_s < move.ramping_until_s or self._republish_due(command, now_s):
             self._publish(command, now_s)
-        if move.outcome is not None and self._answer is not None:
+        if move.outcome is not None and not self._outcome_told:
+            self._outcome_told = True
             self.get_logger().info(move.outcome.summary())
-            self._reply(move.outcome.reached, move.outcome.summary())
-        if move.outcome is not None and self._closed_loop is None:
+            if self._sequence is None:
+                self._reply(move.outcome.reached, move.outcome.summary())
+            else:
+                self._sequence.settled(move.outcome, now_s)
+        if self._sequence is not None:
+            self._advance_sequence(now_s)
+        elif move.outcome is not None and self._closed_loop is None:
             self._move = None  # open loop: nothing changes while the gesture is held
             self._timer.cancel()
+
+    def _advance_sequence(self, now_s: float) -> None:
+        sequence = self._sequence
+        step = sequence.next_due(now_s)
+        if step is not None:
+            self._move_to(step.gesture, step.transition_s)
+        elif sequence.finished:
+            reached, summary = sequence.summary()
+            self.get_logger().info(summary)
+            self._reply(reached, summary)
+            self._sequence = None
 
     def _republish_due(self, command: np.ndarray, now_s: float) -> bool:
         return bool(np.abs(command - self._commanded_pa).max() > REPUBLISH_ABOVE_PA) or now_s - self._published_s >= 1.0
@@ -222,11 +259,12 @@ class GestureNode(Node):
     def _stop(self, message: str) -> None:
         self._reply(False, message)
         self._move = None
+        self._sequence = None
         self._timer.cancel()
 
     def _list(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         response.success = True
-        response.message = ", ".join(self._library.names)
+        response.message = ", ".join((*self._library.names, *self._library.sequences))
         return response
 
 

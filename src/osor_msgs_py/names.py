@@ -44,15 +44,15 @@ def imu_topic(imu_name: str) -> str:
 IMU_TOPICS: tuple[str, ...] = tuple(imu_topic(name) for name in IMU_NAMES)
 
 GESTURE_SERVICE_PREFIX = "gestures"
-#: std_srvs/Trigger: the response message lists the gesture names, comma separated.
+#: std_srvs/Trigger: the response message lists the gesture and sequence names, comma separated.
 GESTURE_LIST_SERVICE = f"{GESTURE_SERVICE_PREFIX}/list"
-#: std_msgs/String (input): a gesture's name moves the hand there, as its Trigger service would,
-#: without an answer (the gesture node logs it).
+#: std_msgs/String (input): a gesture's (or sequence's) name moves the hand there, as its Trigger
+#: service would, without an answer (the gesture node logs it).
 GESTURE_COMMAND_TOPIC = f"{GESTURE_SERVICE_PREFIX}/command"
 
 
 def gesture_service(gesture_name: str) -> str:
-    """std_srvs/Trigger service that moves the hand to one named gesture."""
+    """std_srvs/Trigger service that moves the hand to one named gesture (or through a sequence)."""
     return f"{GESTURE_SERVICE_PREFIX}/{gesture_name}"
 
 
