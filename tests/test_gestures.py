@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from osor_config import ConfigError, config_dir
-from osor_gestures.library import KINDS, load_gesture_library
+from osor_gestures.library import KINDS, GestureLibrary, load_gesture_library
 from osor_gestures.planner import PressureRamp, plan_gesture
 from osor_msgs_py.layout import FINGERS, JOINT_NAMES, joint_index
 
@@ -239,3 +239,16 @@ def test_bad_sequences_are_rejected_naming_the_step(tmp_path: Path, old, new, me
     path.write_text(text.replace(old, new, 1))
     with pytest.raises(ConfigError, match=message):
         load_gesture_library(path)
+
+
+def test_the_gallery_draws_every_gesture(tmp_path: Path, library, hand_model, kinematics):
+    from osor_cli.gallery import plot_gallery
+    from osor_kinematics.skeleton import hand_strips
+
+    strips = hand_strips(kinematics, library["thumb_to_index"].resolved_targets(hand_model.rest_angle_rad))
+    assert len(strips) == 3 + len(FINGERS)
+    np.testing.assert_allclose(strips[-1][-1], strips[-2][-1], atol=5e-3)  # thumb tip on index tip
+    path = tmp_path / "gallery.png"
+    few = GestureLibrary({name: library[name] for name in ("relax", "fist", "thumb_to_index")})
+    plot_gallery(few, kinematics, hand_model.rest_angle_rad, path)
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 10_000

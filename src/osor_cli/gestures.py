@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 
+from osor_actuator import load_hand_model
 from osor_gestures.library import GestureLibrary, load_gesture_library
+from osor_kinematics import load_hand_kinematics
 from osor_msgs_py.layout import JOINT_NAMES
 
 
@@ -29,10 +32,17 @@ def gestures_document(library: GestureLibrary) -> dict:
     }
 
 
-def run_gestures(as_json: bool) -> int:
-    library = load_gesture_library()
+def run_gestures(as_json: bool, gallery: Path | None = None) -> int:
+    model, kinematics = load_hand_model(), load_hand_kinematics()
+    library = load_gesture_library(model=model, kinematics=kinematics)
+    if gallery is not None:
+        from .gallery import plot_gallery
+
+        plot_gallery(library, kinematics, model.rest_angle_rad, gallery)
+        print(f"wrote {gallery}: {len(library.names)} gestures")
+        return 0
     if as_json:
-        print(json.dumps(gestures_document(library), indent=2))
+        print(json.dumps(gestures_document(library), indent=2, ensure_ascii=False))
         return 0
     width = max(len(name) for name in library.names)
     kind_width = max(len(g.kind) for g in library.gestures.values())

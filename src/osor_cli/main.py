@@ -160,6 +160,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     gestures = commands.add_parser("gestures", help="list the gesture library (names, kinds, descriptions)")
     gestures.add_argument("--json", action="store_true", help="print every gesture's joint targets as JSON")
+    gestures.add_argument("--gallery", type=Path, metavar="PNG", help="draw every gesture's pose into a PNG")
 
     model = commands.add_parser("model", help="pressure-angle curves and inverse values of the AOB model")
     model.add_argument("--joint", help="pressurise only this joint's chamber (default: all chambers together)")
@@ -193,7 +194,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "gestures":
             from .gestures import run_gestures
 
-            return run_gestures(args.json)
+            return run_gestures(args.json, args.gallery)
         if args.command == "calibrate":
             from .calibrate import run_calibrate
 
