@@ -83,9 +83,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=[41, 42])
     parser.add_argument("--hold", type=float, default=3.5, help="seconds per gesture (default 3.5)")
+    parser.add_argument("--planning-only", action="store_true", help="skip the simulated prints")
     args = parser.parse_args()
     model, kinematics = load_hand_model(), load_hand_kinematics()
     library = load_gesture_library(model=model, kinematics=kinematics)
+    if args.planning_only:
+        print_planning(library, model, kinematics)
+        return
     runs = {
         (seed, closed): run_print(seed, closed, args.hold, library=library, model=model, kinematics=kinematics)
         for seed in args.seeds
@@ -117,6 +121,11 @@ def main() -> None:
         f"\nOver all gestures: closed loop {np.sqrt(np.mean(np.square(all_closed))):.2f} deg RMS (worst gesture "
         f"{worst_gesture:.2f}), open loop {np.sqrt(np.mean(np.square(all_open))):.2f} deg RMS.\n"
     )
+    print_planning(library, model, kinematics)
+
+
+def print_planning(library, model, kinematics) -> None:
+    """Planning one gesture and loading the library, against one call of the inverse."""
     fist = library["fist"]
     plan_us = per_call_us(lambda: plan_gesture(fist, model), 50)
     inverse_us = per_call_us(lambda: model.pressures_for(fist.resolved_targets(model.rest_angle_rad)), 50)

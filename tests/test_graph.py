@@ -15,6 +15,7 @@ from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
+from visualization_msgs.msg import MarkerArray
 
 from osor_driver.node import DriverNode
 from osor_gestures.library import load_gesture_library
@@ -24,6 +25,7 @@ from osor_msgs_py.names import (
     DEFAULT_NAMESPACE,
     GESTURE_COMMAND_TOPIC,
     GESTURE_LIST_SERVICE,
+    HAND_MARKERS_TOPIC,
     JOINT_STATES_TOPIC,
     PRESSURE_COMMAND_TOPIC,
     PRESSURE_SETPOINTS_TOPIC,
@@ -55,6 +57,7 @@ def graph(sim_server, kinematics, hand_model, tmp_path):
     gestures = GestureNode(
         load_gesture_library(),
         hand_model,
+        kinematics,
         context=context,
         parameter_overrides=[Parameter("transition_time_s", value=0.3)],
     )
@@ -107,6 +110,13 @@ def test_gesture_call_moves_the_joints_and_everything_is_recorded(graph, hand_mo
         publisher.publish(msg)
     spin_until(executor, lambda: False, 0.3)
     np.testing.assert_array_equal(driver.core.last_command.pressure_pa, before)
+
+    # The hand's markers are drawn only while someone watches them.
+    markers: list[MarkerArray] = []
+    user.create_subscription(MarkerArray, HAND_MARKERS_TOPIC, markers.append, 1)
+    assert spin_until(executor, lambda: len(markers) >= 3, 5.0)
+    last = markers[-1].markers
+    assert 1 <= len(last) <= 8 and all(m.header.frame_id == "palm_base" and len(m.points) >= 2 for m in last)
 
     # A gesture by name on the command topic moves the hand as its service would.
     commands = user.create_publisher(String, GESTURE_COMMAND_TOPIC, COMMAND_QOS)

@@ -320,10 +320,11 @@ def _create_nodes(
         from osor_gestures.library import load_gesture_library
         from osor_gestures.node import GestureNode
 
-        model = load_hand_model()
+        model, kinematics = load_hand_model(), load_hand_kinematics()
         nodes["gestures"] = GestureNode(
-            load_gesture_library(model=model),
+            load_gesture_library(model=model, kinematics=kinematics),
             model,
+            kinematics,
             namespace=namespace,
             context=context,
             parameter_overrides=parameters(GESTURES_NODE),

@@ -26,10 +26,19 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
+from visualization_msgs.msg import MarkerArray
 
 from osor_actuator import HandModel, load_hand_model
+from osor_kinematics import HandKinematics, load_hand_kinematics
+from osor_kinematics.skeleton import hand_strips
 from osor_msgs_py.cdr import ChamberArrayCdr
-from osor_msgs_py.convert import ContractError, chamber_array_from_msg, joint_state_to_arrays
+from osor_msgs_py.convert import (
+    ContractError,
+    chamber_array_from_msg,
+    hand_marker_array,
+    joint_state_to_arrays,
+    ns_from_stamp,
+)
 from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA, NUM_CHAMBERS
 from osor_msgs_py.names import (
     CHAMBER_PRESSURES_TOPIC,
@@ -39,6 +48,7 @@ from osor_msgs_py.names import (
     GESTURE_LIST_SERVICE,
     GESTURE_SERVICE_PREFIX,
     GESTURES_NODE,
+    HAND_MARKERS_TOPIC,
     JOINT_STATES_TOPIC,
     PRESSURE_COMMAND_TOPIC,
     gesture_service,
@@ -61,11 +71,18 @@ REPUBLISH_ABOVE_PA = 50.0
 LIMITS_PA = (DEFAULT_MIN_PRESSURE_PA, DEFAULT_MAX_PRESSURE_PA)
 #: Measurements older than this are not used: the loop runs open until fresh ones arrive.
 STALE_AFTER_S = 0.2
+MARKER_PERIOD_S = 0.05
 
 
 class GestureNode(Node):
     def __init__(
-        self, library: GestureLibrary, model: HandModel, *, namespace: str = DEFAULT_NAMESPACE, **node_kwargs: object
+        self,
+        library: GestureLibrary,
+        model: HandModel,
+        kinematics: HandKinematics | None = None,
+        *,
+        namespace: str = DEFAULT_NAMESPACE,
+        **node_kwargs: object,
     ) -> None:
         super().__init__(GESTURES_NODE, namespace=namespace, **node_kwargs)
         values = declare_parameters(self, GESTURE_PARAMETERS)
@@ -97,6 +114,9 @@ class GestureNode(Node):
         self.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_joint_state, SENSOR_CONSUMER_QOS)
         self.create_subscription(Float64MultiArray, CHAMBER_PRESSURES_TOPIC, self._on_pressures, SENSOR_CONSUMER_QOS)
         self.create_subscription(String, GESTURE_COMMAND_TOPIC, self._on_command, COMMAND_QOS)
+        self._kinematics = kinematics
+        self._markers = None if kinematics is None else self.create_publisher(MarkerArray, HAND_MARKERS_TOPIC, 1)
+        self._markers_s = -np.inf
         self._timer = self.create_timer(self._command_period_s, self._step)
         self._timer.cancel()
         for name in (*library.names, *library.sequences):
@@ -128,6 +148,18 @@ class GestureNode(Node):
         except ContractError as error:  # another publisher's message: not a measurement of this hand
             self._angle_rad = self._velocity_rad_s = None
             self.get_logger().error(f"{JOINT_STATES_TOPIC} ignored: {error}", throttle_duration_sec=5.0)
+            return
+        self._publish_markers(message)
+
+    def _publish_markers(self, message: JointState) -> None:
+        """The hand's strips at the measured angles, at most every MARKER_PERIOD_S, only if watched."""
+        if self._markers is None or self._angle_time_s - self._markers_s < MARKER_PERIOD_S:
+            return
+        if self._markers.get_subscription_count() == 0:
+            return
+        self._markers_s = self._angle_time_s
+        strips = [s for s in hand_strips(self._kinematics, self._angle_rad) if np.isfinite(s).all()]
+        self._markers.publish(hand_marker_array(strips, ns_from_stamp(message.header.stamp)))
 
     def _on_pressures(self, message: Float64MultiArray) -> None:
         try:
@@ -136,6 +168,10 @@ class GestureNode(Node):
         except ContractError as error:
             self._pressure_pa = None
             self.get_logger().error(f"{CHAMBER_PRESSURES_TOPIC} ignored: {error}", throttle_duration_sec=5.0)
+
+    def accepting(self) -> bool:
+        """Whether a call now would move the hand (a driver accepts commands and subscribes to them)."""
+        return not self._refused()
 
     def _refused(self) -> str:
         if not self._refusal and self._publisher.get_subscription_count() == 0:
@@ -273,10 +309,11 @@ def main(args: list[str] | None = None) -> int:
     rclpy.init(args=args)
     node = None
     try:
-        model = load_hand_model()
+        model, kinematics = load_hand_model(), load_hand_kinematics()
         node = GestureNode(
-            load_gesture_library(model=model),
+            load_gesture_library(model=model, kinematics=kinematics),
             model,
+            kinematics,
             parameter_overrides=file_overrides(args, GESTURES_NODE, GESTURE_PARAMETERS),
         )
         spin_until_stopped(node)

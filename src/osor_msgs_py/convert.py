@@ -10,8 +10,10 @@ from array import array
 
 import numpy as np
 from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from visualization_msgs.msg import Marker, MarkerArray
 
 from .layout import CHAMBER_DIMENSION_LABEL, CHAMBER_NAMES, JOINT_NAMES, NUM_CHAMBERS, NUM_JOINTS
 from .names import HAND_FRAME
@@ -68,6 +70,21 @@ def joint_state_to_arrays(msg: JointState) -> tuple[np.ndarray, np.ndarray]:
         return position, np.asarray(msg.velocity, dtype=np.float64)
     by_name = dict(zip(msg.name, msg.velocity, strict=True))
     return position, np.array([by_name[name] for name in JOINT_NAMES], dtype=np.float64)
+
+
+def hand_marker_array(strips: list[np.ndarray], stamp_ns: int) -> MarkerArray:
+    """One LINE_STRIP marker per strip ((k, 3) points, m, in HAND_FRAME), ids in order."""
+    markers = MarkerArray()
+    for number, strip in enumerate(strips):
+        marker = Marker(type=Marker.LINE_STRIP, action=Marker.ADD, id=number, ns="osor_hand")
+        marker.header.stamp = stamp_from_ns(stamp_ns)
+        marker.header.frame_id = HAND_FRAME
+        marker.pose.orientation.w = 1.0
+        marker.scale.x = 0.004
+        marker.color.r, marker.color.g, marker.color.b, marker.color.a = 0.2, 0.45, 0.8, 1.0
+        marker.points = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in strip]
+        markers.markers.append(marker)
+    return markers
 
 
 def chamber_array_msg(values_pa: np.ndarray) -> Float64MultiArray:

@@ -24,6 +24,10 @@ PRESSURE_COMMAND_TOPIC = "pressure_command"
 #: std_msgs/Float64MultiArray: the setpoints in force on the controller (latched): what the driver
 #: last sent, slew-limited, or 0 Pa after a vent.
 PRESSURE_SETPOINTS_TOPIC = "pressure_setpoints"
+#: visualization_msgs/MarkerArray: the hand's segments at the measured joint angles (line strips in
+#: HAND_FRAME, for RViz and Foxglove), at most 20 Hz and only while someone subscribes; a finger
+#: with an unmeasured joint is left out. Not recorded: it is drawn from joint_states.
+HAND_MARKERS_TOPIC = "hand_markers"
 #: diagnostic_msgs/DiagnosticStatus (latched): whether the driver accepts commands, and why not.
 DRIVER_STATE_TOPIC = "driver_state"
 #: std_srvs/Trigger: vent every chamber and refuse commands until ENABLE_SERVICE releases the latch.

@@ -4,6 +4,7 @@ configuration before anything starts."""
 from __future__ import annotations
 
 from osor_config.parameters import ParameterSpec
+from osor_msgs_py.names import HAND_MARKERS_TOPIC
 
 from .writer import COMPRESSION
 
@@ -15,7 +16,12 @@ RECORDER_PARAMETERS: tuple[ParameterSpec, ...] = (
         ("*", "/diagnostics"),
         "topics to record: shell patterns, relative to the graph's namespace unless starting with '/'",
     ),
-    ParameterSpec("exclude", ("",), "topics not to record, patterns as for topics ('' excludes nothing)"),
+    ParameterSpec(
+        "exclude",
+        (HAND_MARKERS_TOPIC,),
+        "topics not to record, patterns as for topics ('' excludes nothing; the default: the markers, drawn "
+        "from joint_states)",
+    ),
     ParameterSpec("compression", "zstd", f"chunk compression: {', '.join(COMPRESSION)}"),
     ParameterSpec(
         "chunk_seconds", 0.5, "a chunk is written at least this often: what a killed recorder loses (s)", 0.05, 10.0
