@@ -101,6 +101,7 @@ def test_gesture_call_moves_the_joints_and_everything_is_recorded(graph, hand_mo
 
     # Bad commands are rejected with a reason and change nothing (relaxed: the closed loop trims nothing).
     assert call_gesture(executor, user, "relax").success
+    assert spin_until(executor, lambda: not driver.core.last_command.pressure_pa.any(), 2.0)  # the ramp's last step
     publisher = user.create_publisher(Float64MultiArray, PRESSURE_COMMAND_TOPIC, COMMAND_QOS)
     before = driver.core.last_command.pressure_pa.copy()
     bad = Float64MultiArray(data=[1.0] * 5)
