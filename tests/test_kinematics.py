@@ -1,6 +1,7 @@
 """Rotations and the segment tree against independent formulas."""
 
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -69,9 +70,16 @@ def test_rotation_between_takes_one_vector_onto_the_other(source, target):
         assert abs(np.linalg.det(rotation) - 1.0) < 1e-9
 
 
-def test_rotation_between_nearly_opposite_vectors_lands_on_the_target():
-    """Opposite up to rounding (as hypothesis found): the half turn must be about their bisector."""
-    source, target = np.array([1.0, 0.0, 5.56219693e-08]), np.array([-1.0, 5.6655389e-16, 0.0])
+@pytest.mark.parametrize(
+    ("source", "target"),
+    [  # opposite up to rounding, as hypothesis found them
+        ([1.0, 0.0, 5.56219693e-08], [-1.0, 5.6655389e-16, 0.0]),
+        ([1.0, 0.0, 2.46928254e-09], [-1.0, 1.2246468e-16, 0.0]),
+        ([0.0, 0.0, 1.0], [0.0, 0.0, -1.0]),  # exactly opposite
+    ],
+)
+def test_rotation_between_nearly_opposite_vectors_lands_on_the_target(source, target):
+    source, target = np.array(source), np.array(target)
     rotation = rotation_between(source / np.linalg.norm(source), target / np.linalg.norm(target))
     np.testing.assert_allclose(rotation @ (source / np.linalg.norm(source)), target, atol=1e-9)
     np.testing.assert_allclose(rotation @ rotation.T, np.eye(3), atol=1e-12)

@@ -41,23 +41,24 @@ def from_yaw_pitch_roll(yaw_pitch_roll_rad: np.ndarray) -> np.ndarray:
 def rotation_between(source: np.ndarray, target: np.ndarray) -> np.ndarray:
     """The smallest rotations (..., 3, 3) taking unit vectors ``source`` onto unit ``target``.
 
-    Rodrigues' formula; where they are (nearly) opposite, a half turn about their bisector, which
-    takes one exactly onto the other, or, where they are exactly opposite, about any perpendicular."""
+    Built from an orthonormal pair: ``e2``, the unit part of ``target`` perpendicular to ``source``,
+    the axis ``source x e2`` and the angle ``atan2(|target_perp|, source . target)``, so that the
+    result is a rotation to rounding and lands on ``target`` at any angle, nearly opposite vectors
+    included (Rodrigues' ``1 / (1 + c)`` and a half turn about the bisector both lose their
+    precision there). Exactly opposite vectors turn about a perpendicular chosen from the axes."""
     source, target = np.broadcast_arrays(np.asarray(source, float), np.asarray(target, float))
-    v = np.cross(source, target)
     c = np.sum(source * target, axis=-1)
-    opposite = c < -1.0 + 1e-9
-    skew = np.zeros((*v.shape[:-1], 3, 3))
-    skew[..., 0, 1], skew[..., 0, 2], skew[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
-    skew = skew - np.swapaxes(skew, -1, -2)
-    turn = np.eye(3) + skew + skew @ skew / np.where(opposite, 1.0, 1.0 + c)[..., None, None]
-    if not np.any(opposite):
-        return turn
+    perpendicular = target - c[..., None] * source
+    length = np.linalg.norm(perpendicular, axis=-1)
     helper = np.where(np.abs(source[..., :1]) < 0.9, np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
-    perpendicular = np.cross(source, helper)
-    bisector = source + target
-    length = np.linalg.norm(bisector, axis=-1, keepdims=True)
-    axis = np.where(length > 1e-12, bisector / np.maximum(length, 1e-300), perpendicular)
-    axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
-    half_turn = 2.0 * axis[..., :, None] * axis[..., None, :] - np.eye(3)  # pi about axis
-    return np.where(opposite[..., None, None], half_turn, turn)
+    fallback = helper - np.sum(helper * source, axis=-1, keepdims=True) * source
+    e2 = np.where((length > 1e-300)[..., None], perpendicular, fallback)
+    e2 = e2 - np.sum(e2 * source, axis=-1, keepdims=True) * source  # perpendicular to rounding
+    e2 /= np.linalg.norm(e2, axis=-1, keepdims=True)
+    axis = np.cross(source, e2)
+    angle = np.arctan2(length, c)
+    skew = np.zeros((*axis.shape[:-1], 3, 3))
+    skew[..., 0, 1], skew[..., 0, 2], skew[..., 1, 2] = -axis[..., 2], axis[..., 1], -axis[..., 0]
+    skew = skew - np.swapaxes(skew, -1, -2)
+    sine, versine = np.sin(angle)[..., None, None], (1.0 - np.cos(angle))[..., None, None]
+    return np.eye(3) + sine * skew + versine * (skew @ skew)
