@@ -146,3 +146,23 @@ def test_no_measurement_at_all_times_out_honestly(library, hand_model):
         move.step(step * PERIOD_S, None, None, None)
     assert move.outcome is not None and not move.outcome.reached
     assert "no joint angle measured" in move.outcome.summary()
+
+
+def test_a_short_measurement_gap_keeps_the_trim_a_long_one_drops_it(plant_factory, library, hand_model):
+    plan = plan_gesture(library["fist"], hand_model)
+    plant, move = plant_factory(), new_move(plan)
+    run_move(plant, move, 3.0)
+    joint = joint_index("middle_distal")
+    trimmed = move._trim.offset_rad[joint]
+    assert abs(trimmed) > np.deg2rad(0.5)  # the print needed a trim there
+    time_s = move._trim._last_time_s
+    gap = plant.angle_rad.copy()
+    gap[joint] = np.nan
+    for _ in range(10):  # 0.2 s without the joint
+        time_s += PERIOD_S
+        move.step(time_s, gap, plant.velocity_rad_s, plant.pressure_pa)
+    assert move._trim.offset_rad[joint] == trimmed
+    for _ in range(30):  # 0.6 s more: open loop
+        time_s += PERIOD_S
+        move.step(time_s, gap, plant.velocity_rad_s, plant.pressure_pa)
+    assert move._trim.offset_rad[joint] == 0.0

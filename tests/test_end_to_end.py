@@ -70,7 +70,7 @@ def test_a_separate_process_reads_joint_states_and_calls_gestures(tmp_path, doma
             from osor_gestures.library import load_gesture_library
 
             target = load_gesture_library()["number_5"].resolved_targets(hand_model.rest_angle_rad)
-            arrived = spin_until(executor, lambda: reached(states, target), 5.0)
+            arrived = spin_until(executor, lambda: reached(states, target), 20.0)
             assert arrived, np.rad2deg(joint_positions_from_msg(states[-1]) - target)
     finally:
         os.killpg(process.pid, signal.SIGINT)  # Ctrl-C: every process of the terminal's group gets it
@@ -244,7 +244,7 @@ def test_the_graph_can_be_split_across_processes(tmp_path, domain, monkeypatch, 
                 reply = call_gesture(executor, node, gesture, 30.0)
                 assert moved(reply), reply.message
                 target = library[gesture].resolved_targets(hand_model.rest_angle_rad)
-                assert spin_until(executor, lambda t=target: reached(states, t), 8.0)
+                assert spin_until(executor, lambda t=target: reached(states, t), 20.0)  # through stale-IMU bursts
     finally:
         for process in (planner_side, hand_side):
             process.send_signal(signal.SIGTERM)

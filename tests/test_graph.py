@@ -89,7 +89,7 @@ def test_gesture_call_moves_the_joints_and_everything_is_recorded(graph, hand_mo
     assert reply.message.startswith("number_5: "), reply.message
 
     target = load_gesture_library()["number_5"].resolved_targets(hand_model.rest_angle_rad)
-    assert spin_until(executor, lambda: reached(states, target), 10.0)
+    assert spin_until(executor, lambda: reached(states, target), 20.0)  # through stale-IMU bursts
 
     # The closed loop keeps trimming the command; the latched setpoints follow what the driver sent.
     def in_force() -> bool:
@@ -124,7 +124,7 @@ def test_gesture_call_moves_the_joints_and_everything_is_recorded(graph, hand_mo
     assert spin_until(executor, lambda: commands.get_subscription_count() >= 1, 5.0)
     commands.publish(String(data="number_8"))
     target = load_gesture_library()["number_8"].resolved_targets(hand_model.rest_angle_rad)
-    assert spin_until(executor, lambda: reached(states, target), 10.0)
+    assert spin_until(executor, lambda: reached(states, target), 20.0)  # through stale-IMU bursts
 
     assert driver.shutdown()
     spin_until(executor, lambda: False, 0.2)

@@ -11,8 +11,10 @@ Safety and honesty of the loop:
 
 * **Anti-windup**: a joint whose chamber sits at a pressure limit does not integrate further in the
   direction that limit blocks, and the offset is bounded by ``max_offset_rad``.
-* **Invalid joints** (NaN angle: an IMU failed or the estimate is too uncertain) stay open loop:
-  their offset is dropped, and nothing is integrated from a value that is not a measurement.
+* **Invalid joints** (NaN angle: an IMU failed or the estimate is too uncertain): nothing is
+  integrated from a value that is not a measurement. A short gap (a stale burst) keeps the offset
+  where it was, so the pressure does not jump back and forth; a joint unmeasured for
+  ``open_loop_after_s`` goes open loop, its offset dropped.
 * **Contact and stall**: a joint that stops short of its target while its pressure rises (over
   ``stall_window_s`` the angle moved less than ``stall_response`` of what that pressure rise moves a
   free joint) is held where it is: an object is in the way, and pressing harder only raises the
@@ -38,6 +40,7 @@ class ClosedLoopSettings:
     gain_per_s: float = 6.0  # integral gain on the angle error: the trim's time constant is 1/gain
     max_offset_rad: float = np.deg2rad(25.0)  # the most the trim moves a target, either way
     max_offset_rate_rad_s: float = np.deg2rad(60.0)  # rate limit of the offset
+    open_loop_after_s: float = 0.5  # a joint unmeasured this long drops its trim (open loop)
     tracking_band_pa: float = 3000.0  # integrate only once the chamber is this close to its command
     stall_window_s: float = 0.4  # how long a pushed joint may stand still before it counts as held
     stall_push_rad: float = np.deg2rad(4.0)  # a pressure rise worth this much angle counts as pushing
@@ -69,6 +72,7 @@ class PressureTrim:
         self.held = np.zeros(NUM_JOINTS, dtype=bool)
         self._history: deque[tuple[float, np.ndarray, np.ndarray]] = deque()  # (time, pressure, angle)
         self._last_time_s: float | None = None
+        self._measured_s = np.full(NUM_JOINTS, np.inf)  # when each joint was last measured (none yet)
         self._at_max = np.zeros(NUM_JOINTS, dtype=bool)
         self._at_min = np.zeros(NUM_JOINTS, dtype=bool)
         self._sent_pa = self.pressures()
@@ -100,8 +104,11 @@ class PressureTrim:
         limit = settings.max_offset_rate_rad_s * dt_s
         bound = settings.max_offset_rad
         self.offset_rad = np.clip(self.offset_rad + np.clip(change, -limit, limit), -bound, bound)
-        self.offset_rad[~valid] = 0.0  # open loop where nothing is measured
-        self.held &= valid
+        self._measured_s[valid] = time_s
+        self._measured_s[np.isinf(self._measured_s)] = time_s  # the first step starts every clock
+        lost = time_s - self._measured_s >= settings.open_loop_after_s
+        self.offset_rad[lost] = 0.0  # open loop where nothing has been measured for a while
+        self.held &= ~lost
         self._detect_stall(time_s, measured, pressure, valid, error)
         needed = self._planned_pa + self._slope @ self.offset_rad
         low, high = self._limits_pa
