@@ -135,13 +135,28 @@ def test_ramp_is_smooth_and_ends_on_target():
             r"gestures\.ball_thumb_pinky\.opposition\.finger: the thumb tip comes no closer than",
         ),
         (
+            "steps: [number_0, number_1,",
+            "steps: [number_0, number_11,",
+            r"sequences\.counting\.steps\[1\]: unknown gesture",
+        ),
+        (
+            "      - {gesture: open, hold_s: 0.5}",
+            "      - {gesture: open, hold: 0.5}",
+            r"steps\[0\]\.hold: unknown key",
+        ),
+        (
+            "  counting:\n    description",
+            "  fist:\n    description",
+            r"sequences\.fist: 'fist' is a gesture's name too",
+        ),
+        (
             "extended: {proximal: 32.0, distal: 25.0}",
             "extended: {proximal: fast, distal: 25.0}",
             r"postures\.extended\.proximal: expected a finite number, got 'fast'",
         ),
     ],
 )
-def test_bad_gesture_files_are_rejected_naming_the_key(tmp_path: Path, old, new, message):
+def test_bad_gesture_files_are_rejected_naming_the_key_or_step(tmp_path: Path, old, new, message):
     path = tmp_path / "gestures.yaml"
     shutil.copy(config_dir() / "gestures.yaml", path)
     text = path.read_text()
@@ -210,35 +225,6 @@ def test_sequences_name_known_gestures_and_run_step_by_step(library):
     assert seen == ["open", "medium_wrap", "open", "relax"] and run.finished
     success, summary = run.summary()
     assert not success and summary.startswith("pick_and_place: 4 steps, 3 reached; medium_wrap: not reached")
-
-
-@pytest.mark.parametrize(
-    ("old", "new", "message"),
-    [
-        (
-            "steps: [number_0, number_1,",
-            "steps: [number_0, number_11,",
-            r"sequences\.counting\.steps\[1\]: unknown gesture",
-        ),
-        (
-            "      - {gesture: open, hold_s: 0.5}",
-            "      - {gesture: open, hold: 0.5}",
-            r"steps\[0\]\.hold: unknown key",
-        ),
-        (
-            "  counting:\n    description",
-            "  fist:\n    description",
-            r"sequences\.fist: 'fist' is a gesture's name too",
-        ),
-    ],
-)
-def test_bad_sequences_are_rejected_naming_the_step(tmp_path: Path, old, new, message):
-    path = tmp_path / "gestures.yaml"
-    text = (config_dir() / "gestures.yaml").read_text()
-    assert old in text
-    path.write_text(text.replace(old, new, 1))
-    with pytest.raises(ConfigError, match=message):
-        load_gesture_library(path)
 
 
 def test_the_gallery_draws_every_gesture(tmp_path: Path, library, hand_model, kinematics):

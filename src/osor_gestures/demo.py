@@ -21,10 +21,10 @@ from osor_msgs_py.names import DEFAULT_NAMESPACE, DEMO_NODE, gesture_service
 from osor_ros.params import declare_parameters, file_overrides
 from osor_ros.spin import spin_until_stopped
 
+from .motion import NOTHING_MOVED
 from .parameters import DEMO_PARAMETERS
 
 RETRY_INTERVAL_S = 0.25
-NOTHING_MOVED = ": nothing moved: "
 
 
 class DemoNode(Node):

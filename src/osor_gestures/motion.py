@@ -21,6 +21,15 @@ from .closed_loop import ClosedLoopSettings, PressureTrim
 from .planner import PressurePlan, PressureRamp
 
 
+def refused(name: str, reason: str) -> str:
+    """The answer to a call that moved nothing, e.g. 'fist: nothing moved: e-stop engaged'."""
+    return f"{name}{NOTHING_MOVED}{reason}"
+
+
+#: What every refusal says, and only a refusal: a client tells "refused" from "moved, not reached".
+NOTHING_MOVED = ": nothing moved: "
+
+
 @dataclass(frozen=True)
 class SettleSettings:
     """When a move counts as settled, and how long it may take."""

@@ -60,7 +60,7 @@ from osor_ros.spin import spin_until_stopped
 
 from .closed_loop import ClosedLoopSettings
 from .library import GestureLibrary, load_gesture_library
-from .motion import GestureMove, SettleSettings
+from .motion import GestureMove, SettleSettings, refused
 from .parameters import GESTURE_PARAMETERS
 from .planner import PressurePlan, plan_gesture
 from .sequence import SequenceRun
@@ -182,7 +182,7 @@ class GestureNode(Node):
         def handle(_request: Trigger.Request, answer: PendingAnswer) -> None:
             refusal = self._refused()
             if refusal:
-                answer.send(Trigger.Response(success=False, message=f"{name}: nothing moved: {refusal}"))
+                answer.send(Trigger.Response(success=False, message=refused(name, refusal)))
                 return
             self.start(name, answer)
 
@@ -196,7 +196,7 @@ class GestureNode(Node):
             return
         refusal = self._refused()
         if refusal:
-            self.get_logger().error(f"{name}: nothing moved: {refusal}")
+            self.get_logger().error(refused(name, refusal))
             return
         self.start(name, None)
 
