@@ -7,7 +7,9 @@ the gesture node's 50 Hz on them, everything in simulated time. Every gesture of
 reached from the previous one, in library order, and held ``--hold`` seconds: the error is the
 published (estimated) angle against the target at the end, over the gesture's targeted joints; the
 settle time is the move's answer. References in the same run: the open loop (the model's plan
-alone) on the same prints; for planning, one call of the model's inverse.
+alone) on the same prints, planned from the nominal model and from the model ``osor calibrate
+--actuators`` fits to each print (its sweep run on the print in simulated time, the fitted
+parameters compared with the print's own); for planning, one call of the model's inverse.
 
     .venv/bin/python bench/bench_gestures.py [--seeds 41 42] [--hold 3.5]
 """
@@ -25,9 +27,12 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from tests.simhand import SimulatedHand
+from tests.simhand import SimulatedHand, run_sweep
 
 from osor_actuator import load_hand_model
+from osor_actuator.fit import fit_actuators
+from osor_actuator.hand import DISTAL, PALMS, PROXIMAL
+from osor_actuator.sweep import ActuatorSweep
 from osor_gestures.closed_loop import ClosedLoopSettings
 from osor_gestures.library import load_gesture_library
 from osor_gestures.motion import GestureMove, SettleSettings
@@ -41,15 +46,29 @@ TRANSITION_S = 0.6
 LIMITS_PA = (-50e3, 140e3)
 
 
-def run_print(seed: int, closed: bool, hold_s: float, *, library, model, kinematics) -> dict[str, tuple]:
-    """{gesture: (RMS error deg, worst error deg, settle time s or None)} on one print."""
+def print_hand(seed: int, kinematics) -> SimulatedHand:
+    """One print: the simulated hand of ``seed`` with twice the default spread."""
     base = load_sim_settings()
     spread = ManufacturingSpread(
         modulus_relative_std=2 * base.spread.modulus_relative_std,
         rest_angle_std_rad=2 * base.spread.rest_angle_std_rad,
     )
     settings = dataclasses.replace(base, seed=seed, ticks_per_wake=4, spread=spread)
-    hand = SimulatedHand(settings, kinematics, output_every=5)
+    return SimulatedHand(settings, kinematics, output_every=5)
+
+
+def calibrate_print(seed: int, kinematics):
+    """``osor calibrate --actuators`` on the print, in simulated time: the fitted model and the fit."""
+    hand = print_hand(seed, kinematics)
+    hand.run(1.0)
+    fit = fit_actuators(*run_sweep(hand, ActuatorSweep()))
+    truth = hand.plant.actuators.model
+    return load_hand_model(calibration=fit.calibration), fit, truth
+
+
+def run_print(seed: int, closed: bool, hold_s: float, *, library, model, kinematics) -> dict[str, tuple]:
+    """{gesture: (RMS error deg, worst error deg, settle time s or None)} on one print."""
+    hand = print_hand(seed, kinematics)
     hand.run(1.0)
     command = np.zeros(12)
     results = {}
@@ -95,33 +114,63 @@ def main() -> None:
         for seed in args.seeds
         for closed in (True, False)
     }
+    calibrations = {seed: calibrate_print(seed, kinematics) for seed in args.seeds}
+    for seed, (calibrated, _, _) in calibrations.items():
+        runs[(seed, "calibrated")] = run_print(
+            seed, False, args.hold, library=library, model=calibrated, kinematics=kinematics
+        )
+    modes = (True, False, "calibrated")
     git = ["git", "rev-parse", "--short", "HEAD"]
     commit = subprocess.run(git, check=False, capture_output=True, text=True).stdout.strip()
     machine = f"{platform.machine()}, Python {platform.python_version()}"
     print(f"Measured {time.strftime('%Y-%m-%d')} at commit {commit} on {machine};")
     print(f"prints (seeds) {', '.join(map(str, args.seeds))}, spread twice the default, {args.hold} s per gesture.\n")
-    print("| gesture | closed loop: RMS / worst (deg) | settled in (s) | open loop: RMS / worst (deg) |")
-    print("|---|---:|---:|---:|")
-    all_closed, all_open, worst_gesture = [], [], 0.0
+    print(
+        "| gesture | closed loop: RMS / worst (deg) | settled in (s) | open loop: RMS / worst (deg) "
+        "| open loop, calibrated print |"
+    )
+    print("|---|---:|---:|---:|---:|")
+    all_closed, all_open, all_calibrated, worst_gesture = [], [], [], 0.0
     for name in runs[(args.seeds[0], True)]:
-        closed = [runs[(seed, True)][name] for seed in args.seeds]
-        opened = [runs[(seed, False)][name] for seed in args.seeds]
-        rms_c = float(np.sqrt(np.mean([r[0] ** 2 for r in closed])))
-        rms_o = float(np.sqrt(np.mean([r[0] ** 2 for r in opened])))
+        closed, opened, calibrated = ([runs[(seed, mode)][name] for seed in args.seeds] for mode in modes)
+        rms_c, rms_o, rms_k = (float(np.sqrt(np.mean([r[0] ** 2 for r in rs]))) for rs in (closed, opened, calibrated))
         all_closed.append(rms_c)
         all_open.append(rms_o)
+        all_calibrated.append(rms_k)
         worst_gesture = max(worst_gesture, rms_c)
         settles = [r[2] for r in closed]
         settle = "not settled" if any(s is None for s in settles) else f"{max(settles):.2f}"
         print(
             f"| {name} | {rms_c:.2f} / {max(r[1] for r in closed):.2f} | {settle} | "
-            f"{rms_o:.2f} / {max(r[1] for r in opened):.2f} |"
+            f"{rms_o:.2f} / {max(r[1] for r in opened):.2f} | {rms_k:.2f} / {max(r[1] for r in calibrated):.2f} |"
         )
     print(
         f"\nOver all gestures: closed loop {np.sqrt(np.mean(np.square(all_closed))):.2f} deg RMS (worst gesture "
-        f"{worst_gesture:.2f}), open loop {np.sqrt(np.mean(np.square(all_open))):.2f} deg RMS.\n"
+        f"{worst_gesture:.2f}), open loop {np.sqrt(np.mean(np.square(all_open))):.2f} deg RMS, open loop after "
+        f"the calibration {np.sqrt(np.mean(np.square(all_calibrated))):.2f} deg RMS.\n"
     )
+    print_calibrations(calibrations)
     print_planning(library, model, kinematics)
+
+
+def print_calibrations(calibrations: dict) -> None:
+    """How close each print's fitted parameters came to the print's own."""
+    print("| print (seed) | rest angle: worst error (deg) | stiffness factor: worst error | fitted model RMS (deg) |")
+    print("|---:|---:|---:|---:|")
+    for seed, (_, fit, truth) in calibrations.items():
+        nominal = load_hand_model()
+        true_factor = np.empty(12)
+        for joints, bank, design in (
+            (PROXIMAL, truth.proximal, nominal.proximal),
+            (DISTAL, truth.distal, nominal.distal),
+            (PALMS, truth.palm, nominal.palm),
+        ):
+            true_factor[joints] = bank.g.E / design.g.E
+        rest_error = np.rad2deg(np.abs(fit.calibration.rest_angle_rad - truth.rest_angle_rad)).max()
+        stiffness_error = np.abs(fit.calibration.stiffness_factor - true_factor).max()
+        rms = np.rad2deg(np.sqrt(np.mean(fit.fitted_rms_rad**2)))
+        print(f"| {seed} | {rest_error:.2f} | {stiffness_error:.3f} | {rms:.2f} |")
+    print()
 
 
 def print_planning(library, model, kinematics) -> None:

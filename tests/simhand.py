@@ -16,6 +16,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from osor_actuator.sweep import ActuatorSweep
 from osor_driver.core import DriverCore, DriverSettings, HandSample, LinkState, StepResult
 from osor_driver.link import LinkError
 from osor_driver.runner import DriverRunner
@@ -234,3 +235,18 @@ class SimulatedHand:
         sample = self.samples[-1]
         joints = list(range(12)) if joints is None else joints
         return float(np.rad2deg(np.abs(sample.angle_rad[joints] - self.plant.angle_rad[joints]).max()))
+
+
+def run_sweep(hand: SimulatedHand, sweep: ActuatorSweep, period_s: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
+    """Command ``sweep`` as ``osor calibrate --actuators`` does (one command per period) and keep the
+    last measured pressures and joint angles of each period, (n, 12) each."""
+    start_s, pressure, angle = hand.now_s, [], []
+    while hand.now_s - start_s < sweep.duration_s:
+        hand.command(sweep.pressures(hand.now_s - start_s))
+        hand.run(period_s)
+        sample = hand.samples[-1]
+        pressure.append(sample.pressure_pa)
+        angle.append(sample.angle_rad)
+        hand.samples.clear()
+    hand.command(0.0)
+    return np.array(pressure), np.array(angle)

@@ -21,14 +21,23 @@ class HysteresisError(ValueError):
 
 
 class PlayHysteresis:
+    """The operator on C chambers; ``weights`` (K,) for all of them alike, or (C, K) one row each."""
+
     def __init__(self, thresholds_pa: np.ndarray, weights: np.ndarray, fade_pa: float, chambers: int) -> None:
         self.thresholds = np.asarray(thresholds_pa, dtype=np.float64)
         self.weights = np.asarray(weights, dtype=np.float64)
-        if self.thresholds.shape != self.weights.shape or np.any(self.thresholds < 0) or np.any(self.weights < 0):
-            raise HysteresisError("thresholds and weights must be non-negative lists of equal length")
+        if (
+            self.thresholds.ndim != 1
+            or self.weights.shape not in (self.thresholds.shape, (chambers, *self.thresholds.shape))
+            or np.any(self.thresholds < 0)
+            or np.any(self.weights < 0)
+        ):
+            raise HysteresisError(
+                "thresholds must be a non-negative list and weights one of equal length (or one per chamber)"
+            )
         if not fade_pa > 0:
             raise HysteresisError(f"fade pressure {fade_pa} Pa must be > 0")
-        margin = 1 - np.sum(self.weights * self.thresholds) / fade_pa - np.sum(self.weights)
+        margin = np.min(1 - np.sum(self.weights * self.thresholds, axis=-1) / fade_pa - np.sum(self.weights, axis=-1))
         if margin <= 0:
             raise HysteresisError(
                 f"1 - sum(w r)/p_sigma - sum(w) = {margin:.3f} must be > 0, or p_eff can move against p"

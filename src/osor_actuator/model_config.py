@@ -14,9 +14,10 @@ import numpy as np
 from osor_config import ConfigError, ConfigNode, load_config
 from osor_msgs_py.layout import FINGERS, NUM_JOINTS, joint_index
 
+from .calibration import ActuatorCalibration
 from .chamber import ChamberBank
 from .geometry import Bank, ModelDomainError, UnitParameters
-from .hand import FingerMechanics, HandModel
+from .hand import DISTAL, PALMS, PROXIMAL, FingerMechanics, HandModel
 from .hysteresis import HysteresisError, PlayHysteresis
 
 MM = 1e-3
@@ -58,13 +59,16 @@ def _unit(node: ConfigNode, material: ConfigNode, z_walls: int, corners: int) ->
     return unit
 
 
-def load_hysteresis(directory: Path | None = None) -> PlayHysteresis:
-    """The hysteresis operator of the 12 chambers."""
+def load_hysteresis(directory: Path | None = None, calibration: ActuatorCalibration | None = None) -> PlayHysteresis:
+    """The hysteresis operator of the 12 chambers (with ``calibration``: each chamber's weights
+    scaled by its fitted factor)."""
     node = load_config("actuators.yaml", directory).node("hysteresis")
     thresholds = np.array(node.numbers("thresholds_kpa")) * 1e3
     weights = np.array(node.numbers("weights", length=len(thresholds)))
     fade_pa = node.number("fade_kpa", low=1e-6) * 1e3
     node.check_unknown_keys()
+    if calibration is not None:
+        weights = calibration.hysteresis_factor[:, None] * weights
     try:
         return PlayHysteresis(thresholds, weights, fade_pa, NUM_JOINTS)
     except HysteresisError as error:
@@ -84,13 +88,17 @@ def load_fast_path_settings(directory: Path | None = None) -> FastPathSettings:
     return FastPathSettings(low * 1e3, high * 1e3, points, kind)
 
 
-def _palm_bank(geometry: Bank, palm_nodes: list[ConfigNode], order: int) -> ChamberBank:
-    """The two palms: their own closing factor, passive spring and travel stops."""
+def _palm_bank(
+    geometry: Bank, palm_nodes: list[ConfigNode], order: int, closing_factor: np.ndarray | None
+) -> ChamberBank:
+    """The two palms: their own closing factor (the configured one unless given), passive spring
+    and travel stops."""
+    configured = np.array(
+        [n.number("closing_factor", low=0.05, high=20.0) if "closing_factor" in n else 1.0 for n in palm_nodes]
+    )
     return ChamberBank(
         geometry,
-        closing_factor=np.array(
-            [n.number("closing_factor", low=0.05, high=20.0) if "closing_factor" in n else 1.0 for n in palm_nodes]
-        ),
+        closing_factor=configured if closing_factor is None else closing_factor,
         passive_stiffness_nm_per_rad=np.array([n.number("passive_stiffness", low=0.0, high=100.0) for n in palm_nodes]),
         stop_low_rad=np.deg2rad(
             [n.number("stop_low_deg", low=-180.0, high=0.0) if "stop_low_deg" in n else -np.inf for n in palm_nodes]
@@ -108,8 +116,10 @@ def load_hand_model(
     spread: ManufacturingSpread | None = None,
     rng: np.random.Generator | None = None,
     quadrature_order: int | None = None,
+    calibration: ActuatorCalibration | None = None,
 ) -> HandModel:
-    """The nominal hand (or, with ``spread`` and ``rng``, one seeded printed instance of it)."""
+    """The nominal hand; with ``spread`` and ``rng``, one seeded printed instance of it; with
+    ``calibration``, the print it was fitted to (its rest angles, moduli and closing factors)."""
     spread = spread or ManufacturingSpread()
     config = load_config("actuators.yaml", directory)
     material, units = config.node("material"), config.node("units")
@@ -129,23 +139,28 @@ def load_hand_model(
     for name, node in zip(("left_palm", "right_palm"), palm_nodes, strict=True):
         rest[joint_index(name)] = np.deg2rad(node.number("rest_angle_deg", low=-90.0, high=180.0))
 
-    def bank(unit: UnitParameters, count: int) -> Bank:
-        units_ = [unit] * count
+    def bank(unit: UnitParameters, joints: np.ndarray) -> Bank:
+        factors = np.ones(joints.size)
         if rng is not None and spread.modulus_relative_std > 0:
-            factors = np.clip(rng.normal(1.0, spread.modulus_relative_std, count), 0.5, 1.5)
-            units_ = [replace(unit, E=unit.E * f) for f in factors]
-        return Bank.of(units_)
+            factors = np.clip(rng.normal(1.0, spread.modulus_relative_std, joints.size), 0.5, 1.5)
+        if calibration is not None:
+            factors = calibration.stiffness_factor[joints]
+        return Bank.of([replace(unit, E=unit.E * f) for f in factors])
 
     s_unit = _unit(finger_unit, material, z_walls=2, corners=4)
     d_unit = replace(s_unit, z_walls=3, corner_creases=6)
     p_unit = _unit(palm_unit, material, z_walls=2, corners=4)
+    closing_proximal = closing_distal = np.array(closing)
+    if calibration is not None:
+        closing_proximal, closing_distal = calibration.closing_factor[PROXIMAL], calibration.closing_factor[DISTAL]
     try:
-        proximal = ChamberBank(bank(d_unit, 5), closing_factor=np.array(closing), quadrature_order=order)
-        distal = ChamberBank(bank(s_unit, 5), closing_factor=np.array(closing), quadrature_order=order)
+        proximal = ChamberBank(bank(d_unit, PROXIMAL), closing_factor=closing_proximal, quadrature_order=order)
+        distal = ChamberBank(bank(s_unit, DISTAL), closing_factor=closing_distal, quadrature_order=order)
     except ModelDomainError as error:
         raise units.error("finger", str(error)) from None
     try:
-        palm = _palm_bank(bank(p_unit, 2), palm_nodes, order)
+        palm_closing = None if calibration is None else calibration.closing_factor[PALMS]
+        palm = _palm_bank(bank(p_unit, PALMS), palm_nodes, order, palm_closing)
     except ModelDomainError as error:
         raise units.error("palm", str(error)) from None
     fingers = config.node("finger")
@@ -160,6 +175,8 @@ def load_hand_model(
     )
     if rng is not None and spread.rest_angle_std_rad > 0:
         rest = rest + rng.normal(0.0, spread.rest_angle_std_rad, NUM_JOINTS)
+    if calibration is not None:
+        rest = calibration.rest_angle_rad.copy()
     lever = config.number("palm_contact_lever_mm", low=1.0, high=500.0) * MM
     config.check_unknown_keys(also_known=("fast_path", "hysteresis"))  # their own loaders check those
     return HandModel(proximal, distal, palm, finger=mechanics, rest_angle_rad=rest, palm_contact_lever_m=lever)

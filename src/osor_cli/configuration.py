@@ -23,6 +23,7 @@ from osor_estimator import JointFrames
 from osor_estimator.frames_file import load_joint_frames
 from osor_gestures.library import load_gesture_library
 from osor_gestures.parameters import DEMO_PARAMETERS, GESTURE_PARAMETERS
+from osor_gestures.planner import planning_model
 from osor_kinematics import load_hand_kinematics
 from osor_msgs_py.names import DEMO_NODE, DRIVER_NODE, GESTURES_NODE, RECORDER_NODE
 from osor_record.parameters import RECORDER_PARAMETERS
@@ -111,6 +112,11 @@ def check_configuration(
     load_hysteresis()
     if GESTURES_NODE in nodes:
         load_gesture_library()
+        calibration_file = with_defaults(GESTURE_PARAMETERS, parameters.get(GESTURES_NODE, {}))[
+            "actuator_calibration_file"
+        ]
+        if calibration_file:
+            planning_model(Path(calibration_file))
     if simulated:
         load_sim_settings()
     return GraphConfiguration(params_file, parameters, frames_file)

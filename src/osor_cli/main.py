@@ -7,7 +7,7 @@ osor info       summarise an MCAP recording
 osor recover    rebuild a complete, indexed MCAP file from one cut short
 osor analyze    pressure-angle curves, step responses, tracking and re-estimation of a recording
 osor estimate   the joint angles again, offline, from a recording's IMU topics
-osor calibrate  fit the joints' hinge axes and zero offsets to a recorded motion
+osor calibrate  fit the joints' hinge axes and zero offsets, or (--actuators) the actuators
 osor model      pressure-angle curves of the AOB model
 osor gestures   the gesture library: names, kinds, descriptions, targets
 osor config     export the default configuration to edit
@@ -148,9 +148,30 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("folder", type=Path, metavar="DIR")
     export.add_argument("--force", action="store_true", help="overwrite files that exist")
 
-    calibration = commands.add_parser("calibrate", help="fit hinge axes and zero offsets to a recorded motion")
-    calibration.add_argument("recording", type=Path, help="MCAP file with the /osor/imu/* topics")
-    calibration.add_argument("--output", type=Path, required=True, help="YAML file for the fitted joint frames")
+    calibration = commands.add_parser(
+        "calibrate",
+        help="fit hinge axes and zero offsets to a recorded motion; --actuators: the actuators to a pressure sweep",
+    )
+    calibration.add_argument(
+        "recording",
+        type=Path,
+        nargs="?",
+        help="MCAP file with the /osor/imu/* topics; with --actuators, a recorded sweep (default: sweep now)",
+    )
+    calibration.add_argument("--output", type=Path, required=True, help="YAML file for the fitted parameters")
+    calibration.add_argument(
+        "--actuators",
+        action="store_true",
+        help="sweep the running graph's chambers (osor up --nodes driver) and fit each joint's actuator",
+    )
+    calibration.add_argument("--plot", type=Path, metavar="PNG", help="with --actuators: measured and fitted curves")
+    calibration.add_argument(
+        "--rate",
+        type=_positive,
+        default=30.0,
+        metavar="KPA_PER_S",
+        help="with --actuators: how fast the sweep ramps each chamber (default 30)",
+    )
     calibration.add_argument(
         "--rest-seconds", type=_positive, default=2.0, help="the hand rests vented this long at the start (default 2)"
     )
@@ -196,8 +217,13 @@ def main(argv: list[str] | None = None) -> int:
 
             return run_gestures(args.json, args.gallery)
         if args.command == "calibrate":
-            from .calibrate import run_calibrate
+            from .calibrate import run_calibrate, run_calibrate_actuators
 
+            if args.actuators:
+                return run_calibrate_actuators(args.recording, args.output, args.plot, args.rate, args.namespace)
+            if args.recording is None:
+                print("osor calibrate: a recording is needed (or --actuators to sweep the hand)", file=sys.stderr)
+                return 2
             return run_calibrate(args.recording, args.output, args.rest_seconds, args.namespace)
         if args.command == "config":
             from .configuration import export_configuration

@@ -18,6 +18,7 @@ the moment the driver starts refusing, rather than publishing into the void and 
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 import numpy as np
 import rclpy
@@ -62,7 +63,7 @@ from .closed_loop import ClosedLoopSettings
 from .library import GestureLibrary, load_gesture_library
 from .motion import GestureMove, SettleSettings, refused
 from .parameters import GESTURE_PARAMETERS
-from .planner import PressurePlan, plan_gesture
+from .planner import PressurePlan, plan_gesture, planning_model
 from .sequence import SequenceRun
 
 NO_DRIVER = "no driver is running (nothing publishes its state)"
@@ -93,6 +94,11 @@ class GestureNode(Node):
             tolerance_rad=float(np.deg2rad(values["tolerance_deg"])), timeout_s=values["settle_timeout_s"]
         )
         self._library = library
+        if values["actuator_calibration_file"]:
+            # The library stays the design's (validated against the nominal model); the plans are
+            # the calibrated print's.
+            model = planning_model(Path(values["actuator_calibration_file"]))
+            self.get_logger().info(f"actuator calibration from {values['actuator_calibration_file']}")
         self._plans: dict[str, PressurePlan] = {name: plan_gesture(g, model) for name, g in library.gestures.items()}
         for plan in self._plans.values():
             if plan.unreachable:

@@ -11,6 +11,9 @@ GESTURE_PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec("closed_loop", True, "trim the pressures from the measured joint angles"),
     ParameterSpec("tolerance_deg", 1.5, "a targeted joint this close to its target has reached it (deg)", 0.1, 20.0),
     ParameterSpec("settle_timeout_s", 3.0, "after the transition, how long a move may take to settle (s)", 0.1, 60.0),
+    ParameterSpec(
+        "actuator_calibration_file", "", "actuator parameters fitted by osor calibrate --actuators (empty: nominal)"
+    ),
 )
 
 #: The demo's default sequence: the Chinese number gestures, then the hand relaxes.

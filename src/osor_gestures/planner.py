@@ -9,10 +9,12 @@ closed loop (closed_loop.py) moves the pressures along.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-from osor_actuator import HandModel
+from osor_actuator import HandModel, load_hand_model
+from osor_actuator.calibration import load_actuator_calibration
 from osor_actuator.hand import DISTAL
 from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA, JOINT_NAMES
 
@@ -20,6 +22,14 @@ from .library import Gesture
 
 VENTED_BELOW_PA = 500.0  # a chamber planned within this of 0 Pa is vented
 SLOPE_STEP_RAD = np.deg2rad(0.5)  # finite-difference step of the inverse's slope
+
+
+def planning_model(calibration_file: Path | None = None) -> HandModel:
+    """The model the plans come from: the nominal design, or the print ``calibration_file`` was
+    fitted to (ConfigError naming the file and key if it is not a valid calibration)."""
+    if calibration_file is None:
+        return load_hand_model()
+    return load_hand_model(calibration=load_actuator_calibration(calibration_file))
 
 
 @dataclass(frozen=True)

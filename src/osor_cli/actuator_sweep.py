@@ -1,0 +1,178 @@
+"""The live part of ``osor calibrate --actuators``: sweep a running graph's chambers and keep what
+its driver measures.
+
+The sweep talks to the driver like any client, on its command topic, so the same command
+calibrates the simulated hand and a real one. It must be the only node commanding the hand (a
+gesture node holding a gesture would fight it), so it refuses to start while another node
+publishes commands. Whatever ends the sweep (its end, Ctrl-C, the driver refusing commands, the
+measurements stopping), the last command vents every chamber.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from osor_actuator.sweep import ActuatorSweep, SweepError
+from osor_msgs_py.convert import chamber_array_from_msg, chamber_array_msg, joint_positions_from_msg
+from osor_msgs_py.layout import NUM_CHAMBERS
+from osor_msgs_py.names import (
+    CHAMBER_PRESSURES_TOPIC,
+    DRIVER_STATE_TOPIC,
+    JOINT_STATES_TOPIC,
+    PRESSURE_COMMAND_TOPIC,
+    qualified,
+)
+from osor_msgs_py.qos import COMMAND_QOS, LATCHED_QOS, SENSOR_CONSUMER_QOS
+
+COMMAND_PERIOD_S = 0.02
+#: How long the driver may take to show up, and its measurements may pause, before the sweep stops.
+CONNECT_TIMEOUT_S = 10.0
+STALE_AFTER_S = 1.0
+#: After the sweep, wait this long at most for the chambers to read vented (within VENTED_PA).
+VENT_WAIT_S = 5.0
+VENTED_PA = 2e3
+
+
+@dataclass(frozen=True)
+class SweepSamples:
+    """One sample per command period: measured chamber pressures (Pa) and joint angles (rad; NaN
+    where the driver reported a joint unmeasured), (n, 12) each, in time order."""
+
+    pressure_pa: np.ndarray
+    angle_rad: np.ndarray
+
+
+class _SweepNode(Node):
+    def __init__(self, namespace: str, context: Context) -> None:
+        super().__init__("actuator_calibration", namespace=namespace, context=context)
+        self.command = self.create_publisher(Float64MultiArray, PRESSURE_COMMAND_TOPIC, COMMAND_QOS)
+        self.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_joints, SENSOR_CONSUMER_QOS)
+        self.create_subscription(Float64MultiArray, CHAMBER_PRESSURES_TOPIC, self._on_pressures, SENSOR_CONSUMER_QOS)
+        self.create_subscription(DiagnosticStatus, DRIVER_STATE_TOPIC, self._on_state, LATCHED_QOS)
+        self.angle_rad: np.ndarray | None = None
+        self.pressure_pa: np.ndarray | None = None
+        self.heard_s = {"joints": -np.inf, "pressures": -np.inf}
+        self.refusal: str | None = None  # None until the driver's state is known; "" while it accepts
+        self.commanded = False
+
+    def _on_joints(self, msg: JointState) -> None:
+        self.angle_rad = joint_positions_from_msg(msg)
+        self.heard_s["joints"] = time.monotonic()
+
+    def _on_pressures(self, msg: Float64MultiArray) -> None:
+        self.pressure_pa = chamber_array_from_msg(msg)
+        self.heard_s["pressures"] = time.monotonic()
+
+    def _on_state(self, state: DiagnosticStatus) -> None:
+        accepting = any(value.key == "accepting" and value.value == "true" for value in state.values)
+        self.refusal = "" if accepting else state.message
+
+    def stale(self) -> list[str]:
+        now = time.monotonic()
+        return [what for what, heard in self.heard_s.items() if now - heard > STALE_AFTER_S]
+
+    def send(self, pressure_pa: np.ndarray) -> None:
+        self.command.publish(chamber_array_msg(pressure_pa))
+        self.commanded = True
+
+    def other_commanders(self) -> list[str]:
+        topic = qualified(PRESSURE_COMMAND_TOPIC, self.get_namespace())
+        mine = (self.get_name(), self.get_namespace())
+        return sorted(
+            f"{info.node_namespace.rstrip('/')}/{info.node_name}"
+            for info in self.get_publishers_info_by_topic(topic)
+            if (info.node_name, info.node_namespace) != mine
+        )
+
+
+def sweep_running_hand(
+    namespace: str, sweep: ActuatorSweep, progress: Callable[[float], object] | None = None
+) -> SweepSamples:
+    """Run ``sweep`` on the graph under ``namespace``; ``progress(seconds swept)`` once a period."""
+    context = Context()
+    # No rclpy signal handler: Ctrl-C must reach the sweep as KeyboardInterrupt with ROS still up,
+    # so that the venting command can still be sent.
+    rclpy.init(context=context, args=[], signal_handler_options=SignalHandlerOptions.NO)
+    node = _SweepNode(namespace, context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        _wait_for_driver(node, executor, namespace)
+        return _sweep(node, executor, sweep, progress)
+    finally:
+        _vent(node, executor)
+        executor.shutdown()
+        node.destroy_node()
+        context.try_shutdown()
+
+
+def _spin_until(executor: SingleThreadedExecutor, deadline_s: float) -> None:
+    while (left := deadline_s - time.monotonic()) > 0:
+        executor.spin_once(timeout_sec=left)
+
+
+def _wait_for_driver(node: _SweepNode, executor: SingleThreadedExecutor, namespace: str) -> None:
+    deadline_s = time.monotonic() + CONNECT_TIMEOUT_S
+    while time.monotonic() < deadline_s and (node.refusal is None or node.stale()):
+        executor.spin_once(timeout_sec=0.05)
+    if node.refusal is None or node.stale():
+        raise SweepError(
+            f"no driver under {namespace} answered within {CONNECT_TIMEOUT_S:.0f} s "
+            "(start the graph first, e.g. `osor up --nodes driver`)"
+        )
+    others = node.other_commanders()
+    if others:
+        raise SweepError(
+            f"{', '.join(others)} also command the hand; a calibration must be the only one "
+            "(start the graph with `osor up --nodes driver`)"
+        )
+    if node.refusal:
+        raise SweepError(f"the driver does not accept commands: {node.refusal}")
+
+
+def _sweep(
+    node: _SweepNode,
+    executor: SingleThreadedExecutor,
+    sweep: ActuatorSweep,
+    progress: Callable[[float], object] | None,
+) -> SweepSamples:
+    steps = int(np.ceil(sweep.duration_s / COMMAND_PERIOD_S)) + 1
+    pressure, angle = np.full((steps, NUM_CHAMBERS), np.nan), np.full((steps, NUM_CHAMBERS), np.nan)
+    start_s = time.monotonic()
+    for step in range(steps):
+        elapsed_s = step * COMMAND_PERIOD_S
+        node.send(sweep.pressures(min(elapsed_s, sweep.duration_s)))
+        _spin_until(executor, start_s + elapsed_s + COMMAND_PERIOD_S)
+        if node.refusal:
+            raise SweepError(f"the driver stopped accepting commands {elapsed_s:.1f} s into the sweep: {node.refusal}")
+        if stale := node.stale():
+            raise SweepError(f"no {' or '.join(stale)} from the driver for {STALE_AFTER_S:.0f} s; the sweep stopped")
+        pressure[step], angle[step] = node.pressure_pa, node.angle_rad
+        if progress is not None:
+            progress(elapsed_s)
+    return SweepSamples(pressure, angle)
+
+
+def _vent(node: _SweepNode, executor: SingleThreadedExecutor) -> None:
+    """Command 0 Pa until the chambers read vented (or VENT_WAIT_S has passed), if the sweep has
+    commanded anything."""
+    if not node.commanded:
+        return
+    deadline_s = time.monotonic() + VENT_WAIT_S
+    while time.monotonic() < deadline_s:
+        node.send(np.zeros(NUM_CHAMBERS))
+        _spin_until(executor, time.monotonic() + COMMAND_PERIOD_S)
+        if node.pressure_pa is not None and np.all(np.abs(node.pressure_pa) < VENTED_PA):
+            return
