@@ -32,6 +32,7 @@ from tests.simhand import SimulatedHand, run_sweep
 from osor_actuator import load_hand_model
 from osor_actuator.fit import fit_actuators
 from osor_actuator.hand import DISTAL, PALMS, PROXIMAL
+from osor_actuator.slopes import TabulatedInverse
 from osor_actuator.sweep import ActuatorSweep
 from osor_gestures.closed_loop import ClosedLoopSettings
 from osor_gestures.library import load_gesture_library
@@ -174,14 +175,16 @@ def print_calibrations(calibrations: dict) -> None:
 
 
 def print_planning(library, model, kinematics) -> None:
-    """Planning one gesture and loading the library, against one call of the inverse."""
+    """Planning one gesture (as the node does, from the tabulated inverse) and loading the library,
+    against one call of the exact inverse."""
     fist = library["fist"]
-    plan_us = per_call_us(lambda: plan_gesture(fist, model), 50)
+    inverse = TabulatedInverse(model)  # what the gesture node plans with
+    plan_us = per_call_us(lambda: plan_gesture(fist, inverse), 50)
     inverse_us = per_call_us(lambda: model.pressures_for(fist.resolved_targets(model.rest_angle_rad)), 50)
     load_s = time.perf_counter()
     load_gesture_library(model=model, kinematics=kinematics)
     load_s = time.perf_counter() - load_s
-    print("| planning a gesture | one call of the inverse (reference) | ratio | loading the library |")
+    print("| planning a gesture | one call of the exact inverse (reference) | ratio | loading the library |")
     print("|---:|---:|---:|---:|")
     print(f"| {plan_us / 1e3:.2f} ms | {inverse_us / 1e3:.2f} ms | {plan_us / inverse_us:.1f}× | {load_s:.2f} s |")
 

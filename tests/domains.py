@@ -15,6 +15,7 @@ IN_PROCESS = 0
 END_TO_END = 1  # up to +12
 END_TO_END_SAFETY = 14  # up to +3
 REPLAY = 18  # up to +1
+CALIBRATION = 20
 
 
 def worker_domain(offset: int) -> int:

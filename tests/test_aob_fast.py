@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from osor_actuator import FastHand
 from osor_actuator.hysteresis import HysteresisError, PlayHysteresis
 from osor_actuator.model_config import load_hand_model
+from osor_actuator.slopes import TabulatedInverse
 from osor_config import ConfigError, config_dir
 from osor_msgs_py.layout import FINGERS, joint_index
 from osor_sim.plant import valve_flow
@@ -30,6 +31,20 @@ def test_fast_path_matches_the_exact_model_within_a_millidegree(fast, hand_model
     exact = hand_model.equilibrium(pressure).angle_rad
     approx = np.array([fast.angles(p)[0] for p in pressure])
     assert np.abs(approx - exact).max() < 1e-3 * DEG
+
+
+def test_the_tabulated_inverse_gives_the_exact_inverse_s_pressures(hand_model, rng):
+    """Within the operating range (the angles that -50..140 kPa reach, and beyond them to the
+    brackets, where only +-inf is expected) to 1 Pa, the sensors' resolution being 50 Pa."""
+    tabulated = TabulatedInverse(hand_model)
+    reach = hand_model.equilibrium(np.array([np.full(12, -60e3), np.full(12, 150e3)])).angle_rad
+    angles = rng.uniform(reach[0], reach[1], (2000, 12))
+    angles[:100] = hand_model.rest_angle_rad + rng.uniform(-0.002, 0.002, (100, 12))  # across the kinks at rest
+    for limits in ((-np.inf, np.inf), (-50e3, 140e3)):
+        exact, approx = hand_model.pressures_for(angles, limits), tabulated.pressures_for(angles, limits)
+        assert np.abs(approx - exact).max() < 1.0
+    far = hand_model.rest_angle_rad + np.deg2rad([[200.0] * 12, [-200.0] * 12])
+    np.testing.assert_array_equal(tabulated.pressures_for(far), hand_model.pressures_for(far))
 
 
 def test_fast_path_is_as_accurate_across_a_palms_travel_stops(fast, hand_model, rng):

@@ -284,8 +284,13 @@ class ChamberBank:
         above = np.maximum(beta - self.stop_high, 0.0)
         below = np.minimum(beta - self.stop_low, 0.0)
         energy = 0.5 * self.passive_stiffness * beta**2 + 0.5 * self._stop_stiffness * (above**2 + below**2)
-        slope = self.passive_stiffness * beta + self._stop_stiffness * (above + below)
-        return energy, slope
+        return energy, self.passive_stiffness * beta + self.stop_slope(beta)
+
+    def stop_slope(self, beta: np.ndarray) -> np.ndarray:
+        """The travel stops' part of dU/dbeta, N m: 0 between the stops (its kinks are at them)."""
+        above = np.maximum(beta - self.stop_high, 0.0)
+        below = np.minimum(beta - self.stop_low, 0.0)
+        return self._stop_stiffness * (above + below)
 
     def energy(self, beta: np.ndarray) -> np.ndarray:
         """Strain energy U(beta) of the segment, J."""

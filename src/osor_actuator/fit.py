@@ -18,8 +18,7 @@ a sum of two one-dimensional tables. Rows are divided by the segment's rest stif
 the residual in radians. A weak prior holds each factor at its nominal value where the data say
 nothing (a chamber that never reached vacuum tells nothing of its closing factor). Samples
 within ``STOP_MARGIN_RAD`` of a palm's travel stop are left out: there the stop, not the chamber,
-holds the joint (the nominal model's angle or the measured one, at the candidate rest angle,
-that close).
+holds the joint.
 """
 
 from __future__ import annotations
@@ -37,21 +36,20 @@ from .chamber import ChamberBank
 from .hand import DISTAL, PALMS, PROXIMAL, HandModel
 from .hysteresis import PlayHysteresis
 from .model_config import load_hand_model, load_hysteresis
+from .slopes import SlopeTable
 
 #: Rest-angle search: half-widths and points of each refinement level.
 SEARCH_LEVELS: tuple[tuple[float, int], ...] = ((np.deg2rad(8.0), 33), (np.deg2rad(0.6), 25), (np.deg2rad(0.06), 25))
 #: How strongly a factor is held at its nominal value (rad of residual per unit of factor).
 PRIOR_WEIGHT = 0.02
 STOP_MARGIN_RAD = np.deg2rad(3.0)
-#: The segments' slopes are tabulated over this range of beta (rad) at this step.
-TABLE_RANGE_RAD = (np.deg2rad(-120.0), np.deg2rad(120.0))
-TABLE_STEP_RAD = np.deg2rad(0.02)
 #: The longest lag of the measured angles behind the pressures the fit looks for, in samples.
 MAX_LAG_SAMPLES = 12
 #: The models' angles are compared with the measured ones at most at this many samples.
 COMPARED_SAMPLES = 400
-#: A joint needs this many measured samples, an eighth of them flexed by more than FLEXED_RAD.
+#: A joint needs this many measured samples, this many of them flexed by more than FLEXED_RAD.
 MIN_SAMPLES = 100
+MIN_FLEXED_SAMPLES = 25
 FLEXED_RAD = np.deg2rad(2.0)
 #: The largest hysteresis factor the play operator accepts, with this much of its margin kept.
 HYSTERESIS_MARGIN_KEPT = 0.02
@@ -143,9 +141,10 @@ def _best_lag(problems: Callable[[int], tuple[_FingerProblem, _PalmProblem]], re
     for lag in range(MAX_LAG_SAMPLES + 1):
         finger, palm = problems(lag)
         rows = len(palm.q)
-        total = finger.cost([rest_rad[PROXIMAL][None], rest_rad[DISTAL][None]]).sum() + palm.cost(
-            [rest_rad[PALMS][None]]
-        ).sum()
+        total = (
+            finger.cost([rest_rad[PROXIMAL][None], rest_rad[DISTAL][None]]).sum()
+            + palm.cost([rest_rad[PALMS][None]]).sum()
+        )
         costs.append(total / rows)
     return int(np.argmin(costs))
 
@@ -178,12 +177,12 @@ def _check_coverage(angle: np.ndarray, rest_rad: np.ndarray) -> None:
     lacking = [
         f"{JOINT_NAMES[j]} ({count[j]} measured)"
         for j in range(NUM_JOINTS)
-        if count[j] < MIN_SAMPLES or np.count_nonzero(beta[:, j] > FLEXED_RAD) < count[j] // 8
+        if count[j] < MIN_SAMPLES or np.count_nonzero(beta[:, j] > FLEXED_RAD) < MIN_FLEXED_SAMPLES
     ]
     if lacking:
         raise CalibrationError(
             f"the sweep did not measure or move these joints enough to fit them (at least {MIN_SAMPLES} "
-            f"samples, an eighth of them flexed): {', '.join(lacking)}"
+            f"samples, {MIN_FLEXED_SAMPLES} of them flexed): {', '.join(lacking)}"
         )
 
 
@@ -213,37 +212,6 @@ def _largest_hysteresis_factor(hysteresis: PlayHysteresis) -> float:
     used = np.max(np.sum(hysteresis.weights * hysteresis.thresholds, axis=-1) / hysteresis.fade_pa)
     used += np.max(np.sum(hysteresis.weights, axis=-1))
     return float((1.0 - HYSTERESIS_MARGIN_KEPT) / used)
-
-
-class _SlopeTable:
-    """V'(beta) and U'_el(beta) of a bank's segments on a fine grid, read by linear interpolation:
-    the elastic slope at the nominal modulus without closing factor (the passive spring, stops and
-    contact barrier are not part of it). The search evaluates them at tens of candidate rest
-    angles for every sample; the table makes that a lookup (its interpolation error is below 1e-6
-    relative at ``TABLE_STEP_RAD``)."""
-
-    def __init__(self, bank: ChamberBank) -> None:
-        low, high = bank.bracket
-        grid = np.arange(TABLE_RANGE_RAD[0], TABLE_RANGE_RAD[1] + TABLE_STEP_RAD / 2, TABLE_STEP_RAD)
-        beta = np.clip(grid[:, None], low, high)
-        volume_slope, energy_slope = bank.slopes(beta)
-        closing = np.where(beta < 0, bank.closing_factor, 1.0)
-        self.volume = volume_slope
-        self.elastic = (energy_slope - bank.passive_stiffness * beta) / closing
-        self.columns = np.arange(bank.size)
-
-    def __call__(self, beta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(V', U'_el) at ``beta`` (..., C); NaN where beta is NaN or off the table."""
-        position = (beta - TABLE_RANGE_RAD[0]) / TABLE_STEP_RAD
-        inside = (position >= 0) & (position <= len(self.volume) - 1)
-        position = np.where(inside, position, 0.0)
-        index = np.minimum(position.astype(np.intp), len(self.volume) - 2)
-        fraction = position - index
-        out = []
-        for table in (self.volume, self.elastic):
-            low, high = table[index, self.columns], table[index + 1, self.columns]
-            out.append(np.where(inside, low + fraction * (high - low), np.nan))
-        return out[0], out[1]
 
 
 def _rows(elastic: np.ndarray, beta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -308,9 +276,23 @@ class _Paired:
     angle: np.ndarray
 
 
+class _ElasticSlopes:
+    """(V', U'_el) of a bank's segments, tabulated: the elastic slope at the nominal modulus and
+    without the closing factor (the passive spring is not part of it; the search evaluates them
+    at tens of candidate rest angles for every sample)."""
+
+    def __init__(self, bank: ChamberBank) -> None:
+        self.bank, self.table = bank, SlopeTable(bank)
+
+    def __call__(self, beta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        volume, energy = self.table(beta)
+        closing = np.where(beta < 0, self.bank.closing_factor, 1.0)
+        return volume, (energy - self.bank.passive_stiffness * beta) / closing
+
+
 class _Tables:
     def __init__(self, model: HandModel) -> None:
-        self.proximal, self.distal, self.palm = (_SlopeTable(b) for b in (model.proximal, model.distal, model.palm))
+        self.proximal, self.distal, self.palm = (_ElasticSlopes(b) for b in (model.proximal, model.distal, model.palm))
 
 
 class _FingerProblem:
@@ -373,16 +355,21 @@ class _PalmProblem:
         self.p, self.d, self.q = data.pressure[:, PALMS], data.offset[:, PALMS], data.angle[:, PALMS]
         self.weight = 1.0 / self.bank.rest_stiffness
         self.prior = _prior([self.bank.closing_factor], hysteresis_columns=1)
-        # Where the nominal model, or the measured angle, puts a palm at a travel stop, the stop
-        # holds it.
-        self.near_stop = self._near_stop(nominal_beta)
-
-    def _near_stop(self, beta: np.ndarray) -> np.ndarray:
-        return (beta > self.bank.stop_high - STOP_MARGIN_RAD) | (beta < self.bank.stop_low + STOP_MARGIN_RAD)
+        # Where the nominal model puts a palm near a travel stop, the stop holds it. The same samples
+        # for every candidate rest angle: a candidate must not win by leaving samples out.
+        self.near_stop = (nominal_beta > self.bank.stop_high - STOP_MARGIN_RAD) | (
+            nominal_beta < self.bank.stop_low + STOP_MARGIN_RAD
+        )
+        usable = np.count_nonzero(~self.near_stop & np.isfinite(self.q), axis=0)
+        lacking = [f"{JOINT_NAMES[j]} ({n})" for j, n in zip(PALMS, usable, strict=True) if n < MIN_FLEXED_SAMPLES]
+        if lacking:
+            raise CalibrationError(
+                f"too few measured samples away from the travel stops (at least {MIN_FLEXED_SAMPLES}; a slower "
+                f"sweep gives more): {', '.join(lacking)}"
+            )
 
     def normal(self, rest: np.ndarray) -> tuple[np.ndarray, ...]:
-        beta = self.q[None] - rest[:, None]
-        beta = np.where(self.near_stop | self._near_stop(beta), np.nan, beta)
+        beta = np.where(self.near_stop, np.nan, self.q[None] - rest[:, None])
         volume, elastic = self.slopes(beta)
         opening, closing = _rows(elastic, beta)
         target = self.p * volume - self.bank.passive_stiffness * beta

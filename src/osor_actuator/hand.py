@@ -13,6 +13,7 @@ in contract order (osor_msgs_py.layout).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,7 +61,7 @@ class HandModel:
         if (proximal.size, distal.size, palm.size) != (len(FINGERS), len(FINGERS), 2):
             raise ValueError("a hand has 5 proximal, 5 distal and 2 palm chambers")
         self.proximal, self.distal, self.palm = proximal, distal, palm
-        self._independent = ChamberBank.concatenate([proximal, palm])  # solved together, before the distal
+        self.independent = ChamberBank.concatenate([proximal, palm])  # solved together, before the distal
         self.finger = finger
         self.rest_angle_rad = np.asarray(rest_angle_rad, dtype=np.float64)
         self.palm_contact_lever_m = palm_contact_lever_m
@@ -85,7 +86,7 @@ class HandModel:
         m_prox, m_dist, m_palm = self._split(moment)
         # Proximal and palm segments do not depend on each other: one solve. Then the distal ones,
         # which feel the proximal pressure's leak moment.
-        first = self._independent.solve(
+        first = self.independent.solve(
             np.concatenate([self.proximal_pressure(pressure), p_palm], axis=-1),
             np.concatenate([m_prox, m_palm], axis=-1),
         )
@@ -111,23 +112,36 @@ class HandModel:
         clamped to ``distal_limits_pa`` before the proximal one is solved for it, so a finger
         whose distal target is out of reach still gets the proximal pressure for its angle.
         """
+        return self.coupled_inverse(angle_rad, distal_limits_pa, self.independent.slopes, self.distal.slopes)
+
+    def coupled_inverse(
+        self,
+        angle_rad: np.ndarray,
+        distal_limits_pa: tuple[float, float],
+        first_slopes: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+        distal_slopes: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+    ) -> np.ndarray:
+        """``pressures_for`` with the slopes (V', U') of ``independent`` (proximal, then palm
+        segments) and of ``distal`` given: exact, or tabulated (slopes.TabulatedInverse)."""
         beta = _twelve_finite(angle_rad, JOINT_NAMES, "angle") - self.rest_angle_rad
         b_prox, b_dist, b_palm = self._split(beta)
         f_a, chi = self.finger.actuation_fraction, self.finger.coupling
-        v_d, u_d = self.proximal.slopes(_clip_to(self.proximal, b_prox))
-        v_s, u_s = self.distal.slopes(_clip_to(self.distal, b_dist))
+        # Proximal and palm segments in one pass over the kinematics (as in ``equilibrium``).
+        first = np.concatenate([b_prox, b_palm], axis=-1)
+        v_first, u_first = first_slopes(_clip_to(self.independent, first))
+        p_first = _beyond_bracket(self.independent, first, u_first / v_first)
+        v_d, u_d = v_first[..., :5], u_first[..., :5]
+        v_s, u_s = distal_slopes(_clip_to(self.distal, b_dist))
         p_d = u_d / v_d
-        p_dist = (u_s - chi * p_d * v_d) / (v_s - chi * (1 - f_a) * v_d)
-        # Angles beyond a segment's model domain cannot be held by any pressure.
-        p_d = np.where(np.isfinite(self.proximal.pressure(b_prox)), p_d, self.proximal.pressure(b_prox))
-        p_dist = np.where(np.isfinite(self.distal.pressure(b_dist)), p_dist, self.distal.pressure(b_dist))
+        p_dist = _beyond_bracket(self.distal, b_dist, (u_s - chi * p_d * v_d) / (v_s - chi * (1 - f_a) * v_d))
+        p_d = p_first[..., :5]
         p_dist = np.clip(p_dist, *distal_limits_pa)
         pressure = np.empty(beta.shape)
         pressure[..., DISTAL] = p_dist
         with np.errstate(invalid="ignore"):  # inf - inf where both are out of reach: the proximal one decides
             proximal = (p_d - (1 - f_a) * p_dist) / f_a
         pressure[..., PROXIMAL] = np.where(np.isinf(p_d), p_d, proximal)
-        pressure[..., PALMS] = self.palm.pressure(b_palm)
+        pressure[..., PALMS] = p_first[..., 5:]
         return pressure
 
     def line_volumes(self, angle_rad: np.ndarray) -> np.ndarray:
@@ -163,6 +177,12 @@ def _twelve_finite(values: np.ndarray, names: tuple[str, ...], what: str) -> np.
 def _clip_to(bank: ChamberBank, beta: np.ndarray) -> np.ndarray:
     low, high = bank.bracket
     return np.clip(beta, low, high)
+
+
+def _beyond_bracket(bank: ChamberBank, beta: np.ndarray, pressure: np.ndarray) -> np.ndarray:
+    """``pressure``, but +inf above the bank's bracket and -inf below it: no pressure holds those."""
+    low, high = bank.bracket
+    return np.where(beta > high, np.inf, np.where(beta < low, -np.inf, pressure))
 
 
 def fingertip_kinematics(q: np.ndarray, mechanics: FingerMechanics) -> tuple[np.ndarray, np.ndarray]:

@@ -30,6 +30,7 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from osor_actuator import HandModel, load_hand_model
+from osor_actuator.slopes import TabulatedInverse
 from osor_kinematics import HandKinematics, load_hand_kinematics
 from osor_kinematics.skeleton import hand_strips
 from osor_msgs_py.cdr import ChamberArrayCdr
@@ -99,7 +100,8 @@ class GestureNode(Node):
             # the calibrated print's.
             model = planning_model(Path(values["actuator_calibration_file"]))
             self.get_logger().info(f"actuator calibration from {values['actuator_calibration_file']}")
-        self._plans: dict[str, PressurePlan] = {name: plan_gesture(g, model) for name, g in library.gestures.items()}
+        inverse = TabulatedInverse(model)
+        self._plans: dict[str, PressurePlan] = {name: plan_gesture(g, inverse) for name, g in library.gestures.items()}
         for plan in self._plans.values():
             if plan.unreachable:
                 self.get_logger().warning(plan.summary())

@@ -1,9 +1,10 @@
 """From joint-angle targets to chamber pressures, and smooth transitions between pressure vectors.
 
-The angle -> pressure map is the AOB model's closed-form coupled inverse (osor_actuator.HandModel:
-a finger's two chambers are solved together, since the distal line also feeds the proximal
-segment's ventilation chamber). The plan also carries the inverse's local slope, which the
-closed loop (closed_loop.py) moves the pressures along.
+The angle -> pressure map is the AOB model's closed-form coupled inverse (osor_actuator.HandModel,
+or the same from tabulated slopes, osor_actuator.slopes.TabulatedInverse: a finger's two chambers
+are solved together, since the distal line also feeds the proximal segment's ventilation chamber).
+The plan also carries the inverse's local slope, which the closed loop (closed_loop.py) moves the
+pressures along.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import numpy as np
 from osor_actuator import HandModel, load_hand_model
 from osor_actuator.calibration import load_actuator_calibration
 from osor_actuator.hand import DISTAL
+from osor_actuator.slopes import TabulatedInverse
 from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA, JOINT_NAMES
 
 from .library import Gesture
@@ -60,11 +62,13 @@ class PressurePlan:
 
 def plan_gesture(
     gesture: Gesture,
-    model: HandModel,
+    model: HandModel | TabulatedInverse,
     min_pressure_pa: float = DEFAULT_MIN_PRESSURE_PA,
     max_pressure_pa: float = DEFAULT_MAX_PRESSURE_PA,
 ) -> PressurePlan:
-    """Chamber pressures that hold ``gesture``'s targets (quasi-static, no load), within the limits."""
+    """Chamber pressures that hold ``gesture``'s targets (quasi-static, no load), within the limits;
+    from the model's exact inverse, or its tabulated one (the same to well below 1 Pa, in a
+    fraction of the time)."""
     targets = gesture.resolved_targets(model.rest_angle_rad)
     active = ~np.isnan(gesture.target_rad)
     limits = (min_pressure_pa, max_pressure_pa)

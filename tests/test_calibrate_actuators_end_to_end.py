@@ -1,0 +1,72 @@
+"""``osor calibrate --actuators`` against ``osor up`` as subprocesses: the refusal while another node
+commands the hand, a live sweep, and the same fit from the sweep's recording (real time)."""
+
+from __future__ import annotations
+
+import os
+import signal
+
+import numpy as np
+import pytest
+from std_msgs.msg import Float64MultiArray
+
+from osor_actuator.calibration import load_actuator_calibration
+from osor_msgs_py.names import PRESSURE_COMMAND_TOPIC
+from osor_msgs_py.qos import COMMAND_QOS
+
+from .domains import CALIBRATION, worker_domain
+from .processes import osor
+from .rosutil import user_node
+
+pytestmark = pytest.mark.realtime
+
+SWEEP_RATE_KPA_S = "60"  # a shorter sweep than the default's (22 s instead of 33)
+
+
+def test_a_live_sweep_calibrates_the_hand_and_its_recording_gives_the_same_fit(tmp_path, monkeypatch, hand_model):
+    domain = worker_domain(CALIBRATION)
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    recording, live, offline = tmp_path / "sweep.mcap", tmp_path / "live.yaml", tmp_path / "offline.yaml"
+    # The simulated hand at 200 Hz: the sweep's samples are 50 Hz, and a simulator that keeps up
+    # on a busy machine measures every IMU throughout.
+    config = tmp_path / "config"
+    export = osor("config", "export", str(config), domain=domain)
+    assert export.wait(timeout=60) == 0
+    sim = config / "sim.yaml"
+    sim.write_text(sim.read_text().replace("telemetry_rate_hz: 1000", "telemetry_rate_hz: 200"))
+    graph = osor(
+        "--config-dir", str(config), "up", "--nodes", "driver,recorder", "--record", str(recording),
+        "--duration", "120", domain=domain,
+    )  # fmt: skip
+    try:
+        with user_node("another_commander") as (_, node):
+            node.create_publisher(Float64MultiArray, PRESSURE_COMMAND_TOPIC, COMMAND_QOS)
+            refused = osor("calibrate", "--actuators", "--output", str(live), domain=domain)
+            output, _ = refused.communicate(timeout=60)
+        assert refused.returncode == 1, output
+        assert "/osor/another_commander also command the hand" in output, output
+        assert not live.exists()
+
+        plot = tmp_path / "fit.png"
+        sweep = osor(
+            "calibrate", "--actuators", "--rate", SWEEP_RATE_KPA_S, "--output", str(live), "--plot", str(plot),
+            domain=domain,
+        )  # fmt: skip
+        output, _ = sweep.communicate(timeout=120)
+        assert sweep.returncode == 0, output
+        assert plot.stat().st_size > 10_000
+    finally:
+        os.killpg(graph.pid, signal.SIGINT)
+        graph_output, _ = graph.communicate(timeout=30)
+    assert graph.returncode == 0, graph_output
+    fitted = load_actuator_calibration(live)
+    assert np.rad2deg(np.abs(fitted.rest_angle_rad - hand_model.rest_angle_rad)).max() < 5.0
+    assert np.all(np.abs(fitted.stiffness_factor - 1.0) < 0.2), fitted.stiffness_factor
+
+    again = osor("calibrate", "--actuators", str(recording), "--output", str(offline), domain=domain)
+    output, _ = again.communicate(timeout=120)
+    assert again.returncode == 0, output
+    refitted = load_actuator_calibration(offline)
+    # The recording holds every message, the live sweep one sample per command: the same sweep.
+    assert np.rad2deg(np.abs(refitted.rest_angle_rad - fitted.rest_angle_rad)).max() < 0.5
+    np.testing.assert_allclose(refitted.stiffness_factor, fitted.stiffness_factor, atol=0.03)
