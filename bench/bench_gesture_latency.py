@@ -1,10 +1,12 @@
-"""A gesture call to its first pressure command, through DDS, in one process.
+"""A gesture call to its first pressure command, through DDS, with the gesture node as ``osor up`` runs it.
 
-The gesture node and a stand-in for the driver (its latched state "accepting commands" and a
-subscription to the pressure commands) in one process, on one SingleThreadedExecutor; a client
-calls gestures alternately (fist, open) and the time from the call to the first pressure command
-received is measured. The reference in the same run: the same client's call of the gesture list
-service, answered at once (a DDS round trip with no planning behind it). Prints Markdown.
+The gesture node runs in ``osor up --nodes gestures`` (its own process, rclpy's EventsExecutor);
+this process stands in for the driver (its latched state "accepting commands" and a subscription
+to the pressure commands) and for a user calling gestures, alternately fist and open, on one
+SingleThreadedExecutor. Measured: the time from the call to the first pressure command received
+here, both on this process's clock. The reference in the same run: the same client's call of the
+gesture list service, answered at once (a DDS round trip through the same node, with no planning
+behind it). Prints Markdown.
 
     .venv/bin/python bench/bench_gesture_latency.py [--calls 200]
 """
@@ -13,6 +15,9 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
+import subprocess
+import sys
 import threading
 import time
 
@@ -26,10 +31,6 @@ from rclpy.executors import SingleThreadedExecutor
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from osor_actuator import load_hand_model
-from osor_gestures.library import load_gesture_library
-from osor_gestures.node import GestureNode
-from osor_kinematics import load_hand_kinematics
 from osor_msgs_py.names import (
     DEFAULT_NAMESPACE,
     DRIVER_STATE_TOPIC,
@@ -76,36 +77,46 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--calls", type=int, default=200)
     args = parser.parse_args()
+    graph = subprocess.Popen(
+        [sys.executable, "-m", "osor_cli.main", "up", "--nodes", "gestures", "--duration", "600"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        process_group=0,
+    )
     rclpy.init()
-    model, kinematics = load_hand_model(), load_hand_kinematics()
-    gestures = GestureNode(load_gesture_library(model=model, kinematics=kinematics), model, kinematics)
-    driver = rclpy.create_node("driver", namespace=DEFAULT_NAMESPACE)
-    state = driver.create_publisher(DiagnosticStatus, DRIVER_STATE_TOPIC, LATCHED_QOS)
-    state.publish(DiagnosticStatus(message="accepting commands", values=[KeyValue(key="accepting", value="true")]))
-    first_command = threading.Event()
-    driver.create_subscription(Float64MultiArray, PRESSURE_COMMAND_TOPIC, lambda _m: first_command.set(), COMMAND_QOS)
-    user = rclpy.create_node("bench_user", namespace=DEFAULT_NAMESPACE)
-    # One executor, one thread: rclpy's clients deadlock when called from a thread other than the one
-    # spinning them, and the gesture node's callbacks are what is measured anyway.
-    user_executor = SingleThreadedExecutor()
-    for node in (gestures, driver, user):
-        user_executor.add_node(node)
-    clients = {name: user.create_client(Trigger, gesture_service(name)) for name in ("fist", "open")}
-    listing = user.create_client(Trigger, GESTURE_LIST_SERVICE)
-    for client in (*clients.values(), listing):
-        while not client.service_is_ready():
-            user_executor.spin_once(timeout_sec=0.05)
-    deadline = time.monotonic() + 10.0
-    while not gestures.accepting() and time.monotonic() < deadline:  # discovery and the latched state
-        user_executor.spin_once(timeout_sec=0.01)
-    assert gestures.accepting(), "the gesture node never saw the driver stand-in"
-    to_command, round_trip = measure(user_executor, clients, listing, first_command, args.calls)
-    print(f"{args.calls} calls, alternately fist and open; the driver stand-in in the gesture node's process.\n")
+    try:
+        stand_in = rclpy.create_node("driver", namespace=DEFAULT_NAMESPACE)
+        state = stand_in.create_publisher(DiagnosticStatus, DRIVER_STATE_TOPIC, LATCHED_QOS)
+        state.publish(DiagnosticStatus(message="accepting commands", values=[KeyValue(key="accepting", value="true")]))
+        first_command = threading.Event()
+        stand_in.create_subscription(
+            Float64MultiArray, PRESSURE_COMMAND_TOPIC, lambda _m: first_command.set(), COMMAND_QOS
+        )
+        user = rclpy.create_node("bench_user", namespace=DEFAULT_NAMESPACE)
+        executor = SingleThreadedExecutor()
+        for node in (stand_in, user):
+            executor.add_node(node)
+        clients = {name: user.create_client(Trigger, gesture_service(name)) for name in ("fist", "open")}
+        listing = user.create_client(Trigger, GESTURE_LIST_SERVICE)
+        deadline = time.monotonic() + 60.0
+        while not all(c.service_is_ready() for c in (*clients.values(), listing)) and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        # The node refuses until it has seen the stand-in's latched state: wait for a real move.
+        while time.monotonic() < deadline:
+            answer = clients["open"].call_async(Trigger.Request())
+            executor.spin_until_future_complete(answer, timeout_sec=10.0)
+            if answer.done() and "refuses" not in answer.result().message:
+                break
+        to_command, round_trip = measure(executor, clients, listing, first_command, args.calls)
+    finally:
+        os.killpg(graph.pid, signal.SIGINT)
+        graph.wait(timeout=30)
+    print(f"{args.calls} calls, alternately fist and open; the gesture node in `osor up --nodes gestures`.\n")
     print("| | p50 | p99 |")
     print("|---|---:|---:|")
     print(f"| gesture call → first pressure command | {percentiles_ms(to_command)} |")
     print(f"| list service round trip (reference) | {percentiles_ms(round_trip)} |")
-    user_executor.shutdown()
+    executor.shutdown()
     rclpy.shutdown()
 
 

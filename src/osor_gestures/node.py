@@ -210,9 +210,9 @@ class GestureNode(Node):
 
     def start(self, name: str, answer: PendingAnswer | None) -> None:
         """Move to gesture or sequence ``name``, answering ``answer`` once it has settled (a
-        sequence: its last step). A call still unanswered is answered as superseded."""
-        if self._answer is not None:
-            self._reply(False, f"{self._running_name()}: superseded by {name} before it settled")
+        sequence: its last step). A call still unanswered is answered as superseded, once the new
+        move's first command is out (answering and logging cost more than the command)."""
+        superseded, superseded_name = self._answer, self._running_name()
         self._answer = answer
         self._sequence = None
         if name in self._library.sequences:
@@ -220,6 +220,9 @@ class GestureNode(Node):
             self._move_to(self._sequence.step.gesture, self._sequence.step.transition_s)
         else:
             self._move_to(name, None)
+        if superseded is not None:
+            message = f"{superseded_name}: superseded by {name} before it settled"
+            superseded.send(Trigger.Response(success=False, message=message))
 
     def _running_name(self) -> str:
         if self._sequence is not None:
@@ -243,9 +246,9 @@ class GestureNode(Node):
             settle=self._settle,
         )
         self._outcome_told = False
-        self.get_logger().info(plan.summary())
         self._step()
         self._timer.reset()
+        self.get_logger().info(plan.summary())
 
     def _step(self) -> None:
         move = self._move
