@@ -16,6 +16,7 @@ from osor_actuator.hysteresis import PlayHysteresis
 from osor_actuator.model_config import ManufacturingSpread
 from osor_actuator.sweep import SWEEP_GROUPS, ActuatorSweep
 from osor_cli.configuration import check_configuration
+from osor_cli.main import main
 from osor_config import ConfigError
 from osor_gestures.library import load_gesture_library
 from osor_gestures.planner import plan_gesture, planning_model
@@ -233,3 +234,12 @@ def test_the_graph_s_configuration_check_reads_the_gesture_node_s_calibration(tm
     calibration_file.write_text(calibration_file.read_text().replace("closing_factor: ", "closing_factor: -", 1))
     with pytest.raises(ConfigError, match="closing_factor"):
         check_configuration(params, ["gestures"], simulated=False)
+
+
+def test_an_output_that_cannot_be_written_is_refused_before_any_sweep(tmp_path, capsys):
+    assert main(["calibrate", "--actuators", "--output", str(tmp_path / "missing" / "print.yaml")]) == 1
+    assert "no folder" in capsys.readouterr().err
+    assert main(["calibrate", "--actuators", "--output", str(tmp_path)]) == 1
+    assert "is a folder" in capsys.readouterr().err
+    assert main(["calibrate", "--output", str(tmp_path / "frames.yaml")]) == 2
+    assert "a recording is needed" in capsys.readouterr().err

@@ -16,6 +16,7 @@ measured curves with the fitted and the nominal model.
 from __future__ import annotations
 
 import datetime
+import os
 import sys
 from pathlib import Path
 
@@ -71,6 +72,10 @@ def run_calibrate_actuators(
     recording: Path | None, output: Path, plot: Path | None, rate_kpa_s: float, namespace: str
 ) -> int:
     """Sweep the running graph (or read ``recording``), fit, write ``output`` (and ``plot``)."""
+    for path in (output, plot):
+        if path is not None and (problem := _unwritable(path)):
+            print(f"osor calibrate: cannot write {path}: {problem}", file=sys.stderr)
+            return 1
     try:
         if recording is None:
             pressure, angle, source = _sweep_live(namespace, ActuatorSweep(rate_pa_s=rate_kpa_s * 1e3))
@@ -105,6 +110,18 @@ def run_calibrate_actuators(
         )
         print(f"wrote {plot}")
     return 0
+
+
+def _unwritable(path: Path) -> str:
+    """Why ``path`` cannot be written ("" if it can): found out before a sweep, not after it."""
+    folder = path.parent
+    if path.is_dir():
+        return "it is a folder"
+    if not folder.is_dir():
+        return f"no folder {folder}"
+    if not os.access(folder, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        return "not writable"
+    return ""
 
 
 def _sweep_live(namespace: str, sweep: ActuatorSweep) -> tuple[np.ndarray, np.ndarray, str]:

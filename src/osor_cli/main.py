@@ -176,7 +176,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--rest-seconds", type=_positive, default=2.0, help="the hand rests vented this long at the start (default 2)"
     )
     calibration.add_argument(
-        "--namespace", type=_namespace, default=DEFAULT_NAMESPACE, help="the recorded graph's namespace"
+        "--namespace", type=_namespace, default=DEFAULT_NAMESPACE, help="the graph's namespace (recorded or running)"
     )
 
     gestures = commands.add_parser("gestures", help="list the gesture library (names, kinds, descriptions)")
