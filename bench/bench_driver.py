@@ -104,7 +104,6 @@ def user(record: str, stop: mp.Event, configuration: Configuration) -> None:
     from rclpy.executors import SingleThreadedExecutor
     from std_srvs.srv import Trigger
 
-    from osor_actuator import load_hand_model
     from osor_gestures.library import load_gesture_library
     from osor_gestures.node import GestureNode
     from osor_msgs_py.names import DEFAULT_NAMESPACE, SENSOR_TOPICS, TOPIC_TYPES, gesture_service
@@ -129,7 +128,7 @@ def user(record: str, stop: mp.Event, configuration: Configuration) -> None:
     else:
         executor = SingleThreadedExecutor()
     if not configuration.gestures_in_driver:
-        executor.add_node(GestureNode(load_gesture_library(), load_hand_model()))
+        executor.add_node(GestureNode(load_gesture_library()))
     executor.add_node(node)
     calls: list[tuple[float, object]] = []
     started_s, cpu0 = time.monotonic(), _process_cpu_s()
@@ -262,11 +261,10 @@ def run_driver(link: str, seconds: float, configuration: Configuration) -> dict:
     if not configuration.dds_events_batch:
         _dds_event_threads_back_to_the_process_policy()
     if configuration.gestures_in_driver:
-        from osor_actuator import load_hand_model
         from osor_gestures.library import load_gesture_library
         from osor_gestures.node import GestureNode
 
-        gestures = GestureNode(load_gesture_library(), load_hand_model(), context=context)
+        gestures = GestureNode(load_gesture_library(), context=context)
         executor.add_node(gestures)
     recorder = None
     if configuration.recorder:

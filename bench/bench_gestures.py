@@ -29,7 +29,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from tests.simhand import SimulatedHand, run_sweep
 
-from osor_actuator import load_hand_model
+from osor_actuator import load_hand_model, load_hysteresis
 from osor_actuator.fit import fit_actuators
 from osor_actuator.hand import DISTAL, PALMS, PROXIMAL
 from osor_actuator.slopes import TabulatedInverse
@@ -67,8 +67,10 @@ def calibrate_print(seed: int, kinematics):
     return load_hand_model(calibration=fit.calibration), fit, truth
 
 
-def run_print(seed: int, closed: bool, hold_s: float, *, library, model, kinematics) -> dict[str, tuple]:
-    """{gesture: (RMS error deg, worst error deg, settle time s or None)} on one print."""
+def run_print(seed: int, closed: bool, hold_s: float, *, library, model, kinematics, calibration=None) -> dict:
+    """{gesture: (RMS error deg, worst error deg, settle time s or None)} on one print; the moves
+    compensate the hysteresis of the print ``calibration`` describes (the nominal one without)."""
+    hysteresis = load_hysteresis(calibration=calibration)
     hand = print_hand(seed, kinematics)
     hand.run(1.0)
     command = np.zeros(12)
@@ -83,11 +85,13 @@ def run_print(seed: int, closed: bool, hold_s: float, *, library, model, kinemat
             limits_pa=LIMITS_PA,
             closed_loop=ClosedLoopSettings() if closed else None,
             settle=SettleSettings(),
+            hysteresis=hysteresis,
         )
         end_s = hand.now_s + hold_s
         while hand.now_s < end_s:
             hand.run(PERIOD_S)
             sample = hand.samples[-1]
+            hysteresis.update(sample.pressure_pa)  # as the node does with each pressure message
             command = move.step(hand.now_s, sample.angle_rad, sample.velocity_rad_s, sample.pressure_pa)
             hand.command(command)
         error = np.rad2deg(hand.samples[-1].angle_rad - plan.target_rad)[plan.active]
@@ -116,10 +120,11 @@ def main() -> None:
         for closed in (True, False)
     }
     calibrations = {seed: calibrate_print(seed, kinematics) for seed in args.seeds}
-    for seed, (calibrated, _, _) in calibrations.items():
+    for seed, (calibrated, fit, _) in calibrations.items():
         runs[(seed, "calibrated")] = run_print(
-            seed, False, args.hold, library=library, model=calibrated, kinematics=kinematics
-        )
+            seed, False, args.hold, library=library, model=calibrated, kinematics=kinematics,
+            calibration=fit.calibration,
+        )  # fmt: skip
     modes = (True, False, "calibrated")
     git = ["git", "rev-parse", "--short", "HEAD"]
     commit = subprocess.run(git, check=False, capture_output=True, text=True).stdout.strip()

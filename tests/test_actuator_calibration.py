@@ -189,8 +189,8 @@ def test_plans_from_a_calibration_hold_the_print_at_the_targets(tmp_path, kinema
     save_actuator_calibration(_true_calibration(truth, stiffness), path, "the print's own values")
     library = load_gesture_library(model=load_hand_model(), kinematics=kinematics)
     gesture = library["number_3"]
-    calibrated = plan_gesture(gesture, planning_model(path))
-    nominal = plan_gesture(gesture, planning_model())
+    calibrated = plan_gesture(gesture, planning_model(path)[0])
+    nominal = plan_gesture(gesture, planning_model()[0])
     error_deg = {
         name: np.rad2deg(truth.equilibrium(plan.pressure_pa).angle_rad - plan.target_rad)[plan.active]
         for name, plan in (("calibrated", calibrated), ("nominal", nominal))

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from osor_actuator import FastHand
 from osor_actuator.hysteresis import HysteresisError, PlayHysteresis
-from osor_actuator.model_config import load_hand_model
+from osor_actuator.model_config import load_hand_model, load_hysteresis
 from osor_actuator.slopes import TabulatedInverse
 from osor_config import ConfigError, config_dir
 from osor_msgs_py.layout import FINGERS, joint_index
@@ -89,6 +89,27 @@ def test_hysteresis_never_moves_against_the_input(path):
         output = operator.update(np.array([value]))[0]
         assert np.sign(output - previous_output) * np.sign(value - previous_input) >= 0
         previous_input, previous_output = value, output
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    st.lists(st.floats(-50e3, 140e3), min_size=1, max_size=40),
+    st.lists(st.floats(-50e3, 140e3), min_size=12, max_size=12),
+)
+def test_the_operator_s_inverse_gives_the_effective_pressures_asked_for(history, targets):
+    """From any memory, a monotone ramp to ``input_for(target)`` ends at the target's effective
+    pressure, or at the limit nearest to it where the limits cannot reach it."""
+    operator = load_hysteresis()
+    operator.reset(np.zeros(12))
+    operator.series(np.repeat(np.array(history)[:, None], 12, axis=1))
+    target = np.array(targets)
+    command = operator.input_for(target, -50e3, 140e3)
+    assert np.all((command >= -50e3) & (command <= 140e3))
+    ramp = np.linspace(np.full(12, history[-1]), command, 50)  # from the present pressure
+    reached = operator.series(ramp)[-1]
+    at_limit = np.isclose(command, -50e3) | np.isclose(command, 140e3)
+    np.testing.assert_allclose(reached[~at_limit], target[~at_limit], atol=1e-2)
+    assert operator.input_for(np.zeros(12), -50e3, 140e3).tolist() == [0.0] * 12
 
 
 def test_hysteresis_that_could_reverse_is_rejected():

@@ -57,7 +57,6 @@ def graph(sim_server, kinematics, hand_model, tmp_path):
     )
     gestures = GestureNode(
         load_gesture_library(),
-        hand_model,
         kinematics,
         context=context,
         parameter_overrides=[Parameter("transition_time_s", value=0.3)],
@@ -204,7 +203,7 @@ def test_a_gesture_without_a_driver_is_refused_with_the_reason(hand_model):
     context = Context()
     rclpy.init(context=context)
     executor = SingleThreadedExecutor(context=context)
-    gestures = GestureNode(load_gesture_library(), hand_model, context=context)
+    gestures = GestureNode(load_gesture_library(), context=context)
     user = rclpy.create_node("lonely_user", namespace=DEFAULT_NAMESPACE, context=context)
     for node in (gestures, user):
         executor.add_node(node)

@@ -15,6 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 
+#: Bisection steps of ``input_for``: (140 + 50) kPa / 2^30 is below 0.2 mPa.
+INVERSE_BISECTIONS = 30
+
 
 class HysteresisError(ValueError):
     """Hysteresis parameters that would break the operator's monotonicity."""
@@ -62,6 +65,28 @@ class PlayHysteresis:
         offset = np.sum(self.weights * (states - p[:, :, None]), axis=2)
         magnitude = np.abs(p)
         return p + magnitude / (magnitude + self.fade_pa) * offset
+
+    def effective_after(self, pressure_pa: np.ndarray) -> np.ndarray:
+        """The effective pressures (C,) once each chamber has moved monotonically from the present
+        state to ``pressure_pa`` (C,) (a ramp's end); the state is left as it is. A monotone path's
+        clamps compose into its last one, so the path itself does not matter."""
+        p = np.asarray(pressure_pa, dtype=np.float64)
+        played = np.clip(self.state, p[:, None] - self.thresholds, p[:, None] + self.thresholds)
+        magnitude = np.abs(p)
+        return p + magnitude / (magnitude + self.fade_pa) * np.sum(self.weights * (played - p[:, None]), axis=1)
+
+    def input_for(self, effective_pa: np.ndarray, low_pa: float, high_pa: float) -> np.ndarray:
+        """The pressures (C,) within [low, high] whose monotone approach from the present state gives
+        ``effective_pa`` (C,), or the limit nearest to it. The effective pressure rises strictly with
+        the input (the operator's margin), so a bisection finds it; it is 0 where the target is 0."""
+        target = np.asarray(effective_pa, dtype=np.float64)
+        below = np.full(target.shape, float(low_pa))
+        above = np.full(target.shape, float(high_pa))
+        for _ in range(INVERSE_BISECTIONS):
+            middle = 0.5 * (below + above)
+            low_side = self.effective_after(middle) < target
+            below, above = np.where(low_side, middle, below), np.where(low_side, above, middle)
+        return np.where(target == 0.0, 0.0, 0.5 * (below + above))
 
     def update(self, pressure_pa: np.ndarray) -> np.ndarray:
         """Advance to ``pressure_pa`` (C,) and return the effective pressures (C,)."""

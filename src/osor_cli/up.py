@@ -323,7 +323,6 @@ def _create_nodes(
         model, kinematics = load_hand_model(), load_hand_kinematics()
         nodes["gestures"] = GestureNode(
             load_gesture_library(model=model, kinematics=kinematics),
-            model,
             kinematics,
             namespace=namespace,
             context=context,

@@ -11,10 +11,12 @@ keeps holding: the outcome is what the caller is told.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
+from osor_actuator.hysteresis import PlayHysteresis
 from osor_msgs_py.layout import JOINT_NAMES
 
 from .closed_loop import ClosedLoopSettings, PressureTrim
@@ -86,7 +88,12 @@ class GestureMove:
         limits_pa: tuple[float, float],
         closed_loop: ClosedLoopSettings | None,
         settle: SettleSettings,
+        hysteresis: PlayHysteresis | None = None,
     ) -> None:
+        """``hysteresis``: the print's operator at the present pressures. The plan's pressures are
+        then the effective ones to reach: the command ends where the ramp's approach gives them."""
+        if hysteresis is not None:
+            plan = dataclasses.replace(plan, pressure_pa=hysteresis.input_for(plan.pressure_pa, *limits_pa))
         self.plan = plan
         self._start_time_s = start_time_s
         self._ramp = PressureRamp(np.asarray(start_pa, dtype=np.float64), plan.pressure_pa, start_time_s, duration_s)

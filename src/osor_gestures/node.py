@@ -29,7 +29,7 @@ from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
-from osor_actuator import HandModel, load_hand_model
+from osor_actuator import load_hand_model
 from osor_actuator.slopes import TabulatedInverse
 from osor_kinematics import HandKinematics, load_hand_kinematics
 from osor_kinematics.skeleton import hand_strips
@@ -80,7 +80,6 @@ class GestureNode(Node):
     def __init__(
         self,
         library: GestureLibrary,
-        model: HandModel,
         kinematics: HandKinematics | None = None,
         *,
         namespace: str = DEFAULT_NAMESPACE,
@@ -95,11 +94,12 @@ class GestureNode(Node):
             tolerance_rad=float(np.deg2rad(values["tolerance_deg"])), timeout_s=values["settle_timeout_s"]
         )
         self._library = library
-        if values["actuator_calibration_file"]:
-            # The library stays the design's (validated against the nominal model); the plans are
-            # the calibrated print's.
-            model = planning_model(Path(values["actuator_calibration_file"]))
-            self.get_logger().info(f"actuator calibration from {values['actuator_calibration_file']}")
+        # The library stays the design's (validated against the nominal model); the plans and the
+        # hysteresis are the calibrated print's, if there is a calibration.
+        calibration_file = values["actuator_calibration_file"]
+        model, self._hysteresis = planning_model(Path(calibration_file) if calibration_file else None)
+        if calibration_file:
+            self.get_logger().info(f"actuator calibration from {calibration_file}")
         inverse = TabulatedInverse(model)
         self._plans: dict[str, PressurePlan] = {name: plan_gesture(g, inverse) for name, g in library.gestures.items()}
         for plan in self._plans.values():
@@ -173,6 +173,7 @@ class GestureNode(Node):
         try:
             self._pressure_pa = chamber_array_from_msg(message)
             self._pressure_time_s = self._now_s()
+            self._hysteresis.update(self._pressure_pa)  # the print's memory, for the next move's plan
         except ContractError as error:
             self._pressure_pa = None
             self.get_logger().error(f"{CHAMBER_PRESSURES_TOPIC} ignored: {error}", throttle_duration_sec=5.0)
@@ -244,6 +245,7 @@ class GestureNode(Node):
             limits_pa=LIMITS_PA,
             closed_loop=self._closed_loop,
             settle=self._settle,
+            hysteresis=self._hysteresis,
         )
         self._outcome_told = False
         self._step()
@@ -323,7 +325,6 @@ def main(args: list[str] | None = None) -> int:
         model, kinematics = load_hand_model(), load_hand_kinematics()
         node = GestureNode(
             load_gesture_library(model=model, kinematics=kinematics),
-            model,
             kinematics,
             parameter_overrides=file_overrides(args, GESTURES_NODE, GESTURE_PARAMETERS),
         )

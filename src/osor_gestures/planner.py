@@ -14,9 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from osor_actuator import HandModel, load_hand_model
+from osor_actuator import HandModel, load_hand_model, load_hysteresis
 from osor_actuator.calibration import load_actuator_calibration
 from osor_actuator.hand import DISTAL
+from osor_actuator.hysteresis import PlayHysteresis
 from osor_actuator.slopes import TabulatedInverse
 from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA, JOINT_NAMES
 
@@ -26,12 +27,12 @@ VENTED_BELOW_PA = 500.0  # a chamber planned within this of 0 Pa is vented
 SLOPE_STEP_RAD = np.deg2rad(0.5)  # finite-difference step of the inverse's slope
 
 
-def planning_model(calibration_file: Path | None = None) -> HandModel:
-    """The model the plans come from: the nominal design, or the print ``calibration_file`` was
-    fitted to (ConfigError naming the file and key if it is not a valid calibration)."""
-    if calibration_file is None:
-        return load_hand_model()
-    return load_hand_model(calibration=load_actuator_calibration(calibration_file))
+def planning_model(calibration_file: Path | None = None) -> tuple[HandModel, PlayHysteresis]:
+    """The model and hysteresis operator the moves come from: the nominal design's, or those of the
+    print ``calibration_file`` was fitted to (ConfigError naming the file and key if it is not a
+    valid calibration)."""
+    calibration = None if calibration_file is None else load_actuator_calibration(calibration_file)
+    return load_hand_model(calibration=calibration), load_hysteresis(calibration=calibration)
 
 
 @dataclass(frozen=True)
