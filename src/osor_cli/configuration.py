@@ -116,7 +116,10 @@ def check_configuration(
             "actuator_calibration_file"
         ]
         if calibration_file:
-            planning_model(Path(calibration_file))
+            try:
+                planning_model(Path(calibration_file))
+            except ConfigError as error:
+                raise ConfigError(f"{params_file}: {GESTURES_NODE}: actuator_calibration_file: {error}") from None
     if simulated:
         load_sim_settings()
     return GraphConfiguration(params_file, parameters, frames_file)
