@@ -37,8 +37,11 @@ RESERVED_NAMES = frozenset({"list", "command"})
 #: What a gesture is, for listing: the basic hand states, the number gestures, the thumb-to-fingertip
 #: oppositions, the manufacturing-taxonomy grasps, pinches, and palm-only grasps.
 KINDS = ("basic", "number", "opposition", "grasp", "pinch", "palm")
-#: Solved oppositions stay this far inside each joint's nominal reach, so a stiffer print gets there.
+#: Solved oppositions stay this far inside each joint's nominal reach, and need no more than this
+#: share of the pressure limits, so that a stiffer print (the modulus varies by several per cent)
+#: still gets there.
 OPPOSITION_MARGIN_RAD = np.deg2rad(5.0)
+OPPOSITION_PRESSURE_SHARE = 0.9
 #: A solved opposition may leave the tips this far from the wanted gap.
 OPPOSITION_TOLERANCE_M = 3e-3
 _PARTS = ("proximal", "distal")
@@ -83,9 +86,12 @@ class Reach:
 
     @functools.cached_property
     def held(self) -> HeldAngles:
-        """The table of holdable angle pairs inside the opposition margin (built on first use)."""
+        """The table of angle pairs held within the opposition margins (built on first use)."""
         margin = OPPOSITION_MARGIN_RAD
-        limits = (DEFAULT_MIN_PRESSURE_PA, DEFAULT_MAX_PRESSURE_PA)
+        limits = (
+            OPPOSITION_PRESSURE_SHARE * DEFAULT_MIN_PRESSURE_PA,
+            OPPOSITION_PRESSURE_SHARE * DEFAULT_MAX_PRESSURE_PA,
+        )
         return HeldAngles(self.model, self.low_rad + margin, self.high_rad - margin, limits)
 
 
