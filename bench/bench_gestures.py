@@ -11,7 +11,10 @@ alone) on the same prints, planned from the nominal model and from the model ``o
 --actuators`` fits to each print (its sweep run on the print in simulated time, the fitted
 parameters compared with the print's own); for planning, one call of the model's inverse.
 
-    .venv/bin/python bench/bench_gestures.py [--seeds 41 42] [--hold 3.5]
+With ``--pressure-floor``, only the time the chambers alone take to reach an opening gesture's
+plan, commanded as a step (the floor under any settle time).
+
+    .venv/bin/python bench/bench_gestures.py [--seeds 41 42] [--hold 3.5] [--planning-only | --pressure-floor]
 """
 
 from __future__ import annotations
@@ -108,11 +111,15 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[41, 42])
     parser.add_argument("--hold", type=float, default=3.5, help="seconds per gesture (default 3.5)")
     parser.add_argument("--planning-only", action="store_true", help="skip the simulated prints")
+    parser.add_argument("--pressure-floor", action="store_true", help="only the chambers' own opening times")
     args = parser.parse_args()
     model, kinematics = load_hand_model(), load_hand_kinematics()
     library = load_gesture_library(model=model, kinematics=kinematics)
     if args.planning_only:
         print_planning(library, model, kinematics)
+        return
+    if args.pressure_floor:
+        print_pressure_floor(args.seeds, library, model, kinematics)
         return
     runs = {
         (seed, closed): run_print(seed, closed, args.hold, library=library, model=model, kinematics=kinematics)
@@ -176,6 +183,26 @@ def print_calibrations(calibrations: dict) -> None:
         stiffness_error = np.abs(fit.calibration.stiffness_factor - true_factor).max()
         rms = np.rad2deg(np.sqrt(np.mean(fit.fitted_rms_rad**2)))
         print(f"| {seed} | {rest_error:.2f} | {stiffness_error:.3f} | {rms:.2f} |")
+    print()
+
+
+def print_pressure_floor(seeds: list[int], library, model, kinematics) -> None:
+    """How long the chambers alone take to reach an opening gesture's plan from ``fist``, the plan
+    commanded as a step: with the valves' bang-bang regulation nothing reaches it sooner."""
+    print("| from fist to | print (seed) | every chamber within 2 kPa of the plan after (s) |")
+    print("|---|---:|---:|")
+    for seed in seeds:
+        hand = print_hand(seed, kinematics)
+        for goal in ("open", "number_5"):
+            hand.command(plan_gesture(library["fist"], model).pressure_pa)
+            hand.run(3.0)
+            target = plan_gesture(library[goal], model).pressure_pa
+            start_s = hand.now_s
+            hand.command(target)
+            while np.abs(hand.plant.pressure_pa - target).max() > 2e3 and hand.now_s - start_s < 10.0:
+                hand.run(0.01)
+            hand.samples.clear()
+            print(f"| {goal} | {seed} | {hand.now_s - start_s:.2f} |")
     print()
 
 
