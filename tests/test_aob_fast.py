@@ -108,7 +108,7 @@ def test_the_operator_s_inverse_gives_the_effective_pressures_asked_for(history,
     ramp = np.linspace(np.full(12, history[-1]), command, 50)  # from the present pressure
     reached = operator.series(ramp)[-1]
     at_limit = np.isclose(command, -50e3) | np.isclose(command, 140e3)
-    np.testing.assert_allclose(reached[~at_limit], target[~at_limit], atol=1e-2)
+    np.testing.assert_allclose(reached[~at_limit], target[~at_limit], atol=1e-3)
     assert operator.input_for(np.zeros(12), -50e3, 140e3).tolist() == [0.0] * 12
 
 

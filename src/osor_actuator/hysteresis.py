@@ -15,9 +15,6 @@ from __future__ import annotations
 
 import numpy as np
 
-#: Bisection steps of ``input_for``: (140 + 50) kPa / 2^30 is below 0.2 mPa.
-INVERSE_BISECTIONS = 30
-
 
 class HysteresisError(ValueError):
     """Hysteresis parameters that would break the operator's monotonicity."""
@@ -67,26 +64,52 @@ class PlayHysteresis:
         return p + magnitude / (magnitude + self.fade_pa) * offset
 
     def effective_after(self, pressure_pa: np.ndarray) -> np.ndarray:
-        """The effective pressures (C,) once each chamber has moved monotonically from the present
-        state to ``pressure_pa`` (C,) (a ramp's end); the state is left as it is. A monotone path's
-        clamps compose into its last one, so the path itself does not matter."""
+        """The effective pressures once each chamber has moved monotonically from the present state
+        to ``pressure_pa`` (C,) or (C, M) (M candidates each; a ramp's end); the state is left as it
+        is. A monotone path's clamps compose into its last one, so the path itself does not matter."""
         p = np.asarray(pressure_pa, dtype=np.float64)
-        played = np.clip(self.state, p[:, None] - self.thresholds, p[:, None] + self.thresholds)
+        shape = p.shape
+        p = p.reshape(len(self.state), -1)
+        played = np.clip(self.state[:, None, :], p[..., None] - self.thresholds, p[..., None] + self.thresholds)
+        weights = self.weights if self.weights.ndim == 1 else self.weights[:, None, :]
         magnitude = np.abs(p)
-        return p + magnitude / (magnitude + self.fade_pa) * np.sum(self.weights * (played - p[:, None]), axis=1)
+        effective = p + magnitude / (magnitude + self.fade_pa) * np.sum(weights * (played - p[..., None]), axis=-1)
+        return effective.reshape(shape)
 
     def input_for(self, effective_pa: np.ndarray, low_pa: float, high_pa: float) -> np.ndarray:
         """The pressures (C,) within [low, high] whose monotone approach from the present state gives
-        ``effective_pa`` (C,), or the limit nearest to it. The effective pressure rises strictly with
-        the input (the operator's margin), so a bisection finds it; it is 0 where the target is 0."""
+        ``effective_pa`` (C,), or the limit nearest to it; 0 where the target is 0.
+
+        Exact: between the inputs where a play operator's clamp engages (p = y -+ r) and p = 0,
+        each clamp is fixed, the offset is A + B p and the fade s p / (s p + p_sigma), so
+        ``p + fade (A + B p) = T`` is the quadratic s (1 + B) p^2 + (p_sigma + s (A - T)) p - T p_sigma
+        = 0. The effective pressure rises strictly with p (the operator's margin), so one segment
+        holds the crossing and one of its roots."""
         target = np.asarray(effective_pa, dtype=np.float64)
-        below = np.full(target.shape, float(low_pa))
-        above = np.full(target.shape, float(high_pa))
-        for _ in range(INVERSE_BISECTIONS):
-            middle = 0.5 * (below + above)
-            low_side = self.effective_after(middle) < target
-            below, above = np.where(low_side, middle, below), np.where(low_side, above, middle)
-        return np.where(target == 0.0, 0.0, 0.5 * (below + above))
+        rows = np.arange(len(self.state))
+        ends = np.full((len(self.state), 1), 0.0)
+        points = np.concatenate(
+            [self.state - self.thresholds, self.state + self.thresholds, ends, ends + low_pa, ends + high_pa], axis=1
+        )
+        points = np.sort(np.clip(points, low_pa, high_pa), axis=1)
+        below = np.count_nonzero(self.effective_after(points) <= target[:, None], axis=1)
+        index = np.clip(below - 1, 0, points.shape[1] - 2)
+        low, high = points[rows, index], points[rows, index + 1]
+        middle = 0.5 * (low + high)
+        sign = np.where(middle >= 0.0, 1.0, -1.0)
+        offset = self.state - middle[:, None]
+        free = np.abs(offset) < self.thresholds
+        a_term = np.sum(self.weights * np.where(free, self.state, np.sign(offset) * self.thresholds), axis=1)
+        b_term = -np.sum(self.weights * free, axis=1)
+        a = sign * (1.0 + b_term)
+        b = self.fade_pa + sign * (a_term - target)
+        c = -target * self.fade_pa
+        q = -0.5 * (b + np.where(b >= 0.0, 1.0, -1.0) * np.sqrt(np.maximum(b * b - 4.0 * a * c, 0.0)))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            roots = np.stack([q / a, np.where(q != 0.0, c / q, q / a)])
+        outside = np.maximum(low - roots, 0.0) + np.maximum(roots - high, 0.0)
+        root = roots[np.argmin(np.nan_to_num(outside, nan=np.inf), axis=0), rows]
+        return np.where(target == 0.0, 0.0, np.clip(root, low, high))
 
     def update(self, pressure_pa: np.ndarray) -> np.ndarray:
         """Advance to ``pressure_pa`` (C,) and return the effective pressures (C,)."""

@@ -23,6 +23,7 @@ Safety and honesty of the loop:
 
 from __future__ import annotations
 
+import functools
 from collections import deque
 from dataclasses import dataclass
 
@@ -76,7 +77,11 @@ class PressureTrim:
         self._at_max = np.zeros(NUM_JOINTS, dtype=bool)
         self._at_min = np.zeros(NUM_JOINTS, dtype=bool)
         self._sent_pa = self.pressures()
-        self._angle_per_pa = np.linalg.pinv(self._slope)  # (12 joints, 12 chambers)
+
+    @functools.cached_property
+    def _angle_per_pa(self) -> np.ndarray:
+        """(12 joints, 12 chambers): computed at the first trimmed step, off a call's first command."""
+        return np.linalg.pinv(self._slope)
 
     def pressures(self) -> np.ndarray:
         """The plan moved by the current offset, within the limits."""
