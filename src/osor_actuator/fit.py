@@ -43,6 +43,8 @@ SEARCH_LEVELS: tuple[tuple[float, int], ...] = ((np.deg2rad(8.0), 33), (np.deg2r
 #: How strongly a factor is held at its nominal value (rad of residual per unit of factor).
 PRIOR_WEIGHT = 0.02
 STOP_MARGIN_RAD = np.deg2rad(3.0)
+#: A palm whose effective pressure is this close to 0 Pa is vented: at its rest angle.
+VENTED_PA = 1e3
 #: The longest lag of the measured angles behind the pressures the fit looks for, in samples.
 MAX_LAG_SAMPLES = 12
 #: The models' angles are compared with the measured ones at most at this many samples.
@@ -355,23 +357,28 @@ class _PalmProblem:
         self.p, self.d, self.q = data.pressure[:, PALMS], data.offset[:, PALMS], data.angle[:, PALMS]
         self.weight = 1.0 / self.bank.rest_stiffness
         self.prior = _prior([self.bank.closing_factor], hysteresis_columns=1)
-        # Where the nominal model puts a palm near a travel stop, the stop holds it. The same samples
-        # for every candidate rest angle: a candidate must not win by leaving samples out.
+        # Where the nominal model puts a palm near a travel stop, the stop holds it; but a vented
+        # palm rests at its rest angle, whatever stop lies close (the left palm's is 2 deg below).
+        # The same samples for every candidate rest angle: a candidate must not win by leaving
+        # samples out.
+        self.vented = np.abs(data.pressure[:, PALMS] + data.offset[:, PALMS]) < VENTED_PA
         self.near_stop = (nominal_beta > self.bank.stop_high - STOP_MARGIN_RAD) | (
-            nominal_beta < self.bank.stop_low + STOP_MARGIN_RAD
+            (nominal_beta < self.bank.stop_low + STOP_MARGIN_RAD) & ~self.vented
         )
-        usable = np.count_nonzero(~self.near_stop & np.isfinite(self.q), axis=0)
+        usable = np.count_nonzero(~self.near_stop & ~self.vented & np.isfinite(self.q), axis=0)
         lacking = [f"{JOINT_NAMES[j]} ({n})" for j, n in zip(PALMS, usable, strict=True) if n < MIN_FLEXED_SAMPLES]
         if lacking:
             raise CalibrationError(
-                f"too few measured samples away from the travel stops (at least {MIN_FLEXED_SAMPLES}; a slower "
-                f"sweep gives more): {', '.join(lacking)}"
+                f"too few measured, pressurised samples away from the travel stops (at least "
+                f"{MIN_FLEXED_SAMPLES}; a slower sweep gives more): {', '.join(lacking)}"
             )
 
     def normal(self, rest: np.ndarray) -> tuple[np.ndarray, ...]:
         beta = np.where(self.near_stop, np.nan, self.q[None] - rest[:, None])
         volume, elastic = self.slopes(beta)
-        opening, closing = _rows(elastic, beta)
+        # A vented palm's angle only pins its rest angle: its rows say nothing of the closing side.
+        opening = np.where((beta >= 0) | self.vented, elastic, 0.0)
+        closing = np.where((beta < 0) & ~self.vented, elastic, 0.0)
         target = self.p * volume - self.bank.passive_stiffness * beta
         return _normal([opening, closing, -self.d * volume], target, np.broadcast_to(self.weight, beta.shape))
 
