@@ -66,9 +66,10 @@ def measure(
             executor.spin_once(timeout_sec=0.005)
         start = time.perf_counter()
         listed = listing.call_async(Trigger.Request())
-        executor.spin_until_future_complete(listed, timeout_sec=5.0)
-        if not listed.done():
-            raise SystemExit("the list service did not answer")
+        while not listed.done():  # spun as the gesture call is, for a like reference
+            executor.spin_once(timeout_sec=0.001)
+            if time.perf_counter() - start > 5.0:
+                raise SystemExit("the list service did not answer")
         round_trip.append(time.perf_counter() - start)
     return to_command, round_trip
 
