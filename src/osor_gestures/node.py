@@ -64,7 +64,7 @@ from .closed_loop import ClosedLoopSettings
 from .library import GestureLibrary, load_gesture_library
 from .motion import GestureMove, SettleSettings, refused
 from .parameters import GESTURE_PARAMETERS
-from .planner import PressurePlan, plan_gesture, planning_model
+from .planner import PressurePlan, PressureRamp, plan_gesture, planning_model
 from .sequence import SequenceRun
 
 NO_DRIVER = "no driver is running (nothing publishes its state)"
@@ -234,21 +234,28 @@ class GestureNode(Node):
         """Start a move to ``gesture``; the first command goes out at once.
 
         The ramp counts as started one command period ago, so the call's first command already
-        moves the hand (a ramp evaluated at its start would repeat the current command)."""
+        moves the hand (a ramp evaluated at its start would repeat the current command). That
+        command goes out before the move is built, from the plan's ramp: building the move
+        compensates the plan's hysteresis, which costs more than the command, and changes the
+        ramp's first step by its share of the way (4e-4 of it at the defaults), a few pascals.
+        The move's own commands follow from the next period on."""
         plan = self._plans[gesture]
-        start_s = self._now_s() - self._command_period_s
+        now_s = self._now_s()
+        start_s = now_s - self._command_period_s
+        duration_s = self._transition_s if transition_s is None else transition_s
+        start_pa = self._commanded_pa.copy()
+        self._publish(PressureRamp(start_pa, plan.pressure_pa, start_s, duration_s).at(now_s), now_s)
         self._move = GestureMove(
             plan,
-            self._commanded_pa.copy(),
+            start_pa,
             start_s,
-            duration_s=self._transition_s if transition_s is None else transition_s,
+            duration_s=duration_s,
             limits_pa=LIMITS_PA,
             closed_loop=self._closed_loop,
             settle=self._settle,
             hysteresis=self._hysteresis,
         )
         self._outcome_told = False
-        self._step()
         self._timer.reset()
         self.get_logger().info(plan.summary())
 
