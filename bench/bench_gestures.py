@@ -33,8 +33,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from tests.simhand import SimulatedHand, run_sweep
 
 from osor_actuator import load_hand_model, load_hysteresis
+from osor_actuator.calibration import calibration_of
 from osor_actuator.fit import fit_actuators
-from osor_actuator.hand import DISTAL, PALMS, PROXIMAL
 from osor_actuator.slopes import TabulatedInverse
 from osor_actuator.sweep import ActuatorSweep
 from osor_gestures.closed_loop import ClosedLoopSettings
@@ -170,17 +170,11 @@ def print_calibrations(calibrations: dict) -> None:
     """How close each print's fitted parameters came to the print's own."""
     print("| print (seed) | rest angle: worst error (deg) | stiffness factor: worst error | fitted model RMS (deg) |")
     print("|---:|---:|---:|---:|")
+    nominal = load_hand_model()
     for seed, (_, fit, truth) in calibrations.items():
-        nominal = load_hand_model()
-        true_factor = np.empty(12)
-        for joints, bank, design in (
-            (PROXIMAL, truth.proximal, nominal.proximal),
-            (DISTAL, truth.distal, nominal.distal),
-            (PALMS, truth.palm, nominal.palm),
-        ):
-            true_factor[joints] = bank.g.E / design.g.E
+        own = calibration_of(truth, nominal)
         rest_error = np.rad2deg(np.abs(fit.calibration.rest_angle_rad - truth.rest_angle_rad)).max()
-        stiffness_error = np.abs(fit.calibration.stiffness_factor - true_factor).max()
+        stiffness_error = np.abs(fit.calibration.stiffness_factor - own.stiffness_factor).max()
         rms = np.rad2deg(np.sqrt(np.mean(fit.fitted_rms_rad**2)))
         print(f"| {seed} | {rest_error:.2f} | {stiffness_error:.3f} | {rms:.2f} |")
     print()

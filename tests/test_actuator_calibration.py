@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from osor_actuator import load_hand_model, load_hysteresis
-from osor_actuator.calibration import ActuatorCalibration, load_actuator_calibration, save_actuator_calibration
+from osor_actuator.calibration import calibration_of, load_actuator_calibration, save_actuator_calibration
 from osor_actuator.fit import CalibrationError, fit_actuators, predicted_angles
 from osor_actuator.hand import DISTAL, PALMS, PROXIMAL
 from osor_actuator.hysteresis import PlayHysteresis
@@ -28,28 +28,10 @@ SAMPLE_PERIOD_S = 0.02
 
 
 def _print(seed: int, modulus_std: float = 0.06, rest_std_deg: float = 2.0):
-    """A printed hand with spread (twice the simulator's default), and its true factors."""
+    """A printed hand with spread (twice the simulator's default), and its own parameters."""
     rng = np.random.default_rng(seed)
     truth = load_hand_model(spread=ManufacturingSpread(modulus_std, np.deg2rad(rest_std_deg)), rng=rng)
-    nominal = load_hand_model()
-    stiffness = np.empty(12)
-    for joints, bank, design in (
-        (PROXIMAL, truth.proximal, nominal.proximal),
-        (DISTAL, truth.distal, nominal.distal),
-        (PALMS, truth.palm, nominal.palm),
-    ):
-        stiffness[joints] = bank.g.E / design.g.E
-    return truth, stiffness
-
-
-def _true_calibration(truth, stiffness: np.ndarray) -> ActuatorCalibration:
-    closing = np.empty(12)
-    closing[PROXIMAL], closing[DISTAL], closing[PALMS] = (
-        truth.proximal.closing_factor,
-        truth.distal.closing_factor,
-        truth.palm.closing_factor,
-    )
-    return ActuatorCalibration(truth.rest_angle_rad, stiffness, closing, np.ones(12))
+    return truth, calibration_of(truth, load_hand_model())
 
 
 def _quasi_static_sweep(truth, seed: int, lag_samples: int = 0, noise_deg: float = 0.3):
@@ -87,8 +69,8 @@ def test_the_sweep_takes_each_group_through_both_limits_from_and_back_to_vented(
 
 
 def test_a_calibration_of_a_print_s_own_values_builds_that_print():
-    truth, stiffness = _print(seed=3)
-    calibrated = load_hand_model(calibration=_true_calibration(truth, stiffness))
+    truth, own = _print(seed=3)
+    calibrated = load_hand_model(calibration=own)
     pressure = np.random.default_rng(0).uniform(-50e3, 140e3, (200, 12))
     np.testing.assert_allclose(
         calibrated.equilibrium(pressure).angle_rad, truth.equilibrium(pressure).angle_rad, atol=1e-10
@@ -97,16 +79,16 @@ def test_a_calibration_of_a_print_s_own_values_builds_that_print():
 
 def test_the_fit_recovers_a_print_s_parameters():
     seed = 11
-    truth, stiffness = _print(seed)
+    truth, own = _print(seed)
     fit = fit_actuators(*_quasi_static_sweep(truth, seed, lag_samples=3))
     calibration = fit.calibration
     assert fit.lag_samples == 3
     fingers = np.r_[PROXIMAL, DISTAL]
     rest_error_deg = np.rad2deg(np.abs(calibration.rest_angle_rad - truth.rest_angle_rad))
     assert rest_error_deg[fingers].max() < 0.1 and rest_error_deg[PALMS].max() < 0.5, rest_error_deg
-    assert np.abs(calibration.stiffness_factor - stiffness)[fingers].max() < 0.01
-    assert np.abs(calibration.stiffness_factor - stiffness)[PALMS].max() < 0.05
-    true_closing = _true_calibration(truth, stiffness).closing_factor
+    assert np.abs(calibration.stiffness_factor - own.stiffness_factor)[fingers].max() < 0.01
+    assert np.abs(calibration.stiffness_factor - own.stiffness_factor)[PALMS].max() < 0.05
+    true_closing = own.closing_factor
     np.testing.assert_allclose(calibration.closing_factor[fingers], true_closing[fingers], rtol=0.03)
     np.testing.assert_allclose(calibration.hysteresis_factor[fingers], 1.0, atol=0.1)
     # The fitted print explains the sweep to the sensors' noise; the nominal design does not.
@@ -130,18 +112,18 @@ def test_joints_a_sweep_did_not_measure_or_move_are_named():
 
 
 def test_gaps_in_the_measurements_are_left_out_not_fitted():
-    truth, stiffness = _print(seed=6)
+    truth, own = _print(seed=6)
     pressure, angle = _quasi_static_sweep(truth, 6)
     rng = np.random.default_rng(6)
     angle[rng.random(angle.shape) < 0.1] = np.nan
     pressure[rng.random(len(pressure)) < 0.02] = np.nan
     fit = fit_actuators(pressure, angle)
-    assert np.abs(fit.calibration.stiffness_factor - stiffness)[np.r_[PROXIMAL, DISTAL]].max() < 0.015
+    assert np.abs(fit.calibration.stiffness_factor - own.stiffness_factor)[np.r_[PROXIMAL, DISTAL]].max() < 0.015
 
 
 def test_the_calibration_file_round_trips_and_bad_files_name_the_key(tmp_path):
-    truth, stiffness = _print(seed=7)
-    calibration = dataclasses.replace(_true_calibration(truth, stiffness), hysteresis_factor=np.full(12, 0.8))
+    _, own = _print(seed=7)
+    calibration = dataclasses.replace(own, hysteresis_factor=np.full(12, 0.8))
     path = tmp_path / "actuators_calibration.yaml"
     save_actuator_calibration(calibration, path, "a test\nof two lines")
     loaded = load_actuator_calibration(path)
@@ -165,10 +147,10 @@ def test_the_calibration_file_round_trips_and_bad_files_name_the_key(tmp_path):
 
 
 def test_per_chamber_hysteresis_factors_scale_each_chamber_s_loop():
-    truth, stiffness = _print(seed=8)
+    _, own = _print(seed=8)
     factors = np.ones(12)
     factors[joint_index("index_distal")] = 0.0
-    calibration = dataclasses.replace(_true_calibration(truth, stiffness), hysteresis_factor=factors)
+    calibration = dataclasses.replace(own, hysteresis_factor=factors)
     pressure = np.concatenate([np.linspace(0, 100e3, 50), np.linspace(100e3, 0, 50)])[:, None] * np.ones(12)
     nominal, scaled = load_hysteresis(), load_hysteresis(calibration=calibration)
     nominal.reset(pressure[0])
@@ -184,9 +166,9 @@ def test_per_chamber_hysteresis_factors_scale_each_chamber_s_loop():
 
 def test_plans_from_a_calibration_hold_the_print_at_the_targets(tmp_path, kinematics):
     """The calibrated print's plan puts the print at the gesture's angles; the nominal plan does not."""
-    truth, stiffness = _print(seed=9)
+    truth, own = _print(seed=9)
     path = tmp_path / "calibration.yaml"
-    save_actuator_calibration(_true_calibration(truth, stiffness), path, "the print's own values")
+    save_actuator_calibration(own, path, "the print's own values")
     library = load_gesture_library(model=load_hand_model(), kinematics=kinematics)
     gesture = library["number_3"]
     calibrated = plan_gesture(gesture, planning_model(path)[0])
@@ -210,24 +192,17 @@ def test_a_sweep_of_the_simulated_hand_calibrates_it(sim_settings, kinematics):
     hand.run(0.5)
     fit = fit_actuators(*run_sweep(hand, ActuatorSweep(rate_pa_s=60e3)))
     truth = hand.plant.actuators.model
-    nominal = load_hand_model()
-    stiffness = np.empty(12)
-    for joints, bank, design in (
-        (PROXIMAL, truth.proximal, nominal.proximal),
-        (DISTAL, truth.distal, nominal.distal),
-        (PALMS, truth.palm, nominal.palm),
-    ):
-        stiffness[joints] = bank.g.E / design.g.E
+    own = calibration_of(truth, load_hand_model())
     rest_error_deg = np.rad2deg(np.abs(fit.calibration.rest_angle_rad - truth.rest_angle_rad))
     assert rest_error_deg.max() < 1.0, dict(zip(JOINT_NAMES, rest_error_deg.round(2), strict=True))
-    assert np.abs(fit.calibration.stiffness_factor - stiffness).max() < 0.05
+    assert np.abs(fit.calibration.stiffness_factor - own.stiffness_factor).max() < 0.05
     assert np.rad2deg(fit.fitted_rms_rad).mean() < 0.5 * np.rad2deg(fit.nominal_rms_rad).mean()
 
 
 def test_the_graph_s_configuration_check_reads_the_gesture_node_s_calibration(tmp_path):
-    truth, stiffness = _print(seed=10)
+    _, own = _print(seed=10)
     calibration_file = tmp_path / "calibration.yaml"
-    save_actuator_calibration(_true_calibration(truth, stiffness), calibration_file, "for the check")
+    save_actuator_calibration(own, calibration_file, "for the check")
     params = tmp_path / "nodes.yaml"
     params.write_text(f"gestures:\n  ros__parameters:\n    actuator_calibration_file: {calibration_file}\n")
     check_configuration(params, ["gestures"], simulated=False)

@@ -17,6 +17,8 @@ import yaml
 from osor_config import read_config
 from osor_msgs_py.layout import JOINT_NAMES, NUM_JOINTS
 
+from .hand import DISTAL, PALMS, PROXIMAL, HandModel
+
 #: Each joint's keys and the bounds its values must lie in (beyond them the fit or the file is wrong).
 PARAMETER_RANGES = {
     "rest_angle_deg": (-90.0, 180.0),
@@ -41,6 +43,22 @@ class ActuatorCalibration:
             if values.shape != (NUM_JOINTS,) or not np.isfinite(values).all():
                 raise ValueError(f"{name} must be {NUM_JOINTS} finite values, got {values!r}")
             object.__setattr__(self, name, values)
+
+
+def calibration_of(model: HandModel, nominal: HandModel) -> ActuatorCalibration:
+    """What a perfect fit of ``model`` (a print: one built with a manufacturing spread, as the
+    simulator's hand is) against the ``nominal`` design would give: its rest angles, its moduli
+    relative to the design's and its closing factors; hysteresis factor 1 (a print has the
+    design's operator)."""
+    stiffness, closing = np.empty(NUM_JOINTS), np.empty(NUM_JOINTS)
+    for joints, bank, design in (
+        (PROXIMAL, model.proximal, nominal.proximal),
+        (DISTAL, model.distal, nominal.distal),
+        (PALMS, model.palm, nominal.palm),
+    ):
+        stiffness[joints] = bank.g.E / design.g.E
+        closing[joints] = bank.closing_factor
+    return ActuatorCalibration(model.rest_angle_rad, stiffness, closing, np.ones(NUM_JOINTS))
 
 
 def save_actuator_calibration(calibration: ActuatorCalibration, path: Path, note: str) -> None:

@@ -281,15 +281,16 @@ class ChamberBank:
         return 0.5 * self._unit_volume(self._kinematics(self._phi(beta)))[1]
 
     def _segment_extras(self, beta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        above = np.maximum(beta - self.stop_high, 0.0)
-        below = np.minimum(beta - self.stop_low, 0.0)
+        above, below = self._past_stops(beta)
         energy = 0.5 * self.passive_stiffness * beta**2 + 0.5 * self._stop_stiffness * (above**2 + below**2)
-        return energy, self.passive_stiffness * beta + self.stop_slope(beta)
+        return energy, self.passive_stiffness * beta + self._stop_stiffness * (above + below)
+
+    def _past_stops(self, beta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return np.maximum(beta - self.stop_high, 0.0), np.minimum(beta - self.stop_low, 0.0)
 
     def stop_slope(self, beta: np.ndarray) -> np.ndarray:
         """The travel stops' part of dU/dbeta, N m: 0 between the stops (its kinks are at them)."""
-        above = np.maximum(beta - self.stop_high, 0.0)
-        below = np.minimum(beta - self.stop_low, 0.0)
+        above, below = self._past_stops(beta)
         return self._stop_stiffness * (above + below)
 
     def energy(self, beta: np.ndarray) -> np.ndarray:

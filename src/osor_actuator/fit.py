@@ -65,7 +65,6 @@ class CalibrationError(ValueError):
 class ActuatorFit:
     calibration: ActuatorCalibration
     lag_samples: int  # the angles were paired with the pressures this many samples earlier
-    samples: np.ndarray  # (12,) samples each joint's fit used
     nominal_rms_rad: np.ndarray  # (12,) the nominal model's angles against the measured ones
     fitted_rms_rad: np.ndarray  # (12,) the fitted model's
 
@@ -87,8 +86,7 @@ class ActuatorFit:
 
     def paired(self, pressure_pa: np.ndarray, angle_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The samples as the fit paired them: each angle with the pressures ``lag_samples`` earlier."""
-        lag = self.lag_samples
-        return pressure_pa[: len(pressure_pa) - lag], angle_rad[lag:]
+        return _pair(self.lag_samples, pressure_pa, angle_rad)
 
 
 def fit_actuators(pressure_pa: np.ndarray, angle_rad: np.ndarray, directory: Path | None = None) -> ActuatorFit:
@@ -109,7 +107,8 @@ def fit_actuators(pressure_pa: np.ndarray, angle_rad: np.ndarray, directory: Pat
     palm_beta = model.palm.solve(pressure[:, PALMS] + offset[:, PALMS], np.zeros((len(pressure), 2))).beta_rad
 
     def problems(lag: int) -> tuple[_FingerProblem, _PalmProblem]:
-        data = _Paired(pressure[: len(pressure) - lag], offset[: len(offset) - lag], angle[lag:])
+        paired_pressure, paired_angle = _pair(lag, pressure, angle)
+        data = _Paired(paired_pressure, offset[: len(offset) - lag], paired_angle)
         return _FingerProblem(model, tables, data), _PalmProblem(model, tables, data, palm_beta[: len(palm_beta) - lag])
 
     lag = _best_lag(problems, model.rest_angle_rad)
@@ -127,14 +126,18 @@ def fit_actuators(pressure_pa: np.ndarray, angle_rad: np.ndarray, directory: Pat
     _check_plausible(calibration)
     fitted_model = load_hand_model(directory, calibration=calibration)
     fitted_hysteresis = load_hysteresis(directory, calibration=calibration)
-    paired_pressure, paired_angle = pressure[: len(pressure) - lag], angle[lag:]
+    paired_pressure, paired_angle = _pair(lag, pressure, angle)
     return ActuatorFit(
         calibration,
         lag,
-        np.count_nonzero(np.isfinite(angle), axis=0),
         _forward_rms(model, hysteresis, paired_pressure, paired_angle),
         _forward_rms(fitted_model, fitted_hysteresis, paired_pressure, paired_angle),
     )
+
+
+def _pair(lag: int, pressure: np.ndarray, angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each angle with the pressures ``lag`` samples earlier."""
+    return pressure[: len(pressure) - lag], angle[lag:]
 
 
 def _best_lag(problems: Callable[[int], tuple[_FingerProblem, _PalmProblem]], rest_rad: np.ndarray) -> int:

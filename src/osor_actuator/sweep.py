@@ -78,9 +78,3 @@ class ActuatorSweep:
             inside = (local >= 0) & (local <= span)
             out[..., list(group)] = np.where(inside, np.interp(local, knots, values), 0.0)[..., None]
         return out
-
-    def group_at(self, time_s: float) -> int | None:
-        """The group being swept at ``time_s`` (None outside the sweep)."""
-        if not 0 <= time_s < self.duration_s:
-            return None
-        return int(time_s // self.group_duration_s)

@@ -100,6 +100,8 @@ def run_calibrate_actuators(
     if plot is not None:
         from .actuator_plot import plot_actuator_fit
 
+        # The samples as the fit paired them, so that the curves and the errors in the titles agree.
+        pressure, angle = fit.paired(pressure, angle)
         samples = compared_samples(len(pressure))
         nominal, fitted = (
             predicted_angles(load_hand_model(calibration=c), load_hysteresis(calibration=c), pressure, samples)
