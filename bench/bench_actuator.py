@@ -3,8 +3,8 @@
 References (same process): the exact forward solve with 64-point Gauss-Legendre quadrature for the
 quadrature study; the configured exact model (16 points) for the fast-path tables. Inputs are 12
 random chamber pressures per call over -50..140 kPa, a quarter of them with distal lines near the
-closing kink at 0 Pa. Also: the closed-form inverse, and what one simulated second of the full hand
-costs at 1 kHz. Prints Markdown for docs/BENCHMARKS.md.
+closing kink at 0 Pa. Also: the closed-form inverse (exact, and from tabulated slopes), and what
+one simulated second of the full hand costs at 1 kHz. Prints Markdown for docs/BENCHMARKS.md.
 
     .venv/bin/python bench/bench_actuator.py [--samples N]
 """
@@ -18,6 +18,7 @@ import time
 import numpy as np
 
 from osor_actuator import FastHand, load_hand_model
+from osor_actuator.slopes import TabulatedInverse
 from osor_msgs_py.layout import FINGERS, joint_index
 from osor_sim.firmware import build_firmware
 from osor_sim.settings import load_sim_settings
@@ -61,12 +62,17 @@ def table_rows(p: np.ndarray, exact_us: float) -> list[tuple]:
 
 
 def inverse_row(p: np.ndarray) -> tuple:
+    """The exact inverse's cost and round-trip error; the tabulated one's (the planner's) cost and
+    its largest difference from the exact one."""
     model = load_hand_model()
     angles = model.equilibrium(p).angle_rad
     recovered = model.pressures_for(angles)
     relative = np.max(np.abs(recovered - p) / np.maximum(np.abs(p), 1e3))
     cost = per_call_us(lambda: model.pressures_for(angles[0]), 500)
-    return cost, relative
+    tabulated = TabulatedInverse(model)
+    tabulated_cost = per_call_us(lambda: tabulated.pressures_for(angles[0]), 500)
+    difference_pa = np.max(np.abs(tabulated.pressures_for(angles) - recovered))
+    return cost, relative, tabulated_cost, difference_pa
 
 
 def simulator_rows() -> list[tuple]:
@@ -144,10 +150,12 @@ def main() -> None:
     for i, (name, cost, speedup, error) in enumerate(tables):
         print(f"| {name} | {cost:.1f} | {speedup:.0f}× | {error:.1e} | {'★' if i in best else ''} |")
 
-    cost, relative = inverse_row(p)
+    cost, relative, tabulated_cost, difference_pa = inverse_row(p)
     print(
         f"\nClosed-form coupled inverse (12 joints -> 12 pressures): {cost:.0f} µs per call; "
-        f"inverse(forward(p)) = p to {relative:.1e} relative (pressures floored at 1 kPa).\n"
+        f"inverse(forward(p)) = p to {relative:.1e} relative (pressures floored at 1 kPa). "
+        f"From tabulated slopes (the planner's): {tabulated_cost:.0f} µs per call ({cost / tabulated_cost:.0f}× "
+        f"faster), at most {difference_pa:.2g} Pa from the exact one.\n"
     )
 
     print("### Simulated hand, per simulated millisecond (1 kHz)\n")
