@@ -10,7 +10,10 @@ import numpy as np
 import pytest
 from std_msgs.msg import Float64MultiArray
 
+from osor_actuator import load_hand_model, load_hysteresis
 from osor_actuator.calibration import load_actuator_calibration
+from osor_actuator.fit import predicted_angles
+from osor_actuator.sweep import ActuatorSweep
 from osor_msgs_py.names import PRESSURE_COMMAND_TOPIC
 from osor_msgs_py.qos import COMMAND_QOS
 
@@ -67,6 +70,16 @@ def test_a_live_sweep_calibrates_the_hand_and_its_recording_gives_the_same_fit(t
     output, _ = again.communicate(timeout=120)
     assert again.returncode == 0, output
     refitted = load_actuator_calibration(offline)
-    # The recording holds every message, the live sweep one sample per command: the same sweep.
+    # The recording holds every message, the live sweep one sample per command: the same sweep, so
+    # the same hand. A palm's stiffness and closing factor trade off over its short range, so the
+    # two are compared by the angles they predict along the sweep, not factor by factor.
     assert np.rad2deg(np.abs(refitted.rest_angle_rad - fitted.rest_angle_rad)).max() < 0.5
-    np.testing.assert_allclose(refitted.stiffness_factor, fitted.stiffness_factor, atol=0.03)
+    sweep = ActuatorSweep(rate_pa_s=float(SWEEP_RATE_KPA_S) * 1e3)
+    pressure_pa = sweep.pressures(np.arange(0.0, sweep.duration_s, 0.02))
+    live_rad, offline_rad = (
+        predicted_angles(load_hand_model(calibration=c), load_hysteresis(calibration=c), pressure_pa)
+        for c in (fitted, refitted)
+    )
+    worst_deg = np.rad2deg(np.abs(live_rad - offline_rad)).max(axis=0)
+    print("live against offline fit, worst difference per joint (deg):", worst_deg.round(2))
+    assert worst_deg.max() < 1.0, worst_deg

@@ -207,10 +207,10 @@ def test_a_regular_install_runs_the_demo_from_another_folder_to_a_complete_recor
     assert output.index("[osor.driver]: connected to") < output.index("[osor.demo]: showing number_0")
     assert "failed" not in output and "rejected" not in output, output
     assert "do not follow their setpoints" not in output, output
-    _assert_complete(tmp_path / "demo.mcap")
+    _assert_complete(tmp_path / "demo.mcap", output)
 
 
-def _assert_complete(recording: Path) -> None:
+def _assert_complete(recording: Path, output: str) -> None:
     """Every topic of the graph recorded, at the documented rates' ratios, without a hole."""
     rows = {row.topic: row for row in summarize(recording)}
     # The documented rates (200, 100 and 50 Hz) are decimations of the same telemetry frames, so they
@@ -223,7 +223,14 @@ def _assert_complete(recording: Path) -> None:
     # No hole a recorder could leave: one that stalled for longer than its queues hold (200
     # messages, 1 s of joint states) would lose messages. A simulated hand short of CPU pauses
     # the stream for a fraction of a second at most.
-    assert np.diff(joint_times_s).max() < 1.5
+    gaps_s = np.diff(joint_times_s)
+    worst = int(np.argmax(gaps_s))
+    # Which side stalled (the simulated hand's own count of overruns, the driver's warnings) is in
+    # the graph's output.
+    assert gaps_s[worst] < 1.5, (
+        f"no joint_states for {gaps_s[worst]:.2f} s from {joint_times_s[worst] - joint_times_s[0]:.1f} s "
+        f"into the recording\n{output}"
+    )
     assert len([t for t in rows if t.startswith("/osor/imu/")]) == 13
     assert rows["/osor/pressure_command"].message_count > 10
 

@@ -3,9 +3,9 @@ its driver measures.
 
 The sweep talks to the driver like any client, on its command topic, so the same command
 calibrates the simulated hand and a real one. It must be the only node commanding the hand (a
-gesture node holding a gesture would fight it), so it refuses to start while another node
-publishes commands. Whatever ends the sweep (its end, Ctrl-C, the driver refusing commands, the
-measurements stopping), the last command vents every chamber.
+gesture node holding a gesture would fight it), so it refuses to start, and stops, while another
+node publishes commands. Whatever ends the sweep (its end, Ctrl-C, another commander, the driver
+refusing commands, the measurements stopping), the last command vents every chamber.
 """
 
 from __future__ import annotations
@@ -132,14 +132,20 @@ def _wait_for_driver(node: _SweepNode, executor: SingleThreadedExecutor, namespa
             f"no driver under {namespace} answered within {CONNECT_TIMEOUT_S:.0f} s "
             "(start the graph first, e.g. `osor up --nodes driver`)"
         )
+    _check_sole_commander(node)
+    if node.refusal:
+        raise SweepError(f"the driver does not accept commands: {node.refusal}")
+
+
+def _check_sole_commander(node: _SweepNode) -> None:
+    """Raise if another node publishes commands. Checked before and throughout the sweep: another
+    process's publisher is discovered up to seconds after it starts, and one may start mid-sweep."""
     others = node.other_commanders()
     if others:
         raise SweepError(
             f"{', '.join(others)} also command the hand; a calibration must be the only one "
             "(start the graph with `osor up --nodes driver`)"
         )
-    if node.refusal:
-        raise SweepError(f"the driver does not accept commands: {node.refusal}")
 
 
 def _sweep(
@@ -157,6 +163,7 @@ def _sweep(
         _spin_until(executor, start_s + elapsed_s + COMMAND_PERIOD_S)
         if node.refusal:
             raise SweepError(f"the driver stopped accepting commands {elapsed_s:.1f} s into the sweep: {node.refusal}")
+        _check_sole_commander(node)
         if stale := node.stale():
             raise SweepError(f"no {' or '.join(stale)} from the driver for {STALE_AFTER_S:.0f} s; the sweep stopped")
         pressure[step], angle[step] = node.pressure_pa, node.angle_rad
