@@ -43,6 +43,11 @@ STALE_AFTER_S = 1.0
 #: After the sweep, wait this long at most for the chambers to read vented (within VENTED_PA).
 VENT_WAIT_S = 5.0
 VENTED_PA = 2e3
+#: How long another commander's node name may take to follow its discovered publisher.
+NAME_WAIT_S = 2.0
+#: What the graph reports as the name of a node not yet discovered (rmw's placeholder).
+UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"
+UNNAMED = "a node not yet named"
 
 
 @dataclass(frozen=True)
@@ -91,7 +96,7 @@ class _SweepNode(Node):
         topic = qualified(PRESSURE_COMMAND_TOPIC, self.get_namespace())
         mine = (self.get_name(), self.get_namespace())
         return sorted(
-            f"{info.node_namespace.rstrip('/')}/{info.node_name}"
+            UNNAMED if info.node_name == UNKNOWN_NODE else f"{info.node_namespace.rstrip('/')}/{info.node_name}"
             for info in self.get_publishers_info_by_topic(topic)
             if (info.node_name, info.node_namespace) != mine
         )
@@ -132,15 +137,20 @@ def _wait_for_driver(node: _SweepNode, executor: SingleThreadedExecutor, namespa
             f"no driver under {namespace} answered within {CONNECT_TIMEOUT_S:.0f} s "
             "(start the graph first, e.g. `osor up --nodes driver`)"
         )
-    _check_sole_commander(node)
+    _check_sole_commander(node, executor)
     if node.refusal:
         raise SweepError(f"the driver does not accept commands: {node.refusal}")
 
 
-def _check_sole_commander(node: _SweepNode) -> None:
+def _check_sole_commander(node: _SweepNode, executor: SingleThreadedExecutor) -> None:
     """Raise if another node publishes commands. Checked before and throughout the sweep: another
-    process's publisher is discovered up to seconds after it starts, and one may start mid-sweep."""
+    process's publisher is discovered up to seconds after it starts, and one may start mid-sweep.
+    A publisher can be discovered before its node's name: the name is waited for, a little."""
     others = node.other_commanders()
+    deadline_s = time.monotonic() + NAME_WAIT_S
+    while UNNAMED in others and time.monotonic() < deadline_s:
+        executor.spin_once(timeout_sec=0.05)
+        others = node.other_commanders()
     if others:
         raise SweepError(
             f"{', '.join(others)} also command the hand; a calibration must be the only one "
@@ -163,7 +173,7 @@ def _sweep(
         _spin_until(executor, start_s + elapsed_s + COMMAND_PERIOD_S)
         if node.refusal:
             raise SweepError(f"the driver stopped accepting commands {elapsed_s:.1f} s into the sweep: {node.refusal}")
-        _check_sole_commander(node)
+        _check_sole_commander(node, executor)
         if stale := node.stale():
             raise SweepError(f"no {' or '.join(stale)} from the driver for {STALE_AFTER_S:.0f} s; the sweep stopped")
         pressure[step], angle[step] = node.pressure_pa, node.angle_rad
