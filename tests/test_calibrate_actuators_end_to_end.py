@@ -14,6 +14,7 @@ from osor_actuator import load_hand_model, load_hysteresis
 from osor_actuator.calibration import load_actuator_calibration
 from osor_actuator.fit import predicted_angles
 from osor_actuator.sweep import ActuatorSweep
+from osor_cli.configuration import export_configuration
 from osor_msgs_py.names import PRESSURE_COMMAND_TOPIC
 from osor_msgs_py.qos import COMMAND_QOS
 
@@ -23,7 +24,7 @@ from .rosutil import user_node
 
 pytestmark = pytest.mark.realtime
 
-SWEEP_RATE_KPA_S = "60"  # a shorter sweep than the default's (22 s instead of 33)
+SWEEP_RATE_KPA_S = "140"  # a shorter sweep than the default's (13 s instead of 33)
 
 
 def test_a_live_sweep_calibrates_the_hand_and_its_recording_gives_the_same_fit(tmp_path, monkeypatch, hand_model):
@@ -33,8 +34,7 @@ def test_a_live_sweep_calibrates_the_hand_and_its_recording_gives_the_same_fit(t
     # The simulated hand at 200 Hz: the sweep's samples are 50 Hz, and a simulator that keeps up
     # on a busy machine measures every IMU throughout.
     config = tmp_path / "config"
-    export = osor("config", "export", str(config), domain=domain)
-    assert export.wait(timeout=60) == 0
+    export_configuration(config, overwrite=False)
     sim = config / "sim.yaml"
     sim.write_text(sim.read_text().replace("telemetry_rate_hz: 1000", "telemetry_rate_hz: 200"))
     graph = osor(

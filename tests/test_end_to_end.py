@@ -26,6 +26,7 @@ from osor_msgs_py.names import (
     JOINT_STATES_TOPIC,
     PRESSURE_COMMAND_TOPIC,
 )
+from osor_record.channels import read_log_times
 from osor_record.summary import summarize
 
 from .domains import END_TO_END, worker_domain
@@ -149,6 +150,14 @@ def _joint_state_log_times_s(recording: Path) -> np.ndarray:
         return np.array([log_time for _, log_time, _ in reader.messages(connections=joints)]) * 1e-9
 
 
+def _closed_span_s(recording: Path) -> float:
+    """How many seconds of joint states a recording in progress holds in complete records."""
+    if not recording.exists():
+        return 0.0
+    times_ns = read_log_times(recording).get("/osor/joint_states", np.zeros(0))
+    return (times_ns[-1] - times_ns[0]) * 1e-9 if len(times_ns) else 0.0
+
+
 def _recover(recording: Path, output: Path) -> None:
     result = subprocess.run(
         [sys.executable, "-m", "osor_cli.main", "recover", str(recording), "-o", str(output)],
@@ -168,7 +177,11 @@ def test_a_recording_killed_with_the_graph_is_recovered_but_for_its_last_second(
     try:
         while "[osor.driver]: connected to" not in (line := process.stdout.readline()):
             assert line, "osor up ended before the driver connected"
-        time.sleep(8.0)  # the session to lose; the recorder's first joint state may come seconds later
+        # The session to lose: until 5 s of joint states are in the file's closed chunks.
+        deadline_s = time.monotonic() + 30.0
+        while _closed_span_s(recording) < 5.0:
+            assert time.monotonic() < deadline_s, "the recording holds no 5 s of joint states after 30 s"
+            time.sleep(0.2)
     finally:
         killed_s = time.time()
         os.killpg(process.pid, signal.SIGKILL)
