@@ -14,6 +14,7 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 from rosbags.highlevel import AnyReader
 
 from osor_msgs_py.cdr import ChamberArrayCdr
+from osor_msgs_py.names import IMU_TOPICS, qualified
 from osor_record.recording import (
     Recording,
     RecordingSettings,
@@ -67,6 +68,23 @@ def test_the_session_reads_back_whole_with_chunks_at_most_half_a_second_long(ses
     assert _rosbags_count(session.path) == sum(session.messages.values())
     setpoints = next(c for c in summary.channels.values() if c.topic == "/osor/pressure_setpoints")
     assert "durability: transient_local" in setpoints.metadata["offered_qos_profiles"]
+
+
+def test_each_chunk_holds_one_topic_and_readers_merge_them_by_time(session):
+    """A reader of joint states decompresses their chunks only (the IMUs share theirs); every
+    reader still sees one timeline."""
+    with session.path.open("rb") as stream:
+        summary = make_reader(stream).get_summary()
+    topics = [{summary.channels[c].topic for c in index.message_index_offsets} for index in summary.chunk_indexes]
+    imus = {qualified(topic) for topic in IMU_TOPICS}
+    assert all(len(chunk) == 1 or chunk <= imus for chunk in topics), topics
+    assert any(len(chunk) == len(IMU_TOPICS) for chunk in topics)
+    with session.path.open("rb") as stream:
+        mcap_times = [message.log_time for _, _, message in make_reader(stream).iter_messages(log_time_order=True)]
+    with AnyReader([session.path]) as reader:
+        rosbags_times = [log_time for _, log_time, _ in reader.messages()]
+    assert len(rosbags_times) == len(mcap_times) == sum(session.messages.values())
+    assert rosbags_times == sorted(rosbags_times) and mcap_times == sorted(mcap_times)
 
 
 def test_a_killed_recorder_leaves_all_but_its_last_chunk(tmp_path: Path):

@@ -29,6 +29,8 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from osor_msgs_py.names import IMU_TOPIC_PREFIX
+
 from .writer import QosSpec, RecordingError, Ros2McapWriter
 
 DEFAULT_FOLDER = Path("recordings")
@@ -91,6 +93,14 @@ def subscription_qos(offered: list[QosSpec]) -> QosSpec:
     )
 
 
+def chunk_group(topic: str) -> str:
+    """The chunks ``topic`` shares: the IMU topics (``.../imu/<name>``) share theirs (each alone
+    would fill a few small, badly compressed chunks a second, and a reader of IMUs wants them
+    all); any other topic has chunks of its own."""
+    parent = topic.rpartition("/")[0]
+    return parent if parent.rpartition("/")[2] == IMU_TOPIC_PREFIX else topic
+
+
 def split_path(base: Path, index: int) -> Path:
     return base.with_name(f"{base.stem}_{index}{base.suffix}")
 
@@ -115,7 +125,9 @@ class Recording:
         self._guard(lambda: self._start(path))
 
     def _start(self, path: Path) -> None:
-        writer = Ros2McapWriter(path, self.settings.compression, chunk_bytes=self.settings.chunk_bytes)
+        writer = Ros2McapWriter(
+            path, self.settings.compression, chunk_bytes=self.settings.chunk_bytes, chunk_group=chunk_group
+        )
         for name, values in self.settings.metadata.items():
             writer.add_metadata(name, values)
         for name, data in self.settings.attachments:
@@ -158,7 +170,7 @@ class Recording:
         self.tick(log_times_ns[-1])
 
     def tick(self, now_ns: int) -> None:
-        """Close the chunk in progress if it is ``chunk_seconds`` old; split if due."""
+        """Close the chunks in progress (one per topic) every ``chunk_seconds``; split if due."""
         writer, s = self._writer, self.settings
         if writer is None or self._chunk_started_ns is None:
             return

@@ -9,7 +9,9 @@ readers see what the publisher sent. Times are integers passed in; nothing reads
 from __future__ import annotations
 
 import contextlib
+from collections.abc import Callable
 from dataclasses import dataclass
+from itertools import repeat
 from pathlib import Path
 from typing import BinaryIO
 
@@ -64,10 +66,24 @@ def qos_yaml(profiles: list[QosSpec]) -> str:
 class Ros2McapWriter:
     """Explicit lifecycle: construct (writes the header), add topics, write messages, close.
 
+    Each chunk holds the messages of one chunk group (``chunk_group(topic)``; by default each topic
+    is a group): a reader of some topics (an analysis of one joint reads joint states and
+    pressures, not 13 IMUs) decompresses only their chunks, found through the chunk indexes. Chunks
+    of different groups overlap in time, which indexed readers (mcap's, rosbag2's, rosbags') merge
+    by log time. A group's messages wait in memory until :meth:`flush` or until they fill
+    ``chunk_bytes``.
+
     I/O errors (a full disk) come out as OSError from whichever call met them; :meth:`abandon` then
     gives the file up, leaving what was written for ``osor recover``."""
 
-    def __init__(self, output: Path | BinaryIO, compression: str = "zstd", *, chunk_bytes: int = 1 << 20) -> None:
+    def __init__(
+        self,
+        output: Path | BinaryIO,
+        compression: str = "zstd",
+        *,
+        chunk_bytes: int = 1 << 20,
+        chunk_group: Callable[[str], str] = str,
+    ) -> None:
         if compression not in COMPRESSION:
             raise RecordingError(f"compression {compression!r} is not one of {', '.join(COMPRESSION)}")
         if isinstance(output, Path):
@@ -75,17 +91,23 @@ class Ros2McapWriter:
             self._owns_stream = True
         else:
             self._stream, self._owns_stream = output, False
-        self._writer = Writer(self._stream, chunk_size=chunk_bytes, compression=COMPRESSION[compression])
+        self._chunk_bytes, self._chunk_group = chunk_bytes, chunk_group
+        # A chunk is closed by hand, one topic at a time; mcap's own size limit never interleaves.
+        self._writer = Writer(self._stream, chunk_size=1 << 62, compression=COMPRESSION[compression])
         self._writer.start(profile="ros2", library="osor_record")
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self._sequence: dict[int, int] = {}
+        #: Per chunk group, messages not yet in a chunk: (channel, log time, publish time, sequence, data).
+        self._pending: dict[str, list[tuple[int, int, int, int, bytes]]] = {}
+        self._pending_bytes: dict[str, int] = {}
+        self._group: dict[int, str] = {}  # of each channel
         self.message_count = 0
         self._closed = False
 
     @property
     def bytes_written(self) -> int:
-        """What has reached the output so far (the chunk in progress not included)."""
+        """What has reached the output so far (messages not yet in a chunk not included)."""
         return self._stream.tell()
 
     def add_topic(self, topic: str, type_name: str, offered_qos: list[QosSpec]) -> None:
@@ -104,6 +126,9 @@ class Ros2McapWriter:
         )
         self._channels[topic] = channel_id
         self._sequence[channel_id] = 0
+        group = self._group[channel_id] = self._chunk_group(topic)
+        self._pending.setdefault(group, [])
+        self._pending_bytes.setdefault(group, 0)
 
     def has_topic(self, topic: str) -> bool:
         return topic in self._channels
@@ -130,21 +155,39 @@ class Ros2McapWriter:
         channel_id = self._channels.get(topic)
         if channel_id is None:
             raise RecordingError(f"topic {topic!r} was not added to the recording")
-        add, sequence = self._writer.add_message, self._sequence[channel_id]
-        for cdr, log_time_ns, publish_time_ns in zip(cdrs, log_times_ns, publish_times_ns or log_times_ns, strict=True):
-            sequence += 1
-            add(channel_id=channel_id, log_time=log_time_ns, publish_time=publish_time_ns, data=cdr, sequence=sequence)
-        self._sequence[channel_id] = sequence
+        first = self._sequence[channel_id] + 1
+        sequences = range(first, first + len(cdrs))
+        publish_times_ns = publish_times_ns or log_times_ns
+        if len(log_times_ns) != len(cdrs) or len(publish_times_ns) != len(cdrs):
+            raise RecordingError(f"{len(cdrs)} messages for {topic!r} with {len(log_times_ns)} log times")
+        group = self._group[channel_id]
+        self._pending[group].extend(zip(repeat(channel_id), log_times_ns, publish_times_ns, sequences, cdrs))
+        self._sequence[channel_id] += len(cdrs)
         self.message_count += len(cdrs)
+        self._pending_bytes[group] += sum(map(len, cdrs))
+        if self._pending_bytes[group] >= self._chunk_bytes:
+            self._write_chunk(group)
+
+    def _write_chunk(self, group: str) -> None:
+        """The group's pending messages as one chunk (with its message indexes), handed to the OS."""
+        pending, add = self._pending[group], self._writer.add_message
+        self._pending[group], self._pending_bytes[group] = [], 0
+        for channel_id, log_time_ns, publish_time_ns, sequence, cdr in pending:
+            add(channel_id=channel_id, log_time=log_time_ns, publish_time=publish_time_ns, data=cdr, sequence=sequence)
+        self._writer.flush()
 
     def flush(self) -> None:
-        """Close the chunk in progress and hand everything to the OS: a kill loses nothing before this."""
+        """Close every chunk in progress and hand everything to the OS: a kill loses nothing before this."""
+        for group, pending in self._pending.items():
+            if pending:
+                self._write_chunk(group)
         self._writer.flush()
 
     def close(self) -> None:
         """Write the summary and footer; the file is complete only after this."""
         if self._closed:
             return
+        self.flush()
         self._closed = True
         self._writer.finish()
         if self._owns_stream:
