@@ -22,6 +22,7 @@ from osor_record.replay import (
     REPLAY_MIN_DEPTH,
     ReplaySettings,
     Schedule,
+    messages,
     parse_offered_qos,
     recording_files,
     replay_qos,
@@ -95,6 +96,19 @@ def test_topics_are_filtered_and_remapped_and_keep_their_recorded_qos(session):
     assert topics[SETPOINTS].qos.durability == "transient_local"
     with pytest.raises(ValueError, match="rate must be > 0"):
         ReplaySettings(rate=0.0)
+
+
+def test_a_file_cut_short_is_read_in_log_time_order_as_far_as_it_is_whole(tmp_path: Path, session):
+    """Without a summary the chunks (one per topic, overlapping in time) are merged by log time."""
+    data = session.path.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) * 2 // 3])
+    topics = {JOINTS, "/osor/chamber_pressures"}
+    read = list(messages([cut], topics, None))
+    times = [log_time for log_time, _, _ in read]
+    assert times == sorted(times) and {topic for _, topic, _ in read} == topics
+    whole = list(messages([session.path], topics, None))
+    assert len(read) > len(whole) // 2 and set(read) <= set(whole)
 
 
 def test_the_schedule_maps_recording_time_to_wall_time_and_back():

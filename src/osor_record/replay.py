@@ -2,8 +2,9 @@
 
 * **Files.** An MCAP file, or a rosbag2 bag folder (its ``metadata.yaml`` lists the files in order;
   without one, the folder's ``.mcap`` files by name). Any writer's files: this recorder's, rosbag2's,
-  rosbags'. A file with a summary section is read in log-time order; one without (cut short) in the
-  order it was written, as far as it is readable.
+  rosbags'. A file with a summary section is read in log-time order; one without (cut short) as
+  far as it is readable, its chunks (which overlap in time: one per topic) merged by log time
+  within ``REORDER_WINDOW_NS``.
 * **Timing.** Message k goes out at ``wall_0 + (log_k - log_start) / rate``; a replay from
   ``start_s`` skips the first seconds. Looping starts over from the same point, the next pass one
   recording-length (at the rate) later, so the timing never drifts.
@@ -16,6 +17,7 @@
 from __future__ import annotations
 
 import fnmatch
+import heapq
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,6 +30,10 @@ from .scan import RecordScan
 from .summary import RecordingReadError
 from .summary_section import readable_summary
 from .writer import QosSpec
+
+#: How far the chunks of a file without a summary may overlap in time: several times what the
+#: recorder's chunks span (``chunk_seconds``, 0.5 s by default).
+REORDER_WINDOW_NS = 5_000_000_000
 
 #: rosbag2's older metadata spells policies as the numbers of rmw's enums.
 _RELIABILITY_NUMBERS = {1: "reliable", 2: "best_effort"}
@@ -189,8 +195,11 @@ def messages(files: list[Path], topics: set[str], start_ns: int | None) -> Itera
 
 
 def _scanned(stream, size: int, topics: set[str], start_ns: int | None) -> Iterator[tuple[int, str, bytes]]:
+    """The messages of a file without a summary, in log-time order: each one is held until the
+    file has reached REORDER_WINDOW_NS past it, which no chunk written later can precede."""
     names: dict[int, str] = {}
-    for record in RecordScan(stream, size):
+    waiting: list[tuple[int, int, str, bytes]] = []  # a heap: (log time, file order, topic, data)
+    for order, record in enumerate(RecordScan(stream, size)):
         if isinstance(record, Channel):
             names[record.id] = record.topic
         elif (
@@ -198,7 +207,13 @@ def _scanned(stream, size: int, topics: set[str], start_ns: int | None) -> Itera
             and names.get(record.channel_id) in topics
             and (start_ns is None or record.log_time >= start_ns)
         ):
-            yield record.log_time, names[record.channel_id], record.data
+            heapq.heappush(waiting, (record.log_time, order, names[record.channel_id], record.data))
+            while waiting[0][0] < record.log_time - REORDER_WINDOW_NS:
+                log_time, _, topic, data = heapq.heappop(waiting)
+                yield log_time, topic, data
+    while waiting:
+        log_time, _, topic, data = heapq.heappop(waiting)
+        yield log_time, topic, data
 
 
 def first_log_time(files: list[Path]) -> int | None:
