@@ -8,6 +8,7 @@ import numpy as np
 
 from osor_estimator import HingeFilter, JointFrames
 from osor_estimator.calibration import calibrate
+from osor_msgs_py.layout import IMU_NAMES
 from osor_sim.scenario import BENCHMARK_IMU, Scenario, ScenarioSettings, hand_reach_rad
 
 from .test_estimator import TOLD, _scenario, _track
@@ -100,7 +101,7 @@ def test_osor_calibrate_fits_a_recording_and_the_driver_can_load_the_result(kine
 
     output = tmp_path / "joint_frames.yaml"
     assert main(["calibrate", str(recording), "--output", str(output)]) == 0
-    frames = load_joint_frames(output, JointFrames.from_kinematics(kinematics))
+    frames = load_joint_frames(output, kinematics)
     true = JointFrames.from_kinematics(kinematics, scenario.imus.mounting)
     axis_error = np.arccos(
         np.clip(np.sum(frames.child_from_sensor[:, 1] * true.child_from_sensor[:, 1], axis=1), -1, 1)
@@ -129,11 +130,40 @@ def test_a_damaged_frames_file_is_refused_with_the_key(kinematics, tmp_path):
     nominal = JointFrames.from_kinematics(kinematics)
     path = tmp_path / "frames.yaml"
     save_joint_frames(nominal, path, "round trip")
-    loaded = load_joint_frames(path, nominal)
+    text = path.read_text()
+    loaded = load_joint_frames(path, kinematics)
     np.testing.assert_allclose(loaded.child_from_sensor, nominal.child_from_sensor, atol=1e-6)
-    path.write_text(path.read_text().replace("thumb_distal:", "thumb_tip:"))
-    with pytest.raises(ConfigError, match="thumb_distal"):
-        load_joint_frames(path, nominal)
-    path.write_text("joints: [1, 2")
-    with pytest.raises(ConfigError, match="not valid YAML"):
-        load_joint_frames(path, nominal)
+    for damaged, message in (
+        (text.replace("thumb_distal:", "thumb_tip:"), "thumb_distal"),
+        ("joints: [1, 2", "not valid YAML"),
+        (text.replace("child_imu: thumb_distal", "child_imu: thumb_tip"), "joints.thumb_distal.child_imu: unknown IMU"),
+        (text.replace("child_imu: thumb_distal", "child_imu: thumb_proximal"), "also the joint's parent_imu"),
+        (text.replace("child_imu: thumb_distal", "child_imu: thumb_distal\n    child_lever_mm: 3"), "child_lever_mm"),
+    ):
+        path.write_text(damaged)
+        with pytest.raises(ConfigError, match=message):
+            load_joint_frames(path, kinematics)
+
+
+def test_a_hand_wired_to_other_slots_reads_them_through_its_frames_file(kinematics, hand_model, tmp_path):
+    """The same motion with the IMUs' telemetry slots shuffled, read through a frames file that
+    names the slots: the same angles, sample for sample; older files without slots keep the layout's."""
+    from osor_estimator.frames_file import load_joint_frames, save_joint_frames
+
+    chunk = _scenario(kinematics, hand_model, 8, 200.0).chunk(400)
+    frames = JointFrames.from_kinematics(kinematics)
+    slot_of = np.random.default_rng(3).permutation(len(IMU_NAMES))  # IMU i arrives in slot slot_of[i]
+    shuffled = dataclasses.replace(
+        chunk,
+        accel_m_s2=chunk.accel_m_s2[:, np.argsort(slot_of)],
+        gyro_rad_s=chunk.gyro_rad_s[:, np.argsort(slot_of)],
+        valid=chunk.valid[:, np.argsort(slot_of)],
+    )
+    path = tmp_path / "rewired.yaml"
+    save_joint_frames(frames.rewired(slot_of[frames.parent_imu], slot_of[frames.child_imu]), path, "rewired")
+    rewired = load_joint_frames(path, kinematics)
+    expected = _track(HingeFilter(frames, TOLD, hand_model.rest_angle_rad), chunk)
+    np.testing.assert_array_equal(_track(HingeFilter(rewired, TOLD, hand_model.rest_angle_rad), shuffled), expected)
+    assert not np.allclose(_track(HingeFilter(frames, TOLD, hand_model.rest_angle_rad), shuffled), expected)
+    path.write_text("\n".join(line for line in path.read_text().splitlines() if "_imu:" not in line))
+    np.testing.assert_array_equal(load_joint_frames(path, kinematics).parent_imu, frames.parent_imu)

@@ -220,8 +220,8 @@ def _assert_complete(recording: Path, output: str) -> None:
     assert rows["/osor/chamber_pressures"].message_count == pytest.approx(states / 2, rel=0.02)
     assert rows["/osor/imu/palm_base"].message_count == pytest.approx(states / 4, rel=0.02)
     joint_times_s = read_log_times(recording)["/osor/joint_states"] * 1e-9
-    # No hole a recorder could leave: one that stalled for longer than its queues hold (200
-    # messages, 1 s of joint states) would lose messages. A hole also opens when the stream
+    # No hole a recorder could leave: one that stalled for longer than its queues hold (1000
+    # messages, 5 s of joint states) would lose messages. A hole also opens when the stream
     # pauses: a simulated hand or a driver process short of CPU on a loaded machine, whose late
     # frames the driver then withholds as not fresh; that stays under 2.5 s.
     gaps_s = np.diff(joint_times_s)

@@ -174,7 +174,7 @@ def test_topics_are_chosen_by_pattern_and_recorded_with_the_offered_qos():
     assert subscription_qos([latched]).durability == "transient_local"
     assert subscription_qos([latched, QosSpec()]).durability == "volatile"  # would miss the volatile one
     assert subscription_qos([QosSpec(), QosSpec(reliability="best_effort")]).reliability == "best_effort"
-    assert subscription_qos([]) == QosSpec(depth=200)
+    assert subscription_qos([]) == QosSpec(depth=1000)
 
 
 def _chunks(path: Path) -> list[tuple[int, int, int]]:

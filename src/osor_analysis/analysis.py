@@ -16,7 +16,7 @@ import numpy as np
 from osor_actuator import HandModel
 from osor_actuator.hysteresis import PlayHysteresis
 from osor_estimator import EstimatorSettings, JointFrames
-from osor_msgs_py.layout import JOINT_CHILD_IMU, JOINT_NAMES, JOINT_PARENT_IMU
+from osor_msgs_py.layout import JOINT_NAMES
 from osor_msgs_py.names import IMU_TOPICS, qualified
 from osor_record.channels import Progress, read_log_times
 from osor_record.summary import summarize
@@ -88,7 +88,7 @@ def analyze(
             path,
             namespace,
             pressures=any(p in parts for p in ("curves", "steps", "tracking")),
-            imu_topics=_imu_topics(indices, namespace) if "reestimate" in parts else (),
+            imu_topics=_imu_topics(indices, inputs.frames, namespace) if "reestimate" in parts else (),
             progress=progress,
         )
     read_seconds = time.perf_counter() - clock
@@ -111,9 +111,9 @@ def analyze(
     )
 
 
-def _imu_topics(joints: list[int], namespace: str) -> tuple[str, ...]:
+def _imu_topics(joints: list[int], frames: JointFrames, namespace: str) -> tuple[str, ...]:
     """The IMU topics the joints' estimates use: each joint's parent and child IMU."""
-    used = sorted({int(i) for j in joints for i in (JOINT_PARENT_IMU[j], JOINT_CHILD_IMU[j])})
+    used = sorted({int(i) for j in joints for i in (frames.parent_imu[j], frames.child_imu[j])})
     return tuple(qualified(IMU_TOPICS[i], namespace) for i in used)
 
 

@@ -19,7 +19,6 @@ from osor_config import ConfigError, config_dir
 from osor_config.loader import default_config_dir
 from osor_config.parameters import Value, read_node_parameters, with_defaults
 from osor_driver.parameters import DRIVER_PARAMETERS, settings_from_parameters
-from osor_estimator import JointFrames
 from osor_estimator.frames_file import load_joint_frames
 from osor_gestures.library import load_gesture_library
 from osor_gestures.parameters import DEMO_PARAMETERS, GESTURE_PARAMETERS
@@ -106,7 +105,7 @@ def check_configuration(
             raise ConfigError(f"{params_file}: {DRIVER_NODE}: {error}") from None
         if values["joint_frames_file"]:
             frames_file = Path(values["joint_frames_file"])
-            load_joint_frames(frames_file, JointFrames.from_kinematics(kinematics))
+            load_joint_frames(frames_file, kinematics)
     load_hand_model()
     load_fast_path_settings()
     load_hysteresis()

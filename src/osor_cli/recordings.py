@@ -174,9 +174,11 @@ def _inputs(frames_file: Path | None, params_file: Path | None):
     params_file = params_file or config_dir() / "nodes.yaml"
     values = read_node_parameters(params_file, {DRIVER_NODE: DRIVER_PARAMETERS}, only=DRIVER_NODE).get(DRIVER_NODE, {})
     settings = settings_from_parameters(with_defaults(DRIVER_PARAMETERS, values))
-    frames = JointFrames.from_kinematics(load_hand_kinematics())
-    if frames_file is not None:
-        frames = load_joint_frames(frames_file, frames)
+    kinematics = load_hand_kinematics()
+    if frames_file is None:
+        frames = JointFrames.from_kinematics(kinematics)
+    else:
+        frames = load_joint_frames(frames_file, kinematics)
     return AnalysisInputs(load_hand_model(), load_hysteresis(), frames, settings.estimator)
 
 

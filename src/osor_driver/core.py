@@ -46,7 +46,7 @@ from osor_estimator import EstimatorSettings, HingeFilter, JointFrames
 from osor_estimator.palm_attitude import PalmAttitude
 from osor_estimator.quaternion_imus import QuaternionImus
 from osor_kinematics import HandKinematics
-from osor_msgs_py.layout import IMU_NAMES, JOINT_CHILD_IMU, JOINT_NAMES, JOINT_PARENT_IMU, NUM_CHAMBERS, NUM_IMUS
+from osor_msgs_py.layout import IMU_NAMES, JOINT_NAMES, NUM_CHAMBERS, NUM_IMUS
 from osor_protocol.errors import MessageError
 from osor_protocol.frames import SEQ_MODULO, DecoderStats, Frame, FrameDecoder, encode_frame
 from osor_protocol.messages import (
@@ -699,7 +699,7 @@ class DriverCore:
                 )
                 if mask[imu]
             ]
-            joints = [name for j, name in enumerate(JOINT_NAMES) if imu in (JOINT_PARENT_IMU[j], JOINT_CHILD_IMU[j])]
+            joints = [JOINT_NAMES[j] for j in self.frames.joints_of(imu)]
             out.events.append(
                 Event(
                     Level.WARNING,

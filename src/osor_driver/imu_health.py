@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from osor_estimator import JointFrames
-from osor_msgs_py.layout import JOINT_CHILD_IMU, JOINT_PARENT_IMU, NUM_IMUS, NUM_JOINTS
+from osor_msgs_py.layout import NUM_IMUS, NUM_JOINTS
 from osor_protocol.messages import STANDARD_GRAVITY_M_S2
 
 MAX_PLAUSIBLE_ACCEL_M_S2 = 4 * STANDARD_GRAVITY_M_S2  # a hand on a robot arm; beyond is a broken sample
@@ -72,13 +72,14 @@ class ImuHealth:
         self.settings = settings
         # Rows 0..11 each joint's parent IMU, rows 12..23 its child (as the hinge filter stacks them):
         # the hinge plane as a complex row (x - i z) and the hinge axis (y), sensor to joint frame.
-        self._pair_imus = np.concatenate([JOINT_PARENT_IMU, JOINT_CHILD_IMU])
+        self._parent_imu, self._child_imu = frames.parent_imu, frames.child_imu
+        self._pair_imus = np.concatenate([frames.parent_imu, frames.child_imu])
         rotation = np.concatenate([frames.parent_from_sensor, frames.child_from_sensor])
         self._plane_rows = np.ascontiguousarray(rotation[:, 0, :] - 1j * rotation[:, 2, :])
         self._axis_rows = np.ascontiguousarray(rotation[:, 1, :])
         fused = np.zeros(NUM_IMUS, bool) if gravity_only_imus is None else np.asarray(gravity_only_imus, bool)
         self._frozen_checked = ~fused
-        self._force_checked = ~(fused[JOINT_PARENT_IMU] | fused[JOINT_CHILD_IMU])
+        self._force_checked = ~(fused[frames.parent_imu] | fused[frames.child_imu])
         self._since_accepted_s = np.zeros(NUM_IMUS)
         self._rejected_fraction = np.zeros(NUM_IMUS)
         self._repeats = np.zeros(NUM_IMUS, dtype=np.int64)
@@ -167,7 +168,7 @@ class ImuHealth:
         last check, at the estimated angles (12,)."""
         s = self.settings
         pair = self._pair_imus
-        usable = accepted[JOINT_PARENT_IMU] & accepted[JOINT_CHILD_IMU]
+        usable = accepted[self._parent_imu] & accepted[self._child_imu]
         rate_plane = np.einsum("ib,ib->i", self._plane_rows, gyro_rad_s[pair])  # (24,) complex
         force_axis = np.einsum("ib,ib->i", self._axis_rows, accel_m_s2[pair])  # (24,)
         # The parent's in-plane rate turned into the child frame; what is left is off the hinge axis.
@@ -190,4 +191,4 @@ class ImuHealth:
         certain = angle_std_rad < self.settings.max_angle_std_rad
         if not (self.faulty.any() or self.inconsistent.any()):
             return certain
-        return certain & ~(self.faulty[JOINT_PARENT_IMU] | self.faulty[JOINT_CHILD_IMU]) & ~self.inconsistent
+        return certain & ~(self.faulty[self._parent_imu] | self.faulty[self._child_imu]) & ~self.inconsistent

@@ -80,7 +80,7 @@ class DriverNode(Node):
         settings = settings_from_parameters(self._values)
         frames = JointFrames.from_kinematics(kinematics)
         if self._values["joint_frames_file"]:
-            frames = load_joint_frames(Path(self._values["joint_frames_file"]), frames)
+            frames = load_joint_frames(Path(self._values["joint_frames_file"]), kinematics)
             self.get_logger().info(f"joint frames from {self._values['joint_frames_file']}")
         self._joint_pub = self.create_publisher(JointState, JOINT_STATES_TOPIC, STATE_QOS)
         self._pressure_pub = self.create_publisher(Float64MultiArray, CHAMBER_PRESSURES_TOPIC, STATE_QOS)

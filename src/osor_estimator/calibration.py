@@ -69,14 +69,22 @@ def _perpendicular_rate(rate: np.ndarray, axis: np.ndarray) -> tuple[np.ndarray,
 
 
 def fit_hinge_axes(
-    gyro_rad_s: np.ndarray, usable: np.ndarray, parent_axis: np.ndarray, child_axis: np.ndarray, iterations: int = 15
+    gyro_rad_s: np.ndarray,
+    usable: np.ndarray,
+    parent_axis: np.ndarray,
+    child_axis: np.ndarray,
+    topology: tuple[np.ndarray, np.ndarray] = (JOINT_PARENT_IMU, JOINT_CHILD_IMU),
+    *,
+    iterations: int = 15,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Gauss-Newton for the 12 axis pairs from gyro samples (T, 13, 3) with ``usable`` (T, 13).
+    """Gauss-Newton for the 12 axis pairs from gyro samples (T, 13, 3) with ``usable`` (T, 13);
+    ``topology``: each joint's parent and child IMU.
 
     Returns the parent and child axes (12, 3) in the chip frames and the RMS residual (12,)."""
-    rate_p = np.swapaxes(gyro_rad_s[:, JOINT_PARENT_IMU], 0, 1)  # (12, T, 3)
-    rate_c = np.swapaxes(gyro_rad_s[:, JOINT_CHILD_IMU], 0, 1)
-    both = (usable[:, JOINT_PARENT_IMU] & usable[:, JOINT_CHILD_IMU]).T  # (12, T)
+    parent_imu, child_imu = topology
+    rate_p = np.swapaxes(gyro_rad_s[:, parent_imu], 0, 1)  # (12, T, 3)
+    rate_c = np.swapaxes(gyro_rad_s[:, child_imu], 0, 1)
+    both = (usable[:, parent_imu] & usable[:, child_imu]).T  # (12, T)
     axes = [parent_axis / np.linalg.norm(parent_axis, axis=-1, keepdims=True), child_axis.copy()]
     axes[1] = axes[1] / np.linalg.norm(axes[1], axis=-1, keepdims=True)
     residual = np.zeros(both.shape)
@@ -112,16 +120,21 @@ def calibrate(
     finite = valid & np.isfinite(gyro_rad_s).all(axis=-1) & np.isfinite(accel_m_s2).all(axis=-1)
     # The configured axes: the rows of the frames that map chip vectors onto the joint's y.
     parent_axis, child_axis, residual = fit_hinge_axes(
-        gyro_rad_s, finite, nominal.parent_from_sensor[:, 1, :], nominal.child_from_sensor[:, 1, :]
+        gyro_rad_s,
+        finite,
+        nominal.parent_from_sensor[:, 1, :],
+        nominal.child_from_sensor[:, 1, :],
+        (nominal.parent_imu, nominal.child_imu),
     )
     parent = rotation_between((nominal.parent_from_sensor @ parent_axis[..., None])[..., 0], _AXIS_Y)
     parent = parent @ nominal.parent_from_sensor
     child = rotation_between((nominal.child_from_sensor @ child_axis[..., None])[..., 0], _AXIS_Y)
     child = child @ nominal.child_from_sensor
     # Zero offsets: the mean in-plane force directions over the reference span.
-    at_rest = reference & finite[:, JOINT_PARENT_IMU].all(axis=1) & finite[:, JOINT_CHILD_IMU].all(axis=1)
-    force_p = (parent @ accel_m_s2[at_rest][:, JOINT_PARENT_IMU][..., None])[..., 0].mean(axis=0)
-    force_c = (child @ accel_m_s2[at_rest][:, JOINT_CHILD_IMU][..., None])[..., 0].mean(axis=0)
+    parent_imu, child_imu = nominal.parent_imu, nominal.child_imu
+    at_rest = reference & finite[:, parent_imu].all(axis=1) & finite[:, child_imu].all(axis=1)
+    force_p = (parent @ accel_m_s2[at_rest][:, parent_imu][..., None])[..., 0].mean(axis=0)
+    force_c = (child @ accel_m_s2[at_rest][:, child_imu][..., None])[..., 0].mean(axis=0)
     measured = np.arctan2(-force_p[:, 2], force_p[:, 0]) - np.arctan2(-force_c[:, 2], force_c[:, 0])
     offset = wrap(measured - reference_angle_rad)
     c, s = np.cos(offset), np.sin(offset)
@@ -135,5 +148,5 @@ def calibrate(
         ],
         axis=1,
     )
-    frames = JointFrames(parent, child, nominal.parent_lever_m, nominal.child_lever_m)
+    frames = JointFrames(parent, child, nominal.parent_lever_m, nominal.child_lever_m, parent_imu, child_imu)
     return CalibrationResult(frames, parent_axis, child_axis, change, offset, residual)

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from osor_kinematics.hand import STANDARD_GRAVITY_M_S2
-from osor_msgs_py.layout import JOINT_CHILD_IMU, JOINT_PARENT_IMU, NUM_JOINTS
+from osor_msgs_py.layout import NUM_JOINTS
 
 from .frames import JointFrames
 
@@ -88,7 +88,8 @@ class HingeFilter:
     ) -> None:
         self.settings = settings
         # Rows 0..11: each joint's parent IMU, rows 12..23: its child IMU.
-        self._pair_imus = np.concatenate([JOINT_PARENT_IMU, JOINT_CHILD_IMU])
+        self._parent_imu, self._child_imu = frames.parent_imu, frames.child_imu
+        self._pair_imus = np.concatenate([frames.parent_imu, frames.child_imu])
         rotation = np.concatenate([frames.parent_from_sensor, frames.child_from_sensor])  # (24, 3, 3)
         # The hinge plane as a complex number x - i z (its argument is psi), and the hinge axis y.
         plane_row = rotation[:, 0, :] - 1j * rotation[:, 2, :]
@@ -173,9 +174,9 @@ class HingeFilter:
         else:
             ok = good.reshape(-1, 2, 3).all(axis=2) & imu_valid[:, None]  # (13, [accel, gyro])
             pair = np.where(good, sample, 0.0)[self._pair_imus]
-            rate_known = ok[JOINT_PARENT_IMU, 1] & ok[JOINT_CHILD_IMU, 1]
+            rate_known = ok[self._parent_imu, 1] & ok[self._child_imu, 1]
             # The lever-arm term needs both gyros now (w) and at the baseline (w').
-            usable = ok[JOINT_PARENT_IMU, 0] & ok[JOINT_CHILD_IMU, 0] & rate_known
+            usable = ok[self._parent_imu, 0] & ok[self._child_imu, 0] & rate_known
             gyro_rows = ok[self._pair_imus, 1]
         rate = pair[:, 3:]
         rate_y = np.einsum("ib,ib->i", self._axis_row, rate)

@@ -38,13 +38,13 @@ from osor_ros.params import declare_parameters, file_overrides
 from osor_ros.spin import spin_until_stopped
 
 from .parameters import RECORDER_PARAMETERS
-from .recording import Recording, RecordingSettings, check_output, subscription_qos, wanted
+from .recording import QUEUE_DEPTH, Recording, RecordingSettings, check_output, subscription_qos, wanted
 from .ros_types import message_class, qos_profile, qos_spec
 from .writer import QosSpec, RecordingError
 
 DISCOVERY_PERIOD_S = 1.0  # how often the graph is looked at for topics that appeared
 #: How often the recording thread takes what arrived: 10 messages of a 1 kHz topic, far below the
-#: subscriptions' depth of 200.
+#: subscriptions' depth (QUEUE_DEPTH).
 TAKE_PERIOD_S = 0.01
 
 
@@ -88,9 +88,8 @@ class RecorderNode(Node):
         )
         self._takes: tuple[tuple[str, str, Subscription], ...] = ()  # replaced whole when a topic is added
         for topic, type_name in TOPIC_TYPES.items():
-            contract_qos = (
-                QosSpec(depth=1, durability="transient_local") if topic in LATCHED_TOPICS else QosSpec(depth=200)
-            )
+            latched = topic in LATCHED_TOPICS
+            contract_qos = QosSpec(depth=1, durability="transient_local") if latched else QosSpec(depth=QUEUE_DEPTH)
             self._subscribe(self.resolve_topic_name(topic), type_name, contract_qos)
         self._diagnostics = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DIAGNOSTICS_QOS)
         self.create_timer(DISCOVERY_PERIOD_S, self._discover)

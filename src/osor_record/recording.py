@@ -77,17 +77,23 @@ def wanted(topic: str, include: tuple[str, ...], exclude: tuple[str, ...]) -> bo
     )
 
 
+#: Messages a subscription holds between the recording thread's takes: 1 s of a 1 kHz topic, so a
+#: recording thread held up for less than that (other threads, a page fault, a chunk being
+#: compressed) loses nothing.
+QUEUE_DEPTH = 1000
+
+
 def subscription_qos(offered: list[QosSpec]) -> QosSpec:
     """The QoS that records what ``offered`` publishers send: transient local only if they all offer
     it (a transient-local subscription does not match a volatile publisher), best effort if any of
     them is (a reliable subscription does not match a best-effort publisher)."""
     if not offered:
-        return QosSpec(depth=200)
+        return QosSpec(depth=QUEUE_DEPTH)
     durable = all(q.durability == "transient_local" for q in offered)
     best_effort = any(q.reliability == "best_effort" for q in offered)
     return QosSpec(
         history="keep_last",
-        depth=1 if durable else 200,  # deep enough that a 1 kHz topic survives a 100-ms executor stall
+        depth=1 if durable else QUEUE_DEPTH,
         reliability="best_effort" if best_effort else "reliable",
         durability="transient_local" if durable else "volatile",
     )
