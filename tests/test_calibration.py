@@ -147,7 +147,7 @@ def test_a_damaged_frames_file_is_refused_with_the_key(kinematics, tmp_path):
 
 def test_a_hand_wired_to_other_slots_reads_them_through_its_frames_file(kinematics, hand_model, tmp_path):
     """The same motion with the IMUs' telemetry slots shuffled, read through a frames file that
-    names the slots: the same angles, sample for sample; older files without slots keep the layout's."""
+    names the slots: the same angles, sample for sample; a file without slots keeps the layout's."""
     from osor_estimator.frames_file import load_joint_frames, save_joint_frames
 
     chunk = _scenario(kinematics, hand_model, 8, 200.0).chunk(400)
@@ -163,7 +163,10 @@ def test_a_hand_wired_to_other_slots_reads_them_through_its_frames_file(kinemati
     save_joint_frames(frames.rewired(slot_of[frames.parent_imu], slot_of[frames.child_imu]), path, "rewired")
     rewired = load_joint_frames(path, kinematics)
     expected = _track(HingeFilter(frames, TOLD, hand_model.rest_angle_rad), chunk)
-    np.testing.assert_array_equal(_track(HingeFilter(rewired, TOLD, hand_model.rest_angle_rad), shuffled), expected)
-    assert not np.allclose(_track(HingeFilter(frames, TOLD, hand_model.rest_angle_rad), shuffled), expected)
+    # The file keeps rotation vectors to 1e-6 degrees.
+    read = _track(HingeFilter(rewired, TOLD, hand_model.rest_angle_rad), shuffled)
+    np.testing.assert_allclose(read, expected, atol=1e-6)
+    misread = _track(HingeFilter(frames, TOLD, hand_model.rest_angle_rad), shuffled)
+    assert np.nanmax(np.abs(misread - expected)) > 0.1
     path.write_text("\n".join(line for line in path.read_text().splitlines() if "_imu:" not in line))
     np.testing.assert_array_equal(load_joint_frames(path, kinematics).parent_imu, frames.parent_imu)
