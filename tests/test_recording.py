@@ -208,6 +208,7 @@ def test_a_file_cut_anywhere_recovers_every_complete_chunk(session, tmp_path: Pa
         assert report.messages == expected, cut
         assert _rosbags_count(target) == expected
         assert summarize(target).from_summary_section
+        assert [n for _, _, n in _chunks(target)] == [n for _, end, n in chunks if end <= cut]  # as they were
 
 
 def test_recovery_stops_at_a_damaged_chunk_and_refuses_to_destroy_anything(session, tmp_path: Path):

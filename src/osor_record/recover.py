@@ -54,9 +54,15 @@ def recover(source: Path, target: Path, *, overwrite: bool = False) -> RecoveryR
 
 
 def _copy(input_stream, output_stream, size: int) -> RecoveryReport:
+    """Record by record; each input chunk becomes an output chunk, so a file whose chunks hold one
+    topic each (this recorder's) keeps them so, and its readers' speed."""
     scan = RecordScan(input_stream, size)
     copy = _Copy(output_stream)
+    chunks = 0
     for record in scan:
+        if scan.chunks != chunks and copy.writer is not None:
+            copy.writer.flush()  # the chunk before this record's: closed as it was in the input
+        chunks = scan.chunks
         copy.add(record)
     if copy.writer is None:
         raise RecordingError(f"not an MCAP file: {scan.stopped}")
