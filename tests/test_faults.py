@@ -185,3 +185,20 @@ def test_port_loss_reconnects_with_backoff_when_the_device_returns(rig):
         "reconnected; the controller vented on the handshake and holds 0 Pa until a command",
     ) in hand.log.lines
     assert hand.core.counters.frames_lost < 10
+
+
+def test_a_simulated_hand_that_falls_behind_real_time_keeps_every_joint_measured(rig):
+    """The emulator starved of CPU runs the missed periods unsent (osor_sim.pty_server) while the
+    fingers swing: its IMUs are sampled across the gap, not differentiated over one period of it,
+    so the driver sees no absurd acceleration and no joint goes unknown."""
+    hand = rig()
+    hand.run(1.0)
+    for k in range(8):
+        hand.command(140e3 if k % 2 == 0 else -50e3)
+        hand.run(0.3)
+        start_s = hand.link._next_tick_s
+        hand.firmware.run_unsent(start_s, start_s + 0.08)
+        hand.link._next_tick_s = start_s + 0.08
+    hand.run(0.5)
+    assert not hand.core.imu_health.implausible_samples.any(), hand.core.imu_health.implausible_samples
+    assert all(sample.joint_valid.all() for sample in hand.samples), hand.log.messages()[:4]

@@ -122,6 +122,7 @@ class ControllerFirmware:
         self._jitter_rng = np.random.default_rng([settings.seed, 3])
         self._last_stamp_us = -1
         self._frozen_raw: np.ndarray | None = None  # what a frozen IMU keeps sending
+        self._last_sampled_s: float | None = None  # when the IMUs were last sampled
 
     # -- host -> controller --
 
@@ -239,8 +240,13 @@ class ControllerFirmware:
         frames = [b""] * time_s.size
         if not periods.streaming.any():
             return frames  # no session: nothing to sample, nothing to send
+        # The intervals since each sample's predecessor: periods that ran unsent (run_unsent) or
+        # outside a session moved the hand without sampling it, and an acceleration differentiated
+        # over one period across them would be absurd.
+        sampled_dt_s = dt_s if self._last_sampled_s is None else np.diff(time_s, prepend=self._last_sampled_s)
+        self._last_sampled_s = float(time_s[-1])
         accel, gyro, valid = self.plant.imu_samples(
-            time_s, dt_s, periods.angle_rad, periods.velocity_rad_s, bool(periods.settled.all())
+            time_s, sampled_dt_s, periods.angle_rad, periods.velocity_rad_s, bool(periods.settled.all())
         )
         raw = self.scale.raw_from_si(accel, gyro)
         fused = self.plant.imus.fused
