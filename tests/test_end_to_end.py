@@ -257,7 +257,7 @@ def test_the_graph_can_be_split_across_processes(tmp_path, domain, monkeypatch, 
                 reply = call_gesture(executor, node, gesture, 30.0)
                 assert moved(reply), reply.message
                 target = library[gesture].resolved_targets(hand_model.rest_angle_rad)
-                assert spin_until(executor, lambda t=target: reached(states, t), 20.0)  # through stale-IMU bursts
+                assert spin_until(executor, lambda t=target: reached(states, t), 20.0)  # slower on a loaded machine
     finally:
         for process in (planner_side, hand_side):
             process.send_signal(signal.SIGTERM)

@@ -89,7 +89,7 @@ def test_gesture_call_moves_the_joints_and_everything_is_recorded(graph, hand_mo
     assert reply.message.startswith("number_5: "), reply.message
 
     target = load_gesture_library()["number_5"].resolved_targets(hand_model.rest_angle_rad)
-    assert spin_until(executor, lambda: reached(states, target), 20.0)  # through stale-IMU bursts
+    assert spin_until(executor, lambda: reached(states, target), 20.0)  # slower on a loaded machine
 
     # The closed loop keeps trimming the command; the latched setpoints follow what the driver sent.
     def in_force() -> bool:
