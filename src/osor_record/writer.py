@@ -92,7 +92,7 @@ class Ros2McapWriter:
         else:
             self._stream, self._owns_stream = output, False
         self._chunk_bytes, self._chunk_group = chunk_bytes, chunk_group
-        # A chunk is closed by hand, one topic at a time; mcap's own size limit never interleaves.
+        # Chunks are closed here, one chunk group at a time: mcap's own size limit is never reached.
         self._writer = Writer(self._stream, chunk_size=1 << 62, compression=COMPRESSION[compression])
         self._writer.start(profile="ros2", library="osor_record")
         self._schemas: dict[str, int] = {}
@@ -159,7 +159,10 @@ class Ros2McapWriter:
         sequences = range(first, first + len(cdrs))
         publish_times_ns = publish_times_ns or log_times_ns
         if len(log_times_ns) != len(cdrs) or len(publish_times_ns) != len(cdrs):
-            raise RecordingError(f"{len(cdrs)} messages for {topic!r} with {len(log_times_ns)} log times")
+            raise RecordingError(
+                f"{len(cdrs)} messages for {topic!r} with {len(log_times_ns)} log times "
+                f"and {len(publish_times_ns)} publish times"
+            )
         group = self._group[channel_id]
         self._pending[group].extend(zip(repeat(channel_id), log_times_ns, publish_times_ns, sequences, cdrs))
         self._sequence[channel_id] += len(cdrs)
