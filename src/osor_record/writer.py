@@ -159,7 +159,7 @@ class Ros2McapWriter:
         sequences = range(first, first + len(cdrs))
         publish_times_ns = publish_times_ns or log_times_ns
         if len(log_times_ns) != len(cdrs) or len(publish_times_ns) != len(cdrs):
-            raise RecordingError(
+            raise ValueError(  # a caller's bug, not a recording that cannot be written
                 f"{len(cdrs)} messages for {topic!r} with {len(log_times_ns)} log times "
                 f"and {len(publish_times_ns)} publish times"
             )
