@@ -85,6 +85,13 @@ class VirtualLink:
     def rest(self, seconds: float) -> None:
         self._advance(self.now_s + seconds)
 
+    def fall_behind(self, seconds: float) -> None:
+        """The emulator starved of CPU, handled as the pty server handles it: the next ``seconds``
+        of control periods run unsent, and the stream resumes after them."""
+        start_s = self._next_tick_s
+        self.firmware.run_unsent(start_s, start_s + seconds)
+        self._next_tick_s = start_s + seconds
+
     def _check(self) -> None:
         if self.gone or not self.is_open:
             raise LinkError(f"{self.url!r}: the device disappeared")

@@ -196,9 +196,7 @@ def test_a_simulated_hand_that_falls_behind_real_time_keeps_every_joint_measured
     for k in range(8):
         hand.command(140e3 if k % 2 == 0 else -50e3)
         hand.run(0.3)
-        start_s = hand.link._next_tick_s
-        hand.firmware.run_unsent(start_s, start_s + 0.08)
-        hand.link._next_tick_s = start_s + 0.08
+        hand.link.fall_behind(0.08)
     hand.run(0.5)
     assert not hand.core.imu_health.implausible_samples.any(), hand.core.imu_health.implausible_samples
     assert all(sample.joint_valid.all() for sample in hand.samples), hand.log.messages()[:4]

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from osor_kinematics.rotations import rotation_between
-from osor_msgs_py.layout import JOINT_CHILD_IMU, JOINT_PARENT_IMU, NUM_JOINTS
+from osor_msgs_py.layout import NUM_JOINTS
 
 from .angles import wrap
 from .frames import JointFrames
@@ -73,7 +73,7 @@ def fit_hinge_axes(
     usable: np.ndarray,
     parent_axis: np.ndarray,
     child_axis: np.ndarray,
-    topology: tuple[np.ndarray, np.ndarray] = (JOINT_PARENT_IMU, JOINT_CHILD_IMU),
+    topology: tuple[np.ndarray, np.ndarray],
     *,
     iterations: int = 15,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

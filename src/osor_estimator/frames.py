@@ -46,13 +46,6 @@ class JointFrames:
         if same.size:
             raise ValueError(f"joint {JOINT_NAMES[same[0]]} has the same IMU as its parent and its child")
 
-    @property
-    def used_imus(self) -> np.ndarray:
-        """(13,) bool: the IMUs some joint reads."""
-        used = np.zeros(NUM_IMUS, bool)
-        used[self.parent_imu] = used[self.child_imu] = True
-        return used
-
     def joints_of(self, imu: int) -> np.ndarray:
         """The joints (indexes) whose estimate reads IMU ``imu``."""
         return np.flatnonzero((self.parent_imu == imu) | (self.child_imu == imu))
