@@ -113,6 +113,17 @@ def test_periods_an_emulator_starved_of_cpu_runs_unsent_still_regulate(firmware)
     assert host.last(Telemetry).device_time_us == pytest.approx(host.time_s * 1e6, abs=2e3)
 
 
+def test_a_clock_that_starts_over_samples_the_imus_as_one_period(firmware):
+    """Ticks at times before the last sampled one (a caller whose clock started over): the IMUs
+    are sampled over the tick's own period, never a negative interval (NaN counts)."""
+    firmware.session_active = True
+    firmware._last_host_message_s = 1e12  # no watchdog: only the sampling is looked at
+    with np.errstate(invalid="raise"):
+        firmware.ticks(1.0 + np.arange(4) * 1e-3, np.full(4, 1e-3))
+        frames = firmware.ticks(0.5 + np.arange(4) * 1e-3, np.full(4, 1e-3))
+    assert all(frames)
+
+
 def test_watchdog_vents_and_latches_until_cleared(firmware):
     host = Host(firmware)
     host.send(Hello())

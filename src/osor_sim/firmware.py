@@ -242,8 +242,9 @@ class ControllerFirmware:
             return frames  # no session: nothing to sample, nothing to send
         # The intervals since each sample's predecessor: periods that ran unsent (run_unsent) or
         # outside a session moved the hand without sampling it, and an acceleration differentiated
-        # over one period across them would be absurd.
-        sampled_dt_s = dt_s if self._last_sampled_s is None else np.diff(time_s, prepend=self._last_sampled_s)
+        # over one period across them would be absurd. A clock that starts over has no gap.
+        last_s = self._last_sampled_s
+        sampled_dt_s = dt_s if last_s is None or time_s[0] <= last_s else np.diff(time_s, prepend=last_s)
         self._last_sampled_s = float(time_s[-1])
         accel, gyro, valid = self.plant.imu_samples(
             time_s, sampled_dt_s, periods.angle_rad, periods.velocity_rad_s, bool(periods.settled.all())
