@@ -251,9 +251,9 @@ def run_sweep(hand: SimulatedHand, sweep: ActuatorSweep, period_s: float = 0.02)
     while hand.now_s - start_s < sweep.duration_s:
         hand.command(sweep.pressures(hand.now_s - start_s))
         hand.run(period_s)
-        sample = hand.samples[-1]
+        sample = hand.samples[-1]  # the newest: a hand at rest streams at the idle rate, not every period
         pressure.append(sample.pressure_pa)
         angle.append(sample.angle_rad)
-        hand.samples.clear()
+        del hand.samples[:-1]
     hand.command(0.0)
     return np.array(pressure), np.array(angle)

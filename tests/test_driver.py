@@ -153,8 +153,9 @@ def test_holding_the_maximum_on_every_chamber_never_trips_the_guard(make):
 
 def test_a_controller_clock_that_steps_back_is_resynchronised_and_the_stream_goes_on(make):
     """Every frame's delay jumps by 0.3 s at once: at first a backlog, not published as fresh; still
-    late after a backlog would have drained, the clock is taken to have stepped, with a warning."""
-    hand = make(output_every=5)
+    late after a backlog would have drained, the clock is taken to have stepped, with a warning. (At
+    the full rate throughout, so that the count of samples says how long publishing stopped.)"""
+    hand = make(DriverSettings(idle_telemetry_rate_hz=0), output_every=5)
     hand.run(1.0)
     hand.clock.offset_s = 0.3
     published = len(hand.samples)

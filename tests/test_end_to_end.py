@@ -58,16 +58,13 @@ def test_a_separate_process_reads_joint_states_and_calls_gestures(tmp_path, doma
 
             node.create_subscription(JointState, JOINT_STATES_TOPIC, on_state, 10)
             assert spin_until(executor, lambda: len(states) > 10, 30.0), "no joint states from osor up"
-            start = len(stamps)
-            spin_until(executor, lambda: False, 2.0)
-            rate_hz = (len(stamps) - start) / (stamps[-1] - stamps[start])
-            assert (
-                60.0 < rate_hz < 250.0
-            )  # documented: 200 Hz; less when the simulated hand, short of CPU, skips frames
-
             names = call(executor, node.create_client(Trigger, GESTURE_LIST_SERVICE), Trigger.Request(), 15.0).message
             assert {"number_5", "fist", "relax"} <= set(names.split(", "))
+            start = len(stamps)
             assert moved(call_gesture(executor, node, "number_5"))
+            rate_hz = (len(stamps) - start) / (stamps[-1] - stamps[start])
+            # documented: 200 Hz while the hand moves; less when the simulated hand, short of CPU, skips frames
+            assert 60.0 < rate_hz < 250.0
             from osor_gestures.library import load_gesture_library
 
             target = load_gesture_library()["number_5"].resolved_targets(hand_model.rest_angle_rad)

@@ -215,10 +215,11 @@ def _assert_complete(recording: Path, output: str) -> None:
     rows = {row.topic: row for row in summarize(recording)}
     # The documented rates (200, 100 and 50 Hz) are decimations of the same telemetry frames, so they
     # stand 2 : 1 : 0.5 whatever the machine: a simulated hand short of CPU skips frames to keep real
-    # time, which lowers every rate alike.
+    # time, which lowers every rate alike. A hand at rest (before the first gesture, after the last)
+    # streams at the idle rate, and every topic publishes each idle frame: a little more of each.
     states = rows["/osor/joint_states"].message_count
-    assert rows["/osor/chamber_pressures"].message_count == pytest.approx(states / 2, rel=0.02)
-    assert rows["/osor/imu/palm_base"].message_count == pytest.approx(states / 4, rel=0.02)
+    assert 0.49 * states < rows["/osor/chamber_pressures"].message_count < 0.6 * states
+    assert 0.245 * states < rows["/osor/imu/palm_base"].message_count < 0.35 * states
     joint_times_s = read_log_times(recording)["/osor/joint_states"] * 1e-9
     # No hole a recorder could leave: one that stalled for longer than its queues hold (1000
     # messages, 5 s of joint states) would lose messages. A hole also opens when the stream

@@ -26,6 +26,7 @@ LAYOUT = {
     "VALVE_OVERRIDE": (0x12, "<12B", ["modes"]),
     "HEARTBEAT": (0x13, "<", []),
     "CLEAR_FAULTS": (0x14, "<", []),
+    "IDLE_TELEMETRY": (0x15, "<HH", ["rate_hz", "after_ms"]),
     "HELLO_ACK": (
         0x81,
         "<BHBBHHBHiiH",

@@ -28,7 +28,8 @@ Safety, in depth:
 * :meth:`DriverCore.close` vents and waits for the chambers to empty on every exit.
 
 The step does only the work an output needs. Frames are decoded and fused in batches that end at
-each sample published (every ``output_every``-th frame; at most MAX_BATCH_S), because numpy's
+each sample published (every ``output_every``-th frame, and every frame the controller streams at
+its idle rate while the hand is at rest; at most MAX_BATCH_S), because numpy's
 per-call cost dominates at one frame. After an output the step tells the runner to rest until just
 before the next output frame can arrive (``rest_until_s``), so the frames in between are read in
 one go. The batch's angle measurement, most of the estimator's cost, is left for
@@ -57,6 +58,7 @@ from osor_protocol.messages import (
     Heartbeat,
     Hello,
     HelloAck,
+    IdleTelemetry,
     Message,
     MsgType,
     Nack,
@@ -132,7 +134,7 @@ class HandSample:
     accel_m_s2: np.ndarray
     gyro_rad_s: np.ndarray
     imu_valid: np.ndarray  # accepted: flagged valid, plausible, and the IMU is not faulty
-    status: StatusFlag
+    status: StatusFlag  # IDLE: the hand is at rest and the controller streams at its idle rate
     palm_quaternion: np.ndarray | None = None  # world from palm-base sensor, if orientations are fused
 
 
@@ -146,6 +148,8 @@ class DriverSettings:
     max_frame_lag_s: float = 0.05  # a frame this much older than the freshest seen is not published
     reconnect_backoff_s: tuple[float, float] = (0.1, 2.0)  # first and longest wait between attempts
     setpoint_period_s: float = 0.01  # setpoints stream at this period while slewing
+    idle_telemetry_rate_hz: int = 25  # asked of the controller for a hand at rest; 0: the full rate always
+    idle_after_s: float = 0.5  # ... once it has been at rest this long
     slew_pa_per_s: float = 1_000_000.0  # per chamber
     start_enabled: bool = True  # False: refuse commands until enable(True)
     limits: PressureLimits = field(default_factory=PressureLimits.uniform)
@@ -419,7 +423,11 @@ class DriverCore:
             self._pending_read_s.append(now_s)
             self._last_telemetry_s = now_s
             self.samples_received += 1
-            if self.samples_received % self.output_every == 0 or len(self._pending) >= self._max_batch:
+            if (
+                self.samples_received % self.output_every == 0
+                or len(self._pending) >= self._max_batch
+                or self.codec.telemetry_status(message.payload) & StatusFlag.IDLE
+            ):
                 self._fuse(stamp_ns, out)
         elif isinstance(message, Status):
             self.last_status = message
@@ -428,6 +436,13 @@ class DriverCore:
             self.last_nack = message
             if message.reason is NackReason.NO_SESSION:
                 self._no_session = True
+            elif message.rejected_type == MsgType.IDLE_TELEMETRY:
+                out.events.append(
+                    Event(
+                        Level.INFO,
+                        f"the controller streams at its full rate only (idle telemetry: {message.reason.name})",
+                    )
+                )
 
     def _keep_alive(self, now_s: float, out: StepResult) -> None:
         if self._no_session:
@@ -514,6 +529,10 @@ class DriverCore:
         self.watch = ChamberWatch.start()
         self._backoff_s = self.settings.reconnect_backoff_s[0]
         self._reset_session(now_s)
+        if self.settings.idle_telemetry_rate_hz:
+            self._send(
+                IdleTelemetry(self.settings.idle_telemetry_rate_hz, round(self.settings.idle_after_s * 1e3)), out
+            )
         if reconnected:
             self.counters.reconnects += 1
             out.events.append(
@@ -663,7 +682,7 @@ class DriverCore:
             palm_quaternion=None if attitude is None else attitude.quaternion,
         )
         self.last_sample = sample
-        if sample.index % self.output_every == 0:
+        if sample.index % self.output_every == 0 or StatusFlag.IDLE in status:
             # The next output frame is sent output_every periods later and can be read no sooner than
             # the freshest delay after that: a frame read late must not push the rest past it.
             assert self._baseline_s is not None

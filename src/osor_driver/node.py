@@ -53,6 +53,7 @@ from osor_ros.spin import spin_until_stopped
 
 from .commands import CommandError, RefusalLog
 from .core import DriverCore, LinkState, StepResult
+from .decimation import RateGate
 from .diagnostics import LatencyWindow, Report, chamber_report, imu_report, link_report, safety_report
 from .link import LinkError, SerialLink
 from .parameters import DRIVER_PARAMETERS, settings_from_parameters
@@ -102,7 +103,8 @@ class DriverNode(Node):
         self._latency = LatencyWindow()
         self._rate_window: tuple[float, int] = (0.0, 0)
         self._refusals = RefusalLog()
-        self._every_joint = self._every_pressure = self._every_imu = 0  # nothing is published before connecting
+        # nothing is published before connecting
+        self._joint_gate = self._pressure_gate = self._imu_gate = RateGate(0.0, 0.0)
         self._vented_on_close = False
         self.core = DriverCore(frames, kinematics, settings)
         self.link = SerialLink(port, self._values["baudrate"])
@@ -142,10 +144,14 @@ class DriverNode(Node):
         """Each topic's decimation, and the core's: it hands over only the samples some topic needs."""
         assert self.core.hello is not None
         telemetry_hz = self.core.hello.telemetry_rate_hz
-        self._every_joint = _every(telemetry_hz, self._values["joint_state_rate_hz"])
-        self._every_pressure = _every(telemetry_hz, self._values["pressure_rate_hz"])
-        self._every_imu = _every(telemetry_hz, self._values["imu_rate_hz"]) if self._imu_pubs else 0
-        self.runner.set_output_every(math.gcd(self._every_joint, self._every_pressure, self._every_imu))
+        frame_period_s = 1.0 / telemetry_hz
+        joint_hz, pressure_hz = self._values["joint_state_rate_hz"], self._values["pressure_rate_hz"]
+        imu_hz = self._values["imu_rate_hz"] if self._imu_pubs else 0.0
+        self._joint_gate = RateGate(joint_hz, frame_period_s)
+        self._pressure_gate = RateGate(pressure_hz, frame_period_s)
+        self._imu_gate = RateGate(imu_hz, frame_period_s)
+        every = (_every(telemetry_hz, rate_hz) for rate_hz in (joint_hz, pressure_hz, imu_hz))
+        self.runner.set_output_every(math.gcd(*every))
 
     # -- runtime parameter changes --
 
@@ -180,15 +186,15 @@ class DriverNode(Node):
     def _publish(self, result: StepResult) -> None:
         """Publish what a step produced, as CDR bytes from templates."""
         for sample in result.samples:
-            n = sample.index
-            if self._every_joint and n % self._every_joint == 0:
+            device_time_s = sample.device_time_s
+            if self._joint_gate.passes(device_time_s):
                 self._joint_pub.publish(
                     self._joint_cdr.encode(sample.stamp_ns, sample.angle_rad, sample.velocity_rad_s)
                 )
                 self._latency.add(time.monotonic() - sample.read_time_s)
-            if self._every_pressure and n % self._every_pressure == 0:
+            if self._pressure_gate.passes(device_time_s):
                 self._pressure_pub.publish(self._chamber_cdr.encode(sample.pressure_pa))
-            if self._every_imu and n % self._every_imu == 0:
+            if self._imu_gate.passes(device_time_s):
                 self._publish_imus(sample)
         if result.setpoints_pa is not None:
             self._setpoint_pub.publish(self._chamber_cdr.encode(result.setpoints_pa))

@@ -6,6 +6,7 @@ declares exactly these. Units are in the names; the settings are SI.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 from osor_config import ConfigError
@@ -77,6 +78,16 @@ DRIVER_PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec("imu_rate_hz", 50.0, "per-IMU sensor_msgs/Imu rate; 0 publishes none (Hz)", 0.0, 2000.0),
     ParameterSpec("diagnostics_rate_hz", 1.0, "rate of /diagnostics (Hz)", 0.1, 10.0),
     ParameterSpec(
+        "idle_telemetry_rate_hz",
+        _DEFAULTS.idle_telemetry_rate_hz,
+        "telemetry rate asked of the controller while the hand is at rest; 0 = the full rate always (Hz)",
+        0,
+        65535,
+    ),
+    ParameterSpec(
+        "idle_after_s", _DEFAULTS.idle_after_s, "... once the hand has been at rest this long (s)", 0.0, 60.0
+    ),
+    ParameterSpec(
         "heartbeat_period_s",
         _DEFAULTS.heartbeat_period_s,
         "heartbeat period; at most half the controller watchdog timeout (checked at connect) (s)",
@@ -124,6 +135,12 @@ def limits_from_kpa(min_kpa: tuple[float, ...], max_kpa: tuple[float, ...]) -> P
 
 def settings_from_parameters(values: Mapping[str, Value]) -> DriverSettings:
     """DriverSettings from a complete set of checked parameter values (``with_defaults``)."""
+    idle_hz, stale_after_s = values["idle_telemetry_rate_hz"], values["stale_after_s"]
+    if idle_hz and idle_hz * stale_after_s < 2:
+        raise ConfigError(
+            f"idle_telemetry_rate_hz {idle_hz} would leave more than half of stale_after_s ({stale_after_s} s) "
+            f"between frames of a hand at rest: at least {math.ceil(2 / stale_after_s)} Hz, or 0"
+        )
     return DriverSettings(
         heartbeat_period_s=values["heartbeat_period_s"],
         handshake_timeout_s=values["handshake_timeout_s"],
@@ -131,6 +148,8 @@ def settings_from_parameters(values: Mapping[str, Value]) -> DriverSettings:
         stale_after_s=values["stale_after_s"],
         link_timeout_s=values["link_timeout_s"],
         max_frame_lag_s=values["max_frame_lag_s"],
+        idle_telemetry_rate_hz=idle_hz,
+        idle_after_s=values["idle_after_s"],
         slew_pa_per_s=values["slew_kpa_per_s"] * 1e3,
         start_enabled=values["start_enabled"],
         limits=limits_from_kpa(values["min_pressure_kpa"], values["max_pressure_kpa"]),

@@ -36,6 +36,7 @@ class MsgType(IntEnum):
     VALVE_OVERRIDE = 0x12
     HEARTBEAT = 0x13
     CLEAR_FAULTS = 0x14
+    IDLE_TELEMETRY = 0x15
     HELLO_ACK = 0x81
     TELEMETRY = 0x90
     STATUS = 0x91
@@ -50,6 +51,7 @@ class StatusFlag(IntFlag):
     VENTING = 1 << 2  # at least one channel is venting
     OVERPRESSURE = 1 << 3  # a chamber read above its maximum + OVERPRESSURE_MARGIN_PA
     IMU_FAULT = 1 << 4  # at least one IMU sample in this frame is invalid
+    IDLE = 1 << 5  # the hand is at rest: telemetry streams at the idle rate (IDLE_TELEMETRY)
 
 
 class ValveMode(IntEnum):
@@ -110,6 +112,16 @@ class Heartbeat:
 @dataclass(frozen=True)
 class ClearFaults:
     """Releases a latched watchdog vent so setpoints are obeyed again."""
+
+
+@dataclass(frozen=True)
+class IdleTelemetry:
+    """While the hand has been at rest for ``after_ms``, stream telemetry at ``rate_hz`` (0: never
+    lower the rate, the session's default); any command that changes a setpoint, a valve opening or
+    motion returns to the full rate at once."""
+
+    rate_hz: int
+    after_ms: int
 
 
 # ---- controller -> host ------------------------------------------------------------------------
@@ -197,15 +209,29 @@ class Nack:
     reason: NackReason
 
 
-Message = Hello | Setpoints | Vent | ValveOverride | Heartbeat | ClearFaults | HelloAck | Telemetry | Status | Nack
+Message = (
+    Hello
+    | Setpoints
+    | Vent
+    | ValveOverride
+    | Heartbeat
+    | ClearFaults
+    | IdleTelemetry
+    | HelloAck
+    | Telemetry
+    | Status
+    | Nack
+)
 
 _HELLO = struct.Struct("<B")
 _VENT = struct.Struct("<H")
+_IDLE_TELEMETRY = struct.Struct("<HH")
 _HELLO_ACK = struct.Struct("<BHBBHHBHiiH")
 _STATUS = struct.Struct("<7I")
 _NACK = struct.Struct("<HBB")
 _TELEMETRY_HEADER = struct.Struct("<IHH")
 _U32 = struct.Struct("<I")
+_U16 = struct.Struct("<H")
 
 
 def telemetry_dtype(num_channels: int, num_imus: int) -> np.dtype:
@@ -267,6 +293,11 @@ class Codec:
             return MsgType.HEARTBEAT, b""
         if isinstance(message, ClearFaults):
             return MsgType.CLEAR_FAULTS, b""
+        if isinstance(message, IdleTelemetry):
+            try:
+                return MsgType.IDLE_TELEMETRY, _IDLE_TELEMETRY.pack(message.rate_hz, message.after_ms)
+            except struct.error as error:
+                raise MessageError(f"IDLE_TELEMETRY: {error}") from None
         if isinstance(message, HelloAck):
             return MsgType.HELLO_ACK, _HELLO_ACK.pack(
                 message.protocol_version,
@@ -367,6 +398,9 @@ class Codec:
         if kind is MsgType.CLEAR_FAULTS:
             _expect_length(kind, payload, 0)
             return ClearFaults()
+        if kind is MsgType.IDLE_TELEMETRY:
+            _expect_length(kind, payload, _IDLE_TELEMETRY.size)
+            return IdleTelemetry(*_IDLE_TELEMETRY.unpack(payload))
         if kind is MsgType.HELLO_ACK:
             _expect_length(kind, payload, _HELLO_ACK.size)
             return HelloAck(*_HELLO_ACK.unpack(payload))
@@ -386,6 +420,10 @@ class Codec:
             _expect_length(MsgType.TELEMETRY, payload, self._telemetry.itemsize)
             return TelemetryPayload(payload)
         return self.decode(msg_type, payload)
+
+    def telemetry_status(self, payload: bytes) -> int:
+        """The status word of a length-checked telemetry payload, without decoding the rest."""
+        return _U16.unpack_from(payload, _U32.size)[0]
 
     def decode_telemetry_batch(self, payloads: list[bytes]) -> TelemetryBatch:
         """Decode consecutive telemetry payloads (each of the right length) in one structured view."""

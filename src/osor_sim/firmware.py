@@ -12,6 +12,10 @@ Behaviour a host can rely on, identical to the real controller's:
 * Watchdog: no valid host message for ``watchdog_timeout_s`` in a session vents all channels and
   latches WATCHDOG_VENTED; SETPOINTS are then refused with NACK(LATCHED) until CLEAR_FAULTS or HELLO.
 * Bad frames are counted (STATUS) and dropped; malformed messages are NACKed.
+* Idle telemetry (IDLE_TELEMETRY): after the host's hold time at rest (every channel regulating, no
+  valve open, the joints and the wrist still), telemetry streams at the host's idle rate with the
+  IDLE status bit; a setpoint change, a valve opening or motion streams the full rate again from
+  that period on. Regulation and the watchdog run every period regardless.
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ from osor_protocol.messages import (
     Heartbeat,
     Hello,
     HelloAck,
+    IdleTelemetry,
     Message,
     MsgType,
     Nack,
@@ -62,6 +67,7 @@ class _Periods:
         self.streaming = np.zeros(count, dtype=bool)  # a session was active: the period streams
         self.status_due = np.zeros(count, dtype=bool)
         self.watchdog_vented = np.zeros(count, dtype=bool)
+        self.idle = np.zeros(count, dtype=bool)  # streamed at the idle rate
         self.setpoint_pa = np.empty((count, NUM_CHAMBERS))
         self.settled = np.zeros(count, dtype=bool)
         self.pressure_pa = np.empty((count, NUM_CHAMBERS))  # as measured
@@ -122,7 +128,21 @@ class ControllerFirmware:
         self._jitter_rng = np.random.default_rng([settings.seed, 3])
         self._last_stamp_us = -1
         self._frozen_raw: np.ndarray | None = None  # what a frozen IMU keeps sending
-        self._last_sampled_s: float | None = None  # when the IMUs were last sampled
+        self._unsampled_s = 0.0  # how long the hand has moved since the IMUs were last sampled
+        self._idle_period_s: float | None = None  # the host's idle telemetry period; None: full rate only
+        self._idle_after_s = 0.0
+        self._rest_since_s: float | None = None  # since when the hand has been at rest
+        self._idle_frame_due_s = 0.0  # while idle, the next period to stream
+        self._status_pending = False  # a STATUS fell due in a period that did not stream
+
+    @property
+    def idle(self) -> bool:
+        """Telemetry streams at the host's idle rate now: the hand has been at rest long enough."""
+        return (
+            self._idle_period_s is not None
+            and self._rest_since_s is not None
+            and self._now_s - self._rest_since_s >= self._idle_after_s
+        )
 
     # -- host -> controller --
 
@@ -151,6 +171,7 @@ class ControllerFirmware:
                 return self._nack(seq, msg_type, NackReason.OUT_OF_RANGE)
             self.session_active = True
             self.watchdog_vented = False
+            self._idle_period_s = None
             self._vent(ALL_CHANNELS_MASK)
             return self._frame(self.hello_ack)
         if not self.session_active:
@@ -158,9 +179,10 @@ class ControllerFirmware:
         if isinstance(message, Setpoints):
             if self.watchdog_vented:
                 return self._nack(seq, msg_type, NackReason.LATCHED)
-            self.setpoint_pa = np.clip(
-                message.pressure_pa, self.settings.min_pressure_pa, self.settings.max_pressure_pa
-            )
+            setpoint_pa = np.clip(message.pressure_pa, self.settings.min_pressure_pa, self.settings.max_pressure_pa)
+            if not np.array_equal(setpoint_pa, self.setpoint_pa) or (self.modes != _REGULATE).any():
+                self._rest_since_s = None
+            self.setpoint_pa = setpoint_pa
             self.modes[:] = _REGULATE
         elif isinstance(message, Vent):
             self._vent(message.channel_mask)
@@ -168,14 +190,24 @@ class ControllerFirmware:
             if self.watchdog_vented:
                 return self._nack(seq, msg_type, NackReason.LATCHED)
             self.modes = np.array([int(m) for m in message.modes])
+            self._rest_since_s = None
         elif isinstance(message, ClearFaults):
+            if self.watchdog_vented:
+                self._rest_since_s = None
             self.watchdog_vented = False
+        elif isinstance(message, IdleTelemetry):
+            if message.rate_hz > self.settings.telemetry_rate_hz:
+                return self._nack(seq, msg_type, NackReason.OUT_OF_RANGE)
+            self._idle_period_s = 1.0 / message.rate_hz if message.rate_hz else None
+            self._idle_after_s = message.after_ms * 1e-3
         elif not isinstance(message, Heartbeat):
             return self._nack(seq, msg_type, NackReason.UNKNOWN_TYPE)  # a controller->host type
         return b""
 
     def _vent(self, channel_mask: int) -> None:
         selected = ((channel_mask >> np.arange(NUM_CHAMBERS)) & 1).astype(bool)
+        if (self.setpoint_pa[selected] != 0.0).any() or (self.modes[selected] != _REGULATE).any():
+            self._rest_since_s = None
         self.setpoint_pa[selected] = 0.0
         self.modes[selected] = _REGULATE
 
@@ -193,9 +225,75 @@ class ControllerFirmware:
         (``HandPlant.imu_samples``): a wake-up of the pty server costs much less than T single ticks."""
         count = time_s.size
         periods = _Periods(count)
-        for k in range(count):
-            self._control_period(float(time_s[k]), float(dt_s[k]), periods, k)
+        k = 0
+        while k < count:
+            quiet = self._quiet_periods(time_s[k:], dt_s[k:], periods, k) if self.idle else 0
+            if k + quiet < count:  # the next period may change something: period by period
+                self._control_period(float(time_s[k + quiet]), float(dt_s[k + quiet]), periods, k + quiet)
+                quiet += 1
+            k += quiet
         return self._frames(time_s, dt_s, periods)
+
+    @property
+    def next_event_s(self) -> float:
+        """While idle, the device time of the next thing only the clock can bring: the next idle
+        frame, the watchdog's trip or an injected reset (inf while not idle: every period streams)."""
+        if not self.idle:
+            return math.inf
+        return min(self._idle_frame_due_s, self._watchdog_trip_s(), self._reset_s())
+
+    def _watchdog_trip_s(self) -> float:
+        """Periods ending after this time trip the watchdog (unless a host message comes first)."""
+        return math.inf if self.watchdog_vented else self._last_host_message_s + self.settings.watchdog_timeout_s
+
+    def _reset_s(self) -> float:
+        reset_s = self.faults.controller_reset_at_s
+        return math.inf if reset_s is None or self.resets else reset_s
+
+    def _quiet_periods(self, time_s: np.ndarray, dt_s: np.ndarray, periods: _Periods, k: int) -> int:
+        """The periods from ``k`` of an idle hand in which nothing changes, run at once; returns how
+        many. They end before the watchdog trips, a reset is due or a valve would open, so state
+        and draws are exactly those of running them one by one."""
+        plant = self.plant
+        if not plant.settled or self.faults.stuck_valve_channel is not None or plant.leaking:
+            return 0
+        count = min(
+            int(np.searchsorted(time_s, self._watchdog_trip_s(), side="right")),
+            int(np.searchsorted(time_s, self._reset_s())),
+            int(np.searchsorted(time_s, self._idle_frame_due_s - 1e-9)),  # the next idle frame streams
+        )
+        if count == 0:
+            return 0
+        state = plant.rng.bit_generator.state
+        measured = plant.measured_pressure_pa(count)
+        s = self.settings
+        band, setpoint = s.regulation_deadband_pa, self.setpoint_pa
+        opens = ((measured < setpoint - band) & (measured < s.max_pressure_pa)) | (
+            (measured > setpoint + band) & (measured > s.min_pressure_pa)
+        )
+        opening = np.flatnonzero(opens.any(axis=1))
+        if opening.size:  # a valve opens: the periods before it are quiet, that one is not
+            count = int(opening[0])
+            plant.rng.bit_generator.state = state
+            measured = plant.measured_pressure_pa(count)
+            if count == 0:
+                return 0
+        ticks = self._ticks + 1 + np.arange(count)
+        status_due = self._status_pending or bool((ticks % self._ticks_per_status == 0).any())
+        rows = slice(k, k + count)
+        periods.watchdog_vented[rows] = self.watchdog_vented
+        periods.setpoint_pa[rows] = setpoint
+        periods.pressure_pa[rows] = measured
+        periods.fill_open[rows] = periods.exhaust_open[rows] = False
+        periods.angle_rad[rows] = plant.angle_rad
+        periods.velocity_rad_s[rows] = 0.0
+        periods.settled[rows] = True
+        self._status_pending = status_due and self.session_active
+        self._measured_pa = measured[-1]
+        self._ticks += count
+        self._now_s = float(time_s[count - 1])
+        plant.time_s += float(dt_s[:count].sum())
+        return count
 
     def run_unsent(self, start_s: float, end_s: float) -> None:
         """The control periods from ``start_s`` to ``end_s``, for an emulator that fell behind real
@@ -208,6 +306,7 @@ class ControllerFirmware:
         periods = _Periods(count)
         for k in range(count):
             self._control_period(start_s + (k + 1) * dt_s, dt_s, periods, k)
+        self._unsampled_s += end_s - start_s
 
     def _control_period(self, now_s: float, dt_s: float, periods: _Periods, k: int) -> None:
         self._now_s = now_s
@@ -225,10 +324,14 @@ class ControllerFirmware:
         self._regulate()
         self.plant.step(dt_s, self.fill_open, self.exhaust_open)
         self._ticks += 1
-        periods.streaming[k] = self.session_active
+        streaming = self._streams(now_s)
+        status_due = self._status_pending or self._ticks % self._ticks_per_status == 0
+        periods.streaming[k] = streaming
+        periods.idle[k] = streaming and self.idle
         periods.watchdog_vented[k] = self.watchdog_vented
         periods.setpoint_pa[k] = self.setpoint_pa
-        periods.status_due[k] = self._ticks % self._ticks_per_status == 0
+        periods.status_due[k] = streaming and status_due
+        self._status_pending = status_due and not streaming and self.session_active
         periods.pressure_pa[k] = self._measured_pa
         periods.fill_open[k] = self.fill_open
         periods.exhaust_open[k] = self.exhaust_open
@@ -236,18 +339,38 @@ class ControllerFirmware:
         periods.velocity_rad_s[k] = self.plant.velocity_rad_s
         periods.settled[k] = self.plant.settled
 
+    def _streams(self, now_s: float) -> bool:
+        """Whether the period ending now streams a frame, and the hand's rest updated by it."""
+        if not self.session_active:
+            return False
+        at_rest = self.plant.settled and not self.plant.wrist.settings.enabled and (self.modes == _REGULATE).all()
+        if not at_rest:
+            self._rest_since_s = None
+        elif self._rest_since_s is None:
+            self._rest_since_s = now_s
+        if not self.idle:
+            self._idle_frame_due_s = now_s + (self._idle_period_s or 0.0)
+            return True
+        if now_s < self._idle_frame_due_s - 1e-9:
+            return False
+        self._idle_frame_due_s += self._idle_period_s
+        return True
+
     def _frames(self, time_s: np.ndarray, dt_s: np.ndarray, periods: _Periods) -> list[bytes]:
         frames = [b""] * time_s.size
-        if not periods.streaming.any():
-            return frames  # no session: nothing to sample, nothing to send
-        # The intervals since each sample's predecessor: periods that ran unsent (run_unsent) or
-        # outside a session moved the hand without sampling it, and an acceleration differentiated
-        # over one period across them would be absurd. A clock that starts over has no gap.
-        last_s = self._last_sampled_s
-        sampled_dt_s = dt_s if last_s is None or time_s[0] <= last_s else np.diff(time_s, prepend=last_s)
-        self._last_sampled_s = float(time_s[-1])
+        sent = np.flatnonzero(periods.streaming)
+        if not sent.size:  # no session, or idle between frames: nothing to sample, nothing to send
+            self._unsampled_s += float(dt_s.sum())
+            return frames
+        # Each sample covers the interval since its predecessor: periods that did not stream (idle,
+        # outside a session) or ran unsent (run_unsent) moved the hand without sampling it, and an
+        # acceleration differentiated over one period across them would be absurd.
+        sampled_dt_s = np.add.reduceat(dt_s[: sent[-1] + 1], np.concatenate(([0], sent[:-1] + 1)))
+        sampled_dt_s[0] += self._unsampled_s
+        self._unsampled_s = float(dt_s[sent[-1] + 1 :].sum())
+        time_s = time_s[sent]
         accel, gyro, valid = self.plant.imu_samples(
-            time_s, sampled_dt_s, periods.angle_rad, periods.velocity_rad_s, bool(periods.settled.all())
+            time_s, sampled_dt_s, periods.angle_rad[sent], periods.velocity_rad_s[sent], bool(periods.settled.all())
         )
         raw = self.scale.raw_from_si(accel, gyro)
         fused = self.plant.imus.fused
@@ -268,23 +391,21 @@ class ControllerFirmware:
                     self._frozen_raw = raw[np.flatnonzero(faulty)[0], faults.imu_frozen].copy()
                 raw[faulty, faults.imu_frozen] = self._frozen_raw
         stamps_us = np.array([self._timestamp_us(float(t)) for t in time_s])
-        status = self._status_flags(periods)
+        status = self._status_flags(periods)[sent]
         payloads = self.codec.encode_telemetry_batch(
             device_time_us=stamps_us,
             status=status,
             imu_valid=valid,
-            pressure_pa=periods.pressure_pa,
-            fill_open=periods.fill_open,
-            exhaust_open=periods.exhaust_open,
+            pressure_pa=periods.pressure_pa[sent],
+            fill_open=periods.fill_open[sent],
+            exhaust_open=periods.exhaust_open[sent],
             imu_raw=raw,
         )
-        for k in range(time_s.size):
-            if not periods.streaming[k]:
-                continue
-            out = self._payload_frame(MsgType.TELEMETRY, payloads[k].tobytes())
+        for row, k in enumerate(sent.tolist()):
+            out = self._payload_frame(MsgType.TELEMETRY, payloads[row].tobytes())
             self.telemetry_frames += 1
             if periods.status_due[k]:
-                out += self._frame(self._status(int(status[k]), float(time_s[k])))
+                out += self._frame(self._status(int(status[row]), float(time_s[row])))
             frames[k] = out
         return frames
 
@@ -293,6 +414,7 @@ class ControllerFirmware:
         self.resets += 1
         self.session_active = False
         self.watchdog_vented = False
+        self._idle_period_s = None
         self.setpoint_pa = np.zeros(NUM_CHAMBERS)
         self.modes[:] = _REGULATE
         self.decoder = FrameDecoder()
@@ -325,6 +447,7 @@ class ControllerFirmware:
             | periods.watchdog_vented * StatusFlag.WATCHDOG_VENTED.value
             | venting * StatusFlag.VENTING.value
             | (measured.max(axis=1) > highest) * StatusFlag.OVERPRESSURE.value
+            | periods.idle * StatusFlag.IDLE.value
         )
 
     def _timestamp_us(self, now_s: float) -> int:

@@ -89,6 +89,11 @@ class HandPlant:
         self.time_s = 0.0
 
     @property
+    def leaking(self) -> bool:
+        """A leak is modelled: the lines are never still."""
+        return self._leak is not None
+
+    @property
     def settled(self) -> bool:
         """Joints at rest and valves closed after the last step: nothing moves until a valve opens."""
         return self._settled
@@ -145,9 +150,12 @@ class HandPlant:
         self._volume_m3 = volume
         self.pressure_pa = line - p.atmosphere_pa
 
-    def measured_pressure_pa(self) -> np.ndarray:
-        """What the controller's pressure sensors read now: noisy and quantised."""
-        noisy = self.pressure_pa + self.rng.normal(0.0, self.settings.pressure_noise_pa, NUM_CHAMBERS)
+    def measured_pressure_pa(self, periods: int | None = None) -> np.ndarray:
+        """What the controller's pressure sensors read now: noisy and quantised; with ``periods``,
+        the readings (periods, 12) of that many periods over which the line pressures stay as they
+        are (the same draws as that many single readings)."""
+        shape = NUM_CHAMBERS if periods is None else (periods, NUM_CHAMBERS)
+        noisy = self.pressure_pa + self.rng.normal(0.0, self.settings.pressure_noise_pa, shape)
         resolution = self.settings.pressure_resolution_pa
         return np.round(noisy / resolution) * resolution if resolution > 0 else noisy
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import math
 import os
 import select
 import threading
@@ -28,6 +29,10 @@ from .output import ControllerOutput
 #: If the loop falls this far behind real time it runs the missed periods without sending their
 #: frames, instead of bursting them out late.
 MAX_LAG_S = 0.05
+#: While the controller streams at its idle rate the server sleeps until host bytes arrive, the next
+#: idle frame or the watchdog is due, or this long at most: a valve that a noisy reading opens
+#: meanwhile (regulation ripple) streams the full rate again no later than this.
+IDLE_POLL_S = 0.04
 
 
 class PtyServer:
@@ -67,7 +72,8 @@ class PtyServer:
         Computing several ticks per wake-up keeps numpy's working set warm (a tick costs about
         twice as much after a 1-ms sleep) and samples the IMUs of all of them in one batch; host
         messages are read once per wake-up, so they take effect up to ``ticks_per_wake`` periods
-        later, like a controller that polls its UART."""
+        later, like a controller that polls its UART. While the controller streams at its idle
+        rate, the server rests instead (``_rest_idle``)."""
         period_s = 1.0 / self.firmware.settings.telemetry_rate_hz
         ticks_per_wake = self.firmware.settings.ticks_per_wake
         sim_time_s = 0.0
@@ -79,11 +85,14 @@ class PtyServer:
                 self._lose_port(stop)
                 deadline = time.monotonic()
             self._send(self.firmware.receive(self._read_available(), sim_time_s), sim_time_s, tick=False)
+            if self.firmware.idle:
+                sim_time_s, deadline = self._rest_idle(sim_time_s, deadline, period_s, loss_at)
+                continue
             times_s = sim_time_s + period_s * np.arange(1, ticks_per_wake + 1)
             sim_time_s = float(times_s[-1])
             ticks = zip(times_s.tolist(), self.firmware.ticks(times_s, dt_s), strict=True)
             for index, (tick_time_s, frames) in enumerate(ticks):
-                if index:  # the first tick's frames go out now, as with one tick per wake-up
+                if index and frames:  # the first tick's frames go out now, as with one tick per wake-up
                     delay = deadline - time.monotonic()
                     if delay > 0:
                         time.sleep(delay)
@@ -103,6 +112,26 @@ class PtyServer:
                 self._send(self.firmware.receive(self._read_available(), sim_time_s), sim_time_s, tick=False)
                 self.firmware.run_unsent(sim_time_s, sim_time_s - delay)
                 sim_time_s -= delay
+
+    def _rest_idle(
+        self, sim_time_s: float, deadline: float, period_s: float, loss_at: float | None
+    ) -> tuple[float, float]:
+        """A hand at rest: wait for the host, the controller's next event or IDLE_POLL_S, then run
+        the periods that came due meanwhile at once (their frames, if any, go out now). Returns the
+        new simulated time and deadline."""
+        next_s = min(self.firmware.next_event_s, math.inf if loss_at is None else loss_at)
+        wake = min(deadline + (next_s - sim_time_s - period_s), time.monotonic() + IDLE_POLL_S)
+        with contextlib.suppress(OSError):  # the slave closed: the next read says so
+            select.select([self._master], [], [], max(0.0, wake - time.monotonic()))
+        due = math.floor((time.monotonic() - deadline) / period_s) + 1
+        if due <= 0:
+            return sim_time_s, deadline
+        times_s = sim_time_s + period_s * np.arange(1, due + 1)
+        for tick_time_s, frames in zip(
+            times_s.tolist(), self.firmware.ticks(times_s, np.full(due, period_s)), strict=True
+        ):
+            self._send(frames, tick_time_s)
+        return float(times_s[-1]), deadline + due * period_s
 
     def _lose_port(self, stop: threading.Event) -> None:
         """The device vanishes (unplugged) for port_loss_s, then comes back as a new device."""
