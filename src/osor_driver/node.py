@@ -205,11 +205,19 @@ class DriverNode(Node):
                     self._state_pub.publish(self._driver_state(result.refusal))
 
     def _publish_imus(self, sample) -> None:
-        """Every accepted IMU sample; an orientation only where every joint above the IMU is known."""
+        """Every accepted IMU sample that someone subscribes to (a recorder counts); an orientation
+        only where every joint above the IMU is known."""
+        watched = [
+            index
+            for index in np.flatnonzero(sample.imu_valid).tolist()
+            if self._imu_pubs[index].get_subscription_count()
+        ]
+        if not watched:
+            return
         orientations = None
         if self.core.attitude is not None and sample.palm_quaternion is not None:
             orientations = self.core.attitude.sensor_orientations(sample.angle_rad, sample.palm_quaternion)
-        for index in np.flatnonzero(sample.imu_valid).tolist():
+        for index in watched:
             orientation = None if orientations is None else orientations[index]
             if orientation is not None and not np.isfinite(orientation).all():
                 orientation = None
