@@ -1,13 +1,13 @@
-"""CPU of the whole graph against what the hand does: idle, idle at the full telemetry rate, and
-cycling gestures.
+"""CPU of the whole graph against what the hand does: idle, idle at the full telemetry rate, a
+two-finger pinch, and the full hand cycling gestures.
 
 Each case starts ``osor up`` (simulated hand, driver, gestures: every process of it counted, from
 /proc, per wall second) and measures it over a window once it has run a warm-up. *Idle* is the
 default graph with no command; *idle, full rate* is the same with the driver asking for no idle
-telemetry (``idle_telemetry_rate_hz: 0``), the reference measured in the same run; *cycling* is
-the default graph while this process calls the number gestures 0-9, fist and open one after the
-other (each call answers when its move has settled). This process's own CPU is not counted.
-Prints Markdown.
+telemetry (``idle_telemetry_rate_hz: 0``); *pinch* is ``--scene pinch`` while this process calls
+its gesture and relax in turn; *cycling* is the default graph while this process calls the number
+gestures 0-9, fist and open one after the other (the reference, measured in the same run). Each
+call answers when its move has settled. This process's own CPU is not counted. Prints Markdown.
 
     .venv/bin/python bench/bench_scene_cost.py [--window 15] [--warmup 8]
 """
@@ -33,6 +33,7 @@ from rclpy.executors import SingleThreadedExecutor
 from std_srvs.srv import Trigger
 
 from osor_config.loader import config_dir
+from osor_config.scenes import load_scene
 from osor_msgs_py.names import DEFAULT_NAMESPACE, gesture_service
 
 CYCLE = [f"number_{n}" for n in range(10)] + ["fist", "open"]
@@ -60,12 +61,13 @@ def tree_cpu_s(root: int) -> float:
     return total / CLOCK_TICKS_PER_S
 
 
-def graph_cores(params: Path | None, warmup_s: float, window_s: float, cycle: bool) -> float:
-    """Cores used by one ``osor up`` over ``window_s`` after ``warmup_s``."""
-    command = [sys.executable, "-m", "osor_cli.main", "up"] + ([] if params is None else ["--params", str(params)])
+def graph_cores(arguments: list[str], warmup_s: float, window_s: float, cycle: list[str]) -> float:
+    """Cores used by one ``osor up`` over ``window_s`` after ``warmup_s``, calling the gestures of
+    ``cycle`` in turn meanwhile."""
+    command = [sys.executable, "-m", "osor_cli.main", "up", *arguments]
     graph = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     stop = threading.Event()
-    caller = threading.Thread(target=_call_gestures, args=(stop,), daemon=True) if cycle else None
+    caller = threading.Thread(target=_call_gestures, args=(stop, cycle), daemon=True) if cycle else None
     try:
         if caller is not None:
             caller.start()
@@ -81,17 +83,17 @@ def graph_cores(params: Path | None, warmup_s: float, window_s: float, cycle: bo
         graph.wait(30)
 
 
-def _call_gestures(stop: threading.Event) -> None:
+def _call_gestures(stop: threading.Event, cycle: list[str]) -> None:
     node = rclpy.create_node("bench_scene_cost", namespace=DEFAULT_NAMESPACE)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    clients = {name: node.create_client(Trigger, gesture_service(name)) for name in CYCLE}
+    clients = {name: node.create_client(Trigger, gesture_service(name)) for name in cycle}
     try:
         while not stop.is_set() and not all(client.service_is_ready() for client in clients.values()):
             executor.spin_once(timeout_sec=0.1)
         calls = 0
         while not stop.is_set():
-            future = clients[CYCLE[calls % len(CYCLE)]].call_async(Trigger.Request())
+            future = clients[cycle[calls % len(cycle)]].call_async(Trigger.Request())
             while not stop.is_set() and not future.done():
                 executor.spin_once(timeout_sec=0.05)
             calls += 1
@@ -118,12 +120,16 @@ def main() -> None:
     try:
         with tempfile.TemporaryDirectory() as directory:
             full_rate = full_rate_params(Path(directory))
+            pinch = load_scene("pinch")
             cases = {
-                "idle": graph_cores(None, args.warmup, args.window, cycle=False),
+                "idle": graph_cores([], args.warmup, args.window, []),
                 "idle, full rate (idle_telemetry_rate_hz: 0)": graph_cores(
-                    full_rate, args.warmup, args.window, cycle=False
+                    ["--params", str(full_rate)], args.warmup, args.window, []
                 ),
-                "cycling gestures": graph_cores(None, args.warmup, args.window, cycle=True),
+                f"--scene pinch, {pinch.gesture} and relax in turn": graph_cores(
+                    ["--scene", "pinch"], args.warmup, args.window, [pinch.gesture, "relax"]
+                ),
+                "cycling gestures": graph_cores([], args.warmup, args.window, CYCLE),
             }
     finally:
         rclpy.shutdown()

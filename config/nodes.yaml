@@ -14,6 +14,7 @@ driver:
     start_enabled: true            # false: refuse commands until /osor/enable is called with true
     joint_frames_file: ""           # frames fitted by `osor calibrate`; empty: kinematics.yaml
     publish_orientations: false    # true: fused orientations in every Imu message (relative heading)
+    absent_imus: ""                # IMUs not fitted, comma separated (a scene sets these): never fused or published
     joint_state_rate_hz: 200.0     # decimated from the telemetry rate (1 kHz on the simulated hand)
     pressure_rate_hz: 100.0
     imu_rate_hz: 50.0              # per IMU, 13 topics; 0 publishes none

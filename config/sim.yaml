@@ -46,6 +46,7 @@ imu:
   drop_probability: 0.0         # each IMU sample is lost (flagged invalid) with this probability
   timestamp_jitter_us: 0.0      # 1 sigma of each frame's timestamp around its true sampling time
   quaternion_imus: []           # IMUs (names) that fuse on board and send orientation quaternions
+  absent_imus: []               # IMUs (names) not fitted: never sampled, flagged invalid (a scene sets these)
 
 wrist_motion:                   # the palm base turning and moving (gravity changes direction)
   enabled: false

@@ -69,7 +69,7 @@ def test_a_value_of_the_wrong_type_or_out_of_range_is_refused(config):
 
 def test_inverted_limits_are_found_before_anything_starts(config):
     _edit(config / "nodes.yaml", "min_pressure_kpa: [-50.0,", "min_pressure_kpa: [150.0,")
-    with pytest.raises(ConfigError, match="pinky_proximal: minimum 150000 Pa is not below maximum 140000 Pa"):
+    with pytest.raises(ConfigError, match="pinky_proximal: minimum 150000 Pa is above maximum 140000 Pa"):
         check_configuration(None, ["driver"], simulated=True)
 
 

@@ -18,6 +18,7 @@ from osor_actuator import load_fast_path_settings, load_hand_model, load_hystere
 from osor_config import ConfigError, config_dir
 from osor_config.loader import default_config_dir
 from osor_config.parameters import Value, read_node_parameters, with_defaults
+from osor_config.scenes import Scene
 from osor_driver.parameters import DRIVER_PARAMETERS, settings_from_parameters
 from osor_estimator.frames_file import load_joint_frames
 from osor_gestures.library import load_gesture_library
@@ -85,6 +86,8 @@ def check_configuration(
     simulated: bool,
     recording: Path | None = None,
     overwrite: bool = False,
+    *,
+    scene: Scene | None = None,
 ) -> GraphConfiguration:
     """Read and check everything ``nodes`` will read, and where the recorder will write; ConfigError
     at the first problem."""
@@ -110,7 +113,9 @@ def check_configuration(
     load_fast_path_settings()
     load_hysteresis()
     if GESTURES_NODE in nodes:
-        load_gesture_library()
+        library = load_gesture_library()
+        if scene is not None and scene.gesture is not None and scene.gesture not in library.names:
+            raise ConfigError(f"scene {scene.name}: gesture {scene.gesture!r} is not in gestures.yaml")
         calibration_file = with_defaults(GESTURE_PARAMETERS, parameters.get(GESTURES_NODE, {}))[
             "actuator_calibration_file"
         ]
@@ -120,7 +125,7 @@ def check_configuration(
             except ConfigError as error:
                 raise ConfigError(f"{params_file}: {GESTURES_NODE}: actuator_calibration_file: {error}") from None
     if simulated:
-        load_sim_settings()
+        load_sim_settings(scene=scene)
     return GraphConfiguration(params_file, parameters, frames_file)
 
 

@@ -18,9 +18,11 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import tempfile
 from pathlib import Path
 
 from osor_config import CONFIG_DIR_ENV, ConfigError
+from osor_config.scenes import DEFAULT_SCENE, load_scene
 from osor_driver.realtime import DEFAULT_REALTIME_PRIORITY
 from osor_msgs_py.names import DEFAULT_NAMESPACE, check_namespace
 
@@ -133,11 +135,20 @@ def build_parser() -> argparse.ArgumentParser:
         default=DEFAULT_NAMESPACE,
         help=f"run every node, topic and service under this namespace, one per hand (default {DEFAULT_NAMESPACE})",
     )
+    up.add_argument(
+        "--scene",
+        default=DEFAULT_SCENE,
+        help=f"what the session uses: active joints, IMUs, rates (osor scenes lists them; default {DEFAULT_SCENE})",
+    )
     up.add_argument("--parent-pid", type=int, help=argparse.SUPPRESS)  # the driver's own process: stop with it
 
     sim = commands.add_parser("sim", help="run the simulated hand on a pseudo-terminal until Ctrl-C")
     sim.add_argument("--link", type=Path, help="create a stable symlink to the pty at this path")
     sim.add_argument("--seed", type=int, help="override the seed of config/sim.yaml")
+    sim.add_argument("--scene", default=DEFAULT_SCENE, help=f"the scene's hand (default {DEFAULT_SCENE})")
+
+    scenes = commands.add_parser("scenes", help="list the scenes, or describe one")
+    scenes.add_argument("name", nargs="?", help="the scene to describe")
 
     recordings.add_commands(commands, _namespace)
     replay.add_command(commands)
@@ -207,7 +218,11 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "sim":
             from .sim import run_sim
 
-            return run_sim(args.link, args.seed)
+            return run_sim(args.link, args.seed, args.scene)
+        if args.command == "scenes":
+            from .scenes import run_scenes
+
+            return run_scenes(args.name)
         if args.command == "model":
             from .model import run_model
 
@@ -245,22 +260,29 @@ def main(argv: list[str] | None = None) -> int:
             print("osor up: the recorder needs --record [PATH]", file=sys.stderr)
             return 2
         record = new_recording_path() if args.record is NAMED_BY_START_TIME else args.record
-        options = UpOptions(
-            nodes,
-            args.port,
-            args.demo,
-            args.duration,
-            record,
-            args.params,
-            args.sim_link,
-            args.executor,
-            args.realtime_priority,
-            args.parent_pid,
-            args.driver_cpus,
-            args.namespace,
-            args.overwrite,
-        )
-        return run_up(options)
+        with tempfile.TemporaryDirectory(prefix="osor-scene-") as folder:
+            params, scene = args.params, load_scene(args.scene)
+            if args.parent_pid is None and scene.changes_driver:  # the driver's own process gets them applied
+                from .scenes import scene_params_file
+
+                params = scene_params_file(scene, args.params, Path(folder))
+            options = UpOptions(
+                nodes,
+                args.port,
+                args.demo,
+                args.duration,
+                record,
+                params,
+                args.sim_link,
+                args.executor,
+                args.realtime_priority,
+                args.parent_pid,
+                args.driver_cpus,
+                args.namespace,
+                args.overwrite,
+                args.scene,
+            )
+            return run_up(options)
     except ConfigError as error:
         print(f"osor: configuration error: {error}", file=sys.stderr)
         return 2

@@ -9,6 +9,7 @@ import sys
 import threading
 from pathlib import Path
 
+from osor_config.scenes import DEFAULT_SCENE, load_scene
 from osor_sim.firmware import build_firmware
 from osor_sim.pty_server import PtyServer
 from osor_sim.settings import load_sim_settings
@@ -25,8 +26,8 @@ def _stop_when_orphaned(stop: threading.Event) -> None:
             stop.set()
 
 
-def run_sim(link: Path | None, seed: int | None) -> int:
-    settings = load_sim_settings()
+def run_sim(link: Path | None, seed: int | None, scene: str = DEFAULT_SCENE) -> int:
+    settings = load_sim_settings(scene=load_scene(scene))
     if seed is not None:
         settings = dataclasses.replace(settings, seed=seed)
     server = PtyServer(build_firmware(settings), link)

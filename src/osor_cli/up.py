@@ -42,6 +42,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from osor_actuator import load_hand_model
+from osor_config.scenes import DEFAULT_SCENE, load_scene
 from osor_driver.link import LinkError
 from osor_driver.realtime import (
     DEFAULT_REALTIME_PRIORITY,
@@ -83,14 +84,16 @@ class UpOptions:
     driver_cpus: frozenset[int] = frozenset()  # the driver alone on these; everything else on the others
     namespace: str = DEFAULT_NAMESPACE
     overwrite: bool = False  # the recording may replace an existing file
+    scene: str = DEFAULT_SCENE  # the simulated hand's (the parameters file has the driver's applied)
 
 
 class SimulatorProcess:
     """``osor sim`` as a child process on ``cpus`` (or the inherited ones); the device path is read
     from its first line."""
 
-    def __init__(self, link: Path | None, cpus: set[int]) -> None:
-        command = [sys.executable, "-m", "osor_cli.main", "sim"] + (["--link", str(link)] if link else [])
+    def __init__(self, link: Path | None, cpus: set[int], scene: str) -> None:
+        command = [sys.executable, "-m", "osor_cli.main", "sim", "--scene", scene]
+        command += ["--link", str(link)] if link else []
         # A process group of its own, as a device has: a Ctrl-C at the terminal must not stop it
         # before the driver has vented through it (this process stops it after the port is closed).
         self.process = subprocess.Popen(command, stdout=subprocess.PIPE, text=True, process_group=0)
@@ -151,7 +154,12 @@ class DriverProcess:
 def run_up(options: UpOptions) -> int:
     """Check, claim, start, run, shut down; the exit status (2: configuration, 1: any other failure)."""
     configuration = check_configuration(
-        options.params, options.nodes, options.port is None, options.record, options.overwrite
+        options.params,
+        options.nodes,
+        options.port is None,
+        options.record,
+        options.overwrite,
+        scene=load_scene(options.scene),
     )
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
@@ -200,7 +208,7 @@ def _run_graph(
     own_cpus, simulator_cpus = _placement(options.driver_cpus)
     simulator = None
     if "driver" in options.nodes and options.port is None:
-        simulator = SimulatorProcess(options.sim_link, simulator_cpus)
+        simulator = SimulatorProcess(options.sim_link, simulator_cpus, options.scene)
         cleanup.callback(simulator.stop)  # registered first, so it stops last: after the vent
     if "driver" in options.nodes and options.parent_pid is None:
         if options.driver_cpus:

@@ -13,7 +13,7 @@ import difflib
 import importlib.resources
 import math
 import os
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -83,6 +83,11 @@ class ConfigNode:
             near = difflib.get_close_matches(key, [str(k) for k in self._data], n=1, cutoff=0.6)
             raise self.error(key, f"missing (the file has {near[0]!r}: a misspelling?)" if near else "missing")
         return self._data[key]
+
+    def overridden(self, overrides: Mapping[str, Any], by: str) -> ConfigNode:
+        """This mapping with ``overrides`` on top (nested mappings merge key by key), its errors
+        naming ``by`` too."""
+        return ConfigNode(merged(self._data, overrides), f"{self.source} with {by}", self.path)
 
     def node(self, key: str) -> ConfigNode:
         child = ConfigNode(self.raw(key), self.source, self._key_path(key))
@@ -172,3 +177,14 @@ def read_config(path: Path) -> ConfigNode:
     except yaml.YAMLError as error:
         raise ConfigError(f"{path}: not valid YAML: {error}") from None
     return ConfigNode(data, str(path))
+
+
+def merged(base: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """``base`` with ``overrides`` on top; nested mappings merge key by key."""
+    out = dict(base)
+    for key, value in overrides.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = merged(out[key], value)
+        else:
+            out[key] = value
+    return out

@@ -15,7 +15,7 @@ class CommandError(ValueError):
 
 @dataclass(frozen=True)
 class PressureLimits:
-    """Per-chamber gauge pressure limits in Pa."""
+    """Per-chamber gauge pressure limits in Pa; equal limits pin a chamber (0 Pa: held vented)."""
 
     min_pa: np.ndarray
     max_pa: np.ndarray
@@ -26,11 +26,11 @@ class PressureLimits:
             if values.shape != (NUM_CHAMBERS,) or not np.all(np.isfinite(values)):
                 raise CommandError(f"{name} needs {NUM_CHAMBERS} finite values, got {values!r}")
             object.__setattr__(self, name, values)
-        bad = np.flatnonzero(~(self.min_pa < self.max_pa))
+        bad = np.flatnonzero(~(self.min_pa <= self.max_pa))
         if bad.size:
             i = bad[0]
             raise CommandError(
-                f"{CHAMBER_NAMES[i]}: minimum {self.min_pa[i]:.0f} Pa is not below maximum {self.max_pa[i]:.0f} Pa"
+                f"{CHAMBER_NAMES[i]}: minimum {self.min_pa[i]:.0f} Pa is above maximum {self.max_pa[i]:.0f} Pa"
             )
 
     @classmethod

@@ -157,6 +157,7 @@ class DriverSettings:
     imu_health: ImuHealthSettings = field(default_factory=ImuHealthSettings)
     estimator: EstimatorSettings = field(default_factory=EstimatorSettings)
     fuse_orientations: bool = False  # also track the palm's attitude, for every IMU's orientation
+    absent_imus: tuple[int, ...] = ()  # IMUs not fitted: never fused, never faulty; their joints unknown
 
 
 @dataclass
@@ -235,7 +236,7 @@ class DriverCore:
         self._tx_seq = 0
         self._refusal = self.refusal()
         self.estimator = self._new_estimator()
-        self.imu_health = ImuHealth(frames, settings=settings.imu_health)
+        self.imu_health = ImuHealth(frames, settings=settings.imu_health, absent_imus=settings.absent_imus)
         self.attitude = PalmAttitude(kinematics) if settings.fuse_orientations else None
         self._reset_session(0.0)
 
@@ -523,7 +524,7 @@ class DriverCore:
         out.setpoints_pa = self.in_force_pa.copy()
         self.last_command = validate_command(np.zeros(NUM_CHAMBERS), self.settings.limits)
         self.estimator = self._new_estimator()
-        self.imu_health = ImuHealth(self.frames, mask, self.settings.imu_health)
+        self.imu_health = ImuHealth(self.frames, mask, self.settings.imu_health, self.settings.absent_imus)
         if self.attitude is not None:
             self.attitude = PalmAttitude(self.kinematics)
         self.watch = ChamberWatch.start()

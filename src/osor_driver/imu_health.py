@@ -68,8 +68,14 @@ class ImuHealth:
         frames: JointFrames,
         gravity_only_imus: np.ndarray | None = None,
         settings: ImuHealthSettings = ImuHealthSettings(),
+        absent_imus: tuple[int, ...] = (),
     ) -> None:
+        """``absent_imus``: not fitted; nothing they send is accepted, they are never reported
+        faulty, and the joints that need them are never valid."""
         self.settings = settings
+        self.present = np.ones(NUM_IMUS, dtype=bool)
+        self.present[list(absent_imus)] = False
+        self._measurable = self.present[frames.parent_imu] & self.present[frames.child_imu]
         # Rows 0..11 each joint's parent IMU, rows 12..23 its child (as the hinge filter stacks them):
         # the hinge plane as a complex row (x - i z) and the hinge axis (y), sensor to joint frame.
         self._parent_imu, self._child_imu = frames.parent_imu, frames.child_imu
@@ -112,6 +118,7 @@ class ImuHealth:
         if raw.max() >= SATURATED_COUNTS or raw.min() <= -SATURATED_COUNTS:  # rare: find the saturated samples
             saturated = ((raw >= SATURATED_COUNTS) | (raw <= -SATURATED_COUNTS)).any(axis=2)
             plausible &= ~(saturated & self._frozen_checked)  # a unit quaternion may well reach full scale
+        flagged_valid = flagged_valid | ~self.present  # an absent IMU's silence is no fault ...
         accepted = flagged_valid & plausible
         clean = bool(accepted.all())
         if not clean:
@@ -120,12 +127,12 @@ class ImuHealth:
         self._track(raw, accepted, clean, dt_s)
         if self.faulty.any():
             accepted = accepted & ~self.faulty
-        return accepted
+        return accepted & self.present  # ... and nothing it sends is fused
 
     def _track(self, raw: np.ndarray, accepted: np.ndarray, clean: bool, dt_s: np.ndarray) -> None:
         previous = raw[-2] if len(raw) > 1 else self._previous_raw
         self._previous_raw = raw[-1]
-        same = None if previous is None else (raw[-1] == previous).all(axis=1)
+        same = None if previous is None else (raw[-1] == previous).all(axis=1) & self.present
         if (
             clean
             and not (same is not None and same.any())
@@ -156,7 +163,7 @@ class ImuHealth:
         self.stale = self._since_accepted_s > s.stale_after_s
         self.implausible = self._rejected_fraction > s.bad_fraction
         self.frozen = (self._repeats >= s.frozen_samples) & self._frozen_checked
-        failing = self.stale | self.implausible | self.frozen
+        failing = (self.stale | self.implausible | self.frozen) & self.present
         if failing.any() or self.faulty.any():
             self._healthy_s = np.where(failing, 0.0, self._healthy_s + total_s)
             self.faulty = failing | (self.faulty & (self._healthy_s < s.recover_after_s))
@@ -188,7 +195,7 @@ class ImuHealth:
     def joint_valid(self, angle_std_rad: np.ndarray) -> np.ndarray:
         """(12,) bool: joints whose angle is a measurement: both IMUs healthy, the hinge consistent,
         and the estimate certain to ``max_angle_std_rad``."""
-        certain = angle_std_rad < self.settings.max_angle_std_rad
+        certain = (angle_std_rad < self.settings.max_angle_std_rad) & self._measurable
         if not (self.faulty.any() or self.inconsistent.any()):
             return certain
         return certain & ~(self.faulty[self._parent_imu] | self.faulty[self._child_imu]) & ~self.inconsistent

@@ -33,7 +33,7 @@ from osor_estimator.frames_file import load_joint_frames
 from osor_kinematics import HandKinematics, load_hand_kinematics
 from osor_msgs_py.cdr import ChamberArrayCdr, ImuCdr, JointStateCdr
 from osor_msgs_py.convert import ContractError, chamber_array_from_msg, stamp_from_ns
-from osor_msgs_py.layout import IMU_NAMES
+from osor_msgs_py.layout import CHAMBER_NAMES, IMU_NAMES
 from osor_msgs_py.names import (
     CHAMBER_PRESSURES_TOPIC,
     DEFAULT_NAMESPACE,
@@ -48,11 +48,12 @@ from osor_msgs_py.names import (
     imu_topic,
 )
 from osor_msgs_py.qos import COMMAND_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, STATE_QOS
+from osor_protocol.messages import HelloAck
 from osor_ros.params import checked_changes, declare_parameters, file_overrides
 from osor_ros.spin import spin_until_stopped
 
 from .commands import CommandError, RefusalLog
-from .core import DriverCore, LinkState, StepResult
+from .core import DriverCore, DriverSettings, LinkState, StepResult
 from .decimation import RateGate
 from .diagnostics import LatencyWindow, Report, chamber_report, imu_report, link_report, safety_report
 from .link import LinkError, SerialLink
@@ -64,6 +65,21 @@ from .runner import DriverRunner, SystemClock
 def _every(telemetry_rate_hz: int, rate_hz: float) -> int:
     """Publish every n-th sample to approximate ``rate_hz`` (0 disables)."""
     return 0 if rate_hz <= 0 else max(1, round(telemetry_rate_hz / rate_hz))
+
+
+def _connected(port: str, hello: HelloAck, settings: DriverSettings) -> str:
+    """The log line of a new session: the controller, the limits, and what the scene leaves out."""
+    limits = settings.limits
+    state = "enabled" if settings.start_enabled else "e-stop engaged until enabled"
+    pinned = [CHAMBER_NAMES[c] for c in np.flatnonzero(limits.min_pa == limits.max_pa).tolist()]
+    absent = [IMU_NAMES[i] for i in settings.absent_imus]
+    return (
+        f"connected to {port}: firmware {hello.firmware_version}, {hello.num_channels} channels, "
+        f"{hello.num_imus} IMUs at {hello.telemetry_rate_hz} Hz; limits {limits.min_pa.min() / 1e3:.0f}.."
+        f"{limits.max_pa.max() / 1e3:.0f} kPa; {state}"
+        + (f"; held at their limit: {', '.join(pinned)}" if pinned else "")
+        + (f"; absent IMUs: {', '.join(absent)}" if absent else "")
+    )
 
 
 class DriverNode(Node):
@@ -93,10 +109,15 @@ class DriverNode(Node):
         self._state_announced = False
         self._refusal = ""  # the latest state, announced or not
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DIAGNOSTICS_QOS)
+        absent = settings.absent_imus
         self._imu_pubs = (
-            [self.create_publisher(Imu, imu_topic(name), STATE_QOS) for name in IMU_NAMES]
+            {
+                index: self.create_publisher(Imu, imu_topic(name), STATE_QOS)
+                for index, name in enumerate(IMU_NAMES)
+                if index not in absent
+            }
             if self._values["imu_rate_hz"] > 0
-            else []
+            else {}
         )
         self._joint_cdr, self._chamber_cdr = JointStateCdr(), ChamberArrayCdr()
         self._imu_cdr = [ImuCdr(name) for name in IMU_NAMES]
@@ -114,13 +135,7 @@ class DriverNode(Node):
         clock = SystemClock(stamp_ns=(lambda: self.get_clock().now().nanoseconds) if simulated_time else time.time_ns)
         self.runner = DriverRunner(self.core, self.link, self._publish, self.get_logger(), clock)
         hello = self.runner.connect()
-        limits = settings.limits
-        state = "enabled" if settings.start_enabled else "e-stop engaged until enabled"
-        self.get_logger().info(
-            f"connected to {port}: firmware {hello.firmware_version}, {hello.num_channels} channels, "
-            f"{hello.num_imus} IMUs at {hello.telemetry_rate_hz} Hz; limits {limits.min_pa.min() / 1e3:.0f}.."
-            f"{limits.max_pa.max() / 1e3:.0f} kPa; {state}"
-        )
+        self.get_logger().info(_connected(port, hello, settings))
         self._set_decimation()
         moved = keep_dds_event_threads_from_preempting()
         self.get_logger().debug(f"{moved} DDS event thread(s) moved to SCHED_BATCH, off the read thread's core time")
@@ -210,7 +225,7 @@ class DriverNode(Node):
         watched = [
             index
             for index in np.flatnonzero(sample.imu_valid).tolist()
-            if self._imu_pubs[index].get_subscription_count()
+            if index in self._imu_pubs and self._imu_pubs[index].get_subscription_count()
         ]
         if not watched:
             return

@@ -10,9 +10,9 @@ import math
 from collections.abc import Mapping
 
 from osor_config import ConfigError
-from osor_config.parameters import ParameterSpec, Value
+from osor_config.parameters import ParameterSpec, Value, closest
 from osor_estimator import EstimatorSettings
-from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA, NUM_CHAMBERS
+from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA, IMU_NAMES, NUM_CHAMBERS
 
 from .commands import CommandError, PressureLimits
 from .core import DriverSettings
@@ -64,6 +64,9 @@ DRIVER_PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec("start_enabled", True, "accept commands from the start (false: only after the enable service)"),
     ParameterSpec("joint_frames_file", "", "joint frames fitted by osor calibrate (empty: from kinematics.yaml)"),
     ParameterSpec("publish_orientations", False, "fill each Imu message's orientation (palm attitude + joint angles)"),
+    ParameterSpec(
+        "absent_imus", "", "IMUs not fitted (comma-separated names): not fused or published; their joints unknown"
+    ),
     ParameterSpec(
         "joint_state_rate_hz", 200.0, "JointState rate, decimated from telemetry (Hz)", 1.0, 2000.0, read_only=False
     ),
@@ -158,4 +161,15 @@ def settings_from_parameters(values: Mapping[str, Value]) -> DriverSettings:
             **{spec.name.removeprefix("estimator."): values[spec.name] for spec in ESTIMATOR_PARAMETERS}
         ),
         fuse_orientations=values["publish_orientations"],
+        absent_imus=imu_indices(values["absent_imus"]),
     )
+
+
+def imu_indices(names: str) -> tuple[int, ...]:
+    """The IMUs of a comma-separated list of names (empty: none); ConfigError naming an unknown one."""
+    indices = []
+    for name in (part.strip() for part in names.split(",") if part.strip()):
+        if name not in IMU_NAMES:
+            raise ConfigError(f"absent_imus: unknown IMU {name!r}; {closest(name, IMU_NAMES)}")
+        indices.append(IMU_NAMES.index(name))
+    return tuple(sorted(set(indices)))

@@ -40,6 +40,7 @@ class ImuSettings:
     drop_probability: float = 0.0  # each IMU sample is lost with this probability
     timestamp_jitter_s: float = 0.0  # 1 sigma of each frame's timestamp around its true sampling time
     quaternion_imus: tuple[int, ...] = ()  # IMUs that fuse on board and send orientation quaternions
+    absent_imus: tuple[int, ...] = ()  # IMUs not fitted (a scene's): never sampled, flagged invalid
     fusion_noise_rad: float = np.deg2rad(0.2)  # their orientation error, 1 sigma per axis ...
     fusion_noise_time_s: float = 1.0  # ... slowly varying (an on-board filter's output is smooth)
     fusion_heading_drift_rad_s: float = np.deg2rad(0.5)  # 1 sigma of each one's heading drift rate
@@ -66,6 +67,9 @@ class ImuBank:
         self.accel_bias_m_s2 = rng.normal(0.0, settings.accel_bias_std_m_s2, (NUM_IMUS, 3))
         self.fused = np.zeros(NUM_IMUS, dtype=bool)
         self.fused[list(settings.quaternion_imus)] = True
+        self.present = np.ones(NUM_IMUS, dtype=bool)
+        self.present[list(settings.absent_imus)] = False
+        self._present_index = np.flatnonzero(self.present)
         self._heading_rate_rad_s = rng.normal(0.0, settings.fusion_heading_drift_rad_s, int(self.fused.sum()))
         self._fusion_error_rad = rng.normal(0.0, settings.fusion_noise_rad, (int(self.fused.sum()), 3))
         self._fusion_time_s = 0.0
@@ -103,15 +107,37 @@ class ImuBank:
         """(specific force m/s^2, angular rate rad/s, valid) in the sensor frames, each (..., 13, ...).
 
         Inputs: segment orientations (..., 13, 3, 3), segment body rates (..., 13, 3), the IMU points'
-        world accelerations (..., 13, 3) and the gyro bias (..., 13, 3)."""
+        world accelerations (..., 13, 3) and the gyro bias (..., 13, 3). Absent IMUs are not computed:
+        zeros, flagged invalid."""
+        if self.present.all():
+            return self._sample(world_from_segment, body_rate_rad_s, accel_world_m_s2, gyro_bias_rad_s, slice(None))
+        shape = body_rate_rad_s.shape
+        accel, gyro, valid = np.zeros(shape), np.zeros(shape), np.zeros(shape[:-1], dtype=bool)
+        present = self._present_index
+        accel[..., present, :], gyro[..., present, :], valid[..., present] = self._sample(
+            world_from_segment[..., present, :, :],
+            body_rate_rad_s[..., present, :],
+            accel_world_m_s2[..., present, :],
+            gyro_bias_rad_s[..., present, :],
+            present,
+        )
+        return accel, gyro, valid
+
+    def _sample(
+        self,
+        world_from_segment: np.ndarray,
+        body_rate_rad_s: np.ndarray,
+        accel_world_m_s2: np.ndarray,
+        gyro_bias_rad_s: np.ndarray,
+        imus: np.ndarray | slice,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         s = self.settings
+        mounting = self.mounting[imus]
         # f = (R M)^T (a - g) and w = M^T omega, as row vectors: v^T (R M) and omega^T M.
-        force = ((accel_world_m_s2 - GRAVITY_WORLD_M_S2)[..., None, :] @ (world_from_segment @ self.mounting))[
-            ..., 0, :
-        ]
-        rate = (body_rate_rad_s[..., None, :] @ self.mounting)[..., 0, :]
+        force = ((accel_world_m_s2 - GRAVITY_WORLD_M_S2)[..., None, :] @ (world_from_segment @ mounting))[..., 0, :]
+        rate = (body_rate_rad_s[..., None, :] @ mounting)[..., 0, :]
         noise = self.rng.normal(0.0, 1.0, (2, *force.shape))
-        accel = force + self.accel_bias_m_s2 + s.accel_noise_m_s2 * noise[0]
+        accel = force + self.accel_bias_m_s2[imus] + s.accel_noise_m_s2 * noise[0]
         gyro = rate + gyro_bias_rad_s + s.gyro_noise_rad_s * noise[1]
         valid = np.ones(force.shape[:-1], dtype=bool)
         if s.drop_probability > 0.0:

@@ -9,6 +9,7 @@ import numpy as np
 
 from osor_actuator.model_config import ManufacturingSpread
 from osor_config import ConfigNode, load_config
+from osor_config.scenes import Scene
 from osor_msgs_py.layout import IMU_NAMES
 
 from .faults import LITRE_PER_S_BAR, FaultSettings, load_faults
@@ -82,6 +83,7 @@ def _imu(node: ConfigNode) -> ImuSettings:
         drop_probability=node.number("drop_probability", low=0.0, high=1.0),
         timestamp_jitter_s=node.number("timestamp_jitter_us", low=0.0, high=1e5) * 1e-6,
         quaternion_imus=_imu_indices(node, "quaternion_imus"),
+        absent_imus=_imu_indices(node, "absent_imus"),
     )
 
 
@@ -105,9 +107,12 @@ def _wrist(node: ConfigNode) -> WristMotionSettings:
     )
 
 
-def load_sim_settings(directory: Path | None = None) -> SimSettings:
-    """Settings from ``sim.yaml``; every value is range-checked and errors name the key."""
+def load_sim_settings(directory: Path | None = None, scene: Scene | None = None) -> SimSettings:
+    """Settings from ``sim.yaml``, with a scene's absent IMUs and overrides on top; every value is
+    range-checked and errors name the key (and the scene)."""
     config = load_config("sim.yaml", directory)
+    if scene is not None:
+        config = config.overridden(scene.sim_overrides, f"scene {scene.name}")
     imu, sensor, spread = config.node("imu"), config.node("pressure_sensor"), config.node("manufacturing_spread")
     limits = config.numbers("pressure_limits_kpa", length=2)
     if not limits[0] < 0.0 < limits[1]:
