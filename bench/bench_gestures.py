@@ -93,7 +93,7 @@ def run_print(seed: int, closed: bool, hold_s: float, *, library, model, kinemat
         end_s = hand.now_s + hold_s
         while hand.now_s < end_s:
             hand.run(PERIOD_S)
-            sample = hand.samples[-1]
+            sample = hand.samples[-1]  # the newest, as the node uses it
             hysteresis.update(sample.pressure_pa)  # as the node does with each pressure message
             command = move.step(hand.now_s, sample.angle_rad, sample.velocity_rad_s, sample.pressure_pa)
             hand.command(command)
@@ -102,7 +102,7 @@ def run_print(seed: int, closed: bool, hold_s: float, *, library, model, kinemat
         settle = outcome.elapsed_s if outcome is not None and outcome.reached else None
         if error.size:
             results[name] = (float(np.sqrt(np.nanmean(error**2))), float(np.nanmax(np.abs(error))), settle)
-        hand.samples.clear()
+        del hand.samples[:-1]  # the newest stays: a hand at rest streams at the idle rate, not every period
     return results
 
 

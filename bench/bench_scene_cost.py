@@ -4,8 +4,8 @@ two-finger pinch, and the full hand cycling gestures.
 Each case starts ``osor up`` (simulated hand, driver, gestures: every process of it counted, from
 /proc, per wall second) and measures it over a window once it has run a warm-up. *Idle* is the
 default graph with no command; *idle, full rate* is the same with the driver asking for no idle
-telemetry (``idle_telemetry_rate_hz: 0``); *pinch* is ``--scene pinch`` while this process calls
-its gesture and relax in turn; *cycling* is the default graph while this process calls the number
+telemetry (``idle_telemetry_rate_hz: 0``); *pinch* is ``--scene pinch`` holding its gesture,
+called once during the warm-up; *cycling* is the default graph while this process calls the number
 gestures 0-9, fist and open one after the other (the reference, measured in the same run). Each
 call answers when its move has settled. This process's own CPU is not counted. Prints Markdown.
 
@@ -92,7 +92,7 @@ def _call_gestures(stop: threading.Event, cycle: list[str]) -> None:
         while not stop.is_set() and not all(client.service_is_ready() for client in clients.values()):
             executor.spin_once(timeout_sec=0.1)
         calls = 0
-        while not stop.is_set():
+        while not stop.is_set() and (len(cycle) > 1 or calls == 0):  # one gesture: called once, then held
             future = clients[cycle[calls % len(cycle)]].call_async(Trigger.Request())
             while not stop.is_set() and not future.done():
                 executor.spin_once(timeout_sec=0.05)
@@ -126,8 +126,8 @@ def main() -> None:
                 "idle, full rate (idle_telemetry_rate_hz: 0)": graph_cores(
                     ["--params", str(full_rate)], args.warmup, args.window, []
                 ),
-                f"--scene pinch, {pinch.gesture} and relax in turn": graph_cores(
-                    ["--scene", "pinch"], args.warmup, args.window, [pinch.gesture, "relax"]
+                f"--scene pinch, holding {pinch.gesture}": graph_cores(
+                    ["--scene", "pinch"], args.warmup, args.window, [pinch.gesture]
                 ),
                 "cycling gestures": graph_cores([], args.warmup, args.window, CYCLE),
             }

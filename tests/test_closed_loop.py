@@ -134,9 +134,9 @@ def test_a_joint_stopped_by_an_object_is_held_instead_of_pressed_harder(plant_fa
     move = new_move(plan)
     outcome = run_move(plant, move, 4.0)
     assert outcome is not None and "index_proximal" in outcome.held
-    pressure_when_held = move.step(20.0, plant.angle_rad, np.zeros(12), plant.pressure_pa)[index]
+    pressure_when_held = move._trim.pressures()[index]
     run_move(plant, move, 2.0)
-    assert move.step(30.0, plant.angle_rad, np.zeros(12), plant.pressure_pa)[index] <= pressure_when_held + 1.0
+    assert move._trim.pressures()[index] <= pressure_when_held + 1.0
 
 
 def test_no_measurement_at_all_times_out_honestly(library, hand_model):
@@ -166,3 +166,20 @@ def test_a_short_measurement_gap_keeps_the_trim_a_long_one_drops_it(plant_factor
         time_s += PERIOD_S
         move.step(time_s, gap, plant.velocity_rad_s, plant.pressure_pa)
     assert move._trim.offset_rad[joint] == 0.0
+
+
+def test_a_reached_gesture_holds_still_pressures_through_the_estimate_s_noise(plant_factory, library, hand_model):
+    """Within the deadband the trim rests: the held gesture's commands stop changing, so the
+    controller can go idle, though the estimate keeps jittering by a few tenths of a degree."""
+    plan = plan_gesture(library["fist"], hand_model)
+    plant, move = plant_factory(), new_move(plan)
+    rng = np.random.default_rng(5)
+    noisy = lambda angle: angle + rng.normal(0.0, np.deg2rad(0.1), angle.shape)  # noqa: E731
+    outcome = run_move(plant, move, 4.0, noisy)
+    assert outcome is not None and outcome.reached
+    time_s, commands = move._trim._last_time_s, []
+    for _ in range(100):
+        time_s += PERIOD_S
+        plant.step(commands[-1] if commands else move._trim.pressures(), PERIOD_S)
+        commands.append(move.step(time_s, noisy(plant.angle_rad.copy()), plant.velocity_rad_s, plant.pressure_pa))
+    assert np.ptp(np.array(commands), axis=0).max() < 1.0  # Pa, over two seconds

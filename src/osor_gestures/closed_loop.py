@@ -15,6 +15,10 @@ Safety and honesty of the loop:
   integrated from a value that is not a measurement. A short gap (a stale burst) keeps the offset
   where it was, so the pressure does not jump back and forth; a joint unmeasured for
   ``open_loop_after_s`` goes open loop, its offset dropped.
+* **Deadband**: a joint that came within half of ``deadband_rad`` of its target integrates no
+  further until it is ``deadband_rad`` off again, so a reached gesture holds still pressures
+  instead of chasing the estimate's noise: the controller can then go idle (docs/scenes.md) while
+  the gesture is held.
 * **Contact and stall**: a joint that stops short of its target while its pressure rises (over
   ``stall_window_s`` the angle moved less than ``stall_response`` of what that pressure rise moves a
   free joint) is held where it is: an object is in the way, and pressing harder only raises the
@@ -43,6 +47,8 @@ class ClosedLoopSettings:
     max_offset_rate_rad_s: float = np.deg2rad(60.0)  # rate limit of the offset
     open_loop_after_s: float = 0.5  # a joint unmeasured this long drops its trim (open loop)
     tracking_band_pa: float = 3000.0  # integrate only once the chamber is this close to its command
+    deadband_rad: float = np.deg2rad(0.5)  # a joint that came within half this of its target rests until
+    # it is this far off again
     stall_window_s: float = 0.4  # how long a pushed joint may stand still before it counts as held
     stall_push_rad: float = np.deg2rad(4.0)  # a pressure rise worth this much angle counts as pushing
     stall_response: float = 0.2  # fraction of that angle the joint must follow to count as free
@@ -71,6 +77,7 @@ class PressureTrim:
         self._settings = settings
         self.offset_rad = np.zeros(NUM_JOINTS)
         self.held = np.zeros(NUM_JOINTS, dtype=bool)
+        self._resting = np.zeros(NUM_JOINTS, dtype=bool)  # within the deadband: not integrating
         self._history: deque[tuple[float, np.ndarray, np.ndarray]] = deque()  # (time, pressure, angle)
         self._last_time_s: float | None = None
         self._measured_s = np.full(NUM_JOINTS, np.inf)  # when each joint was last measured (none yet)
@@ -104,7 +111,10 @@ class PressureTrim:
         blocked = (self._at_max & (push > 0)) | (self._at_min & (push < 0))
         pressure = np.asarray(pressure_pa, dtype=np.float64)
         tracking = np.abs(pressure - self._sent_pa) <= settings.tracking_band_pa
-        integrate = valid & tracking & ~blocked & ~self.held
+        distance = np.abs(np.where(valid, error, 0.0))
+        band = settings.deadband_rad
+        self._resting = np.where(self._resting, distance <= band, distance <= band / 2)
+        integrate = valid & tracking & ~blocked & ~self.held & ~self._resting
         change = settings.gain_per_s * dt_s * np.where(integrate, error, 0.0)
         limit = settings.max_offset_rate_rad_s * dt_s
         bound = settings.max_offset_rad
