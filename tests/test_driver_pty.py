@@ -21,6 +21,7 @@ from osor_driver.core import DriverCore, DriverSettings, LinkState
 from osor_driver.link import LinkError, SerialLink
 from osor_driver.runner import DriverRunner
 from osor_estimator import JointFrames
+from osor_protocol.messages import StatusFlag
 
 from .simhand import Log
 from .tolerances import LIVE_ANGLE_TOLERANCE_RAD
@@ -67,6 +68,31 @@ def test_the_runner_drives_the_simulated_hand_on_a_pty_in_real_time(sim_server, 
     assert runner.core.state is LinkState.CLOSED and not runner.link.is_open
     assert np.abs(published.samples[-1].pressure_pa).max() < 2e3
     assert ("info", "chambers vented") in log.lines
+
+
+def test_a_hand_at_rest_on_the_pty_streams_at_the_idle_rate_until_a_command(sim_server, kinematics):
+    """The pty server rests while its controller is idle (waiting on the port, the next idle frame
+    and the watchdog), and a command brings the full rate back at once."""
+    runner, published, _ = _runner(sim_server.device_path, kinematics)
+    runner.core.set_output_every(5)
+    runner.connect()
+    runner.start()
+    try:
+        assert published.wait_for(lambda s: StatusFlag.IDLE in s.status, 5.0)
+        start = len(published.samples)
+        time.sleep(1.0)
+        idle = published.samples[start:]
+        assert 15 <= len(idle) <= 30 and all(StatusFlag.IDLE in s.status and s.joint_valid.all() for s in idle)
+        runner.command(np.full(12, 30e3))
+        assert published.wait_for(lambda s: StatusFlag.IDLE not in s.status, 0.5)
+        start = len(published.samples)
+        time.sleep(0.3)
+        moving = published.samples[start:]
+        # every fifth frame of 1 kHz again (a simulated hand short of CPU skips some: the median)
+        assert len(moving) > 10 and np.median(np.diff([s.device_time_s for s in moving])) < 0.006
+        assert sim_server.firmware.watchdog_trips == 0 and runner.failed is None
+    finally:
+        assert runner.close()
 
 
 def test_a_silent_port_fails_the_handshake_clearly(kinematics):
