@@ -37,7 +37,7 @@ def test_the_shipped_scenes_load_and_the_default_changes_nothing():
     for name in scene_names():
         assert load_scene(name).description
     full = load_scene(DEFAULT_SCENE)
-    assert not full.changes_driver and not full.absent_imus and len(full.active_joints) == 12
+    assert not full.changes_parameters and not full.absent_imus and len(full.active_joints) == 12
     assert load_sim_settings(scene=full) == load_sim_settings()
 
 
@@ -86,7 +86,7 @@ def test_a_configuration_folder_without_scenes_runs_the_whole_hand(config):
     for path in (config / "scenes").iterdir():
         path.unlink()
     assert scene_names() == [DEFAULT_SCENE]
-    assert not load_scene(DEFAULT_SCENE).changes_driver
+    assert not load_scene(DEFAULT_SCENE).changes_parameters
 
 
 def test_a_scene_s_overrides_are_checked_as_the_files_they_override(config, tmp_path):
@@ -101,6 +101,20 @@ def test_a_scene_s_overrides_are_checked_as_the_files_they_override(config, tmp_
     (config / "scenes" / "gesture.yaml").write_text("description: x\ngesture: pinch_tisue\n")
     with pytest.raises(ConfigError, match=r"scene gesture: gesture 'pinch_tisue' is not in gestures\.yaml"):
         check_configuration(None, ["gestures"], simulated=False, scene=load_scene("gesture"))
+
+
+def test_a_scene_records_what_it_asks_and_its_node_sections_are_checked(config, tmp_path):
+    (config / "scenes" / "joints_only.yaml").write_text(
+        "description: x\nrecorder:\n  topics: [/osor/joint_states]\n  exclude: []\n"
+    )
+    scene = load_scene("joints_only")
+    params = scene_params_file(scene, None, tmp_path)
+    recorder = read_node_parameters(params, NODE_PARAMETERS, only="recorder")["recorder"]
+    assert recorder["topics"] == ("/osor/joint_states",) and recorder["exclude"] == ()
+    check_configuration(params, ["driver", "recorder"], simulated=True, scene=scene)
+    (config / "scenes" / "bad_node.yaml").write_text("description: x\nrecorder:\n  topiks: []\n")
+    with pytest.raises(ConfigError, match="topiks"):
+        check_configuration(scene_params_file(load_scene("bad_node"), None, tmp_path), ["recorder"], simulated=False)
 
 
 def test_the_pinch_scene_holds_the_other_chambers_vented_and_leaves_out_their_imus(tmp_path):

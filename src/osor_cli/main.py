@@ -262,7 +262,7 @@ def main(argv: list[str] | None = None) -> int:
         record = new_recording_path() if args.record is NAMED_BY_START_TIME else args.record
         with tempfile.TemporaryDirectory(prefix="osor-scene-") as folder:
             params, scene = args.params, load_scene(args.scene)
-            if args.parent_pid is None and scene.changes_driver:  # the driver's own process gets them applied
+            if args.parent_pid is None and scene.changes_parameters:  # the driver's own process gets them applied
                 from .scenes import scene_params_file
 
                 params = scene_params_file(scene, args.params, Path(folder))

@@ -32,7 +32,7 @@ def run_scenes(name: str | None) -> int:
     print(f"absent IMUs: {', '.join(scene.absent_imus) or 'none'}")
     if scene.gesture:
         print(f"gesture: {scene.gesture}")
-    for what, values in (("driver", scene.driver), ("sim", scene.sim)):
+    for what, values in (*scene.nodes.items(), ("sim", scene.sim)):
         if values:
             print(f"{what}: {yaml.safe_dump(dict(values), default_flow_style=True).strip()}")
     return 0
@@ -46,18 +46,20 @@ def driver_overrides(scene: Scene, base: dict) -> dict:
     for joint in scene.inactive_joints:
         low[joint] = high[joint] = 0.0
     derived = {"min_pressure_kpa": low, "max_pressure_kpa": high, "absent_imus": ",".join(scene.absent_imus)}
-    return merged(merged(base, derived), scene.driver)
+    return merged(merged(base, derived), scene.nodes.get(DRIVER_NODE, {}))
 
 
 def scene_params_file(scene: Scene, params: Path | None, folder: Path) -> Path:
-    """``params`` (default: the configuration's nodes.yaml) with the scene applied to the driver's
+    """``params`` (default: the configuration's nodes.yaml) with the scene applied to each node's
     section, written into ``folder``; a configuration error then names the scene in the file name."""
     source = params or config_dir() / "nodes.yaml"
     read_config(source)  # readable, valid YAML, no key twice: a clear error if not
     sections = yaml.safe_load(source.read_text(encoding="utf-8")) or {}
-    key = next((k for k in sections if str(k).rsplit("/", 1)[-1] == DRIVER_NODE), DRIVER_NODE)
-    driver = dict((sections.get(key) or {}).get("ros__parameters", {}))
-    sections[key] = {"ros__parameters": driver_overrides(scene, driver)}
+    for node in {DRIVER_NODE, *scene.nodes}:
+        key = next((k for k in sections if str(k).rsplit("/", 1)[-1] == node), node)
+        values = dict((sections.get(key) or {}).get("ros__parameters", {}))
+        values = driver_overrides(scene, values) if node == DRIVER_NODE else merged(values, scene.nodes[node])
+        sections[key] = {"ros__parameters": values}
     path = folder / f"{source.stem}_scene_{scene.name}.yaml"
     path.write_text(yaml.safe_dump(sections, sort_keys=False))
     return path

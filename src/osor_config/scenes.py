@@ -5,7 +5,8 @@ A scene is ``<config>/scenes/<name>.yaml``::
     description: two-finger pinch between thumb and index   # required, one line
     joints: [index_proximal, index_distal, thumb_proximal, thumb_distal]   # or "all" (the default)
     gesture: pinch_tissue     # optional: the gesture the scene is for
-    driver: {imu_rate_hz: 0}  # optional: the driver's ros__parameters, over nodes.yaml's
+    driver: {imu_rate_hz: 0}  # optional, also gestures, recorder, demo: that node's ros__parameters
+                              # over nodes.yaml's (recorder: {topics: [...]} records what the scene asks)
     sim: {seed: 3}            # optional: sim.yaml's keys, over sim.yaml's (nested mappings merge)
 
 The joints not listed are inactive: their chambers are held vented (the driver's limits for them
@@ -23,11 +24,14 @@ from pathlib import Path
 from typing import Any
 
 from osor_msgs_py.layout import IMU_NAMES, JOINT_CHILD_IMU, JOINT_NAMES, JOINT_PARENT_IMU
+from osor_msgs_py.names import DEMO_NODE, DRIVER_NODE, GESTURES_NODE, RECORDER_NODE
 
 from .loader import ConfigError, ConfigNode, config_dir, merged, read_config
 from .parameters import closest
 
 SCENES_FOLDER = "scenes"
+#: The nodes whose parameters a scene may set (the sections of nodes.yaml).
+NODE_SECTIONS = (DRIVER_NODE, GESTURES_NODE, RECORDER_NODE, DEMO_NODE)
 DEFAULT_SCENE = "full"
 
 
@@ -37,7 +41,7 @@ class Scene:
     description: str
     active_joints: tuple[int, ...]  # contract order
     gesture: str | None
-    driver: Mapping[str, Any]  # ros__parameters overrides
+    nodes: Mapping[str, Mapping[str, Any]]  # ros__parameters overrides, by node name
     sim: Mapping[str, Any]  # sim.yaml overrides
 
     @property
@@ -54,9 +58,9 @@ class Scene:
         return merged({"imu": {"absent_imus": list(self.absent_imus)}}, self.sim)
 
     @property
-    def changes_driver(self) -> bool:
-        """Whether the driver's parameters differ under this scene."""
-        return bool(self.inactive_joints or self.absent_imus or self.driver)
+    def changes_parameters(self) -> bool:
+        """Whether any node's parameters differ under this scene."""
+        return bool(self.inactive_joints or self.absent_imus or self.nodes)
 
     @property
     def inactive_joints(self) -> tuple[int, ...]:
@@ -89,7 +93,7 @@ def load_scene(name: str, directory: Path | None = None) -> Scene:
         description=description,
         active_joints=_joints(config),
         gesture=config.string("gesture") if "gesture" in config else None,
-        driver=_mapping(config, "driver"),
+        nodes={node: _mapping(config, node) for node in NODE_SECTIONS if node in config},
         sim=_mapping(config, "sim"),
     )
     config.check_unknown_keys()
