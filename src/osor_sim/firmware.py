@@ -266,12 +266,8 @@ class ControllerFirmware:
             return 0
         state = plant.rng.bit_generator.state
         measured = plant.measured_pressure_pa(count)
-        s = self.settings
-        band, setpoint = s.regulation_deadband_pa, self.setpoint_pa
-        opens = ((measured < setpoint - band) & (measured < s.max_pressure_pa)) | (
-            (measured > setpoint + band) & (measured > s.min_pressure_pa)
-        )
-        opening = np.flatnonzero(opens.any(axis=1))
+        fill, exhaust = self._within_limits(measured, *self._demands(measured))
+        opening = np.flatnonzero((fill | exhaust).any(axis=1))
         if opening.size:  # a valve opens: the periods before it are quiet, that one is not
             count = int(opening[0])
             plant.rng.bit_generator.state = state
@@ -282,7 +278,7 @@ class ControllerFirmware:
         status_due = self._status_pending or bool((ticks % self._ticks_per_status == 0).any())
         rows = slice(k, k + count)
         periods.watchdog_vented[rows] = self.watchdog_vented
-        periods.setpoint_pa[rows] = setpoint
+        periods.setpoint_pa[rows] = self.setpoint_pa
         periods.pressure_pa[rows] = measured
         periods.fill_open[rows] = periods.exhaust_open[rows] = False
         periods.angle_rad[rows] = plant.angle_rad
@@ -421,21 +417,29 @@ class ControllerFirmware:
         self._tx_seq = 0
 
     def _regulate(self) -> None:
-        s = self.settings
         measured = self._measured_pa = self.plant.measured_pressure_pa()
-        band = s.regulation_deadband_pa
-        fill = measured < self.setpoint_pa - band
-        exhaust = measured > self.setpoint_pa + band
+        fill, exhaust = self._demands(measured)
         regulate = self.modes == _REGULATE
         if not regulate.all():  # channels under VALVE_OVERRIDE
             fill = np.where(regulate, fill, self.modes == _FILL)
             exhaust = np.where(regulate, exhaust, self.modes == _EXHAUST)
-        self.fill_open = fill & (measured < s.max_pressure_pa)
-        self.exhaust_open = exhaust & (measured > s.min_pressure_pa)
+        self.fill_open, self.exhaust_open = self._within_limits(measured, fill, exhaust)
         stuck = self.faults.stuck_valve_channel
         if stuck is not None:
             valves = self.fill_open if self.faults.stuck_valve == "fill" else self.exhaust_open
             valves[stuck] = self.faults.stuck_open
+
+    def _demands(self, measured_pa: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Bang-bang with a deadband on measured pressures (..., 12): (fill, exhaust) wanted."""
+        band = self.settings.regulation_deadband_pa
+        return measured_pa < self.setpoint_pa - band, measured_pa > self.setpoint_pa + band
+
+    def _within_limits(
+        self, measured_pa: np.ndarray, fill: np.ndarray, exhaust: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """No fill valve opens at or above the maximum, no exhaust valve at or below the minimum."""
+        s = self.settings
+        return fill & (measured_pa < s.max_pressure_pa), exhaust & (measured_pa > s.min_pressure_pa)
 
     def _status_flags(self, periods: _Periods) -> np.ndarray:
         """Each period's status word (T,), from what the period left."""
