@@ -25,6 +25,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from osor_actuator.sweep import ActuatorSweep, SweepError
+from osor_analysis.recorded import Series
 from osor_msgs_py.convert import chamber_array_from_msg, chamber_array_msg, joint_positions_from_msg
 from osor_msgs_py.layout import NUM_CHAMBERS
 from osor_msgs_py.names import (
@@ -53,10 +54,33 @@ UNNAMED = "a node not yet named"
 @dataclass(frozen=True)
 class SweepSamples:
     """One sample per command period: measured chamber pressures (Pa) and joint angles (rad; NaN
-    where the driver reported a joint unmeasured), (n, 12) each, in time order."""
+    where the driver reported a joint unmeasured), (n, 12) each, in time order.
+
+    They are interpolated from every message the sweep received, at the times DDS received them,
+    as a recording of the sweep is (``osor_analysis.recorded``): a sweep whose loop is held up by a
+    busy machine measures the same hand as one that is not.
+    """
 
     pressure_pa: np.ndarray
     angle_rad: np.ndarray
+
+
+class _Received:
+    """The messages of one topic as they arrive: DDS receive times (ns, system clock) and values."""
+
+    def __init__(self) -> None:
+        self.time_ns: list[int] = []
+        self.values: list[np.ndarray] = []
+
+    def add(self, info: dict[str, int], values: np.ndarray) -> None:
+        self.time_ns.append(info["received_timestamp"])
+        self.values.append(values)
+
+    def series(self, start_ns: int) -> Series:
+        """Everything received, in seconds from ``start_ns``."""
+        time_ns = np.asarray(self.time_ns, dtype=np.int64)
+        values = np.asarray(self.values, dtype=np.float64).reshape(-1, NUM_CHAMBERS)
+        return Series((time_ns - start_ns) * 1e-9, values)
 
 
 class _SweepNode(Node):
@@ -68,16 +92,19 @@ class _SweepNode(Node):
         self.create_subscription(DiagnosticStatus, DRIVER_STATE_TOPIC, self._on_state, LATCHED_QOS)
         self.angle_rad: np.ndarray | None = None
         self.pressure_pa: np.ndarray | None = None
+        self.received = {"joints": _Received(), "pressures": _Received()}
         self.heard_s = {"joints": -np.inf, "pressures": -np.inf}
         self.refusal: str | None = None  # None until the driver's state is known; "" while it accepts
         self.commanded = False
 
-    def _on_joints(self, msg: JointState) -> None:
+    def _on_joints(self, msg: JointState, info: dict[str, int]) -> None:
         self.angle_rad = joint_positions_from_msg(msg)
+        self.received["joints"].add(info, self.angle_rad)
         self.heard_s["joints"] = time.monotonic()
 
-    def _on_pressures(self, msg: Float64MultiArray) -> None:
+    def _on_pressures(self, msg: Float64MultiArray, info: dict[str, int]) -> None:
         self.pressure_pa = chamber_array_from_msg(msg)
+        self.received["pressures"].add(info, self.pressure_pa)
         self.heard_s["pressures"] = time.monotonic()
 
     def _on_state(self, state: DiagnosticStatus) -> None:
@@ -124,6 +151,8 @@ def sweep_running_hand(
 
 
 def _spin_until(executor: SingleThreadedExecutor, deadline_s: float) -> None:
+    """Run callbacks until ``deadline_s`` (monotonic), and at least the ones ready now."""
+    executor.spin_once(timeout_sec=0.0)
     while (left := deadline_s - time.monotonic()) > 0:
         executor.spin_once(timeout_sec=left)
 
@@ -164,22 +193,26 @@ def _sweep(
     sweep: ActuatorSweep,
     progress: Callable[[float], object] | None,
 ) -> SweepSamples:
-    steps = int(np.ceil(sweep.duration_s / COMMAND_PERIOD_S)) + 1
-    pressure, angle = np.full((steps, NUM_CHAMBERS), np.nan), np.full((steps, NUM_CHAMBERS), np.nan)
-    start_s = time.monotonic()
-    for step in range(steps):
-        elapsed_s = step * COMMAND_PERIOD_S
-        node.send(sweep.pressures(min(elapsed_s, sweep.duration_s)))
-        _spin_until(executor, start_s + elapsed_s + COMMAND_PERIOD_S)
+    """Command the sweep at the time it is (a period the loop was held up for is skipped, not
+    sent late), then resample what was received onto the command periods."""
+    start_s, start_ns = time.monotonic(), time.time_ns()
+    elapsed_s = 0.0
+    while elapsed_s <= sweep.duration_s:
+        node.send(sweep.pressures(elapsed_s))
+        _spin_until(executor, start_s + (np.floor(elapsed_s / COMMAND_PERIOD_S) + 1) * COMMAND_PERIOD_S)
         if node.refusal:
             raise SweepError(f"the driver stopped accepting commands {elapsed_s:.1f} s into the sweep: {node.refusal}")
         _check_sole_commander(node, executor)
         if stale := node.stale():
             raise SweepError(f"no {' or '.join(stale)} from the driver for {STALE_AFTER_S:.0f} s; the sweep stopped")
-        pressure[step], angle[step] = node.pressure_pa, node.angle_rad
         if progress is not None:
             progress(elapsed_s)
-    return SweepSamples(pressure, angle)
+        elapsed_s = time.monotonic() - start_s
+    pressure, angle = (node.received[what].series(start_ns) for what in ("pressures", "joints"))
+    periods_s = np.arange(0.0, sweep.duration_s + COMMAND_PERIOD_S / 2, COMMAND_PERIOD_S)
+    first_s, last_s = max(pressure.time_s[0], angle.time_s[0]), min(pressure.time_s[-1], angle.time_s[-1])
+    periods_s = periods_s[(periods_s >= first_s) & (periods_s <= last_s)]
+    return SweepSamples(pressure.at(periods_s), angle.at(periods_s))
 
 
 def _vent(node: _SweepNode, executor: SingleThreadedExecutor) -> None:
