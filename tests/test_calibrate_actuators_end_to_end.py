@@ -70,7 +70,7 @@ def test_a_live_sweep_calibrates_the_hand_and_its_recording_gives_the_same_fit(t
     output, _ = again.communicate(timeout=120)
     assert again.returncode == 0, output
     refitted = load_actuator_calibration(offline)
-    # The recording holds every message, the live sweep one sample per command: the same sweep, so
+    # The recording and the live sweep both hold every message the driver sent: the same sweep, so
     # the same hand. A palm's stiffness and closing factor trade off over its short range, so the
     # two are compared by the angles they predict along the sweep, not factor by factor.
     assert np.rad2deg(np.abs(refitted.rest_angle_rad - fitted.rest_angle_rad)).max() < 0.5

@@ -9,7 +9,7 @@ import pytest
 
 from osor_estimator import EstimatorSettings, HingeFilter, JointFrames
 from osor_kinematics.hand import GRAVITY_WORLD_M_S2
-from osor_msgs_py.layout import JOINT_CHILD_IMU, JOINT_PARENT_IMU, joint_index
+from osor_msgs_py.layout import IMU_NAMES, JOINT_CHILD_IMU, JOINT_PARENT_IMU, NUM_IMUS, joint_index
 from osor_sim.scenario import BENCHMARK_IMU, Scenario, ScenarioSettings, hand_reach_rad
 
 #: The scenario's sensor specification, as a user would configure it.
@@ -115,6 +115,37 @@ def test_a_held_back_measurement_is_fused_later_exactly_and_dropped_if_never_fus
     after_the_step = stale.angle_rad
     stale.measure_pending()
     assert stale.angle_rad is after_the_step  # the first batch's measurement is gone, not fused late
+
+
+def test_a_hand_without_some_imus_keeps_the_batched_path_and_the_other_joints_as_they_were(kinematics, hand_model):
+    """A pinch hand (thumb and index only), fused in batches: the absent IMUs' samples, garbage or
+    missing, change nothing; the measurable joints are estimated exactly as the sample-by-sample
+    filter estimates them when told the absent IMUs are invalid; the rest are never measured and
+    never rate-known. (What the batched path saves: bench/bench_scene_sim.py.)"""
+    chunk = _scenario(kinematics, hand_model, 10, 1000.0).chunk(2000)
+    every = TOLD.gravity_every  # batches as long as the measurement's period: the exact case
+    frames = JointFrames.from_kinematics(kinematics)
+    kept = [IMU_NAMES.index(name) for name in ("palm_base", "right_palm", "thumb_proximal", "thumb_distal")]
+    kept += [IMU_NAMES.index(name) for name in ("index_proximal", "index_distal")]
+    absent = np.ones(NUM_IMUS, dtype=bool)
+    absent[kept] = False
+    measurable = ~(absent[frames.parent_imu] | absent[frames.child_imu])
+    present_valid = chunk.valid & ~absent
+    garbage = (
+        np.where(absent[None, :, None], 1e6, chunk.accel_m_s2),
+        np.where(absent[None, :, None], np.nan, chunk.gyro_rad_s),
+    )
+
+    told = HingeFilter(frames, TOLD, hand_model.rest_angle_rad, absent_imus=absent)
+    expected = _track(_new_filter(kinematics, hand_model), dataclasses.replace(chunk, valid=present_valid))[
+        every - 1 :: every
+    ]
+    estimate = _track_in_batches(told, dataclasses.replace(chunk, accel_m_s2=garbage[0], gyro_rad_s=garbage[1]), every)
+    np.testing.assert_allclose(estimate[:, measurable], expected[:, measurable], rtol=0, atol=1e-9)
+    error = np.rad2deg(estimate - chunk.angle_rad[every - 1 :: every])[1000 // every :, measurable]
+    assert np.sqrt(np.mean(error**2)) < 0.7
+    assert not (told.rate_known[~measurable] | told.gravity_used[~measurable]).any()
+    assert told.rate_known[measurable].all()
 
 
 def test_batches_with_bad_samples_fall_back_to_single_updates(kinematics, hand_model):

@@ -579,11 +579,15 @@ class DriverCore:
 
     def _new_estimator(self) -> HingeFilter:
         """A fresh estimator; with a session, its saturation limits are the controller's full scales."""
+        absent = np.zeros(NUM_IMUS, dtype=bool)
+        absent[list(self.settings.absent_imus)] = True
         if self._scale is None:
-            return HingeFilter(self.frames, self.settings.estimator)
+            return HingeFilter(self.frames, self.settings.estimator, absent_imus=absent)
         full_scale = (32767 * self._scale.accel_lsb_m_s2, 32767 * self._scale.gyro_lsb_rad_s)
         fused = None if self._quaternion_imus is None else self._quaternion_imus.mask
-        return HingeFilter(self.frames, self.settings.estimator, full_scale=full_scale, gravity_only_imus=fused)
+        return HingeFilter(
+            self.frames, self.settings.estimator, full_scale=full_scale, gravity_only_imus=fused, absent_imus=absent
+        )
 
     # ---- setpoints -----------------------------------------------------------------------------------
 

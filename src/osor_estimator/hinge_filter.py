@@ -28,6 +28,9 @@ vertical. A joint is one rotational DOF about a known axis, and everything it ne
 * **Bad samples.** NaN, inf, saturated or invalid samples contribute nothing; a joint whose gyro
   rate is unknown coasts on its last rate, fading to a hold within ``coast_time_s``, and its
   uncertainty grows, observable in ``angle_std_rad``.
+* **Absent IMUs.** An IMU the hand does not have (``absent_imus``) is not a bad sample: whatever
+  arrives for it is ignored, the joints that need it are never measured and never report a known
+  rate, and the other joints keep the batched path that a bad sample would turn off.
 """
 
 from __future__ import annotations
@@ -38,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from osor_kinematics.hand import STANDARD_GRAVITY_M_S2
-from osor_msgs_py.layout import NUM_JOINTS
+from osor_msgs_py.layout import NUM_IMUS, NUM_JOINTS
 
 from .frames import JointFrames
 
@@ -75,7 +78,8 @@ class HingeFilter:
     ``initial_angle_rad`` is the prior (for example the vented hand's rest angles);
     ``full_scale`` is (accelerometer m/s^2, gyroscope rad/s), for saturation checks;
     ``gravity_only_imus`` (13,) marks IMUs whose "specific force" is fused gravity
-    (``QuaternionImus``), so no lever-arm acceleration is removed from them.
+    (``QuaternionImus``), so no lever-arm acceleration is removed from them;
+    ``absent_imus`` (13,) marks IMUs the hand does not have.
     """
 
     def __init__(
@@ -83,8 +87,10 @@ class HingeFilter:
         frames: JointFrames,
         settings: EstimatorSettings = EstimatorSettings(),
         initial_angle_rad: np.ndarray | None = None,
+        *,
         full_scale: tuple[float, float] = (16.0 * STANDARD_GRAVITY_M_S2, np.deg2rad(2000.0)),
         gravity_only_imus: np.ndarray | None = None,
+        absent_imus: np.ndarray | None = None,
     ) -> None:
         self.settings = settings
         # Rows 0..11: each joint's parent IMU, rows 12..23: its child IMU.
@@ -101,7 +107,11 @@ class HingeFilter:
         self._p_aa = np.full(NUM_JOINTS, settings.initial_angle_std_rad**2)
         self._p_ab = np.zeros(NUM_JOINTS)
         self._p_bb = np.full(NUM_JOINTS, settings.initial_bias_std_rad_s**2)
-        self._all_usable = np.ones(NUM_JOINTS, dtype=bool)
+        absent = np.zeros(NUM_IMUS, dtype=bool) if absent_imus is None else np.asarray(absent_imus, dtype=bool)
+        self._absent = absent if absent.any() else None  # None: the usual hand, with nothing to mask
+        self._present = ~absent
+        # The joints both of whose IMUs are fitted: all of them, when every sample is good.
+        self._measurable = self._present[frames.parent_imu] & self._present[frames.child_imu]
         self._none = np.zeros(NUM_JOINTS, dtype=bool)
         self._unmeasured = 0  # samples predicted since the last angle measurement
         self._outage_s = np.zeros(NUM_JOINTS)  # how long each joint's gyro rate has been unknown
@@ -166,13 +176,17 @@ class HingeFilter:
         self._since_measurement_s += dt_s
         self._clock_s += dt_s
         sample = np.concatenate((accel_m_s2, gyro_rad_s), axis=1)  # (13, 6)
+        valid = imu_valid
+        if self._absent is not None:
+            sample[self._absent] = 0.0
+            valid = imu_valid | self._absent
         good = np.abs(sample) < self._full_scale  # False for NaN and inf too
-        if good.all() and imu_valid.all():
+        if good.all() and valid.all():
             pair = sample[self._pair_imus]
-            rate_known = usable = self._all_usable
+            rate_known = usable = self._measurable
             gyro_rows = None  # every row's gyro sample usable
         else:
-            ok = good.reshape(-1, 2, 3).all(axis=2) & imu_valid[:, None]  # (13, [accel, gyro])
+            ok = good.reshape(-1, 2, 3).all(axis=2) & (imu_valid & self._present)[:, None]  # (13, [accel, gyro])
             pair = np.where(good, sample, 0.0)[self._pair_imus]
             rate_known = ok[self._parent_imu, 1] & ok[self._child_imu, 1]
             # The lever-arm term needs both gyros now (w) and at the baseline (w').
@@ -220,6 +234,9 @@ class HingeFilter:
             self.update(accel_m_s2[0], gyro_rad_s[0], imu_valid[0], float(dt_s[0]), defer_measurement=True)
             return
         sample = np.concatenate((accel_m_s2, gyro_rad_s), axis=2)  # (n, 13, 6)
+        if self._absent is not None:
+            sample[:, self._absent] = 0.0
+            imu_valid = imu_valid | self._absent
         clean = (
             self._baseline_complete
             and imu_valid.all()
@@ -241,7 +258,7 @@ class HingeFilter:
         if self._unmeasured >= self.settings.gravity_every:
             self._unmeasured = 0
             baseline = (self._baseline_rate, self._baseline_ages())
-            self._measurement = (pair[-1, :, :3], rate[-1], *baseline, self._all_usable)
+            self._measurement = (pair[-1, :, :3], rate[-1], *baseline, self._measurable)
             self._take_baseline(rate[-1], None)
         else:
             self.gravity_used = self.rejected = self._none
@@ -323,14 +340,14 @@ class HingeFilter:
         self._p_ab = p_ab - total_s * p_bb - drift * float(dt_s @ remaining_s)
         self._p_bb = p_bb + drift * total_s
         self.velocity_rad_s = gyro_rate[-1] - self.bias_rad_s
-        self.rate_known = self._all_usable
+        self.rate_known = self._measurable
         self._outage_s[:] = 0.0
 
     def _predict(self, gyro_rate: np.ndarray, rate_known: np.ndarray, dt_s: float) -> None:
         """angle += (r - b) dt, and the covariance through F = [[1, -dt], [0, 1]]."""
         s = self.settings
         rate = gyro_rate - self.bias_rad_s
-        if rate_known is self._all_usable:
+        if rate_known is self._measurable:
             rate_var, bias_dt = 2.0 * s.gyro_noise_rad_s**2 * dt_s**2, dt_s
             self._outage_s[:] = 0.0
         else:
