@@ -19,7 +19,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from osor_driver.realtime import PARTLY_PREEMPTIBLE, kernel_preemption_model
-from osor_msgs_py.convert import joint_positions_from_msg
+from osor_msgs_py.convert import joint_positions_from_msg, ns_from_stamp
 from osor_msgs_py.names import (
     DIAGNOSTICS_TOPIC,
     GESTURE_LIST_SERVICE,
@@ -49,22 +49,22 @@ def test_a_separate_process_reads_joint_states_and_calls_gestures(tmp_path, doma
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     try:
         with user_node("e2e_user") as (executor, node):
-            stamps: list[float] = []
             states: list[JointState] = []
-
-            def on_state(msg: JointState) -> None:
-                stamps.append(time.monotonic())
-                states.append(msg)
-
-            node.create_subscription(JointState, JOINT_STATES_TOPIC, on_state, 10)
+            node.create_subscription(JointState, JOINT_STATES_TOPIC, states.append, 10)
             assert spin_until(executor, lambda: len(states) > 10, 30.0), "no joint states from osor up"
             names = call(executor, node.create_client(Trigger, GESTURE_LIST_SERVICE), Trigger.Request(), 15.0).message
             assert {"number_5", "fist", "relax"} <= set(names.split(", "))
-            start = len(stamps)
+            start = len(states)
             assert moved(call_gesture(executor, node, "number_5"))
-            rate_hz = (len(stamps) - start) / (stamps[-1] - stamps[start])
-            # documented: 200 Hz while the hand moves; less when the simulated hand, short of CPU, skips frames
-            assert 60.0 < rate_hz < 250.0
+            # documented: 200 Hz while the hand moves (25 at rest), less when the simulated hand,
+            # short of CPU, skips frames; by the controller's clock, the median interval between
+            # the states that show motion.
+            during = states[start:]
+            moving = [np.abs(np.nan_to_num(m.velocity)).max() > 0.05 for m in during]
+            stamps_ns = np.array([ns_from_stamp(m.header.stamp) for m in during])
+            intervals_s = np.diff(stamps_ns)[np.array(moving[1:]) & np.array(moving[:-1])] * 1e-9
+            assert intervals_s.size > 50
+            assert 60.0 < 1.0 / np.median(intervals_s) < 250.0
             from osor_gestures.library import load_gesture_library
 
             target = load_gesture_library()["number_5"].resolved_targets(hand_model.rest_angle_rad)
