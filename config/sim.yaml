@@ -48,6 +48,12 @@ imu:
   quaternion_imus: []           # IMUs (names) that fuse on board and send orientation quaternions
   absent_imus: []               # IMUs (names) not fitted: never sampled, flagged invalid (a scene sets these)
 
+contact:                        # rigid objects fixed in front of the hand (a scene sets them)
+  segment_radius_mm: 9.0        # each segment's half thickness around its hinge-to-hinge skeleton
+  objects: []                   # each: name, shape (sphere | cylinder | box), diameter_mm (sphere,
+                                # cylinder), length_mm (cylinder, along its z), size_mm (box: x y z),
+                                # position_mm and yaw_pitch_roll_deg (palm base frame), mass_kg, friction
+
 wrist_motion:                   # the palm base turning and moving (gravity changes direction)
   enabled: false
   yaw_amplitude_deg: 60.0

@@ -156,6 +156,21 @@ class HandModel:
         volume[..., PALMS] = self.palm.volume(b_palm)
         return volume
 
+    def held_moments_nm(self, pressure_pa: np.ndarray, angle_rad: np.ndarray) -> np.ndarray:
+        """The moment each actuator exerts on whatever holds its joint at ``angle_rad`` under
+        ``pressure_pa`` (12 each; flexing positive, 0 at the free equilibrium): the residual of
+        section 7 with M = 0, distal segments with the proximal pressure's leak."""
+        beta = np.asarray(angle_rad, dtype=np.float64) - self.rest_angle_rad
+        p_prox, p_dist, p_palm = self._split(pressure_pa)
+        b_prox, b_dist, b_palm = self._split(beta)
+        v_d, u_d = self.proximal.slopes(b_prox)
+        moment = np.empty(beta.shape)
+        moment[..., PROXIMAL] = self.proximal_pressure(pressure_pa) * v_d - u_d
+        leak = self.finger.coupling * self.finger.actuation_fraction * p_prox * v_d
+        moment[..., DISTAL] = self.distal.blocked_moment(p_dist, b_dist) + leak
+        moment[..., PALMS] = self.palm.blocked_moment(p_palm, b_palm)
+        return moment
+
     def palm_blocked_force_n(self, pressure_pa: np.ndarray) -> np.ndarray:
         """Force of each palm held at rest against a contact at ``palm_contact_lever_m``, (..., 2)."""
         moment = self.palm.blocked_moment(np.asarray(pressure_pa, dtype=np.float64), np.zeros(2))

@@ -51,6 +51,12 @@ class HandKinematics:
         object.__setattr__(self, "_levels", _tree_levels())
         object.__setattr__(self, "_distal", np.array([IMU_NAMES.index(f"{f}_distal") for f in FINGERS]))
 
+    @property
+    def levels(self) -> tuple[np.ndarray, ...]:
+        """Joint indices by depth in the tree: each joint's parent segment moves only with joints
+        of earlier levels."""
+        return self._levels
+
     def segment_orientations(self, angle_rad: np.ndarray, palm_base_in_world: np.ndarray | None = None) -> np.ndarray:
         """World-from-segment rotations of the 13 segments, shape (..., 13, 3, 3)."""
         return self.segment_motion(angle_rad, None, palm_base_in_world)[0]

@@ -8,8 +8,9 @@ balance: d(p V) = p_atm (q_in - q_out) dt, so a moving joint changes its line's 
 
 Actuators. Hysteresis (Prandtl-Ishlinskii) on each line pressure gives the effective pressures; the
 fast path of the AOB model (osor_actuator.FastHand, chamber coupling included) gives the
-quasi-static joint angles; each joint follows with a first-order lag. The plant's hand is one
-seeded "print" of the nominal design (per-chamber modulus and rest-angle spread).
+quasi-static joint angles; each joint follows with a first-order lag, and stops where a segment
+meets one of the scene's objects (``osor_sim.contact``). The plant's hand is one seeded "print" of
+the nominal design (per-chamber modulus and rest-angle spread).
 
 IMUs. ``osor_sim.imu``: specific force (gravity and each IMU point's acceleration, from the segment
 tree and the wrist's motion) and angular rate in each chip's own frame, with noise, drifting gyro
@@ -29,6 +30,7 @@ from osor_actuator.model_config import ManufacturingSpread
 from osor_kinematics import HandKinematics
 from osor_msgs_py.layout import NUM_CHAMBERS, NUM_IMUS
 
+from .contact import Contacts, HandContact
 from .imu import ImuBank, PointAccelerations
 from .settings import PneumaticSettings, SimSettings
 from .wrist import WristMotion
@@ -87,6 +89,11 @@ class HandPlant:
         # (T, 13, 3, 3): the segment orientations at each of the last imu_samples call's T samples
         self.world_from_segment = kinematics.segment_orientations(self.angle_rad)[None]
         self.time_s = 0.0
+        self._effective_pa = self.pressure_pa
+        self.contact = None
+        if settings.objects:
+            self.contact = HandContact(kinematics, settings.objects, settings.segment_radius_m)
+            self.contact.check_clear(self.angle_rad)
 
     @property
     def leaking(self) -> bool:
@@ -124,10 +131,23 @@ class HandPlant:
     def _advance(self, dt_s: float, fill_open: np.ndarray, exhaust_open: np.ndarray) -> np.ndarray:
         """One sub-step of pneumatics, hysteresis and joint lag; returns the quasi-static angles."""
         self._step_pneumatics(dt_s, fill_open, exhaust_open, self.settings.pneumatics)
-        target, self.saturated = self.actuators.angles(self.hysteresis.update(self.pressure_pa))
+        self._effective_pa = self.hysteresis.update(self.pressure_pa)
+        target, self.saturated = self.actuators.angles(self._effective_pa)
         blend = 1.0 - np.exp(-dt_s / self.settings.mechanical_time_constant_s)
-        self.angle_rad = self.angle_rad + blend * (target - self.angle_rad)
+        proposed = self.angle_rad + blend * (target - self.angle_rad)
+        if self.contact is not None:
+            proposed = self.contact.resolve(self.angle_rad, proposed)
+            target = np.where(self.contact.stopped, proposed, target)  # an object is where it rests
+        self.angle_rad = proposed
         return target
+
+    def contacts(self) -> Contacts | None:
+        """What the scene's objects feel now (None without objects): the normal force on each, from
+        the moments the actuators exert on the joints the objects hold back."""
+        if self.contact is None:
+            return None
+        moment = self.actuators.model.held_moments_nm(self._effective_pa, self.angle_rad)
+        return self.contact.contacts(self.angle_rad, moment)
 
     def _step_pneumatics(self, dt_s: float, fill: np.ndarray, exhaust: np.ndarray, p: PneumaticSettings) -> None:
         line = self.pressure_pa + p.atmosphere_pa

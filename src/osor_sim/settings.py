@@ -14,6 +14,7 @@ from osor_msgs_py.layout import IMU_NAMES
 
 from .faults import LITRE_PER_S_BAR, FaultSettings, load_faults
 from .imu import ImuSettings
+from .objects import SceneObject, load_objects
 from .wrist import WristMotionSettings
 
 
@@ -47,6 +48,8 @@ class SimSettings:
     imu: ImuSettings = field(default_factory=ImuSettings)
     wrist: WristMotionSettings = field(default_factory=WristMotionSettings)
     faults: FaultSettings = field(default_factory=FaultSettings)
+    objects: tuple[SceneObject, ...] = ()  # rigid, fixed in the palm base frame (osor_sim.contact)
+    segment_radius_m: float = 0.009  # each segment's half thickness around its skeleton
 
 
 def config_int(node: ConfigNode, key: str, choices: tuple[int, ...]) -> int:
@@ -138,6 +141,8 @@ def load_sim_settings(directory: Path | None = None, scene: Scene | None = None)
         imu=_imu(imu),
         wrist=_wrist(config.node("wrist_motion")),
         faults=load_faults(config.node("faults")),
+        objects=load_objects(contact := config.node("contact")),
+        segment_radius_m=contact.number("segment_radius_mm", low=1.0, high=30.0) * 1e-3,
     )
     config.check_unknown_keys()
     if settings.status_rate_hz > settings.telemetry_rate_hz:

@@ -1,0 +1,229 @@
+"""The hand's segments against a scene's rigid objects: joints stop where a segment meets an object.
+
+Geometry. Each of the 13 segments is a swept sphere of radius ``segment_radius_m`` around the
+lines from its hinge to its children's hinges (or its fingertip), sampled at a few points. Its
+clearance to an object is the objects' signed distance at those points minus the radius.
+
+Motion. The plant moves every joint toward its quasi-static angle; ``resolve`` then takes that
+step joint by joint from the palm outwards (``HandKinematics.levels``): a joint takes its step
+unless it would carry a segment of its subtree (its own and every one beyond it, at their
+previous angles) into an object, and is otherwise stopped where the first of them touches.
+Objects are rigid and never move, so a joint stopped this way stays in contact for as long as its
+actuator pushes, and opens freely. Far from every object nothing is computed: no point of a
+subtree moves farther than the joint's step times the subtree's reach, so once the clearance is
+known, steps are only summed until they could have used it up.
+
+Force. The finger is as compliant as its actuator: a stopped joint presses with the moment its
+actuator exerts at the angle it is held at, ``M = p V'(b) - U'(b)`` (``HandModel.held_moments_nm``),
+and the contact takes it as a normal force ``N`` on its lever ``g = ((c - o) x n) . a`` (contact
+point c, hinge o, outward normal n, hinge axis a). Joints stopped by the same contact (a finger's
+two joints held by its tip) share one ``N``, the least-squares fit to their moments: friction is
+taken to carry the rest.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from osor_config import ConfigError
+from osor_kinematics import HandKinematics
+from osor_msgs_py.layout import FINGERS, IMU_NAMES, JOINT_CHILD_IMU, JOINT_PARENT_IMU, NUM_IMUS, NUM_JOINTS
+
+from .objects import SceneObject
+
+#: Sample points per line of a segment's skeleton (hinge to a child's hinge or to a fingertip).
+POINTS_PER_LINE = 6
+#: False-position steps toward where a joint's step first meets an object (the clearance is close
+#: to linear over one step; the joint ends on the free side of the last bracket).
+FALSE_POSITION_STEPS = 4
+_NORMAL_STEP_M = 1e-6
+
+
+@dataclass(frozen=True)
+class Contacts:
+    """What the objects feel: the normal force on each (N, summed over its contacts) and which
+    segments touch it, and the joints the objects hold back."""
+
+    force_n: np.ndarray  # (objects,)
+    touching: np.ndarray  # (13, objects) bool
+    stopped: np.ndarray  # (12,) bool
+
+
+class HandContact:
+    """Segments as swept spheres against fixed objects; see the module docstring."""
+
+    def __init__(self, kinematics: HandKinematics, objects: tuple[SceneObject, ...], segment_radius_m: float) -> None:
+        self.kinematics = kinematics
+        self.objects = objects
+        self.radius_m = segment_radius_m
+        points, owner = [], []
+        for segment in range(NUM_IMUS):
+            ends = [kinematics.joint_origin_m[j] for j in range(NUM_JOINTS) if JOINT_PARENT_IMU[j] == segment]
+            name = IMU_NAMES[segment]
+            if name.endswith("_distal"):
+                ends.append(kinematics.fingertip_m[FINGERS.index(name.removesuffix("_distal"))])
+            for end in ends:
+                points.append(np.linspace(0.0, 1.0, POINTS_PER_LINE)[:, None] * end)
+                owner += [segment] * POINTS_PER_LINE
+        self._points_m = np.concatenate(points)  # (P, 3) in their segments' frames
+        self._owner = np.array(owner)
+        # subtree[j, k]: segment k moves with joint j.
+        subtree = np.zeros((NUM_JOINTS, NUM_IMUS), dtype=bool)
+        for j in range(NUM_JOINTS):
+            below = {int(JOINT_CHILD_IMU[j])}
+            while grown := {int(JOINT_CHILD_IMU[c]) for c in range(NUM_JOINTS) if JOINT_PARENT_IMU[c] in below} - below:
+                below |= grown
+            subtree[j, sorted(below)] = True
+        subtree[:, 0] = False  # the palm base never moves
+        self._subtree = subtree
+        # How far a point of each joint's subtree can be from its hinge: the lengths of the longest
+        # chain of lines below it, plus the radius (any pose: the triangle inequality).
+        line_m = {
+            k: max([float(np.linalg.norm(p)) for p in self._points_m[self._owner == k]], default=0.0)
+            for k in range(NUM_IMUS)
+        }
+        reach = np.zeros(NUM_JOINTS)
+        for level in reversed(kinematics.levels):
+            for j in level:
+                below = [reach[c] for c in range(NUM_JOINTS) if JOINT_PARENT_IMU[c] == JOINT_CHILD_IMU[j]]
+                reach[j] = line_m[int(JOINT_CHILD_IMU[j])] + max(below, default=0.0)
+        self._reach_m = reach + segment_radius_m
+        self._margin_m = -np.inf  # clearance left since the last computed one (none yet)
+        self._free = np.zeros(NUM_JOINTS, dtype=bool)
+        self.stopped = self._free
+        self._push_sign = np.zeros(NUM_JOINTS)  # the direction each stopped joint was stepping in
+
+    def check_clear(self, angle_rad: np.ndarray) -> None:
+        """Refuse objects that overlap the hand at ``angle_rad`` (its rest): a segment cannot start
+        inside a rigid object."""
+        clearance = self.clearance_m(angle_rad)
+        if (clearance < 0.0).any():
+            segment, number = np.unravel_index(int(clearance.argmin()), clearance.shape)
+            raise ConfigError(
+                f"object {self.objects[number].name}: overlaps the {IMU_NAMES[segment]} segment of the resting "
+                f"hand by {-clearance[segment, number] * 1e3:.1f} mm; move it away from the hand"
+            )
+
+    def clearance_m(self, angle_rad: np.ndarray) -> np.ndarray:
+        """(13, objects): each segment's clearance to each object at ``angle_rad``; negative: inside."""
+        world = self.kinematics.segment_orientations(angle_rad)
+        origin = self.kinematics.segment_origins(world)
+        points = origin[self._owner] + np.einsum("pij,pj->pi", world[self._owner], self._points_m)
+        distance = np.stack([o.signed_distance_m(points) for o in self.objects], axis=-1) - self.radius_m
+        clearance = np.full((NUM_IMUS, len(self.objects)), np.inf)
+        np.minimum.at(clearance, self._owner, distance)
+        return clearance
+
+    def _joint_clearance(self, angle_rad: np.ndarray, joints: np.ndarray) -> np.ndarray:
+        """Each of ``joints``' smallest clearance over its subtree's segments and every object."""
+        nearest = self.clearance_m(angle_rad).min(axis=1)
+        return np.where(self._subtree[joints], nearest, np.inf).min(axis=1)
+
+    def resolve(self, previous_rad: np.ndarray, proposed_rad: np.ndarray) -> np.ndarray:
+        """The angles after a step from ``previous_rad`` (touching nothing) toward ``proposed_rad``,
+        with every joint whose step meets an object stopped where it does (``stopped``)."""
+        motion_m = float(np.abs(proposed_rad - previous_rad) @ self._reach_m)
+        if motion_m < self._margin_m:  # too far from every object to reach one in this step
+            self._margin_m -= motion_m
+            self.stopped = self._free
+            return proposed_rad
+        nearest = self.clearance_m(proposed_rad)[1:].min()  # the palm base never moves
+        if nearest >= 0.0:
+            self._margin_m = nearest
+            self.stopped = self._free
+            return proposed_rad
+        # In a grasp, the joints stopped last step push on: held where they are, the step is clear.
+        step = proposed_rad - previous_rad
+        held = self.stopped & (step * self._push_sign > 0.0)
+        if held.any():
+            angle = np.where(held, previous_rad, proposed_rad)
+            if self.clearance_m(angle)[1:].min() >= 0.0:
+                self.stopped = held
+                self._margin_m = 0.0
+                return angle
+        angle = previous_rad.copy()
+        stopped = np.zeros(NUM_JOINTS, dtype=bool)
+        for level in self.kinematics.levels:
+            angle[level] = proposed_rad[level]
+            clearance = self._joint_clearance(angle, level)
+            hit = clearance < 0.0
+            if hit.any():
+                joints = level[hit]
+                angle[joints] = self._first_touch(
+                    angle, joints, previous_rad[joints], proposed_rad[joints], clearance[hit]
+                )
+                stopped[joints] = True
+        self.stopped = stopped
+        self._push_sign = np.sign(step)
+        self._margin_m = 0.0
+        return angle
+
+    def _first_touch(
+        self, angle: np.ndarray, joints: np.ndarray, start: np.ndarray, end: np.ndarray, end_clearance: np.ndarray
+    ) -> np.ndarray:
+        """Angles of ``joints`` on their steps from ``start`` (clear) to ``end`` (inside an object),
+        just short of where they touch, by false position on the fraction of the step."""
+        free, blocked = np.zeros(len(joints)), np.ones(len(joints))
+        free_clearance = self._joint_clearance(_with(angle, joints, start), joints)
+        blocked_clearance = end_clearance
+        for _ in range(FALSE_POSITION_STEPS):
+            drop = free_clearance - blocked_clearance  # > 0 unless another segment decides; then halve
+            share = np.divide(free_clearance, drop, out=np.full(len(joints), 0.5), where=drop > 0.0)
+            fraction = free + (blocked - free) * np.clip(share, 0.0, 1.0)
+            clearance = self._joint_clearance(_with(angle, joints, start + fraction * (end - start)), joints)
+            clear = clearance >= 0.0
+            free, free_clearance = np.where(clear, fraction, free), np.where(clear, clearance, free_clearance)
+            blocked, blocked_clearance = (
+                np.where(clear, blocked, fraction),
+                np.where(clear, blocked_clearance, clearance),
+            )
+        return start + free * (end - start)
+
+    def contacts(self, angle_rad: np.ndarray, held_moment_nm: np.ndarray) -> Contacts:
+        """The contact forces at ``angle_rad`` (after ``resolve``) from the actuators' moments there."""
+        count = len(self.objects)
+        clearance = self.clearance_m(angle_rad)
+        touching = clearance < 1e-4
+        force = np.zeros(count)
+        joints = np.flatnonzero(self.stopped & (held_moment_nm > 0.0))
+        if not joints.size or not count:
+            return Contacts(force, touching, self.stopped.copy())
+        world = self.kinematics.segment_orientations(angle_rad)
+        origin = self.kinematics.segment_origins(world)
+        points = origin[self._owner] + np.einsum("pij,pj->pi", world[self._owner], self._points_m)
+        distance = np.stack([o.signed_distance_m(points) for o in self.objects], axis=-1)  # (P, objects)
+        # Each stopped joint's contact: the point of its subtree nearest an object.
+        in_subtree = self._subtree[joints][:, self._owner]  # (J, P)
+        masked = np.where(in_subtree[:, :, None], distance[None], np.inf).reshape(len(joints), -1)
+        nearest = masked.argmin(axis=1)
+        point, obj = nearest // count, nearest % count
+        contact_m = points[point]
+        normal = np.stack([self._normal(self.objects[o], c) for o, c in zip(obj, contact_m, strict=True)])
+        child = JOINT_CHILD_IMU[joints]
+        axis = world[child, :, 1]
+        lever_m = np.abs(np.einsum("ji,ji->j", np.cross(contact_m - origin[child], normal), axis))
+        moment = held_moment_nm[joints]
+        # One normal force per contact (object and sample point), fit to the moments it holds.
+        key = obj * len(points) + point
+        _, group = np.unique(key, return_inverse=True)
+        numerator, denominator = np.bincount(group, moment * lever_m), np.bincount(group, lever_m * lever_m)
+        per_contact = numerator / np.maximum(denominator, 1e-12)
+        first = np.unique(group, return_index=True)[1]
+        np.add.at(force, obj[first], per_contact)
+        return Contacts(force, touching, self.stopped.copy())
+
+    @staticmethod
+    def _normal(scene_object: SceneObject, point_m: np.ndarray) -> np.ndarray:
+        """Outward unit normal of ``scene_object`` nearest ``point_m``: the signed distance's gradient."""
+        offsets = np.eye(3) * _NORMAL_STEP_M
+        gradient = scene_object.signed_distance_m(point_m + offsets) - scene_object.signed_distance_m(point_m - offsets)
+        return gradient / max(float(np.linalg.norm(gradient)), 1e-12)
+
+
+def _with(angle: np.ndarray, joints: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """A copy of ``angle`` with ``joints`` set to ``values``."""
+    out = angle.copy()
+    out[joints] = values
+    return out

@@ -1,0 +1,89 @@
+"""Rigid objects a scene puts in front of the simulated hand: spheres, capped cylinders and boxes.
+
+Each object is fixed in the palm base frame (``kinematics.yaml``: x along the middle finger, z out
+of the back of the hand, so objects to grasp sit at negative z). What the contact model needs of
+it is its signed distance: metres from a point to its surface, negative inside. A thin sheet, such
+as the paper's tissue, is a box a fraction of a millimetre thick.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from osor_config import ConfigNode
+from osor_kinematics.rotations import from_yaw_pitch_roll
+
+SHAPES = ("sphere", "cylinder", "box")
+
+
+@dataclass(frozen=True, eq=False)
+class SceneObject:
+    """One object: ``half_extent_m`` is (r, r, r) for a sphere, (r, r, half length) for a cylinder
+    along its own z, and the half sizes for a box; the pose is the object frame in the palm base's.
+    Objects compare by identity (their fields are arrays)."""
+
+    name: str
+    shape: str
+    half_extent_m: np.ndarray  # (3,)
+    position_m: np.ndarray  # (3,)
+    palm_from_object: np.ndarray  # (3, 3)
+    mass_kg: float
+    friction: float
+
+    def signed_distance_m(self, points_m: np.ndarray) -> np.ndarray:
+        """Distance of each point (..., 3), palm base frame, to the surface; negative inside."""
+        local = (points_m - self.position_m) @ self.palm_from_object  # R^T (p - c), row vectors
+        if self.shape == "sphere":
+            return np.linalg.norm(local, axis=-1) - self.half_extent_m[0]
+        if self.shape == "cylinder":
+            radial = np.hypot(local[..., 0], local[..., 1]) - self.half_extent_m[0]
+            outside = np.stack([radial, np.abs(local[..., 2]) - self.half_extent_m[2]], axis=-1)
+        else:
+            outside = np.abs(local) - self.half_extent_m
+        return np.linalg.norm(np.maximum(outside, 0.0), axis=-1) + np.minimum(outside.max(axis=-1), 0.0)
+
+
+def load_objects(config: ConfigNode, key: str = "objects") -> tuple[SceneObject, ...]:
+    """The ``objects`` list of ``sim.yaml`` (or of a scene's ``sim``), every entry range-checked."""
+    entries = config.raw(key)
+    if not isinstance(entries, list):
+        raise config.error(key, f"expected a list of objects, got {entries!r}")
+    objects = tuple(
+        _load_object(ConfigNode(entry, config.source, f"{key}[{number}]"), number)
+        for number, entry in enumerate(entries)
+    )
+    names = [o.name for o in objects]
+    if len(set(names)) != len(names):
+        raise config.error(key, f"object names must differ, got {names}")
+    return objects
+
+
+def _load_object(item: ConfigNode, number: int) -> SceneObject:
+    shape = item.string("shape")
+    if shape not in SHAPES:
+        raise item.error("shape", f"{shape!r} is not one of {', '.join(SHAPES)}")
+    if shape == "box":
+        size_mm = item.numbers("size_mm", length=3)
+        if min(size_mm) <= 0.0:
+            raise item.error("size_mm", f"sizes must be positive, got {size_mm}")
+        half = np.array(size_mm) * 0.5e-3
+    else:
+        radius = item.number("diameter_mm", low=1.0, high=500.0) * 0.5e-3
+        length = item.number("length_mm", low=1.0, high=1000.0) * 1e-3 if shape == "cylinder" else 2 * radius
+        half = np.array([radius, radius, 0.5 * length])
+    orientation = (
+        np.deg2rad(item.numbers("yaw_pitch_roll_deg", length=3)) if "yaw_pitch_roll_deg" in item else np.zeros(3)
+    )
+    scene_object = SceneObject(
+        name=item.string("name") if "name" in item else f"{shape}{number}",
+        shape=shape,
+        half_extent_m=half,
+        position_m=np.array(item.numbers("position_mm", length=3)) * 1e-3,
+        palm_from_object=from_yaw_pitch_roll(orientation),
+        mass_kg=item.number("mass_kg", low=0.0, high=50.0),
+        friction=item.number("friction", low=0.0, high=5.0),
+    )
+    item.check_unknown_keys()
+    return scene_object

@@ -1,0 +1,107 @@
+"""Objects in front of the simulated hand: joints stop at their surfaces and press with their
+actuators' moments; objects the hand cannot reach change nothing; bad objects are refused."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from osor_config import ConfigError, ConfigNode
+from osor_msgs_py.layout import IMU_NAMES, NUM_CHAMBERS, joint_index
+from osor_sim.objects import SceneObject, load_objects
+from osor_sim.plant import build_plant
+from osor_sim.settings import SimSettings
+
+MIDDLE = [joint_index("middle_proximal"), joint_index("middle_distal")]
+#: A 60 mm ball under the palm, within reach of the middle finger's tip only when it closes hard.
+BALL = SceneObject("ball", "sphere", np.full(3, 0.03), np.array([0.040, -0.005, -0.050]), np.eye(3), 0.1, 0.8)
+
+
+def _close_middle_finger(plant, fill_s: float, hold_s: float = 1.5, dt_s: float = 1e-3) -> list[float]:
+    """Fill the middle finger's two lines for ``fill_s``, then hold; the smallest clearance of the
+    finger's segments to the scene's objects after each step (none: empty)."""
+    fill, closed = np.zeros(NUM_CHAMBERS, dtype=bool), np.zeros(NUM_CHAMBERS, dtype=bool)
+    fill[MIDDLE] = True
+    clearances = []
+    segments = [IMU_NAMES.index("middle_proximal"), IMU_NAMES.index("middle_distal")]
+    for step in range(round((fill_s + hold_s) / dt_s)):
+        plant.step(dt_s, fill if step * dt_s < fill_s else closed, closed)
+        if plant.contact is not None:
+            clearances.append(float(plant.contact.clearance_m(plant.angle_rad)[segments].min()))
+    return clearances
+
+
+def _plant(kinematics, objects: tuple[SceneObject, ...]):
+    return build_plant(dataclasses.replace(SimSettings(seed=5), objects=objects), kinematics)
+
+
+def test_an_object_out_of_the_hands_reach_changes_nothing(kinematics):
+    far = dataclasses.replace(BALL, position_m=np.array([0.0, 0.0, -0.4]))
+    free, beside = _plant(kinematics, ()), _plant(kinematics, (far,))
+    _close_middle_finger(free, 0.2)
+    _close_middle_finger(beside, 0.2)
+    np.testing.assert_array_equal(beside.angle_rad, free.angle_rad)
+    assert beside.contacts().force_n.tolist() == [0.0]
+
+
+def test_a_finger_closing_on_a_ball_stops_at_its_surface_presses_on_it_and_comes_to_rest(kinematics):
+    free, held = _plant(kinematics, ()), _plant(kinematics, (BALL,))
+    _close_middle_finger(free, 0.45)
+    clearances = _close_middle_finger(held, 0.45)
+    assert min(clearances) >= 0.0  # never inside the ball
+    assert clearances[-1] < 1e-4  # and on its surface once closed
+    assert np.rad2deg(free.angle_rad[MIDDLE[0]] - held.angle_rad[MIDDLE[0]]) > 2.0  # held back by the ball
+    others = np.setdiff1d(np.arange(NUM_CHAMBERS), MIDDLE)
+    np.testing.assert_array_equal(held.angle_rad[others], free.angle_rad[others])
+    assert held.settled  # held still against the ball: nothing left to integrate
+    contacts = held.contacts()
+    assert contacts.stopped[MIDDLE[0]]
+    assert contacts.touching[IMU_NAMES.index("middle_distal"), 0]
+    assert 0.5 < contacts.force_n[0] < 6.3  # the paper's finger force at 140 kPa bounds it
+
+    harder = _plant(kinematics, (BALL,))
+    _close_middle_finger(harder, 0.7)  # a higher pressure behind the same contact
+    assert (harder.pressure_pa[MIDDLE] > held.pressure_pa[MIDDLE]).all()
+    assert harder.contacts().force_n[0] > contacts.force_n[0]
+
+
+def test_an_object_inside_the_resting_hand_is_refused_naming_both(kinematics):
+    inside = dataclasses.replace(BALL, name="bottle", position_m=np.array([0.11, 0.0, -0.05]))
+    with pytest.raises(ConfigError, match=r"object bottle: overlaps the \w+ segment of the resting hand"):
+        _plant(kinematics, (inside,))
+
+
+@pytest.mark.parametrize(
+    ("entry", "problem"),
+    [
+        ({"shape": "cone"}, "shape: 'cone' is not one of sphere, cylinder, box"),
+        ({"shape": "box", "size_mm": [10, 0, 5]}, "size_mm: sizes must be positive"),
+        ({"shape": "sphere", "diameter_mm": 60}, "position_mm: missing"),
+        ({"shape": "cylinder", "diameter_mm": 85, "position_mm": [0, 0, -60]}, "length_mm: missing"),
+        (
+            {
+                "shape": "sphere",
+                "diameter_mm": 60,
+                "position_mm": [0, 0, -60],
+                "mass_kg": 1,
+                "friction": 1,
+                "colour": 1,
+            },
+            "colour: unknown key",
+        ),
+    ],
+)
+def test_a_bad_object_is_refused_with_its_key(entry, problem):
+    with pytest.raises(ConfigError, match=problem):
+        load_objects(ConfigNode({"objects": [entry]}, "sim.yaml", "contact"))
+
+
+def test_signed_distances_of_each_shape():
+    box = SceneObject("sheet", "box", np.array([0.02, 0.03, 0.0001]), np.zeros(3), np.eye(3), 0.01, 0.5)
+    can = SceneObject("beaker", "cylinder", np.array([0.04, 0.04, 0.05]), np.zeros(3), np.eye(3), 0.3, 0.5)
+    points = np.array([[0.0, 0.0, 0.01], [0.0, 0.0, 0.0], [0.05, 0.0, 0.0], [0.0, 0.0, 0.06]])
+    np.testing.assert_allclose(box.signed_distance_m(points[:2]), [0.0099, -0.0001])
+    np.testing.assert_allclose(can.signed_distance_m(points[1:]), [-0.04, 0.01, 0.01])
+    np.testing.assert_allclose(BALL.signed_distance_m(BALL.position_m + np.array([0.0, 0.0, 0.05])), 0.02)
