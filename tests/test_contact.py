@@ -60,11 +60,18 @@ def test_a_finger_closing_on_a_ball_stops_at_its_surface_presses_on_it_and_comes
     assert contacts.stopped[MIDDLE[0]]
     assert contacts.touching[IMU_NAMES.index("middle_distal"), 0]
     assert 0.5 < contacts.force_n[0] < 6.3  # the paper's finger force at 140 kPa bounds it
+    weight_n = BALL.mass_kg * 9.80665
+    assert contacts.carries_weight[0] == (BALL.friction * contacts.force_n[0] >= weight_n)
 
     harder = _plant(kinematics, (BALL,))
     _close_middle_finger(harder, 0.7)  # a higher pressure behind the same contact
     assert (harder.pressure_pa[MIDDLE] > held.pressure_pa[MIDDLE]).all()
     assert harder.contacts().force_n[0] > contacts.force_n[0]
+    for mass_kg, carried in ((0.01, True), (10.0, False)):  # a ping-pong ball, and a bowling ball
+        ball = dataclasses.replace(BALL, mass_kg=mass_kg)
+        plant = _plant(kinematics, (ball,))
+        _close_middle_finger(plant, 0.45)
+        assert plant.contacts().carries_weight[0] == carried
 
 
 def test_an_object_inside_the_resting_hand_is_refused_naming_both(kinematics):

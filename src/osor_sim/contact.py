@@ -18,7 +18,8 @@ actuator exerts at the angle it is held at, ``M = p V'(b) - U'(b)`` (``HandModel
 and the contact takes it as a normal force ``N`` on its lever ``g = ((c - o) x n) . a`` (contact
 point c, hinge o, outward normal n, hinge axis a). Joints stopped by the same contact (a finger's
 two joints held by its tip) share one ``N``, the least-squares fit to their moments: friction is
-taken to carry the rest.
+taken to carry the rest. An object's contacts could carry its weight when its friction
+coefficient times the summed normal force reaches it; the objects themselves never move.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ import numpy as np
 
 from osor_config import ConfigError
 from osor_kinematics import HandKinematics
+from osor_kinematics.hand import STANDARD_GRAVITY_M_S2
 from osor_msgs_py.layout import FINGERS, IMU_NAMES, JOINT_CHILD_IMU, JOINT_PARENT_IMU, NUM_IMUS, NUM_JOINTS
 
 from .objects import SceneObject
@@ -49,6 +51,7 @@ class Contacts:
     force_n: np.ndarray  # (objects,)
     touching: np.ndarray  # (13, objects) bool
     stopped: np.ndarray  # (12,) bool
+    carries_weight: np.ndarray  # (objects,) bool: friction on the normal force could hold its weight
 
 
 class HandContact:
@@ -189,7 +192,7 @@ class HandContact:
         force = np.zeros(count)
         joints = np.flatnonzero(self.stopped & (held_moment_nm > 0.0))
         if not joints.size or not count:
-            return Contacts(force, touching, self.stopped.copy())
+            return self._contacts(force, touching)
         world = self.kinematics.segment_orientations(angle_rad)
         origin = self.kinematics.segment_origins(world)
         points = origin[self._owner] + np.einsum("pij,pj->pi", world[self._owner], self._points_m)
@@ -212,7 +215,13 @@ class HandContact:
         per_contact = numerator / np.maximum(denominator, 1e-12)
         first = np.unique(group, return_index=True)[1]
         np.add.at(force, obj[first], per_contact)
-        return Contacts(force, touching, self.stopped.copy())
+        return self._contacts(force, touching)
+
+    def _contacts(self, force_n: np.ndarray, touching: np.ndarray) -> Contacts:
+        friction = np.array([o.friction for o in self.objects])
+        weight_n = np.array([o.mass_kg for o in self.objects]) * STANDARD_GRAVITY_M_S2
+        carries = (force_n > 0.0) & (friction * force_n >= weight_n)
+        return Contacts(force_n, touching, self.stopped.copy(), carries)
 
     @staticmethod
     def _normal(scene_object: SceneObject, point_m: np.ndarray) -> np.ndarray:
