@@ -14,11 +14,14 @@ import pytest
 
 from osor_gestures.closed_loop import ClosedLoopSettings
 from osor_gestures.library import Gesture, load_gesture_library
-from osor_gestures.motion import GestureMove, MoveOutcome, SettleSettings
-from osor_gestures.planner import plan_gesture
+from osor_gestures.motion import GestureMove, MoveOutcome, SettleSettings, move_status
+from osor_gestures.planner import plan_gesture, with_joints_vented
 from osor_msgs_py.layout import JOINT_NAMES, joint_index
+from osor_sim.objects import SceneObject
 from osor_sim.plant import build_plant
 from osor_sim.settings import ManufacturingSpread, SimSettings
+
+from .test_contact import BALL, MIDDLE
 
 LIMITS_PA = (-50e3, 140e3)
 PERIOD_S = 0.02  # the gesture node's default command rate, 50 Hz
@@ -30,21 +33,20 @@ JOINT_LAG_S = 0.05
 class LaggedPrint:
     """Chamber pressures follow the command with a lag, joints follow the print's quasi-static angles."""
 
-    def __init__(self, seed: int, kinematics) -> None:
+    def __init__(self, seed: int, kinematics, objects: tuple[SceneObject, ...] = ()) -> None:
         spread = ManufacturingSpread(modulus_relative_std=0.06, rest_angle_std_rad=float(np.deg2rad(2.0)))
-        self._actuators = build_plant(
-            dataclasses.replace(SimSettings(), seed=seed, spread=spread), kinematics
-        ).actuators
+        plant = build_plant(dataclasses.replace(SimSettings(), seed=seed, spread=spread, objects=objects), kinematics)
+        self._actuators, self._contact = plant.actuators, plant.contact  # the simulator's objects, if any
         self.pressure_pa = np.zeros(12)
         self.angle_rad = self._actuators.angles(self.pressure_pa)[0]
         self.velocity_rad_s = np.zeros(12)
-        self.blocked_at_rad = np.full(12, np.inf)  # an object stops a joint here
 
     def step(self, command_pa: np.ndarray, dt_s: float) -> None:
         self.pressure_pa += (command_pa - self.pressure_pa) * (1.0 - np.exp(-dt_s / PRESSURE_LAG_S))
         free = self._actuators.angles(self.pressure_pa)[0]
         new = self.angle_rad + (free - self.angle_rad) * (1.0 - np.exp(-dt_s / JOINT_LAG_S))
-        new = np.minimum(new, self.blocked_at_rad)
+        if self._contact is not None:
+            new = self._contact.resolve(self.angle_rad, new)
         self.velocity_rad_s = (new - self.angle_rad) / dt_s
         self.angle_rad = new
 
@@ -72,7 +74,7 @@ def library():
 
 @pytest.fixture(scope="module")
 def plant_factory(kinematics):
-    return lambda seed=31: LaggedPrint(seed, kinematics)
+    return lambda seed=31, objects=(): LaggedPrint(seed, kinematics, objects)
 
 
 @pytest.mark.parametrize("name", ["fist", "number_1", "number_7"])
@@ -126,17 +128,41 @@ def test_a_joint_without_measurement_stays_open_loop_and_is_not_called_reached(p
     )
 
 
-def test_a_joint_stopped_by_an_object_is_held_instead_of_pressed_harder(plant_factory, library, hand_model):
-    plan = plan_gesture(library["fist"], hand_model)
-    plant = plant_factory()
-    index = joint_index("index_proximal")
-    plant.blocked_at_rad[index] = plan.target_rad[index] - np.deg2rad(15.0)
+def test_a_finger_closing_on_a_ball_is_held_instead_of_pressed_harder_and_answers_grasped(
+    plant_factory, library, hand_model
+):
+    """The ball scene's gesture on the simulator's contact: the middle finger alone closes (the
+    others vented, as the scene asks), stops on the ball, is detected as held, and the answer is a
+    success that says so; the held trim does not press harder."""
+    others = tuple(j for j in range(12) if j not in MIDDLE)
+    plan = with_joints_vented(plan_gesture(library["fist"], hand_model), others)
+    assert not plan.active[list(others)].any() and (plan.pressure_pa[list(others)] == 0.0).all()
+    plant = plant_factory(objects=(BALL,))
     move = new_move(plan)
     outcome = run_move(plant, move, 4.0)
-    assert outcome is not None and "index_proximal" in outcome.held
-    pressure_when_held = move._trim.pressures()[index]
+    assert outcome is not None and outcome.reached
+    assert "middle_proximal" in outcome.held
+    assert outcome.summary().startswith("fist: grasped in ")
+    assert np.rad2deg(plan.target_rad[MIDDLE[0]] - plant.angle_rad[MIDDLE[0]]) > 3.0  # the ball is in the way
+    status = move_status(move)
+    assert status.ok and status.state == "grasped" and "middle_proximal" in status.held
+    pressure_when_held = move._trim.pressures()[MIDDLE[0]]
     run_move(plant, move, 2.0)
-    assert move._trim.pressures()[index] <= pressure_when_held + 1.0
+    assert move._trim.pressures()[MIDDLE[0]] <= pressure_when_held + 1.0
+
+
+def test_the_status_says_what_a_move_does_and_warns_only_when_it_missed(plant_factory, library, hand_model):
+    assert move_status(None).state == "idle"
+    plan = plan_gesture(library["fist"], hand_model)
+    move = new_move(plan)
+    assert move_status(move).state == "moving" and move_status(move).ok
+    run_move(plant_factory(), move, 4.0)
+    assert move_status(move).state == "reached"
+    target = np.full(12, np.nan)
+    target[joint_index("index_proximal")] = np.deg2rad(120.0)  # beyond its reach
+    missed = new_move(plan_gesture(Gesture("far", "test", target), hand_model))
+    run_move(plant_factory(), missed, 5.0)
+    assert move_status(missed).state == "not reached" and not move_status(missed).ok
 
 
 def test_no_measurement_at_all_times_out_honestly(library, hand_model):

@@ -8,6 +8,7 @@ import re
 import numpy as np
 import pytest
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
@@ -24,6 +25,7 @@ from osor_gestures.planner import plan_gesture
 from osor_msgs_py.convert import chamber_array_from_msg, chamber_array_msg
 from osor_msgs_py.names import (
     DEFAULT_NAMESPACE,
+    DIAGNOSTICS_TOPIC,
     GESTURE_COMMAND_TOPIC,
     GESTURE_LIST_SERVICE,
     HAND_MARKERS_TOPIC,
@@ -90,6 +92,18 @@ def test_gesture_call_moves_the_joints_and_everything_is_recorded(graph, hand_mo
 
     target = load_gesture_library()["number_5"].resolved_targets(hand_model.rest_angle_rad)
     assert spin_until(executor, lambda: reached(states, target), 20.0)  # slower on a loaded machine
+
+    # /diagnostics tells what the gesture node did, as its answer did.
+    gesture_reports: list = []
+
+    def keep_gesture_reports(array: DiagnosticArray) -> None:
+        gesture_reports.extend(status for status in array.status if status.name.endswith("gestures: gesture"))
+
+    user.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, keep_gesture_reports, 10)
+    assert spin_until(executor, lambda: bool(gesture_reports), 3.0)
+    values = {value.key: value.value for value in gesture_reports[-1].values}
+    assert values["gesture"] == "number_5" and gesture_reports[-1].message == reply.message
+    assert (values["state"] in ("reached", "grasped")) == reply.success
 
     # The closed loop keeps trimming the command; the latched setpoints follow what the driver sent.
     def in_force() -> bool:

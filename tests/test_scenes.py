@@ -16,7 +16,8 @@ from osor_config.parameters import read_node_parameters, with_defaults
 from osor_config.scenes import DEFAULT_SCENE, load_scene, scene_names
 from osor_driver.core import DriverSettings
 from osor_driver.parameters import DRIVER_PARAMETERS, settings_from_parameters
-from osor_msgs_py.layout import IMU_NAMES, JOINT_NAMES
+from osor_gestures.parameters import joint_indices
+from osor_msgs_py.layout import IMU_NAMES, JOINT_NAMES, joint_index
 from osor_sim.settings import load_sim_settings
 
 from .simhand import SimulatedHand
@@ -127,7 +128,21 @@ def test_the_pinch_scene_holds_the_other_chambers_vented_and_leaves_out_their_im
     assert settings.limits.max_pa[list(scene.active_joints)].min() == 140e3
     assert [IMU_NAMES[i] for i in settings.absent_imus] == list(scene.absent_imus)
     assert values["imu_rate_hz"] == 0  # the scene's own value, over nodes.yaml's
-    assert yaml.safe_load(params.read_text())["gestures"]  # the other nodes' sections are kept
+    gestures = yaml.safe_load(params.read_text())["gestures"]["ros__parameters"]
+    assert joint_indices(gestures["inactive_joints"]) == scene.inactive_joints  # the gestures leave them vented
+    assert len(gestures) > 1  # and keep nodes.yaml's own values
+
+
+def test_the_ball_scene_puts_a_ball_before_the_middle_finger_and_refuses_one_inside_the_hand(config, tmp_path):
+    scene = load_scene("ball")
+    assert [o.name for o in load_sim_settings(scene=scene).objects] == ["ball"]
+    assert scene.active_joints == (joint_index("middle_proximal"), joint_index("middle_distal"))
+    check_configuration(scene_params_file(scene, None, tmp_path), ["driver", "gestures"], simulated=True, scene=scene)
+    text = (config / "scenes" / "ball.yaml").read_text().replace("[40.0, -5.0, -50.0]", "[110.0, 0.0, -50.0]")
+    (config / "scenes" / "ball_inside.yaml").write_text(text)
+    inside = load_scene("ball_inside")
+    with pytest.raises(ConfigError, match=r"object ball: overlaps the \w+ segment of the resting hand"):
+        check_configuration(None, ["driver"], simulated=True, scene=inside)
 
 
 def test_a_scene_without_an_imu_never_computes_fuses_or_reports_it(kinematics):

@@ -22,13 +22,14 @@ from osor_config.scenes import Scene
 from osor_driver.parameters import DRIVER_PARAMETERS, settings_from_parameters
 from osor_estimator.frames_file import load_joint_frames
 from osor_gestures.library import load_gesture_library
-from osor_gestures.parameters import DEMO_PARAMETERS, GESTURE_PARAMETERS
+from osor_gestures.parameters import DEMO_PARAMETERS, GESTURE_PARAMETERS, joint_indices
 from osor_gestures.planner import planning_model
 from osor_kinematics import load_hand_kinematics
 from osor_msgs_py.names import DEMO_NODE, DRIVER_NODE, GESTURES_NODE, RECORDER_NODE
 from osor_record.parameters import RECORDER_PARAMETERS
 from osor_record.recording import check_output, default_path
 from osor_record.writer import RecordingError
+from osor_sim.contact import HandContact
 from osor_sim.settings import load_sim_settings
 
 NODE_PARAMETERS = {
@@ -109,23 +110,29 @@ def check_configuration(
         if values["joint_frames_file"]:
             frames_file = Path(values["joint_frames_file"])
             load_joint_frames(frames_file, kinematics)
-    load_hand_model()
+    model = load_hand_model()
     load_fast_path_settings()
     load_hysteresis()
     if GESTURES_NODE in nodes:
         library = load_gesture_library()
         if scene is not None and scene.gesture is not None and scene.gesture not in library.names:
             raise ConfigError(f"scene {scene.name}: gesture {scene.gesture!r} is not in gestures.yaml")
-        calibration_file = with_defaults(GESTURE_PARAMETERS, parameters.get(GESTURES_NODE, {}))[
-            "actuator_calibration_file"
-        ]
+        gesture_values = with_defaults(GESTURE_PARAMETERS, parameters.get(GESTURES_NODE, {}))
+        try:
+            joint_indices(gesture_values["inactive_joints"])
+        except ConfigError as error:
+            raise ConfigError(f"{params_file}: {GESTURES_NODE}: {error}") from None
+        calibration_file = gesture_values["actuator_calibration_file"]
         if calibration_file:
             try:
                 planning_model(Path(calibration_file))
             except ConfigError as error:
                 raise ConfigError(f"{params_file}: {GESTURES_NODE}: actuator_calibration_file: {error}") from None
     if simulated:
-        load_sim_settings(scene=scene)
+        sim = load_sim_settings(scene=scene)
+        if sim.objects:
+            contact = HandContact(kinematics, sim.objects, sim.segment_radius_m)
+            contact.check_clear(model.rest_angle_rad)
     return GraphConfiguration(params_file, parameters, frames_file)
 
 

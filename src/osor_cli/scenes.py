@@ -12,7 +12,7 @@ from osor_config.parameters import with_defaults
 from osor_config.scenes import Scene, load_scene, scene_names
 from osor_driver.parameters import DRIVER_PARAMETERS
 from osor_msgs_py.layout import JOINT_NAMES
-from osor_msgs_py.names import DRIVER_NODE
+from osor_msgs_py.names import DRIVER_NODE, GESTURES_NODE
 
 
 def run_scenes(name: str | None) -> int:
@@ -55,10 +55,15 @@ def scene_params_file(scene: Scene, params: Path | None, folder: Path) -> Path:
     source = params or config_dir() / "nodes.yaml"
     read_config(source)  # readable, valid YAML, no key twice: a clear error if not
     sections = yaml.safe_load(source.read_text(encoding="utf-8")) or {}
-    for node in {DRIVER_NODE, *scene.nodes}:
+    for node in {DRIVER_NODE, GESTURES_NODE, *scene.nodes}:
         key = next((k for k in sections if str(k).rsplit("/", 1)[-1] == node), node)
         values = dict((sections.get(key) or {}).get("ros__parameters", {}))
-        values = driver_overrides(scene, values) if node == DRIVER_NODE else merged(values, scene.nodes[node])
+        if node == DRIVER_NODE:
+            values = driver_overrides(scene, values)
+        else:
+            if node == GESTURES_NODE:  # the gestures leave the vented chambers alone
+                values["inactive_joints"] = ",".join(JOINT_NAMES[j] for j in scene.inactive_joints)
+            values = merged(values, scene.nodes.get(node, {}))
         sections[key] = {"ros__parameters": values}
     path = folder / f"{source.stem}_scene_{scene.name}.yaml"
     path.write_text(yaml.safe_dump(sections, sort_keys=False))

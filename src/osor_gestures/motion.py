@@ -57,11 +57,12 @@ class MoveOutcome:
     saturated: tuple[str, ...] = ()
 
     def summary(self) -> str:
-        """e.g. 'fist: reached in 1.12 s, worst joint middle_distal 0.8 deg (RMS 0.4 deg)'."""
+        """e.g. 'fist: reached in 1.12 s, worst joint middle_distal 0.8 deg (RMS 0.4 deg)'; a move
+        that settled with joints held by contact has "grasped" what holds them."""
         if self.worst_joint is None:
             text = f"{self.gesture}: {'done' if self.reached else 'no joint angle measured'} in {self.elapsed_s:.2f} s"
         else:
-            verdict = "reached" if self.reached else "not reached"
+            verdict = ("grasped" if self.held else "reached") if self.reached else "not reached"
             text = (
                 f"{self.gesture}: {verdict} in {self.elapsed_s:.2f} s, worst joint {self.worst_joint} "
                 f"{np.rad2deg(self.worst_error_rad):.1f} deg (RMS {np.rad2deg(self.rms_error_rad):.1f} deg)"
@@ -101,7 +102,13 @@ class GestureMove:
         self._settle = settle
         self._still_since_s: float | None = None
         self._saturated = np.zeros(len(JOINT_NAMES), dtype=bool)
+        self._held = np.zeros(len(JOINT_NAMES), dtype=bool)
         self.outcome: MoveOutcome | None = None
+
+    @property
+    def held_joints(self) -> tuple[str, ...]:
+        """The joints held by contact at the last step."""
+        return tuple(JOINT_NAMES[i] for i in np.flatnonzero(self._held))
 
     @property
     def ramping_until_s(self) -> float:
@@ -122,6 +129,7 @@ class GestureMove:
         if self._trim is not None and angle_rad is not None and pressure_pa is not None:
             trimmed = self._trim.step(time_s, angle_rad, pressure_pa)
             command, held, self._saturated = trimmed.pressure_pa, trimmed.held, trimmed.saturated
+        self._held = held
         if self.outcome is None:
             self._judge(time_s, angle_rad, velocity_rad_s, held)
         return command
@@ -181,3 +189,28 @@ class GestureMove:
             tuple(JOINT_NAMES[i] for i in np.flatnonzero(held & active)),
             tuple(JOINT_NAMES[i] for i in np.flatnonzero(self._saturated & active)),
         )
+
+
+@dataclass(frozen=True)
+class MoveStatus:
+    """What the gesture node reports on /diagnostics: ``state`` is idle, moving, reached, grasped
+    (settled with joints held by contact) or not reached; ``held``: the joints held now."""
+
+    state: str
+    message: str
+    held: tuple[str, ...]
+
+    @property
+    def ok(self) -> bool:
+        return self.state != "not reached"
+
+
+def move_status(move: GestureMove | None) -> MoveStatus:
+    """The status of the node's current move (None: none since it started)."""
+    if move is None:
+        return MoveStatus("idle", "no gesture", ())
+    if move.outcome is None:
+        return MoveStatus("moving", f"moving to {move.plan.gesture}", move.held_joints)
+    outcome = move.outcome
+    state = ("grasped" if outcome.held else "reached") if outcome.reached else "not reached"
+    return MoveStatus(state, outcome.summary(), move.held_joints)

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import rclpy
-from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
@@ -40,11 +40,13 @@ from osor_msgs_py.convert import (
     hand_marker_array,
     joint_state_to_arrays,
     ns_from_stamp,
+    stamp_from_ns,
 )
 from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA, NUM_CHAMBERS
 from osor_msgs_py.names import (
     CHAMBER_PRESSURES_TOPIC,
     DEFAULT_NAMESPACE,
+    DIAGNOSTICS_TOPIC,
     DRIVER_STATE_TOPIC,
     GESTURE_COMMAND_TOPIC,
     GESTURE_LIST_SERVICE,
@@ -55,16 +57,16 @@ from osor_msgs_py.names import (
     PRESSURE_COMMAND_TOPIC,
     gesture_service,
 )
-from osor_msgs_py.qos import COMMAND_QOS, LATCHED_QOS, SENSOR_CONSUMER_QOS
+from osor_msgs_py.qos import COMMAND_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, SENSOR_CONSUMER_QOS
 from osor_ros.deferred import PendingAnswer, create_deferred_service
 from osor_ros.params import declare_parameters, file_overrides
 from osor_ros.spin import spin_until_stopped
 
 from .closed_loop import ClosedLoopSettings
 from .library import GestureLibrary, load_gesture_library
-from .motion import GestureMove, SettleSettings, refused
-from .parameters import GESTURE_PARAMETERS
-from .planner import PressurePlan, PressureRamp, plan_gesture, planning_model
+from .motion import GestureMove, SettleSettings, move_status, refused
+from .parameters import GESTURE_PARAMETERS, joint_indices
+from .planner import PressurePlan, PressureRamp, plan_gesture, planning_model, with_joints_vented
 from .sequence import SequenceRun
 
 NO_DRIVER = "no driver is running (nothing publishes its state)"
@@ -101,7 +103,10 @@ class GestureNode(Node):
         if calibration_file:
             self.get_logger().info(f"actuator calibration from {calibration_file}")
         inverse = TabulatedInverse(model)
-        self._plans: dict[str, PressurePlan] = {name: plan_gesture(g, inverse) for name, g in library.gestures.items()}
+        vented = joint_indices(values["inactive_joints"])
+        self._plans: dict[str, PressurePlan] = {
+            name: with_joints_vented(plan_gesture(g, inverse), vented) for name, g in library.gestures.items()
+        }
         for plan in self._plans.values():
             if plan.unreachable:
                 self.get_logger().warning(plan.summary())
@@ -110,6 +115,7 @@ class GestureNode(Node):
         self._commanded_pa = np.zeros(NUM_CHAMBERS)
         self._published_s = -np.inf
         self._move: GestureMove | None = None
+        self._shown: GestureMove | None = None  # the move /diagnostics reports: the last one, while it holds
         self._outcome_told = False  # the current move's outcome has been logged (and answered)
         self._sequence: SequenceRun | None = None
         self._answer: PendingAnswer | None = None  # of the call under way: a gesture or a sequence
@@ -130,6 +136,8 @@ class GestureNode(Node):
         for name in (*library.names, *library.sequences):
             create_deferred_service(self, Trigger, gesture_service(name), self._handler(name))
         self.create_service(Trigger, GESTURE_LIST_SERVICE, self._list)
+        self._diagnostics = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DIAGNOSTICS_QOS)
+        self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(
             f"{len(library.names)} gestures and {len(library.sequences)} sequences under "
             f"{self.get_namespace()}/{GESTURE_SERVICE_PREFIX}: {', '.join((*library.names, *library.sequences))}"
@@ -255,6 +263,7 @@ class GestureNode(Node):
             settle=self._settle,
             hysteresis=self._hysteresis,
         )
+        self._shown = self._move
         self._outcome_told = False
         self._timer.reset()
         self.get_logger().info(plan.summary())
@@ -314,9 +323,29 @@ class GestureNode(Node):
 
     def _stop(self, message: str) -> None:
         self._reply(False, message)
-        self._move = None
+        self._move = self._shown = None
         self._sequence = None
         self._timer.cancel()
+
+    def _publish_diagnostics(self) -> None:
+        """The current move on /diagnostics: what it is doing, whether it got there, what it holds."""
+        status, shown = move_status(self._shown), self._shown
+        msg = DiagnosticArray()
+        msg.header.stamp = stamp_from_ns(self.get_clock().now().nanoseconds)
+        msg.status = [
+            DiagnosticStatus(
+                level=DiagnosticStatus.OK if status.ok else DiagnosticStatus.WARN,
+                name=f"{self.get_fully_qualified_name()}: gesture",
+                message=status.message,
+                hardware_id="osor_hand",
+                values=[
+                    KeyValue(key="gesture", value="" if shown is None else shown.plan.gesture),
+                    KeyValue(key="state", value=status.state),
+                    KeyValue(key="held_by_contact", value=", ".join(status.held)),
+                ],
+            )
+        ]
+        self._diagnostics.publish(msg)
 
     def _list(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         response.success = True

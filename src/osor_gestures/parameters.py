@@ -3,7 +3,9 @@ up`` checks a configuration before anything starts."""
 
 from __future__ import annotations
 
-from osor_config.parameters import ParameterSpec
+from osor_config import ConfigError
+from osor_config.parameters import ParameterSpec, closest
+from osor_msgs_py.layout import JOINT_NAMES
 
 GESTURE_PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec("transition_time_s", 0.6, "time to ramp pressures to a new gesture (s)", 0.0, 10.0),
@@ -14,7 +16,21 @@ GESTURE_PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec(
         "actuator_calibration_file", "", "actuator parameters fitted by osor calibrate --actuators (empty: nominal)"
     ),
+    ParameterSpec(
+        "inactive_joints", "", "joints held vented (comma-separated names; a scene sets them): 0 kPa, never targeted"
+    ),
 )
+
+
+def joint_indices(names: str) -> tuple[int, ...]:
+    """The joints of a comma-separated list of names (empty: none); ConfigError naming an unknown one."""
+    indices = []
+    for name in (part.strip() for part in names.split(",") if part.strip()):
+        if name not in JOINT_NAMES:
+            raise ConfigError(f"inactive_joints: unknown joint {name!r}; {closest(name, JOINT_NAMES)}")
+        indices.append(JOINT_NAMES.index(name))
+    return tuple(sorted(set(indices)))
+
 
 #: The demo's default sequence: the Chinese number gestures, then the hand relaxes.
 DEFAULT_SEQUENCE = (*(f"number_{digit}" for digit in range(10)), "relax")

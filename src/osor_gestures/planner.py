@@ -9,6 +9,7 @@ pressures along.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -59,6 +60,21 @@ class PressurePlan:
         if self.unreachable:
             text += f"; beyond reach, held at the pressure limit: {', '.join(self.unreachable)}"
         return text
+
+
+def with_joints_vented(plan: PressurePlan, joints: tuple[int, ...]) -> PressurePlan:
+    """``plan`` on a hand whose ``joints`` are held vented (a scene's inactive joints): their
+    chambers at 0 Pa, and neither targeted, trimmed nor waited for."""
+    if not joints:
+        return plan
+    vented = list(joints)
+    pressure, active, slope = plan.pressure_pa.copy(), plan.active.copy(), plan.slope_pa_per_rad.copy()
+    pressure[vented], active[vented] = 0.0, False
+    slope[vented, :] = slope[:, vented] = 0.0
+    unreachable = tuple(name for name in plan.unreachable if JOINT_NAMES.index(name) not in joints)
+    return dataclasses.replace(
+        plan, pressure_pa=pressure, active=active, slope_pa_per_rad=slope, unreachable=unreachable
+    )
 
 
 def plan_gesture(
