@@ -3,8 +3,9 @@
 In simulated time (``tests/simhand.py``: the firmware, the driver's runner and core, no ROS, no
 pty), one process: each case runs a hand for ``--seconds`` and reports the CPU seconds per
 simulated second, fastest of ``--repeats``. *Moving*: a new random pressure on each active chamber
-every 0.4 s; *at rest*: no command after the first second (idle telemetry at the driver's
-default). The reference, measured in the same run, is the full hand moving. Then the scaling
+every 0.4 s (in the ball scene the finger meets the ball whenever its pressure is high); *at
+rest*: no command after the first second (idle telemetry at the driver's default). The reference,
+measured in the same run, is the full hand moving. Then the scaling
 with the IMUs fitted, the hand moving: the first ``n`` IMUs of a joint chain kept, the others
 absent. Prints Markdown.
 
@@ -78,7 +79,8 @@ def main() -> None:
     reference = best(args.repeats, "full", True, args.seconds)
     print("| hand | CPU s per simulated s | x full hand moving |")
     print("|---|---:|---:|")
-    for scene, moving in (("full", True), ("pinch", True), ("full", False), ("pinch", False)):
+    cases = [(scene, moving) for moving in (True, False) for scene in ("full", "pinch", "ball")]
+    for scene, moving in cases:
         cost = reference if (scene, moving) == ("full", True) else best(args.repeats, scene, moving, args.seconds)
         print(f"| {scene}, {'moving' if moving else 'at rest'} | {cost:.3f} | {cost / reference:.2f} |")
     print()
