@@ -42,6 +42,35 @@ def domain() -> int:
     return worker_domain(END_TO_END)
 
 
+def test_the_ball_scene_closes_a_finger_on_the_ball_and_reports_the_grasp(domain, monkeypatch):
+    """Across processes: the scene's ball in the simulated hand, its vented joints in the gesture
+    node's plans, the stall on the ball in the answer and on /diagnostics."""
+    process = osor("up", "--scene", "ball", "--duration", "60", domain=domain)
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    try:
+        with user_node("e2e_grasp") as (executor, node):
+            reports: list[DiagnosticStatus] = []
+
+            def keep(array: DiagnosticArray) -> None:
+                reports.extend(status for status in array.status if status.name.endswith("gestures: gesture"))
+
+            node.create_subscription(DiagnosticArray, "/diagnostics", keep, 10)
+            reply = call_gesture(executor, node, "fist", 30.0)
+            assert reply.success and reply.message.startswith("fist: grasped in "), reply.message
+            assert "held by contact: middle_proximal" in reply.message
+
+            def grasp_reported() -> bool:
+                values = {v.key: v.value for v in reports[-1].values} if reports else {}
+                return values.get("state") == "grasped" and "middle_proximal" in values.get("held_by_contact", "")
+
+            assert spin_until(executor, grasp_reported, 5.0), reports[-1:]
+    finally:
+        os.killpg(process.pid, signal.SIGINT)
+        output, _ = process.communicate(timeout=30)
+    assert process.returncode == 0, output
+    assert "clamped" not in output  # the gestures leave the scene's vented chambers alone
+
+
 def test_a_separate_process_reads_joint_states_and_calls_gestures(tmp_path, domain, monkeypatch, hand_model):
     """... and a Ctrl-C vents the pressurised hand, recorded, before the recording is finalised."""
     recording = tmp_path / "up.mcap"
