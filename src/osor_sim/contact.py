@@ -71,7 +71,8 @@ class HandContact:
                 points.append(np.linspace(0.0, 1.0, POINTS_PER_LINE)[:, None] * end)
                 owner += [segment] * POINTS_PER_LINE
         self._points_m = np.concatenate(points)  # (P, 3) in their segments' frames
-        self._owner = np.array(owner)
+        self._owner = np.array(owner)  # ascending: each segment's points are contiguous
+        self._segment_starts = np.searchsorted(self._owner, np.arange(NUM_IMUS))
         # subtree[j, k]: segment k moves with joint j.
         subtree = np.zeros((NUM_JOINTS, NUM_IMUS), dtype=bool)
         for j in range(NUM_JOINTS):
@@ -110,14 +111,15 @@ class HandContact:
             )
 
     def clearance_m(self, angle_rad: np.ndarray) -> np.ndarray:
-        """(13, objects): each segment's clearance to each object at ``angle_rad``; negative: inside."""
+        """(..., 13, objects): each segment's clearance to each object at ``angle_rad`` (..., 12);
+        negative: inside. Any leading axes are one batched pass."""
         world = self.kinematics.segment_orientations(angle_rad)
         origin = self.kinematics.segment_origins(world)
-        points = origin[self._owner] + np.einsum("pij,pj->pi", world[self._owner], self._points_m)
+        points = origin[..., self._owner, :] + np.einsum(
+            "...pij,pj->...pi", world[..., self._owner, :, :], self._points_m
+        )
         distance = np.stack([o.signed_distance_m(points) for o in self.objects], axis=-1) - self.radius_m
-        clearance = np.full((NUM_IMUS, len(self.objects)), np.inf)
-        np.minimum.at(clearance, self._owner, distance)
-        return clearance
+        return np.minimum.reduceat(distance, self._segment_starts, axis=-2)
 
     def _joint_clearance(self, angle_rad: np.ndarray, joints: np.ndarray) -> np.ndarray:
         """Each of ``joints``' smallest clearance over its subtree's segments and every object."""
@@ -132,20 +134,20 @@ class HandContact:
             self._margin_m -= motion_m
             self.stopped = self._free
             return proposed_rad
-        nearest = self.clearance_m(proposed_rad)[1:].min()  # the palm base never moves
-        if nearest >= 0.0:
-            self._margin_m = nearest
-            self.stopped = self._free
-            return proposed_rad
         # In a grasp, the joints stopped last step push on: held where they are, the step is clear.
+        # That is tried with the whole step, in one batched pass (the palm base never moves).
         step = proposed_rad - previous_rad
         held = self.stopped & (step * self._push_sign > 0.0)
-        if held.any():
-            angle = np.where(held, previous_rad, proposed_rad)
-            if self.clearance_m(angle)[1:].min() >= 0.0:
-                self.stopped = held
-                self._margin_m = 0.0
-                return angle
+        candidates = np.stack([proposed_rad, np.where(held, previous_rad, proposed_rad)])
+        nearest = self.clearance_m(candidates[: 2 if held.any() else 1])[:, 1:].min(axis=(1, 2))
+        if nearest[0] >= 0.0:
+            self._margin_m = float(nearest[0])
+            self.stopped = self._free
+            return proposed_rad
+        if held.any() and nearest[1] >= 0.0:
+            self.stopped = held
+            self._margin_m = 0.0
+            return candidates[1]
         angle = previous_rad.copy()
         stopped = np.zeros(NUM_JOINTS, dtype=bool)
         for level in self.kinematics.levels:
