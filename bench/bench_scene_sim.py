@@ -2,12 +2,12 @@
 
 In simulated time (``tests/simhand.py``: the firmware, the driver's runner and core, no ROS, no
 pty), one process: each case runs a hand for ``--seconds`` and reports the CPU seconds per
-simulated second, fastest of ``--repeats``. *Moving*: a new random pressure on each active chamber
-every 0.4 s (in the ball scene the finger meets the ball whenever its pressure is high); *at
-rest*: no command after the first second (idle telemetry at the driver's default). The reference,
-measured in the same run, is the full hand moving. Then the scaling
-with the IMUs fitted, the hand moving: the first ``n`` IMUs of a joint chain kept, the others
-absent. Prints Markdown.
+simulated second, fastest of ``--repeats`` taken round robin over the cases. *Moving*: a new
+random pressure on each active chamber every 0.4 s (in the ball scene the finger meets the ball
+whenever its pressure is high); *at rest*: no command after the first second (idle telemetry at
+the driver's default). The reference, measured in the same run, is the full hand moving. Then the
+scaling with the IMUs fitted, the hand moving: the first ``n`` IMUs of a joint chain kept, the
+others absent. Prints Markdown.
 
     .venv/bin/python bench/bench_scene_sim.py [--seconds 5] [--repeats 3]
 """
@@ -57,10 +57,6 @@ def cpu_per_simulated_s(scene_name: str, moving: bool, seconds: float, absent: t
     return (time.process_time() - start) / seconds
 
 
-def best(repeats: int, *args: object) -> float:
-    return min(cpu_per_simulated_s(*args) for _ in range(repeats))
-
-
 def chain_order() -> list[int]:
     """IMUs in the order a hand is built up: the palm base, then each joint's child after its parent."""
     order = [IMU_NAMES.index("palm_base")]
@@ -76,21 +72,28 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=5.0, help="simulated seconds measured per case")
     parser.add_argument("--repeats", type=int, default=3, help="runs per case (the fastest is kept)")
     args = parser.parse_args()
-    reference = best(args.repeats, "full", True, args.seconds)
+    order = chain_order()
+    scenes = [(scene, moving, None) for moving in (True, False) for scene in ("full", "pinch", "ball")]
+    fitted_cases = [("full", True, tuple(sorted(order[fitted:]))) for fitted in (9, 5, 1)]
+    cases = scenes + fitted_cases
+    # Round robin, fastest of the repeats per case: a machine whose speed drifts during the run
+    # (a shared host) slows every case alike instead of one table row.
+    cost = dict.fromkeys(cases, np.inf)
+    for _ in range(args.repeats):
+        for case in cases:
+            cost[case] = min(cost[case], cpu_per_simulated_s(*case[:2], args.seconds, case[2]))
+    reference = cost[("full", True, None)]
     print("| hand | CPU s per simulated s | x full hand moving |")
     print("|---|---:|---:|")
-    cases = [(scene, moving) for moving in (True, False) for scene in ("full", "pinch", "ball")]
-    for scene, moving in cases:
-        cost = reference if (scene, moving) == ("full", True) else best(args.repeats, scene, moving, args.seconds)
-        print(f"| {scene}, {'moving' if moving else 'at rest'} | {cost:.3f} | {cost / reference:.2f} |")
+    for case in scenes:
+        scene, moving, _ = case
+        print(f"| {scene}, {'moving' if moving else 'at rest'} | {cost[case]:.3f} | {cost[case] / reference:.2f} |")
     print()
     print("| IMUs fitted (full hand moving) | CPU s per simulated s | x all 13 |")
     print("|---:|---:|---:|")
-    order = chain_order()
-    for fitted in (13, 9, 5, 1):
-        absent = tuple(sorted(order[fitted:]))
-        cost = reference if fitted == 13 else best(args.repeats, "full", True, args.seconds, absent)
-        print(f"| {fitted} | {cost:.3f} | {cost / reference:.2f} |")
+    print(f"| 13 | {reference:.3f} | 1.00 |")
+    for fitted, case in zip((9, 5, 1), fitted_cases, strict=True):
+        print(f"| {fitted} | {cost[case]:.3f} | {cost[case] / reference:.2f} |")
 
 
 if __name__ == "__main__":
