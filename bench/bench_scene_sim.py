@@ -6,8 +6,8 @@ simulated second, fastest of ``--repeats`` taken round robin over the cases. *Mo
 random pressure on each active chamber every 0.4 s (in the ball scene the finger meets the ball
 whenever its pressure is high); *at rest*: no command after the first second (idle telemetry at
 the driver's default). The reference, measured in the same run, is the full hand moving. Then the
-scaling with the IMUs fitted, the hand moving: the first ``n`` IMUs of a joint chain kept, the
-others absent. Prints Markdown.
+scaling, the full hand moving: with the first ``n`` IMUs of the joint chains fitted (the others
+absent), and with only the first ``n`` chambers commanded (the others vented). Prints Markdown.
 
     .venv/bin/python bench/bench_scene_sim.py [--seconds 5] [--repeats 3]
 """
@@ -18,6 +18,7 @@ import argparse
 import dataclasses
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -34,23 +35,38 @@ from osor_sim.settings import load_sim_settings
 COMMAND_PERIOD_S = 0.4
 
 
-def cpu_per_simulated_s(scene_name: str, moving: bool, seconds: float, absent: tuple[int, ...] | None = None) -> float:
+@dataclass(frozen=True)
+class Case:
+    """One measured hand: a scene, moving or at rest, and optionally fewer IMUs or chambers."""
+
+    scene: str
+    moving: bool
+    absent: tuple[int, ...] | None = None  # absent IMUs; None: the scene's
+    commanded: int | None = None  # chambers commanded, the first ones in contract order; None: the scene's
+
+    @property
+    def label(self) -> str:
+        return f"{self.scene}, {'moving' if self.moving else 'at rest'}"
+
+
+def cpu_per_simulated_s(case: Case, seconds: float) -> float:
     """CPU seconds per simulated second of one run (after a first simulated second, not counted)."""
-    scene = load_scene(scene_name)
-    absent = tuple(IMU_NAMES.index(n) for n in scene.absent_imus) if absent is None else absent
+    scene = load_scene(case.scene)
+    absent = tuple(IMU_NAMES.index(n) for n in scene.absent_imus) if case.absent is None else case.absent
     sim = dataclasses.replace(
         load_sim_settings(scene=scene),
         imu=dataclasses.replace(load_sim_settings(scene=scene).imu, absent_imus=absent),
         ticks_per_wake=4,
     )
     hand = SimulatedHand(sim, load_hand_kinematics(), DriverSettings(absent_imus=absent), output_every=5)
-    active = np.isin(np.arange(NUM_JOINTS), scene.active_joints)
+    joints = np.arange(NUM_JOINTS)
+    active = np.isin(joints, scene.active_joints) if case.commanded is None else joints < case.commanded
     rng = np.random.default_rng(1)
     hand.run(1.0)
     start = time.process_time()
     end_s = hand.now_s + seconds
     while hand.now_s < end_s:
-        if moving:
+        if case.moving:
             hand.command(np.where(active, rng.uniform(-40e3, 130e3, NUM_JOINTS), 0.0))
         hand.run(COMMAND_PERIOD_S)
         hand.samples.clear()
@@ -73,27 +89,29 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3, help="runs per case (the fastest is kept)")
     args = parser.parse_args()
     order = chain_order()
-    scenes = [(scene, moving, None) for moving in (True, False) for scene in ("full", "pinch", "ball")]
-    fitted_cases = [("full", True, tuple(sorted(order[fitted:]))) for fitted in (9, 5, 1)]
-    cases = scenes + fitted_cases
+    reference_case = Case("full", True)
+    scenes = [Case(scene, moving) for moving in (True, False) for scene in ("full", "pinch", "ball")]
+    fitted = {n: Case("full", True, absent=tuple(sorted(order[n:]))) for n in (9, 5, 1)}
+    commanded = {n: Case("full", True, commanded=n) for n in (8, 4, 1)}
+    cases = [*scenes, *fitted.values(), *commanded.values()]
     # Round robin, fastest of the repeats per case: a machine whose speed drifts during the run
     # (a shared host) slows every case alike instead of one table row.
     cost = dict.fromkeys(cases, np.inf)
     for _ in range(args.repeats):
         for case in cases:
-            cost[case] = min(cost[case], cpu_per_simulated_s(*case[:2], args.seconds, case[2]))
-    reference = cost[("full", True, None)]
+            cost[case] = min(cost[case], cpu_per_simulated_s(case, args.seconds))
+    reference = cost[reference_case]
     print("| hand | CPU s per simulated s | x full hand moving |")
     print("|---|---:|---:|")
     for case in scenes:
-        scene, moving, _ = case
-        print(f"| {scene}, {'moving' if moving else 'at rest'} | {cost[case]:.3f} | {cost[case] / reference:.2f} |")
-    print()
-    print("| IMUs fitted (full hand moving) | CPU s per simulated s | x all 13 |")
-    print("|---:|---:|---:|")
-    print(f"| 13 | {reference:.3f} | 1.00 |")
-    for fitted, case in zip((9, 5, 1), fitted_cases, strict=True):
-        print(f"| {fitted} | {cost[case]:.3f} | {cost[case] / reference:.2f} |")
+        print(f"| {case.label} | {cost[case]:.3f} | {cost[case] / reference:.2f} |")
+    for title, rows in (("IMUs fitted", fitted), ("chambers moving", commanded)):
+        print()
+        print(f"| {title} (full hand moving) | CPU s per simulated s | x all |")
+        print("|---:|---:|---:|")
+        print(f"| all | {reference:.3f} | 1.00 |")
+        for n, case in rows.items():
+            print(f"| {n} | {cost[case]:.3f} | {cost[case] / reference:.2f} |")
 
 
 if __name__ == "__main__":
