@@ -64,6 +64,33 @@ def test_cobs_round_trip_and_no_zero_bytes(data):
     assert len(encoded) <= len(data) + len(data) // 254 + 1
 
 
+#: Frames as the IMUs make them: zero-free stretches between runs of zeros (absent IMUs' samples).
+ZERO_RUN_FRAMES = st.lists(
+    st.tuples(st.binary(max_size=300).map(lambda b: b.replace(b"\x00", b"\x07")), st.integers(0, 40)), max_size=12
+).map(lambda parts: b"".join(block + bytes(zeros) for block, zeros in parts))
+
+
+def _block_by_block_cobs(data: bytes) -> bytes:
+    """COBS as the definition builds it: per zero-free block, full 254-byte chunks (code 0xFF),
+    then the rest behind its length + 1."""
+    out = b""
+    for block in data.split(b"\x00"):
+        rest = block
+        while len(rest) >= 254:
+            out, rest = out + b"\xff" + rest[:254], rest[254:]
+        out += bytes([len(rest) + 1]) + rest
+    return out
+
+
+@given(ZERO_RUN_FRAMES)
+def test_cobs_of_zero_runs_is_the_block_by_block_encoding(data):
+    """The run-by-run encoder and the run-skipping decoder give what the definition gives."""
+    expected = _block_by_block_cobs(data)
+    assert _reference_cobs_decode(expected) == data
+    assert cobs.encode(data) == expected
+    assert cobs.decode(expected) == data
+
+
 @given(st.binary(max_size=300), st.integers(0, 0xFF), st.integers(0, 0xFFFF))
 def test_frame_round_trip(payload, msg_type, seq):
     frame = decode_frame(encode_frame(msg_type, seq, payload)[:-1])

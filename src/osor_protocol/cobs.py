@@ -7,16 +7,31 @@ byte per 254 bytes.
 
 from __future__ import annotations
 
+import re
+
 from .errors import FramingError
 
 _MAX_BLOCK = 254
-
+#: Beyond this many zeros a frame is encoded run by run (see ``encode``).
+_MANY_ZEROS = 16
+_ZERO_RUNS = re.compile(rb"(\x00+)")
+_ONE_CODES = re.compile(rb"\x01+")  # consecutive 1-codes: a run of zeros
 
 _CODES = [bytes([n + 1]) for n in range(_MAX_BLOCK)]
 
 
 def encode(data: bytes) -> bytes:
     """COBS-encode ``data``; the result contains no 0x00 byte (the delimiter is not appended)."""
+    if data.count(0) > _MANY_ZEROS:
+        # Blocks and the runs of zeros between them: a run of n zeros is the code of the block
+        # before it, then n - 1 empty blocks (code 0x01 each), so a frame of zero samples (absent
+        # IMUs) costs a step per run, not per zero.
+        parts = _ZERO_RUNS.split(data)
+        blocks, runs = parts[::2], [*parts[1::2], b"\x00"]
+        if max(map(len, blocks)) < _MAX_BLOCK:
+            return b"".join(
+                [_CODES[len(block)] + block + b"\x01" * (len(run) - 1) for block, run in zip(blocks, runs, strict=True)]
+            )
     blocks = data.split(b"\x00")
     if max(map(len, blocks)) < _MAX_BLOCK:  # the common case: one code byte per zero-free block
         return b"".join([_CODES[len(block)] + block for block in blocks])
@@ -42,6 +57,11 @@ def decode(encoded: bytes) -> bytes:
     index, length = 0, len(out)
     while index < length:
         code = out[index]
+        if code == 1:  # a run of 1-codes, each pointing at the next byte: that many zeros in a row
+            end = _ONE_CODES.match(out, index).end()
+            out[index:end] = bytes(end - index)
+            index = end
+            continue
         if code == _MAX_BLOCK + 1:
             return _decode_long_blocks(encoded)
         out[index] = 0
