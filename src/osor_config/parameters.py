@@ -59,6 +59,17 @@ def closest(name: str, valid: Sequence[str]) -> str:
     return f"did you mean {match[0]!r}?" if match else f"valid: {', '.join(valid)}"
 
 
+def name_indices(names: str, valid: Sequence[str], parameter: str, what: str) -> tuple[int, ...]:
+    """The indices in ``valid`` of a comma-separated list of names, sorted (empty: none); a
+    ConfigError naming ``parameter`` and the closest valid name for an unknown ``what``."""
+    indices = set()
+    for name in (part.strip() for part in names.split(",") if part.strip()):
+        if name not in valid:
+            raise ConfigError(f"{parameter}: unknown {what} {name!r}; {closest(name, valid)}")
+        indices.add(valid.index(name))
+    return tuple(sorted(indices))
+
+
 def check_value(spec: ParameterSpec, value: object, where: str) -> Value:
     """``value`` for ``spec``, typed as the spec's default (an int becomes a float where a float is
     expected); ConfigError naming ``where`` otherwise."""

@@ -10,7 +10,7 @@ import math
 from collections.abc import Mapping
 
 from osor_config import ConfigError
-from osor_config.parameters import ParameterSpec, Value, closest
+from osor_config.parameters import ParameterSpec, Value, name_indices
 from osor_estimator import EstimatorSettings
 from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA, IMU_NAMES, NUM_CHAMBERS
 
@@ -161,15 +161,5 @@ def settings_from_parameters(values: Mapping[str, Value]) -> DriverSettings:
             **{spec.name.removeprefix("estimator."): values[spec.name] for spec in ESTIMATOR_PARAMETERS}
         ),
         fuse_orientations=values["publish_orientations"],
-        absent_imus=imu_indices(values["absent_imus"]),
+        absent_imus=name_indices(values["absent_imus"], IMU_NAMES, "absent_imus", "IMU"),
     )
-
-
-def imu_indices(names: str) -> tuple[int, ...]:
-    """The IMUs of a comma-separated list of names (empty: none); ConfigError naming an unknown one."""
-    indices = []
-    for name in (part.strip() for part in names.split(",") if part.strip()):
-        if name not in IMU_NAMES:
-            raise ConfigError(f"absent_imus: unknown IMU {name!r}; {closest(name, IMU_NAMES)}")
-        indices.append(IMU_NAMES.index(name))
-    return tuple(sorted(set(indices)))

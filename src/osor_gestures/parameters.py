@@ -3,8 +3,7 @@ up`` checks a configuration before anything starts."""
 
 from __future__ import annotations
 
-from osor_config import ConfigError
-from osor_config.parameters import ParameterSpec, closest
+from osor_config.parameters import ParameterSpec, name_indices
 from osor_msgs_py.layout import JOINT_NAMES
 
 GESTURE_PARAMETERS: tuple[ParameterSpec, ...] = (
@@ -23,13 +22,8 @@ GESTURE_PARAMETERS: tuple[ParameterSpec, ...] = (
 
 
 def joint_indices(names: str) -> tuple[int, ...]:
-    """The joints of a comma-separated list of names (empty: none); ConfigError naming an unknown one."""
-    indices = []
-    for name in (part.strip() for part in names.split(",") if part.strip()):
-        if name not in JOINT_NAMES:
-            raise ConfigError(f"inactive_joints: unknown joint {name!r}; {closest(name, JOINT_NAMES)}")
-        indices.append(JOINT_NAMES.index(name))
-    return tuple(sorted(set(indices)))
+    """The joints of ``inactive_joints`` (comma-separated names; empty: none)."""
+    return name_indices(names, JOINT_NAMES, "inactive_joints", "joint")
 
 
 #: The demo's default sequence: the Chinese number gestures, then the hand relaxes.

@@ -40,6 +40,8 @@ POINTS_PER_LINE = 6
 #: False-position steps toward where a joint's step first meets an object (the clearance is close
 #: to linear over one step; the joint ends on the free side of the last bracket).
 FALSE_POSITION_STEPS = 4
+#: A segment this close to an object touches it (a stopped joint ends just short of contact).
+TOUCHING_M = 1e-4
 _NORMAL_STEP_M = 1e-6
 
 
@@ -110,16 +112,25 @@ class HandContact:
                 f"hand by {-clearance[segment, number] * 1e3:.1f} mm; move it away from the hand"
             )
 
-    def clearance_m(self, angle_rad: np.ndarray) -> np.ndarray:
-        """(..., 13, objects): each segment's clearance to each object at ``angle_rad`` (..., 12);
-        negative: inside. Any leading axes are one batched pass."""
+    def _geometry(self, angle_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Segment orientations (..., 13, 3, 3) and hinges (..., 13, 3), the skeleton's sample
+        points (..., P, 3) and their signed distances to each object (..., P, objects), at
+        ``angle_rad`` (..., 12): any leading axes are one batched pass."""
         world = self.kinematics.segment_orientations(angle_rad)
         origin = self.kinematics.segment_origins(world)
         points = origin[..., self._owner, :] + np.einsum(
             "...pij,pj->...pi", world[..., self._owner, :, :], self._points_m
         )
-        distance = np.stack([o.signed_distance_m(points) for o in self.objects], axis=-1) - self.radius_m
-        return np.minimum.reduceat(distance, self._segment_starts, axis=-2)
+        return world, origin, points, np.stack([o.signed_distance_m(points) for o in self.objects], axis=-1)
+
+    def _segment_clearance(self, distance_m: np.ndarray) -> np.ndarray:
+        """(..., 13, objects) from the points' signed distances: each segment's nearest, less its radius."""
+        return np.minimum.reduceat(distance_m - self.radius_m, self._segment_starts, axis=-2)
+
+    def clearance_m(self, angle_rad: np.ndarray) -> np.ndarray:
+        """(..., 13, objects): each segment's clearance to each object at ``angle_rad`` (..., 12);
+        negative: inside."""
+        return self._segment_clearance(self._geometry(angle_rad)[3])
 
     def _joint_clearance(self, angle_rad: np.ndarray, joints: np.ndarray) -> np.ndarray:
         """Each of ``joints``' smallest clearance over its subtree's segments and every object."""
@@ -138,8 +149,10 @@ class HandContact:
         # That is tried with the whole step, in one batched pass (the palm base never moves).
         step = proposed_rad - previous_rad
         held = self.stopped & (step * self._push_sign > 0.0)
-        candidates = np.stack([proposed_rad, np.where(held, previous_rad, proposed_rad)])
-        nearest = self.clearance_m(candidates[: 2 if held.any() else 1])[:, 1:].min(axis=(1, 2))
+        candidates = (
+            np.stack([proposed_rad, np.where(held, previous_rad, proposed_rad)]) if held.any() else proposed_rad[None]
+        )
+        nearest = self.clearance_m(candidates)[:, 1:].min(axis=(1, 2))
         if nearest[0] >= 0.0:
             self._margin_m = float(nearest[0])
             self.stopped = self._free
@@ -189,16 +202,12 @@ class HandContact:
     def contacts(self, angle_rad: np.ndarray, held_moment_nm: np.ndarray) -> Contacts:
         """The contact forces at ``angle_rad`` (after ``resolve``) from the actuators' moments there."""
         count = len(self.objects)
-        clearance = self.clearance_m(angle_rad)
-        touching = clearance < 1e-4
+        world, origin, points, distance = self._geometry(angle_rad)
+        touching = self._segment_clearance(distance) < TOUCHING_M
         force = np.zeros(count)
         joints = np.flatnonzero(self.stopped & (held_moment_nm > 0.0))
-        if not joints.size or not count:
+        if not joints.size:
             return self._contacts(force, touching)
-        world = self.kinematics.segment_orientations(angle_rad)
-        origin = self.kinematics.segment_origins(world)
-        points = origin[self._owner] + np.einsum("pij,pj->pi", world[self._owner], self._points_m)
-        distance = np.stack([o.signed_distance_m(points) for o in self.objects], axis=-1)  # (P, objects)
         # Each stopped joint's contact: the point of its subtree nearest an object.
         in_subtree = self._subtree[joints][:, self._owner]  # (J, P)
         masked = np.where(in_subtree[:, :, None], distance[None], np.inf).reshape(len(joints), -1)
