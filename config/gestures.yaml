@@ -9,8 +9,8 @@
 #   pinky, ring 27..93, 20..105; middle, index 18..93, 7..105; thumb 1..93, -16..105;
 #   left palm 40..68; right palm -20..21. A target beyond its joint's reach is an error.
 # Each gesture has a kind (basic, number, opposition, grasp, pinch, palm). "opposition" solves the
-# thumb, right palm, the finger and (pinky, ring) left palm from the kinematics so that the thumb tip
-# meets the fingertip, or stays gap_mm from it (a ball between them).
+# thumb, right palm, the finger and (pinky, ring) left palm from the kinematics so that the thumb's
+# pad meets the fingertip's pad, facing it, or stays gap_mm from it (a ball of that diameter between).
 # The hand has no abduction joints (fingers cannot spread or close sideways): grasps of the
 # manufacturing taxonomy that spread the fingers around an object are approximated by curling them.
 # A finger's distal line also inflates its proximal segment's ventilation chamber, so a fully
@@ -199,7 +199,7 @@ gestures:
   pinch_tissue:
     kind: pinch
     description: two-finger pinch of a tissue between thumb tip and index fingertip
-    opposition: {finger: index, gap_mm: 1.0}
+    opposition: {finger: index, gap_mm: 0.1}
   pinch_stick:
     kind: pinch
     description: slender-stick pinch (8 mm) between thumb and index, middle finger behind it

@@ -78,7 +78,11 @@ imu_mounting_yaw_pitch_roll_deg:
   thumb_proximal: [0.0, 0.0, 90.0]
   thumb_distal: [0.0, 0.0, 0.0]
 
-# Each fingertip (the pad that touches in an opposition) in its distal segment's frame (mm).
+# Half the thickness of every segment around its hinge-to-hinge line (mm): the simulated hand's
+# contact geometry, and how far below the tip a fingertip's pad lies (HandKinematics.fingertip_pads).
+segment_radius_mm: 9.0
+
+# Each fingertip, the end of its distal segment's line, in that segment's frame (mm).
 fingertip_mm:
   pinky: [22.0, 0.0, 0.0]
   ring: [26.0, 0.0, 0.0]

@@ -48,8 +48,8 @@ imu:
   quaternion_imus: []           # IMUs (names) that fuse on board and send orientation quaternions
   absent_imus: []               # IMUs (names) not fitted: never sampled, flagged invalid (a scene sets these)
 
-contact:                        # rigid objects fixed in front of the hand (a scene sets them)
-  segment_radius_mm: 9.0        # each segment's half thickness around its hinge-to-hinge skeleton
+contact:                        # rigid objects fixed in front of the hand (a scene sets them); the
+                                # segments' thickness is kinematics.yaml's segment_radius_mm
   objects: []                   # each: name, shape (sphere | cylinder | box), diameter_mm (sphere,
                                 # cylinder), length_mm (cylinder, along its z), size_mm (box: x y z),
                                 # position_mm and yaw_pitch_roll_deg (palm base frame), mass_kg, friction

@@ -103,12 +103,12 @@ def test_a_fingertip_pressed_on_a_plate_gives_the_models_blocked_force(kinematic
     pressure[MIDDLE] = pressure_kpa * 1e3
     expected = finger_blocked_force(model, middle, pressure[MIDDLE[0]], pressure[MIDDLE[1]], tuple(rest[MIDDLE]))
     normal = np.array([expected.normal[0], 0.0, expected.normal[1]])  # the middle finger flexes in x-z
-    radius_m = SimSettings().segment_radius_m
+    radius_m = kinematics.segment_radius_m
     plate = SceneObject(
         "plate", "box", np.array([0.004, 0.004, 0.001]), tip + normal * (radius_m + 0.0011),
         rotation_between(np.array([0.0, 0.0, 1.0]), normal), 0.0, 0.5,
     )  # fmt: skip
-    contact = HandContact(kinematics, (plate,), radius_m)
+    contact = HandContact(kinematics, (plate,))
     contact.check_clear(rest)
     target, angle = model.equilibrium(pressure).angle_rad, rest.copy()
     for _ in range(2000):  # the plant's first-order approach, 1-ms steps

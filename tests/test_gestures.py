@@ -32,15 +32,21 @@ def test_library_has_what_the_paper_shows(library):
     assert {"hook_index", "large_wrap_two_finger"} <= set(library.names)
 
 
-def test_oppositions_bring_the_thumb_tip_to_each_fingertip(library, hand_model, kinematics):
+def test_oppositions_bring_the_thumb_pad_to_each_fingertip_pad_skin_to_skin(library, hand_model, kinematics):
+    thumb = FINGERS.index("thumb")
     for finger in ["index", "middle", "ring", "pinky"]:
-        gesture = library[f"thumb_to_{finger}"]
-        tips = kinematics.fingertip_positions(gesture.resolved_targets(hand_model.rest_angle_rad))
-        apart = np.linalg.norm(tips[FINGERS.index("thumb")] - tips[FINGERS.index(finger)])
-        assert apart < 5e-3, (finger, apart)
+        angles = library[f"thumb_to_{finger}"].resolved_targets(hand_model.rest_angle_rad)
+        pads, normals = kinematics.fingertip_pads(angles)
+        other = FINGERS.index(finger)
+        assert np.linalg.norm(pads[thumb] - pads[other]) < 3e-3, finger
+        # The tips' lines stay a finger's thickness apart: the pads meet, the fingers do not overlap.
+        tips = kinematics.fingertip_positions(angles)
+        assert np.linalg.norm(tips[thumb] - tips[other]) > kinematics.segment_radius_m, finger
     ball = library["ball_thumb_middle"].resolved_targets(hand_model.rest_angle_rad)
-    tips = kinematics.fingertip_positions(ball)
-    assert np.linalg.norm(tips[FINGERS.index("thumb")] - tips[FINGERS.index("middle")]) == pytest.approx(0.06, abs=3e-3)
+    pads, normals = kinematics.fingertip_pads(ball)
+    middle = FINGERS.index("middle")
+    assert np.linalg.norm(pads[thumb] - pads[middle]) == pytest.approx(0.06, abs=3e-3)  # the ball's diameter
+    assert normals[thumb] @ normals[middle] < -0.5  # the pads face each other across the ball
 
 
 def test_every_configured_gesture_is_within_reach_and_the_limits(library, hand_model):
@@ -132,7 +138,7 @@ def test_ramp_is_smooth_and_ends_on_target():
         (
             "opposition: {finger: pinky, gap_mm: 60.0}",
             "opposition: {finger: pinky, gap_mm: 140.0}",
-            r"gestures\.ball_thumb_pinky\.opposition\.finger: the thumb tip comes no closer than",
+            r"gestures\.ball_thumb_pinky\.opposition\.finger: the thumb.s pad comes no closer than",
         ),
         (
             "steps: [number_0, number_1,",
@@ -233,7 +239,8 @@ def test_the_gallery_draws_every_gesture(tmp_path: Path, library, hand_model, ki
 
     strips = hand_strips(kinematics, library["thumb_to_index"].resolved_targets(hand_model.rest_angle_rad))
     assert len(strips) == 3 + len(FINGERS)
-    np.testing.assert_allclose(strips[-1][-1], strips[-2][-1], atol=5e-3)  # thumb tip on index tip
+    # The thumb's line ends within two finger thicknesses of the index's: their pads touch.
+    assert np.linalg.norm(strips[-1][-1] - strips[-2][-1]) < 2 * kinematics.segment_radius_m + 3e-3
     path = tmp_path / "gallery.png"
     few = GestureLibrary({name: library[name] for name in ("relax", "fist", "thumb_to_index")})
     plot_gallery(few, kinematics, hand_model.rest_angle_rad, path)

@@ -131,7 +131,7 @@ def check_configuration(
     if simulated:
         sim = load_sim_settings(scene=scene)
         if sim.objects:
-            contact = HandContact(kinematics, sim.objects, sim.segment_radius_m)
+            contact = HandContact(kinematics, sim.objects)
             contact.check_clear(model.rest_angle_rad)
     return GraphConfiguration(params_file, parameters, frames_file)
 

@@ -1,8 +1,8 @@
 """The gesture library: named sets of joint-angle targets, read from YAML and validated.
 
 A gesture gives each finger a *posture* (named proximal/distal angles), may set single joints
-explicitly, and may be an *opposition*: the thumb tip brought to a fingertip (or to a gap from it,
-for a ball), solved from the kinematics (oppositions.py). Any joint it leaves out rests (its chamber
+explicitly, and may be an *opposition*: the thumb's pad brought to a fingertip's pad (or to a gap
+from it, for a ball), solved from the kinematics (oppositions.py). Any joint it leaves out rests (its chamber
 vented, the joint at its printed pre-bend). Every target must lie within the joint's reach over the
 pressure limits, per the actuator model; an error names the gesture and the joint. Angles in the
 file are degrees of flexion from straight (see osor_msgs_py.layout); here radians.
@@ -111,7 +111,7 @@ def _opposition(node: ConfigNode, reach: Reach, target_deg: np.ndarray) -> None:
         gap_m=gap_m,
     )
     if error_m > OPPOSITION_TOLERANCE_M:
-        raise node.error("finger", f"the thumb tip comes no closer than {error_m * 1e3:.1f} mm to the wanted gap")
+        raise node.error("finger", f"the thumb's pad comes no closer than {error_m * 1e3:.1f} mm to the wanted gap")
     moved = opposition_joints(finger)
     target_deg[moved] = np.rad2deg(angles[moved])
 

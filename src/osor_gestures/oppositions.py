@@ -1,13 +1,16 @@
 """Thumb-to-finger postures solved from the kinematics (pure, no rclpy).
 
-An opposition brings the thumb tip to a fingertip (paper Fig. 9b), or, for a ball grasp, to a given
-distance from it. The joints that move are the thumb's two and the right palm's, the finger's two,
-and for the pinky and ring (which hang from the left palm) the left palm's; every other joint rests.
-The solution minimises the squared tip distance error within each joint's reach (less a margin, so
-that a print stiffer than the nominal one still gets there), with a faint pull toward the middle of
-each range that picks one natural pose among the many that touch. A seeded random search in a box
-that shrinks around its best point, then damped Gauss-Newton steps kept inside the reach:
-deterministic, and robust where the reach's bounds are active (plain projected steps stall there).
+An opposition brings the thumb's pad to a fingertip's pad (paper Fig. 9b), or, for a ball grasp, to
+a given distance from it: the points of the tips' surfaces that press (``fingertip_pads``), facing
+each other, so that the fingers meet skin to skin rather than through each other. The joints that
+move are the thumb's two and the right palm's, the finger's two, and for the pinky and ring (which
+hang from the left palm) the left palm's; every other joint rests. The solution minimises the
+squared pad distance error, and how far the pads are from facing, within each joint's reach (less
+a margin, so that a print stiffer than the nominal one still gets there), with a faint pull toward
+the middle of each range that picks one natural pose among the many that touch. A seeded random
+search in a box that shrinks around its best point, then damped Gauss-Newton steps kept inside the
+reach: deterministic, and robust where the reach's bounds are active (plain projected steps stall
+there).
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ ITERATIONS = 20
 STEP_RAD = 1e-4  # finite-difference step of the Jacobian
 CENTRE_WEIGHT_M2_PER_RAD2 = 1e-6  # (1 mm)^2 per rad^2 from the middle of the range
 PRESSURE_WEIGHT_M_PER_PA = 1e-6  # a pressure 1 kPa beyond a limit weighs as 1 mm of tip error
+FACING_WEIGHT_M = 2e-3  # pads' normals a unit from opposite weigh as 2 mm of pad distance
 DAMPING = 1e-7  # Levenberg-Marquardt damping of the normal equations (m^2/rad^2)
 GRID = 41  # per angle of a finger's (proximal, distal) pair in the table of held angles
 
@@ -87,7 +91,7 @@ def solve_opposition(
     high_rad: np.ndarray,
     gap_m: float = 0.0,
 ) -> tuple[np.ndarray, float]:
-    """Joint angles (12,) that put the thumb tip ``gap_m`` from ``finger``'s tip, and the distance
+    """Joint angles (12,) that put the thumb's pad ``gap_m`` from ``finger``'s pad, and the distance
     error (m) they leave; joints not involved rest. Both fingers' angles must be ``held`` by
     pressures within the limits."""
     if finger not in FINGERS or finger == "thumb":
@@ -99,16 +103,18 @@ def solve_opposition(
     rest_rad = held.rest_rad
 
     def residuals(x: np.ndarray) -> np.ndarray:
-        """(..., k + n): the tip error (the tips' difference when they are to touch, smooth where
-        the distance is not; else the distance error), then the pull toward the range's middle."""
+        """(..., k + n): the pad error (the pads' difference when they are to touch, smooth where
+        the distance is not; else the distance error), then how far they are from facing, the
+        pressures beyond the limits and the pull toward the range's middle."""
         q = np.broadcast_to(rest_rad, (*x.shape[:-1], rest_rad.size)).copy()
         q[..., moved] = x
-        tips = kinematics.fingertip_positions(q)
-        apart = tips[..., thumb, :] - tips[..., other, :]
+        pads, normals = kinematics.fingertip_pads(q)
+        apart = pads[..., thumb, :] - pads[..., other, :]
         error = apart if gap_m == 0.0 else (np.linalg.norm(apart, axis=-1) - gap_m)[..., None]
+        facing = FACING_WEIGHT_M * (normals[..., thumb, :] + normals[..., other, :])
         beyond = np.stack([held.beyond_pa(q, thumb), held.beyond_pa(q, other)], -1)
         return np.concatenate(
-            [error, PRESSURE_WEIGHT_M_PER_PA * beyond, np.sqrt(CENTRE_WEIGHT_M2_PER_RAD2) * (x - centre)], -1
+            [error, facing, PRESSURE_WEIGHT_M_PER_PA * beyond, np.sqrt(CENTRE_WEIGHT_M2_PER_RAD2) * (x - centre)], -1
         )
 
     def tip_error_m(x: np.ndarray) -> float:

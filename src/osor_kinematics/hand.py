@@ -46,6 +46,7 @@ class HandKinematics:
     imu_position_m: np.ndarray  # (13, 3) each IMU in its segment's frame
     imu_mounting: np.ndarray  # (13, 3, 3) segment-from-sensor rotation of each IMU
     fingertip_m: np.ndarray  # (5, 3) each finger's tip in its distal segment's frame, FINGERS order
+    segment_radius_m: float  # half a segment's thickness around its hinge-to-hinge (or tip) line
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_levels", _tree_levels())
@@ -116,6 +117,17 @@ class HandKinematics:
         origin = self.segment_origins(world)[..., self._distal, :]
         return origin + (world[..., self._distal, :, :] @ self.fingertip_m[:, :, None])[..., 0]
 
+    def fingertip_pads(self, angle_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Where each fingertip touches what it presses: the point of its surface on the palm side
+        (-z of the distal segment, the way the finger flexes), ``segment_radius_m`` below the tip,
+        and the outward normal there; world positions relative to the palm base origin, (..., 5, 3)
+        each, FINGERS order."""
+        world = self.segment_orientations(angle_rad)
+        distal = world[..., self._distal, :, :]
+        origin = self.segment_origins(world)[..., self._distal, :]
+        normal = -distal[..., :, 2]
+        return origin + (distal @ self.fingertip_m[:, :, None])[..., 0] + self.segment_radius_m * normal, normal
+
 
 def load_hand_kinematics(directory: Path | None = None) -> HandKinematics:
     """Geometry from ``kinematics.yaml``: attachment rotations, hinge positions, IMU poses, palm pose."""
@@ -134,5 +146,6 @@ def load_hand_kinematics(directory: Path | None = None) -> HandKinematics:
     mounting = from_yaw_pitch_roll(np.deg2rad(per_name("imu_mounting_yaw_pitch_roll_deg", IMU_NAMES, "IMU")))
     palm = from_yaw_pitch_roll(np.deg2rad(config.numbers("palm_base_yaw_pitch_roll_deg", length=3)))
     fingertip_m = per_name("fingertip_mm", FINGERS, "finger") * 1e-3
+    radius_m = config.number("segment_radius_mm", low=1.0, high=30.0) * 1e-3
     config.check_unknown_keys()
-    return HandKinematics(attach, palm, origin_m, imu_position_m, mounting, fingertip_m)
+    return HandKinematics(attach, palm, origin_m, imu_position_m, mounting, fingertip_m, radius_m)

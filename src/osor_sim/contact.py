@@ -1,6 +1,6 @@
 """The hand's segments against a scene's rigid objects: joints stop where a segment meets an object.
 
-Geometry. Each of the 13 segments is a swept sphere of radius ``segment_radius_m`` around the
+Geometry. Each of the 13 segments is a swept sphere of radius ``kinematics.segment_radius_m`` around the
 lines from its hinge to its children's hinges (or its fingertip), sampled at a few points. Its
 clearance to an object is the objects' signed distance at those points minus the radius.
 
@@ -59,10 +59,10 @@ class Contacts:
 class HandContact:
     """Segments as swept spheres against fixed objects; see the module docstring."""
 
-    def __init__(self, kinematics: HandKinematics, objects: tuple[SceneObject, ...], segment_radius_m: float) -> None:
+    def __init__(self, kinematics: HandKinematics, objects: tuple[SceneObject, ...]) -> None:
         self.kinematics = kinematics
         self.objects = objects
-        self.radius_m = segment_radius_m
+        self.radius_m = kinematics.segment_radius_m
         points, owner = [], []
         for segment in range(NUM_IMUS):
             ends = [kinematics.joint_origin_m[j] for j in range(NUM_JOINTS) if JOINT_PARENT_IMU[j] == segment]
@@ -95,7 +95,7 @@ class HandContact:
             for j in level:
                 below = [reach[c] for c in range(NUM_JOINTS) if JOINT_PARENT_IMU[c] == JOINT_CHILD_IMU[j]]
                 reach[j] = line_m[int(JOINT_CHILD_IMU[j])] + max(below, default=0.0)
-        self._reach_m = reach + segment_radius_m
+        self._reach_m = reach + self.radius_m
         self._margin_m = -np.inf  # clearance left since the last computed one (none yet)
         self._free = np.zeros(NUM_JOINTS, dtype=bool)
         self.stopped = self._free

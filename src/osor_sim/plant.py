@@ -92,7 +92,7 @@ class HandPlant:
         self._effective_pa = self.pressure_pa
         self.contact = None
         if settings.objects:
-            self.contact = HandContact(kinematics, settings.objects, settings.segment_radius_m)
+            self.contact = HandContact(kinematics, settings.objects)
             self.contact.check_clear(self.angle_rad)
 
     @property

@@ -49,7 +49,6 @@ class SimSettings:
     wrist: WristMotionSettings = field(default_factory=WristMotionSettings)
     faults: FaultSettings = field(default_factory=FaultSettings)
     objects: tuple[SceneObject, ...] = ()  # rigid, fixed in the palm base frame (osor_sim.contact)
-    segment_radius_m: float = 0.009  # each segment's half thickness around its skeleton
 
 
 def config_int(node: ConfigNode, key: str, choices: tuple[int, ...]) -> int:
@@ -141,10 +140,15 @@ def load_sim_settings(directory: Path | None = None, scene: Scene | None = None)
         imu=_imu(imu),
         wrist=_wrist(config.node("wrist_motion")),
         faults=load_faults(config.node("faults")),
-        objects=load_objects(contact := config.node("contact")),
-        segment_radius_m=contact.number("segment_radius_mm", low=1.0, high=30.0) * 1e-3,
+        objects=_objects(config.node("contact")),
     )
     config.check_unknown_keys()
     if settings.status_rate_hz > settings.telemetry_rate_hz:
         raise config.error("status_rate_hz", "must not exceed telemetry_rate_hz")
     return settings
+
+
+def _objects(contact: ConfigNode) -> tuple[SceneObject, ...]:
+    objects = load_objects(contact)
+    contact.check_unknown_keys()
+    return objects
