@@ -1,0 +1,11 @@
+# One finger on a ball (paper Sec. V: a 60 mm sphere held by each single finger): the index closes on
+# a ball placed where its pad meets it, clear of the resting hand. The other chambers stay vented and
+# their IMUs absent. (The ring finger has no such place: it curls under the palm through the space
+# the resting index, middle and thumb take.)
+description: the index closing on a 60 mm ball under the palm (fist, index only)
+joints: [index_proximal, index_distal]
+gesture: fist
+sim:
+  contact:
+    objects:
+      - {name: ball, shape: sphere, diameter_mm: 60.0, position_mm: [50.0, -10.0, -50.0], mass_kg: 0.1, friction: 0.8}

@@ -1,0 +1,65 @@
+"""The paper's grasps in simulation: each ball scene's gesture, run through the whole pipeline (the
+simulated firmware and plant with contact, the driver's core and estimator, the gesture's closed
+loop), closes its finger on the ball and holds it for the paper's 30 s."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from osor_actuator import load_hysteresis
+from osor_config.scenes import load_scene
+from osor_gestures.closed_loop import ClosedLoopSettings
+from osor_gestures.library import load_gesture_library
+from osor_gestures.motion import GestureMove, SettleSettings
+from osor_gestures.planner import plan_gesture, with_joints_vented
+from osor_msgs_py.layout import IMU_NAMES, JOINT_NAMES
+from osor_sim.settings import load_sim_settings
+
+from .simhand import SimulatedHand
+
+PERIOD_S = 0.02  # the gesture node's command period
+HOLD_S = 30.0  # paper Sec. V: each finger held the sphere for over 30 s
+
+
+@pytest.fixture(scope="module")
+def library():
+    return load_gesture_library()
+
+
+@pytest.mark.parametrize("scene_name", ["ball", "ball_thumb", "ball_index", "ball_pinky"])
+def test_each_single_finger_closes_on_its_ball_and_holds_it_for_thirty_seconds(
+    scene_name, library, kinematics, hand_model
+):
+    scene = load_scene(scene_name)
+    active = list(scene.active_joints)
+    finger = JOINT_NAMES[active[0]].removesuffix("_proximal")
+    sim = dataclasses.replace(load_sim_settings(scene=scene), ticks_per_wake=4)
+    hand = SimulatedHand(sim, kinematics, output_every=5)
+    hand.run(1.0)
+    inactive = tuple(j for j in range(len(JOINT_NAMES)) if j not in active)
+    plan = with_joints_vented(plan_gesture(library[scene.gesture], hand_model), inactive)
+    hysteresis = load_hysteresis()
+    move = GestureMove(
+        plan, np.zeros(12), hand.now_s, duration_s=0.5, limits_pa=(-50e3, 140e3),
+        closed_loop=ClosedLoopSettings(), settle=SettleSettings(), hysteresis=hysteresis,
+    )  # fmt: skip
+    start_s, held_angles = hand.now_s, []
+    for period in range(round((3.0 + HOLD_S) / PERIOD_S)):
+        hand.run(PERIOD_S)
+        sample = hand.samples[-1]
+        hysteresis.update(sample.pressure_pa)
+        hand.command(move.step(hand.now_s, sample.angle_rad, sample.velocity_rad_s, sample.pressure_pa))
+        del hand.samples[:-1]
+        if hand.now_s - start_s > 3.0 and period % 50 == 0:  # once a second through the hold
+            contacts = hand.plant.contacts()
+            assert contacts.touching[IMU_NAMES.index(f"{finger}_distal"), 0], hand.now_s - start_s
+            assert contacts.carries_weight[0], hand.now_s - start_s
+            held_angles.append(hand.plant.angle_rad[active].copy())
+    outcome = move.outcome
+    assert outcome is not None and outcome.summary().startswith("fist: grasped in "), outcome
+    assert set(outcome.held) == {f"{finger}_proximal", f"{finger}_distal"}
+    assert np.ptp(np.rad2deg(held_angles), axis=0).max() < 0.5  # still on the ball, not slipping or pressing on
+    assert 0.5 < hand.plant.contacts().force_n[0] < 12.0
