@@ -38,6 +38,7 @@ driver:
       dynamic_noise_gain: 1.0
       gate_sigma: 5.0
       reacquire_after_s: 0.25
+      gyro_hold_s: 0.1
       coast_time_s: 0.2
       joint_accel_std_rad_s2: 50.0
       max_joint_rate_rad_s: 10.0

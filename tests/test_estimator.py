@@ -248,26 +248,57 @@ def test_a_joint_with_an_unknown_rate_coasts_to_a_hold_and_grows_uncertain(kinem
     for _ in range(100):
         estimator.update(accel, gyro, valid, 1e-3)
     settled = estimator.angle_std_rad.copy()
-    valid[5] = False
+    silent = IMU_NAMES.index("ring_proximal")
+    as_child, as_parent = silent == JOINT_CHILD_IMU, silent == JOINT_PARENT_IMU
+    valid[silent] = False
     estimator.update(accel, gyro, valid, 1e-3)
-    touched = (JOINT_PARENT_IMU == 5) | (JOINT_CHILD_IMU == 5)
-    assert (estimator.angle_std_rad[touched] > settled[touched]).all()
-    assert not estimator.rate_known[touched].any() and estimator.rate_known[~touched].all()
+    assert (estimator.angle_std_rad[as_child] > settled[as_child]).all()
+    # Where the silent IMU is the parent, its last sample stands in: that joint's rate stays known.
+    assert not estimator.rate_known[as_child].any() and estimator.rate_known[~as_child].all()
     # Moving when the IMU goes silent: the last rate carries on, fading to a hold.
     rate = np.zeros(12)
-    rate[touched] = 1.0
-    valid[5] = True
-    estimator.update(*_ideal_samples(kinematics, hand_model.rest_angle_rad, rate), valid, 1e-3)
-    valid[5] = False
-    estimator.update(accel, gyro, valid, 1e-3)
-    assert 0.9 < estimator.velocity_rad_s[touched].min() < 1.0
+    rate[as_child] = 1.0
+    moving = _ideal_samples(kinematics, hand_model.rest_angle_rad, rate)
+    valid[silent] = True
+    estimator.update(*moving, valid, 1e-3)
+    valid[silent] = False
+    estimator.update(*moving, valid, 1e-3)
+    assert 0.9 < estimator.velocity_rad_s[as_child].min() < 1.0
+    assert np.abs(estimator.velocity_rad_s[as_parent]).max() < 1e-6  # carried along, not moving itself
     angle = estimator.angle_rad.copy()
-    coast_s = estimator.settings.coast_time_s
-    for _ in range(round(10 * coast_s / 1e-3)):
-        estimator.update(accel, gyro, valid, 1e-3)
-    assert np.abs(estimator.velocity_rad_s[touched]).max() < 1e-4
+    coast_s, hold_s = estimator.settings.coast_time_s, estimator.settings.gyro_hold_s
+    for step in range(round(10 * coast_s / 1e-3)):
+        estimator.update(*moving, valid, 1e-3)
+        if step == round(hold_s / 1e-3):
+            assert not estimator.rate_known[as_parent].any()  # a parent's sample stands in only so long
+    assert np.abs(estimator.velocity_rad_s[as_child]).max() < 1e-4
     assert np.abs(estimator.angle_rad - angle).max() < 1.1 * coast_s  # coasted coast_time_s' worth of 1 rad/s
-    assert (estimator.angle_std_rad[touched] > np.deg2rad(10.0)).all()  # and knows it no longer knows
+    assert (estimator.angle_std_rad[as_child] > np.deg2rad(10.0)).all()  # and knows it no longer knows
+
+
+@pytest.mark.parametrize("silent_imu", ["middle_proximal", "middle_distal"])
+def test_a_gap_in_one_imu_during_an_acceleration_is_bridged_by_a_straight_line(kinematics, hand_model, silent_imu):
+    """The middle finger's joints accelerate steadily at 100 Hz; one IMU misses four samples. Once it
+    reports again, the angles are those of the filter that missed nothing: a joint whose child was
+    silent has coasted, one whose parent was silent (the proximal segment's IMU, for the distal joint)
+    has used the parent's last sample, and both are corrected by the straight line from the last
+    sample to the next (exact for a steady acceleration). Gravity is given almost no weight, so the
+    rates decide."""
+    settings = EstimatorSettings(accel_noise_m_s2=1e4)
+    whole, gapped = _new_filter(kinematics, hand_model, settings), _new_filter(kinematics, hand_model, settings)
+    middle = [joint_index("middle_proximal"), joint_index("middle_distal")]
+    dt_s, valid = 0.01, np.ones(13, dtype=bool)
+    for step in range(20):
+        rate = np.zeros(12)
+        rate[middle] = [100.0 * step * dt_s, -60.0 * step * dt_s]  # rad/s, from rest: a pneumatic start
+        sample = _ideal_samples(kinematics, hand_model.rest_angle_rad, rate)
+        whole.update(*sample, valid, dt_s)
+        gapped_valid = valid.copy()
+        gapped_valid[IMU_NAMES.index(silent_imu)] = not 8 <= step < 12
+        gapped.update(*sample, gapped_valid, dt_s)
+        if step == 11:
+            assert np.abs(gapped.angle_rad - whole.angle_rad).max() > 0.01  # the gap shows while it lasts ...
+    np.testing.assert_allclose(gapped.angle_rad, whole.angle_rad, atol=1e-4)  # ... and not after it
 
 
 def test_ten_minutes_of_motion_show_no_growth_of_error(kinematics, hand_model):

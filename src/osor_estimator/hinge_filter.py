@@ -25,9 +25,12 @@ vertical. A joint is one rotational DOF about a known axis, and everything it ne
   innovations beyond ``gate_sigma`` are rejected, and a joint that rejects everything for
   ``reacquire_after_s`` forgets its angle and re-acquires it (a wrong first lock cannot persist).
 * **Continuity.** Innovations are wrapped to (-pi, pi]; the angle itself never is.
-* **Bad samples.** NaN, inf, saturated or invalid samples contribute nothing; a joint whose gyro
-  rate is unknown coasts on its last rate, fading to a hold within ``coast_time_s``, and its
-  uncertainty grows, observable in ``angle_std_rad``.
+* **Bad samples.** NaN, inf, saturated or invalid samples contribute nothing. A parent IMU's
+  missing gyro sample is its last one, for up to ``gyro_hold_s`` (parents turn more slowly than
+  what hangs from them); a joint whose child's is missing coasts on its last rate, fading to a
+  hold within ``coast_time_s``, and its uncertainty grows, observable in ``angle_std_rad``. When
+  the IMU reports again, the gap is redone as a straight line from the rate before it to the new
+  one: a joint that starts or stops moving in a gap has mostly accelerated.
 * **Absent IMUs.** An IMU the hand does not have (``absent_imus``) is not a bad sample: whatever
   arrives for it is ignored, the joints that need it are never measured and never report a known
   rate, and the other joints keep the batched path that a bad sample would turn off.
@@ -58,7 +61,8 @@ class EstimatorSettings:
     dynamic_noise_gain: float = 1.0  # weight of the two IMUs' disagreement in the angle noise
     gate_sigma: float = 5.0  # innovations beyond this many sigma are rejected ...
     reacquire_after_s: float = 0.25  # ... but this long without an accepted one resets the angle's prior
-    coast_time_s: float = 0.2  # while a gyro sample is missing, the last rate is kept, fading ...
+    gyro_hold_s: float = 0.1  # a parent IMU's missing gyro samples are its last one for this long
+    coast_time_s: float = 0.2  # while a joint's rate is unknown, its last rate is kept, fading ...
     joint_accel_std_rad_s2: float = 50.0  # ... and its uncertainty grows at this joint acceleration ...
     max_joint_rate_rad_s: float = 10.0  # ... up to this joint rate
     gravity_every: int = 2  # fuse the angle measurement on every n-th sample only (cheaper)
@@ -114,7 +118,16 @@ class HingeFilter:
         self._measurable = self._present[frames.parent_imu] & self._present[frames.child_imu]
         self._none = np.zeros(NUM_JOINTS, dtype=bool)
         self._unmeasured = 0  # samples predicted since the last angle measurement
-        self._outage_s = np.zeros(NUM_JOINTS)  # how long each joint's gyro rate has been unknown
+        self._outage_s = np.zeros(NUM_JOINTS)  # how long each joint's gyro rate has been unknown ...
+        self._rate_before = np.zeros(NUM_JOINTS)  # ... the rate before it (rad/s) ...
+        self._coasted_rad = np.zeros(NUM_JOINTS)  # ... what coasting has added since ...
+        self._in_outage = False  # ... and whether any measurable joint's is unknown now
+        self._last_gyro = np.zeros((NUM_IMUS, 3))  # each IMU's last gyro sample, and how long ago (s)
+        self._fresh = self._since_gyro_s = np.zeros(NUM_IMUS)  # (never written in place)
+        # Per joint, sum of t dt over the steps whose rate took a parent's sample held t old (s^2):
+        # what a straight line to the parent's next sample corrects.
+        self._held_moment_s2 = np.zeros(NUM_JOINTS)
+        self._holding = False  # any of them pending
         self._rejecting_s = np.zeros(NUM_JOINTS)  # how long each joint has rejected every measurement
         self.reacquisitions = np.zeros(NUM_JOINTS, dtype=np.int64)  # observable: times each lost track
         self._lever_m = np.concatenate([frames.parent_lever_m, frames.child_lever_m])  # (24, 3) chip frames
@@ -181,16 +194,19 @@ class HingeFilter:
             sample[self._absent] = 0.0
             valid = imu_valid | self._absent
         good = np.abs(sample) < self._full_scale  # False for NaN and inf too
-        if good.all() and valid.all():
+        if good.all() and valid.all() and not self._holding:
             pair = sample[self._pair_imus]
             rate_known = usable = self._measurable
             gyro_rows = None  # every row's gyro sample usable
+            self._last_gyro, self._since_gyro_s = sample[:, 3:], self._fresh
         else:
             ok = good.reshape(-1, 2, 3).all(axis=2) & (imu_valid & self._present)[:, None]  # (13, [accel, gyro])
-            pair = np.where(good, sample, 0.0)[self._pair_imus]
-            rate_known = ok[self._parent_imu, 1] & ok[self._child_imu, 1]
+            filled = np.where(good, sample, 0.0)
+            rate_known = self._hold_parents(filled, ok[:, 1], dt_s)
+            pair = filled[self._pair_imus]
+            measured = ok[self._parent_imu, 1] & ok[self._child_imu, 1]
             # The lever-arm term needs both gyros now (w) and at the baseline (w').
-            usable = ok[self._parent_imu, 0] & ok[self._child_imu, 0] & rate_known
+            usable = ok[self._parent_imu, 0] & ok[self._child_imu, 0] & measured
             gyro_rows = ok[self._pair_imus, 1]
         rate = pair[:, 3:]
         rate_y = np.einsum("ib,ib->i", self._axis_row, rate)
@@ -239,6 +255,8 @@ class HingeFilter:
             imu_valid = imu_valid | self._absent
         clean = (
             self._baseline_complete
+            and not self._in_outage
+            and not self._holding
             and imu_valid.all()
             and (np.abs(sample) < self._full_scale).all()
             and dt_s.min() > 0.0
@@ -252,6 +270,7 @@ class HingeFilter:
         rate = pair[:, :, 3:]
         rate_y = np.einsum("ib,nib->ni", self._axis_row, rate)
         self._predict_clean(rate_y[:, NUM_JOINTS:] - rate_y[:, :NUM_JOINTS], dt_s, total_s)
+        self._last_gyro, self._since_gyro_s = sample[-1, :, 3:], self._fresh
         self._since_measurement_s += total_s
         self._clock_s += total_s
         self._unmeasured += len(dt_s)
@@ -343,18 +362,50 @@ class HingeFilter:
         self.rate_known = self._measurable
         self._outage_s[:] = 0.0
 
+    def _hold_parents(self, sample: np.ndarray, gyro_ok: np.ndarray, dt_s: float) -> np.ndarray:
+        """Stand each missing gyro sample of ``sample`` (13, 6; in place) in with the IMU's last one
+        for up to ``gyro_hold_s``, for the joints it is the parent of, and correct those joints'
+        angles when it reports again (the module docstring). Returns whose rates are known, (12,)."""
+        since_s = np.where(gyro_ok, 0.0, self._since_gyro_s + dt_s)
+        back = gyro_ok & (self._since_gyro_s > 0.0)
+        pending = back[self._parent_imu] & (self._held_moment_s2 > 0.0)
+        if pending.any():
+            # The held samples against a straight line from the last sample to this one.
+            slope = (sample[:, 3:] - self._last_gyro) / (self._since_gyro_s + dt_s)[:, None]
+            turn = np.einsum("ib,ib->i", self._axis_row[:NUM_JOINTS], slope[self._parent_imu]) * self._held_moment_s2
+            self.angle_rad = self.angle_rad - np.where(pending, turn, 0.0)
+            self._held_moment_s2 = np.where(pending, 0.0, self._held_moment_s2)
+        held = ~gyro_ok & self._present & (since_s <= self.settings.gyro_hold_s)
+        sample[held, 3:] = self._last_gyro[held]
+        self._last_gyro = np.where(gyro_ok[:, None], sample[:, 3:], self._last_gyro)
+        self._since_gyro_s = since_s
+        rate_known = (gyro_ok | held)[self._parent_imu] & gyro_ok[self._child_imu]
+        uses = rate_known & held[self._parent_imu]
+        self._held_moment_s2 = self._held_moment_s2 + np.where(uses, since_s[self._parent_imu] * dt_s, 0.0)
+        self._holding = bool(self._held_moment_s2.any())
+        return rate_known
+
     def _predict(self, gyro_rate: np.ndarray, rate_known: np.ndarray, dt_s: float) -> None:
         """angle += (r - b) dt, and the covariance through F = [[1, -dt], [0, 1]]."""
         s = self.settings
         rate = gyro_rate - self.bias_rad_s
-        if rate_known is self._measurable:
+        if rate_known is self._measurable and not self._in_outage:
             rate_var, bias_dt = 2.0 * s.gyro_noise_rad_s**2 * dt_s**2, dt_s
-            self._outage_s[:] = 0.0
         else:
-            # A missing gyro sample: coast on the last rate, fading so an outage ends in a hold.
+            # A missing gyro sample: coast on the last rate, fading so an outage ends in a hold. When
+            # the rate is back, the outage is redone as a straight line from the rate before it to
+            # this one: a joint that started or stopped moving in a gap has mostly accelerated.
+            ended = rate_known & (self._outage_s > 0.0) & (self._outage_s <= s.coast_time_s)
+            if ended.any():
+                line = 0.5 * self._outage_s * (self._rate_before + rate) - self._coasted_rad
+                self.angle_rad = self.angle_rad + np.where(ended, line, 0.0)
+            starting = ~rate_known & (self._outage_s == 0.0)
+            self._rate_before = np.where(starting, self.velocity_rad_s, self._rate_before)
             coast = self.velocity_rad_s * np.exp(-dt_s / s.coast_time_s)
             rate = np.where(rate_known, rate, coast)
+            self._coasted_rad = np.where(rate_known, 0.0, self._coasted_rad + coast * dt_s)
             self._outage_s = np.where(rate_known, 0.0, self._outage_s + dt_s)
+            self._in_outage = bool((self._measurable & ~rate_known).any())
             unknown_std = np.minimum(s.joint_accel_std_rad_s2 * self._outage_s, s.max_joint_rate_rad_s)
             rate_var = np.where(rate_known, 2.0 * s.gyro_noise_rad_s**2, unknown_std**2) * dt_s**2
             bias_dt = np.where(rate_known, dt_s, 0.0)
