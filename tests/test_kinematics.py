@@ -83,3 +83,17 @@ def test_rotation_between_nearly_opposite_vectors_lands_on_the_target(source, ta
     rotation = rotation_between(source / np.linalg.norm(source), target / np.linalg.norm(target))
     np.testing.assert_allclose(rotation @ (source / np.linalg.norm(source)), target, atol=1e-9)
     np.testing.assert_allclose(rotation @ rotation.T, np.eye(3), atol=1e-12)
+
+
+def test_fingertip_pads_lie_on_the_palm_side_of_the_tips_and_face_the_way_the_fingers_flex(kinematics, rng):
+    angles = rng.uniform(0.0, 1.5, (20, 12))
+    pads, normals = kinematics.fingertip_pads(angles)
+    tips = kinematics.fingertip_positions(angles)
+    np.testing.assert_allclose(np.linalg.norm(normals, axis=-1), 1.0)
+    np.testing.assert_allclose(pads - tips, kinematics.segment_radius_m * normals, atol=1e-12)
+    # A little more flexion moves each tip the way its pad faces (positive angles flex toward the palm).
+    distal = [joint_index(f"{finger}_distal") for finger in ("pinky", "ring", "middle", "index", "thumb")]
+    flexed = angles.copy()
+    flexed[:, distal] += 1e-4
+    moved = kinematics.fingertip_positions(flexed) - tips
+    assert (np.einsum("nfi,nfi->nf", moved, normals) > 0.0).all()
