@@ -72,9 +72,9 @@ def test_a_live_sweep_calibrates_the_hand_and_its_recording_gives_the_same_fit(t
     assert again.returncode == 0, output
     refitted = load_actuator_calibration(offline)
     # The recording is read over the sweep alone (not the rest and the vent around it): the samples
-    # the live sweep fitted, to a period at either end.
+    # the live sweep fitted, but for the first setpoint's way through the driver (a few periods).
     live_samples, offline_samples = (int(re.search(r"\((\d+) samples\)", p.read_text())[1]) for p in (live, offline))
-    assert abs(live_samples - offline_samples) <= 2, (live_samples, offline_samples)
+    assert abs(live_samples - offline_samples) <= 5, (live_samples, offline_samples)
     # The recording and the live sweep both hold every message the driver sent: the same sweep, so
     # the same hand. A palm's stiffness and closing factor trade off over its short range, so the
     # two are compared by the angles they predict along the sweep, not factor by factor.

@@ -158,10 +158,16 @@ def _spin_until(executor: SingleThreadedExecutor, deadline_s: float) -> None:
 
 
 def _wait_for_driver(node: _SweepNode, executor: SingleThreadedExecutor, namespace: str) -> None:
+    """Until the driver is heard, and hears the sweep: a command sent before the driver has
+    discovered the sweep's publisher is lost, and the sweep would start late on the hand."""
     deadline_s = time.monotonic() + CONNECT_TIMEOUT_S
-    while time.monotonic() < deadline_s and (node.refusal is None or node.stale()):
+
+    def waiting() -> bool:
+        return node.refusal is None or bool(node.stale()) or node.command.get_subscription_count() == 0
+
+    while time.monotonic() < deadline_s and waiting():
         executor.spin_once(timeout_sec=0.05)
-    if node.refusal is None or node.stale():
+    if waiting():
         raise SweepError(
             f"no driver under {namespace} answered within {CONNECT_TIMEOUT_S:.0f} s "
             "(start the graph first, e.g. `osor up --nodes driver`)"
