@@ -42,6 +42,7 @@ from osor_msgs_py.names import (
     DRIVER_STATE_TOPIC,
     ENABLE_SERVICE,
     ESTOP_SERVICE,
+    HARDWARE_ID,
     JOINT_STATES_TOPIC,
     PRESSURE_COMMAND_TOPIC,
     PRESSURE_SETPOINTS_TOPIC,
@@ -248,7 +249,7 @@ class DriverNode(Node):
             level=DiagnosticStatus.ERROR if refusal else DiagnosticStatus.OK,
             name=f"{self.get_fully_qualified_name()}: commands",
             message=refusal or "accepting commands",
-            hardware_id="osor_hand",
+            hardware_id=HARDWARE_ID,
             values=[
                 KeyValue(key="accepting", value="false" if refusal else "true"),
                 KeyValue(key="link", value=core.state.value),
@@ -317,7 +318,7 @@ class DriverNode(Node):
             level=bytes([int(report.level)]),
             name=f"{self.get_fully_qualified_name()}: {report.name}",
             message=report.message,
-            hardware_id="osor_hand",
+            hardware_id=HARDWARE_ID,
             values=[KeyValue(key=key, value=value) for key, value in report.values.items()],
         )
 

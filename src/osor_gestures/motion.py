@@ -56,15 +56,19 @@ class MoveOutcome:
     held: tuple[str, ...]
     saturated: tuple[str, ...] = ()
 
+    @property
+    def verdict(self) -> str:
+        """reached, grasped (reached with joints held by contact) or not reached."""
+        return ("grasped" if self.held else "reached") if self.reached else "not reached"
+
     def summary(self) -> str:
         """e.g. 'fist: reached in 1.12 s, worst joint middle_distal 0.8 deg (RMS 0.4 deg)'; a move
         that settled with joints held by contact has "grasped" what holds them."""
         if self.worst_joint is None:
             text = f"{self.gesture}: {'done' if self.reached else 'no joint angle measured'} in {self.elapsed_s:.2f} s"
         else:
-            verdict = ("grasped" if self.held else "reached") if self.reached else "not reached"
             text = (
-                f"{self.gesture}: {verdict} in {self.elapsed_s:.2f} s, worst joint {self.worst_joint} "
+                f"{self.gesture}: {self.verdict} in {self.elapsed_s:.2f} s, worst joint {self.worst_joint} "
                 f"{np.rad2deg(self.worst_error_rad):.1f} deg (RMS {np.rad2deg(self.rms_error_rad):.1f} deg)"
             )
         if self.held:
@@ -211,6 +215,4 @@ def move_status(move: GestureMove | None) -> MoveStatus:
         return MoveStatus("idle", "no gesture", ())
     if move.outcome is None:
         return MoveStatus("moving", f"moving to {move.plan.gesture}", move.held_joints)
-    outcome = move.outcome
-    state = ("grasped" if outcome.held else "reached") if outcome.reached else "not reached"
-    return MoveStatus(state, outcome.summary(), move.held_joints)
+    return MoveStatus(move.outcome.verdict, move.outcome.summary(), move.held_joints)

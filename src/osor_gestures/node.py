@@ -53,6 +53,7 @@ from osor_msgs_py.names import (
     GESTURE_SERVICE_PREFIX,
     GESTURES_NODE,
     HAND_MARKERS_TOPIC,
+    HARDWARE_ID,
     JOINT_STATES_TOPIC,
     PRESSURE_COMMAND_TOPIC,
     gesture_service,
@@ -337,7 +338,7 @@ class GestureNode(Node):
                 level=DiagnosticStatus.OK if status.ok else DiagnosticStatus.WARN,
                 name=f"{self.get_fully_qualified_name()}: gesture",
                 message=status.message,
-                hardware_id="osor_hand",
+                hardware_id=HARDWARE_ID,
                 values=[
                     KeyValue(key="gesture", value="" if shown is None else shown.plan.gesture),
                     KeyValue(key="state", value=status.state),

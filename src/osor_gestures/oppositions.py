@@ -27,7 +27,7 @@ SHRINK = 0.7
 ITERATIONS = 20
 STEP_RAD = 1e-4  # finite-difference step of the Jacobian
 CENTRE_WEIGHT_M2_PER_RAD2 = 1e-6  # (1 mm)^2 per rad^2 from the middle of the range
-PRESSURE_WEIGHT_M_PER_PA = 1e-6  # a pressure 1 kPa beyond a limit weighs as 1 mm of tip error
+PRESSURE_WEIGHT_M_PER_PA = 1e-6  # a pressure 1 kPa beyond a limit weighs as 1 mm of pad distance
 FACING_WEIGHT_M = 2e-3  # pads' normals a unit from opposite weigh as 2 mm of pad distance
 DAMPING = 1e-7  # Levenberg-Marquardt damping of the normal equations (m^2/rad^2)
 GRID = 41  # per angle of a finger's (proximal, distal) pair in the table of held angles
@@ -117,7 +117,7 @@ def solve_opposition(
             [error, facing, PRESSURE_WEIGHT_M_PER_PA * beyond, np.sqrt(CENTRE_WEIGHT_M2_PER_RAD2) * (x - centre)], -1
         )
 
-    def tip_error_m(x: np.ndarray) -> float:
+    def pad_error_m(x: np.ndarray) -> float:
         return float(np.linalg.norm(residuals(x)[: 3 if gap_m == 0.0 else 1]))
 
     rng = np.random.default_rng(0)
@@ -141,4 +141,4 @@ def solve_opposition(
     best = x[0]
     angles = rest_rad.copy()
     angles[moved] = best
-    return angles, tip_error_m(best)
+    return angles, pad_error_m(best)

@@ -113,9 +113,11 @@ class HandKinematics:
 
     def fingertip_positions(self, angle_rad: np.ndarray) -> np.ndarray:
         """World positions of the 5 fingertips (FINGERS order) relative to the palm base origin, (..., 5, 3)."""
-        world = self.segment_orientations(angle_rad)
-        origin = self.segment_origins(world)[..., self._distal, :]
-        return origin + (world[..., self._distal, :, :] @ self.fingertip_m[:, :, None])[..., 0]
+        return self._fingertips(self.segment_orientations(angle_rad))
+
+    def _fingertips(self, world_from_segment: np.ndarray) -> np.ndarray:
+        origin = self.segment_origins(world_from_segment)[..., self._distal, :]
+        return origin + (world_from_segment[..., self._distal, :, :] @ self.fingertip_m[:, :, None])[..., 0]
 
     def fingertip_pads(self, angle_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Where each fingertip touches what it presses: the point of its surface on the palm side
@@ -123,10 +125,8 @@ class HandKinematics:
         and the outward normal there; world positions relative to the palm base origin, (..., 5, 3)
         each, FINGERS order."""
         world = self.segment_orientations(angle_rad)
-        distal = world[..., self._distal, :, :]
-        origin = self.segment_origins(world)[..., self._distal, :]
-        normal = -distal[..., :, 2]
-        return origin + (distal @ self.fingertip_m[:, :, None])[..., 0] + self.segment_radius_m * normal, normal
+        normal = -world[..., self._distal, :, :][..., 2]
+        return self._fingertips(world) + self.segment_radius_m * normal, normal
 
 
 def load_hand_kinematics(directory: Path | None = None) -> HandKinematics:

@@ -36,6 +36,8 @@ ESTOP_SERVICE = "estop"
 ENABLE_SERVICE = "enable"
 #: diagnostic_msgs/DiagnosticArray, the ROS-wide diagnostics topic (absolute).
 DIAGNOSTICS_TOPIC = "/diagnostics"
+#: ``hardware_id`` of every DiagnosticStatus the graph publishes.
+HARDWARE_ID = "osor_hand"
 
 IMU_TOPIC_PREFIX = "imu"
 

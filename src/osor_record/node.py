@@ -32,7 +32,14 @@ from rclpy.subscription import Subscription
 
 from osor_config import ConfigError
 from osor_msgs_py.convert import stamp_from_ns
-from osor_msgs_py.names import DEFAULT_NAMESPACE, DIAGNOSTICS_TOPIC, LATCHED_TOPICS, RECORDER_NODE, TOPIC_TYPES
+from osor_msgs_py.names import (
+    DEFAULT_NAMESPACE,
+    DIAGNOSTICS_TOPIC,
+    HARDWARE_ID,
+    LATCHED_TOPICS,
+    RECORDER_NODE,
+    TOPIC_TYPES,
+)
 from osor_msgs_py.qos import DIAGNOSTICS_QOS
 from osor_ros.params import declare_parameters, file_overrides
 from osor_ros.spin import spin_until_stopped
@@ -174,7 +181,7 @@ class RecorderNode(Node):
                 level=level,
                 name=f"{self.get_fully_qualified_name()}: recording",
                 message=message,
-                hardware_id="osor_hand",
+                hardware_id=HARDWARE_ID,
                 values=[
                     KeyValue(key="messages", value=str(recording.messages)),
                     KeyValue(key="dropped_after_a_failure", value=str(recording.dropped)),

@@ -45,18 +45,20 @@ class SceneObject:
         return np.linalg.norm(np.maximum(outside, 0.0), axis=-1) + np.minimum(outside.max(axis=-1), 0.0)
 
 
-def load_objects(config: ConfigNode, key: str = "objects") -> tuple[SceneObject, ...]:
-    """The ``objects`` list of ``sim.yaml`` (or of a scene's ``sim``), every entry range-checked."""
-    entries = config.raw(key)
+def load_objects(contact: ConfigNode) -> tuple[SceneObject, ...]:
+    """The ``contact`` section of ``sim.yaml`` (or of a scene's ``sim``): its ``objects``, every
+    entry range-checked."""
+    entries = contact.raw("objects")
     if not isinstance(entries, list):
-        raise config.error(key, f"expected a list of objects, got {entries!r}")
+        raise contact.error("objects", f"expected a list of objects, got {entries!r}")
     objects = tuple(
-        _load_object(ConfigNode(entry, config.source, f"{key}[{number}]"), number)
+        _load_object(ConfigNode(entry, contact.source, f"objects[{number}]"), number)
         for number, entry in enumerate(entries)
     )
     names = [o.name for o in objects]
     if len(set(names)) != len(names):
-        raise config.error(key, f"object names must differ, got {names}")
+        raise contact.error("objects", f"object names must differ, got {names}")
+    contact.check_unknown_keys()
     return objects
 
 

@@ -140,15 +140,9 @@ def load_sim_settings(directory: Path | None = None, scene: Scene | None = None)
         imu=_imu(imu),
         wrist=_wrist(config.node("wrist_motion")),
         faults=load_faults(config.node("faults")),
-        objects=_objects(config.node("contact")),
+        objects=load_objects(config.node("contact")),
     )
     config.check_unknown_keys()
     if settings.status_rate_hz > settings.telemetry_rate_hz:
         raise config.error("status_rate_hz", "must not exceed telemetry_rate_hz")
     return settings
-
-
-def _objects(contact: ConfigNode) -> tuple[SceneObject, ...]:
-    objects = load_objects(contact)
-    contact.check_unknown_keys()
-    return objects
