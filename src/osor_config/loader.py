@@ -153,8 +153,9 @@ def load_config(name: str, directory: Path | None = None) -> ConfigNode:
     return read_config(Path(directory or config_dir()) / name)
 
 
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """YAML's safe loader, refusing a key given twice in one mapping."""
+class _UniqueKeyLoader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):
+    """YAML's safe loader (libyaml's parser where PyYAML has it: reading the configuration is a
+    large part of every command's start), refusing a key given twice in one mapping."""
 
     def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
         seen: set = set()
