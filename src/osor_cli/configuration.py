@@ -21,7 +21,7 @@ from osor_config.parameters import Value, read_node_parameters, with_defaults
 from osor_config.scenes import Scene
 from osor_driver.parameters import DRIVER_PARAMETERS, settings_from_parameters
 from osor_estimator.frames_file import load_joint_frames
-from osor_gestures.library import load_gesture_library
+from osor_gestures.library import GestureLibrary, load_gesture_library
 from osor_gestures.parameters import DEMO_PARAMETERS, GESTURE_PARAMETERS, joint_indices
 from osor_gestures.planner import planning_model
 from osor_kinematics import load_hand_kinematics
@@ -47,6 +47,7 @@ class GraphConfiguration:
     params_file: Path
     parameters: dict[str, dict[str, Value]]  # per node: the file's values, checked and typed
     joint_frames_file: Path | None = None
+    gesture_library: GestureLibrary | None = None  # loaded (its oppositions solved) once, for the gesture node
 
     def overrides(self, node: str) -> dict[str, Value]:
         return dict(self.parameters.get(node, {}))
@@ -99,7 +100,7 @@ def check_configuration(
             check_output(recording, overwrite)
         except RecordingError as error:
             raise ConfigError(str(error)) from None
-    frames_file = None
+    frames_file = library = None
     kinematics = load_hand_kinematics()
     if DRIVER_NODE in nodes:
         values = with_defaults(DRIVER_PARAMETERS, parameters.get(DRIVER_NODE, {}))
@@ -114,7 +115,7 @@ def check_configuration(
     load_fast_path_settings()
     load_hysteresis()
     if GESTURES_NODE in nodes:
-        library = load_gesture_library()
+        library = load_gesture_library(model=model, kinematics=kinematics)
         if scene is not None and scene.gesture is not None and scene.gesture not in library.names:
             raise ConfigError(f"scene {scene.name}: gesture {scene.gesture!r} is not in gestures.yaml")
         gesture_values = with_defaults(GESTURE_PARAMETERS, parameters.get(GESTURES_NODE, {}))
@@ -133,7 +134,7 @@ def check_configuration(
         if sim.objects:
             contact = HandContact(kinematics, sim.objects)
             contact.check_clear(model.rest_angle_rad)
-    return GraphConfiguration(params_file, parameters, frames_file)
+    return GraphConfiguration(params_file, parameters, frames_file, library)
 
 
 def export_configuration(folder: Path, overwrite: bool) -> list[Path]:

@@ -41,7 +41,6 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from osor_actuator import load_hand_model
 from osor_config.scenes import DEFAULT_SCENE, load_scene
 from osor_driver.link import LinkError
 from osor_driver.realtime import (
@@ -325,13 +324,12 @@ def _create_nodes(
             parameter_overrides=parameters(DRIVER_NODE, port=port),
         )
     if "gestures" in options.nodes:
-        from osor_gestures.library import load_gesture_library
         from osor_gestures.node import GestureNode
 
-        model, kinematics = load_hand_model(), load_hand_kinematics()
+        assert configuration.gesture_library is not None  # check_configuration loaded it
         nodes["gestures"] = GestureNode(
-            load_gesture_library(model=model, kinematics=kinematics),
-            kinematics,
+            configuration.gesture_library,
+            load_hand_kinematics(),
             namespace=namespace,
             context=context,
             parameter_overrides=parameters(GESTURES_NODE),
