@@ -191,7 +191,9 @@ class SimulatedHand:
         self.firmware = build_firmware(sim_settings)
         self.link = VirtualLink(self.firmware)
         frames = JointFrames.from_kinematics(kinematics) if frames is None else frames
-        self.core = DriverCore(frames, kinematics, DriverSettings() if settings is None else settings)
+        # By default the driver is told what the simulated hand has fitted, as ``osor up --scene`` tells it.
+        settings = DriverSettings(absent_imus=sim_settings.imu.absent_imus) if settings is None else settings
+        self.core = DriverCore(frames, kinematics, settings)
         self.core.set_output_every(output_every)
         self.log = Log()
         self.samples: list[HandSample] = []
