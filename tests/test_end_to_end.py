@@ -224,8 +224,20 @@ def test_a_disk_that_fills_mid_run_stops_the_recording_not_the_hand(tmp_path, do
     recorder reports it once, joint states go on, ``osor up`` exits 1, and what was written recovers."""
     recording = tmp_path / "full.mcap"
     log_folder = {"ROS_LOG_DIR": str(tmp_path / "log")}  # ROS's own log files start empty too
+    # At the full telemetry rate, not the idle one, so the disk fills and joint states go on within seconds.
+    nodes = tmp_path / "nodes.yaml"
+    nodes.write_text(
+        (REPO / "config" / "nodes.yaml").read_text().replace("idle_telemetry_rate_hz: 25", "idle_telemetry_rate_hz: 0")
+    )
     process = osor(
-        "up", "--record", str(recording), domain=domain + 8, env=log_folder, file_size_limit_bytes=300 * 1024
+        "up",
+        "--record",
+        str(recording),
+        "--params",
+        str(nodes),
+        domain=domain + 8,
+        env=log_folder,
+        file_size_limit_bytes=300 * 1024,
     )
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain + 8))
     try:
