@@ -12,7 +12,8 @@ filter gets neither: it starts from the vented hand's rest angles and learns its
 Errors exclude the first second (every method converging). Costs are per tick for 13 IMUs,
 including angle extraction. Prints Markdown for docs/BENCHMARKS.md.
 
-    .venv/bin/python bench/bench_estimator.py [--seconds 60] [--seeds 1 2 3] [--sections compare noise gyro pareto hour]
+    .venv/bin/python bench/bench_estimator.py [--seconds 60] [--seeds 1 2 3]
+        [--sections compare noise gyro targets pareto hour]
 """
 
 from __future__ import annotations
@@ -305,6 +306,50 @@ def gyro_noise(args: argparse.Namespace, best: dict[str, object]) -> None:
     print()
 
 
+TARGET_SEEDS = (4, 5, 6, 7, 8, 9)  # never used while the filter was tuned (seeds 1-3)
+
+
+def target_run(
+    seed: int, rate: float, seconds: float, dropped: float, mounting_deg: float = 0.0
+) -> tuple[Run, EstimatorSettings]:
+    """A run of a noisy MEMS hand with no rest calibration: 0.1 deg/s/sqrt(Hz) gyro noise density,
+    0.5 deg/s gyro bias, 0.02 g accelerometer noise, 5 mg accelerometer bias, and the chips
+    ``mounting_deg`` (1 sigma per axis) off the mountings both the filter and the anchor are told."""
+    gyro_noise_rad_s = float(np.deg2rad(0.1) * np.sqrt(rate))
+    run = make_run(
+        seed, rate, seconds, gyro_noise_rad_s=gyro_noise_rad_s, accel_bias_std_m_s2=0.005 * G,
+        drop_probability=dropped, mounting_error_std_rad=float(np.deg2rad(mounting_deg)),
+    )  # fmt: skip
+    told = dataclasses.replace(run, mounting=KINEMATICS.imu_mounting)  # what the anchor's angles are taken with
+    return told, hinge_settings(gyro_noise_rad_s=gyro_noise_rad_s)
+
+
+def targets(args: argparse.Namespace, best: dict[str, object]) -> None:
+    """The estimator's targets' conditions, row by row: each rate and share of dropped samples over
+    six seeds, then mounting errors at 200 Hz; imufusion (rest calibration) on the same data."""
+    gain, seconds = best.get("imufusion", 0.5), args.seconds
+    columns = "hinge RMS deg | hinge max deg | imufusion RMS deg | imufusion max deg"
+    print("### A noisy MEMS hand without rest calibration: rates and dropped samples (seeds 4-9)\n")
+    print(f"| rate | dropped | {columns} |\n|---|---|---|---|---|---|")
+    for rate, dropped in itertools.product((100.0, 200.0, 1000.0), (0.0, 0.1)):
+        print(f"| {rate:.0f} Hz | {dropped:.0%} | {_target_spans(gain, rate, seconds, dropped)} |")
+    print("\n### Mounting errors (200 Hz, seeds 4-9, the chips off the configured mountings)\n")
+    print(f"| mounting error, 1 sigma per axis | {columns} |\n|---|---|---|---|---|")
+    for mounting_deg in (0.3, 1.0, 3.0):
+        print(f"| {mounting_deg} deg | {_target_spans(gain, 200.0, seconds, 0.0, mounting_deg)} |")
+    print()
+
+
+def _target_spans(gain: float, rate: float, seconds: float, dropped: float, mounting_deg: float = 0.0) -> str:
+    """Each error's range over the target seeds, hinge filter then imufusion, as table cells."""
+    rows = []
+    for seed in TARGET_SEEDS:
+        run, settings = target_run(seed, rate, seconds, dropped, mounting_deg)
+        ours, theirs = errors(run, run_hinge(run, settings)[0]), evaluate_library(run, "imufusion", gain)[0]
+        rows.append((ours["rms"], ours["max"], theirs["rms"], theirs["max"]))
+    return " | ".join(f"{min(column):.2f}–{max(column):.2f}" for column in zip(*rows, strict=True))
+
+
 def pareto(args: argparse.Namespace) -> None:
     print("### Pareto: the hinge filter's own settings (seed 1, 1 kHz)\n")
     print("| settings | us/tick | RMS deg | max deg |\n|---|---|---|---|")
@@ -325,38 +370,55 @@ def pareto(args: argparse.Namespace) -> None:
     print()
 
 
+HOUR_RATE_HZ = 1000.0
+HOUR_BATCH = 5  # frames per estimator call, as the driver fuses them between two published samples
+HOUR_GYRO_NOISE_RAD_S = float(np.deg2rad(0.1) * np.sqrt(HOUR_RATE_HZ))
+#: The hour's IMUs: a noisy MEMS part, as a user would buy it (0.1 deg/s/sqrt(Hz) gyro noise density,
+#: 0.5 deg/s gyro bias, 0.02 g accelerometer noise, 5 mg accelerometer bias).
+HOUR_IMU = dataclasses.replace(BENCHMARK_IMU, gyro_noise_rad_s=HOUR_GYRO_NOISE_RAD_S, accel_bias_std_m_s2=0.005 * G)
+
+
 def hour(args: argparse.Namespace) -> None:
-    """One simulated hour at 200 Hz, chunk by chunk: error per 10 minutes, and the filter's state."""
-    print("### Stability: one simulated hour (seed 1, 200 Hz, drifting biases, turning wrist)\n")
-    print("| minutes | RMS deg | max deg | largest angle std deg | largest bias std deg/s | reacquisitions |")
-    print("|---|---|---|---|---|---|")
-    rate = 200.0
+    """One simulated hour at 1 kHz in the driver's batches, chunk by chunk: error per 10 minutes,
+    and the filter's state."""
+    print(
+        "### Stability: one simulated hour (seed 1, 1 kHz in batches of 5, 0.1 deg/s/sqrt(Hz), 5 mg, "
+        "drifting biases, turning wrist)\n"
+    )
+    print("| minutes | RMS deg | max deg | largest angle std deg | largest bias std deg/s | reacquisitions | NaN |")
+    print("|---|---|---|---|---|---|---|")
+    rate = HOUR_RATE_HZ
     start = np.random.default_rng(1001).uniform(REACH[:, 0], REACH[:, 1])
-    scenario = Scenario(ScenarioSettings(seed=1, rate_hz=rate), KINEMATICS, REACH, start)
-    estimator = HingeFilter(JointFrames.from_kinematics(KINEMATICS), hinge_settings(), MODEL.rest_angle_rad)
+    scenario = Scenario(ScenarioSettings(seed=1, rate_hz=rate, imu=HOUR_IMU), KINEMATICS, REACH, start)
+    settings = hinge_settings(gyro_noise_rad_s=HOUR_GYRO_NOISE_RAD_S)
+    estimator = HingeFilter(JointFrames.from_kinematics(KINEMATICS), settings, MODEL.rest_angle_rad)
     for window in range(6):
-        squared, count, worst = 0.0, 0, 0.0
+        squared, count, worst, nan = 0.0, 0, 0.0, 0
         for minute in range(10):
-            chunk = scenario.chunk(int(60 * rate))
-            estimate = np.empty_like(chunk.angle_rad)
-            for k in range(chunk.time_s.size):
-                estimator.update(chunk.accel_m_s2[k], chunk.gyro_rad_s[k], chunk.valid[k], chunk.dt_s[k])
-                estimate[k] = estimator.angle_rad
-            error = np.rad2deg(estimate - chunk.angle_rad)[int(SETTLE_S * rate) if window == minute == 0 else 0 :]
+            c = scenario.chunk(int(60 * rate))
+            estimate = np.empty((c.time_s.size // HOUR_BATCH, c.angle_rad.shape[1]))
+            for b, k in enumerate(range(0, c.time_s.size, HOUR_BATCH)):
+                batch = slice(k, k + HOUR_BATCH)
+                estimator.update_batch(c.accel_m_s2[batch], c.gyro_rad_s[batch], c.valid[batch], c.dt_s[batch])
+                estimate[b] = estimator.angle_rad
+            published = c.angle_rad[HOUR_BATCH - 1 :: HOUR_BATCH]  # the truth at each batch's last frame
+            settle = int(SETTLE_S * rate / HOUR_BATCH) if window == minute == 0 else 0
+            error = np.rad2deg(estimate - published)[settle:]
+            nan += int(np.count_nonzero(~np.isfinite(error)))
             squared, count, worst = (
-                squared + float(np.sum(error**2)),
+                squared + float(np.nansum(error**2)),
                 count + error.size,
-                max(worst, np.abs(error).max()),
+                max(worst, float(np.nanmax(np.abs(error)))),
             )
         print(
             f"| {10 * window}-{10 * window + 10} | {np.sqrt(squared / count):.2f} | {worst:.2f} | "
             f"{np.rad2deg(estimator.angle_std_rad.max()):.3f} | {np.rad2deg(estimator.bias_std_rad_s.max()):.3f} | "
-            f"{int(estimator.reacquisitions.sum())} |"
+            f"{int(estimator.reacquisitions.sum())} | {nan} |"
         )
     print()
 
 
-SECTIONS = ("compare", "noise", "gyro", "pareto", "hour")
+SECTIONS = ("compare", "noise", "gyro", "targets", "pareto", "hour")
 
 
 def main() -> None:
@@ -370,13 +432,15 @@ def main() -> None:
     parser.add_argument("--sections", nargs="+", choices=SECTIONS, default=list(SECTIONS))
     args = parser.parse_args()
     print(f"Machine: {platform.machine()}, Python {platform.python_version()}, numpy {np.__version__}\n")
-    best = sweep_anchors(args) if {"compare", "noise", "gyro"} & set(args.sections) else {}
+    best = sweep_anchors(args) if {"compare", "noise", "gyro", "targets"} & set(args.sections) else {}
     if "compare" in args.sections:
         compare(args, best)
     if "noise" in args.sections:
         noise_levels(args, best)
     if "gyro" in args.sections:
         gyro_noise(args, best)
+    if "targets" in args.sections:
+        targets(args, best)
     if "pareto" in args.sections:
         pareto(args)
     if "hour" in args.sections:

@@ -14,7 +14,7 @@ parameters compared with the print's own); for planning, one call of the model's
 With ``--pressure-floor``, only the time the chambers alone take to reach an opening gesture's
 plan, commanded as a step (the floor under any settle time).
 
-    .venv/bin/python bench/bench_gestures.py [--seeds 41 42] [--hold 3.5] [--planning-only | --pressure-floor]
+    .venv/bin/python bench/bench_gestures.py [--seeds 41 42 43] [--hold 3.5] [--planning-only | --pressure-floor]
 """
 
 from __future__ import annotations
@@ -42,6 +42,7 @@ from osor_gestures.library import load_gesture_library
 from osor_gestures.motion import GestureMove, SettleSettings
 from osor_gestures.planner import plan_gesture
 from osor_kinematics import load_hand_kinematics
+from osor_msgs_py.layout import FINGERS
 from osor_sim.settings import ManufacturingSpread, load_sim_settings
 from timing import per_call_us
 
@@ -71,8 +72,10 @@ def calibrate_print(seed: int, kinematics):
 
 
 def run_print(seed: int, closed: bool, hold_s: float, *, library, model, kinematics, calibration=None) -> dict:
-    """{gesture: (RMS error deg, worst error deg, settle time s or None)} on one print; the moves
-    compensate the hysteresis of the print ``calibration`` describes (the nominal one without)."""
+    """{gesture: (RMS error deg, worst error deg, settle time s or None, pads apart mm or None)} on
+    one print, the last for the oppositions: the thumb's pad to the nearest fingertip pad at the
+    measured angles. The moves compensate the hysteresis of the print ``calibration`` describes
+    (the nominal one without)."""
     hysteresis = load_hysteresis(calibration=calibration)
     hand = print_hand(seed, kinematics)
     hand.run(1.0)
@@ -100,15 +103,21 @@ def run_print(seed: int, closed: bool, hold_s: float, *, library, model, kinemat
         error = np.rad2deg(hand.samples[-1].angle_rad - plan.target_rad)[plan.active]
         outcome = move.outcome
         settle = outcome.elapsed_s if outcome is not None and outcome.reached else None
+        apart_mm = None
+        if gesture.kind == "opposition":
+            pads = kinematics.fingertip_pads(hand.samples[-1].angle_rad)[0]
+            thumb = FINGERS.index("thumb")
+            apart_mm = float(np.linalg.norm(np.delete(pads, thumb, axis=0) - pads[thumb], axis=1).min() * 1e3)
         if error.size:
-            results[name] = (float(np.sqrt(np.nanmean(error**2))), float(np.nanmax(np.abs(error))), settle)
+            rms, worst = float(np.sqrt(np.nanmean(error**2))), float(np.nanmax(np.abs(error)))
+            results[name] = (rms, worst, settle, apart_mm)
         del hand.samples[:-1]  # the newest stays: a hand at rest streams at the idle rate, not every period
     return results
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--seeds", type=int, nargs="+", default=[41, 42])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[41, 42, 43])
     parser.add_argument("--hold", type=float, default=3.5, help="seconds per gesture (default 3.5)")
     parser.add_argument("--planning-only", action="store_true", help="skip the simulated prints")
     parser.add_argument("--pressure-floor", action="store_true", help="only the chambers' own opening times")
@@ -162,6 +171,12 @@ def main() -> None:
         f"{worst_gesture:.2f}), open loop {np.sqrt(np.mean(np.square(all_open))):.2f} deg RMS, open loop after "
         f"the calibration {np.sqrt(np.mean(np.square(all_calibrated))):.2f} deg RMS.\n"
     )
+    print("| opposition | closed loop: thumb pad to the nearest fingertip pad at the measured angles (mm) |")
+    print("|---|---:|")
+    for name, result in runs[(args.seeds[0], True)].items():
+        if result[3] is not None:
+            print(f"| {name} | {max(runs[(seed, True)][name][3] for seed in args.seeds):.1f} |")
+    print()
     print_calibrations(calibrations)
     print_planning(library, model, kinematics)
 
