@@ -309,19 +309,25 @@ def gyro_noise(args: argparse.Namespace, best: dict[str, object]) -> None:
 TARGET_SEEDS = (4, 5, 6, 7, 8, 9)  # never used while the filter was tuned (seeds 1-3)
 
 
+def noisy_mems(rate: float) -> dict[str, float]:
+    """The IMU changes that make BENCHMARK_IMU a noisy MEMS part, as a user would buy it, at ``rate``:
+    0.1 deg/s/sqrt(Hz) gyro noise density and 5 mg accelerometer bias (the 0.5 deg/s gyro bias and
+    0.02 g accelerometer noise are BENCHMARK_IMU's)."""
+    return {"gyro_noise_rad_s": float(np.deg2rad(0.1) * np.sqrt(rate)), "accel_bias_std_m_s2": 0.005 * G}
+
+
 def target_run(
     seed: int, rate: float, seconds: float, dropped: float, mounting_deg: float = 0.0
 ) -> tuple[Run, EstimatorSettings]:
     """A run of a noisy MEMS hand with no rest calibration: 0.1 deg/s/sqrt(Hz) gyro noise density,
     0.5 deg/s gyro bias, 0.02 g accelerometer noise, 5 mg accelerometer bias, and the chips
     ``mounting_deg`` (1 sigma per axis) off the mountings both the filter and the anchor are told."""
-    gyro_noise_rad_s = float(np.deg2rad(0.1) * np.sqrt(rate))
+    imu = noisy_mems(rate)
     run = make_run(
-        seed, rate, seconds, gyro_noise_rad_s=gyro_noise_rad_s, accel_bias_std_m_s2=0.005 * G,
-        drop_probability=dropped, mounting_error_std_rad=float(np.deg2rad(mounting_deg)),
-    )  # fmt: skip
+        seed, rate, seconds, drop_probability=dropped, mounting_error_std_rad=float(np.deg2rad(mounting_deg)), **imu
+    )
     told = dataclasses.replace(run, mounting=KINEMATICS.imu_mounting)  # what the anchor's angles are taken with
-    return told, hinge_settings(gyro_noise_rad_s=gyro_noise_rad_s)
+    return told, hinge_settings(gyro_noise_rad_s=imu["gyro_noise_rad_s"])
 
 
 def targets(args: argparse.Namespace, best: dict[str, object]) -> None:
@@ -372,10 +378,6 @@ def pareto(args: argparse.Namespace) -> None:
 
 HOUR_RATE_HZ = 1000.0
 HOUR_BATCH = 5  # frames per estimator call, as the driver fuses them between two published samples
-HOUR_GYRO_NOISE_RAD_S = float(np.deg2rad(0.1) * np.sqrt(HOUR_RATE_HZ))
-#: The hour's IMUs: a noisy MEMS part, as a user would buy it (0.1 deg/s/sqrt(Hz) gyro noise density,
-#: 0.5 deg/s gyro bias, 0.02 g accelerometer noise, 5 mg accelerometer bias).
-HOUR_IMU = dataclasses.replace(BENCHMARK_IMU, gyro_noise_rad_s=HOUR_GYRO_NOISE_RAD_S, accel_bias_std_m_s2=0.005 * G)
 
 
 def hour(args: argparse.Namespace) -> None:
@@ -387,10 +389,11 @@ def hour(args: argparse.Namespace) -> None:
     )
     print("| minutes | RMS deg | max deg | largest angle std deg | largest bias std deg/s | reacquisitions | NaN |")
     print("|---|---|---|---|---|---|---|")
-    rate = HOUR_RATE_HZ
+    rate, noisy = HOUR_RATE_HZ, noisy_mems(HOUR_RATE_HZ)
     start = np.random.default_rng(1001).uniform(REACH[:, 0], REACH[:, 1])
-    scenario = Scenario(ScenarioSettings(seed=1, rate_hz=rate, imu=HOUR_IMU), KINEMATICS, REACH, start)
-    settings = hinge_settings(gyro_noise_rad_s=HOUR_GYRO_NOISE_RAD_S)
+    imu = dataclasses.replace(BENCHMARK_IMU, **noisy)
+    scenario = Scenario(ScenarioSettings(seed=1, rate_hz=rate, imu=imu), KINEMATICS, REACH, start)
+    settings = hinge_settings(gyro_noise_rad_s=noisy["gyro_noise_rad_s"])
     estimator = HingeFilter(JointFrames.from_kinematics(KINEMATICS), settings, MODEL.rest_angle_rad)
     for window in range(6):
         squared, count, worst, nan = 0.0, 0, 0.0, 0

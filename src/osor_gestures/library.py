@@ -3,9 +3,9 @@
 A gesture gives each finger a *posture* (named proximal/distal angles), may set single joints
 explicitly, and may be an *opposition*: the thumb's pad brought to a fingertip's pad (or to a gap
 from it, for a ball), solved from the kinematics (oppositions.py). Any joint it leaves out rests
-(its chamber vented, the joint at its printed pre-bend). Every target must lie within the joint's reach over the
-pressure limits, per the actuator model; an error names the gesture and the joint. Angles in the
-file are degrees of flexion from straight (see osor_msgs_py.layout); here radians.
+(its chamber vented, the joint at its printed pre-bend). Every target must lie within the joint's
+reach over the pressure limits, per the actuator model; an error names the gesture and the joint.
+Angles in the file are degrees of flexion from straight (see osor_msgs_py.layout); here radians.
 """
 
 from __future__ import annotations
