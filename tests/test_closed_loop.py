@@ -151,6 +151,26 @@ def test_a_finger_closing_on_a_ball_is_held_instead_of_pressed_harder_and_answer
     assert move._trim.pressures()[MIDDLE[0]] <= pressure_when_held + 1.0
 
 
+@pytest.mark.parametrize(("gap_from_s", "gap_s"), [(0.5, 0.3), (0.5, 0.5), (0.6, 0.3)])
+def test_a_node_that_skips_steps_as_the_finger_reaches_the_ball_still_finds_it_held(
+    plant_factory, library, hand_model, gap_from_s, gap_s
+):
+    """The gesture node short of CPU: no step while the finger reaches the ball and its pressures
+    rise to their limit. The rise it stood still through, before the gap, still counts."""
+    others = tuple(j for j in range(12) if j not in MIDDLE)
+    plan = with_joints_vented(plan_gesture(library["fist"], hand_model), others)
+    plant, move = plant_factory(objects=(BALL,)), new_move(plan)
+    start_s = time_s = move.ramping_until_s - 0.6
+    command = move.step(time_s, None, None, None)
+    while time_s - start_s < 4.0:
+        plant.step(command, PERIOD_S)
+        time_s += PERIOD_S
+        if not gap_from_s <= time_s - start_s < gap_from_s + gap_s:
+            command = move.step(time_s, plant.angle_rad.copy(), plant.velocity_rad_s, plant.pressure_pa)
+    assert move.outcome is not None and move.outcome.summary().startswith("fist: grasped in "), move.outcome
+    assert set(move.outcome.held) == {"middle_proximal", "middle_distal"}
+
+
 def test_the_status_says_what_a_move_does_and_warns_only_when_it_missed(plant_factory, library, hand_model):
     assert move_status(None).state == "idle"
     plan = plan_gesture(library["fist"], hand_model)

@@ -19,10 +19,13 @@ Safety and honesty of the loop:
   further until it is ``deadband_rad`` off again, so a reached gesture holds still pressures
   instead of chasing the estimate's noise: the controller can then go idle (docs/scenes.md) while
   the gesture is held.
-* **Contact and stall**: a joint that stops short of its target while its pressure rises (over
-  ``stall_window_s`` the angle moved less than ``stall_response`` of what that pressure rise moves a
-  free joint) is held where it is: an object is in the way, and pressing harder only raises the
-  contact force.
+* **Contact and stall**: a joint that stops short of its target while its pressure rises (from
+  some step at least ``stall_window_s`` ago, within the last ``stall_memory_s``, the angle moved
+  less than ``stall_response`` of what that pressure rise moves a free joint) is held where it is:
+  an object is in the way, and pressing harder only raises the contact force. Every such step is a
+  candidate start, not only the window's oldest: a finger still closing on the object when the
+  window began, whose pressure then reached its limit, or a node that skipped steps while short of
+  CPU, still shows the rise it stood still through.
 """
 
 from __future__ import annotations
@@ -50,6 +53,7 @@ class ClosedLoopSettings:
     deadband_rad: float = np.deg2rad(0.5)  # a joint that came within half this of its target rests until
     # it is this far off again
     stall_window_s: float = 0.4  # how long a pushed joint may stand still before it counts as held
+    stall_memory_s: float = 1.5  # how far back a stall's start may lie
     stall_push_rad: float = np.deg2rad(4.0)  # a pressure rise worth this much angle counts as pushing
     stall_response: float = 0.2  # fraction of that angle the joint must follow to count as free
     stall_min_error_rad: float = np.deg2rad(3.0)  # closer than this is hysteresis at a reversal, not contact
@@ -136,20 +140,21 @@ class PressureTrim:
         self, time_s: float, measured: np.ndarray, pressure_pa: np.ndarray, valid: np.ndarray, error: np.ndarray
     ) -> None:
         """Hold flexing joints whose pressures rose by ``stall_push_rad`` worth of angle (through the
-        inverse's slope) in the window while the angle followed less than ``stall_response`` of it."""
+        inverse's slope) since some remembered step at least ``stall_window_s`` old while the angle
+        followed less than ``stall_response`` of that rise."""
         settings = self._settings
-        self._history.append((time_s, pressure_pa.copy(), measured.copy()))
-        while self._history and time_s - self._history[0][0] > settings.stall_window_s:
-            self._history.popleft()
-        if time_s - self._history[0][0] < 0.5 * settings.stall_window_s:
+        history = self._history
+        history.append((time_s, pressure_pa.copy(), measured.copy()))
+        while time_s - history[0][0] > settings.stall_memory_s:
+            history.popleft()
+        starts = [step for step in history if time_s - step[0] >= settings.stall_window_s]
+        if not starts:
             return
-        _, old_pressure, old_angle = self._history[0]
-        expected = self._angle_per_pa @ (pressure_pa - old_pressure)
+        old_pressure = np.stack([step[1] for step in starts])  # (starts, 12 chambers)
+        old_angle = np.stack([step[2] for step in starts])  # (starts, 12 joints)
+        expected = (pressure_pa - old_pressure) @ self._angle_per_pa.T  # (starts, 12 joints)
         with np.errstate(invalid="ignore"):  # flexing only: vacuum opens a finger away from what it holds
-            stalled = (
-                valid
-                & (expected >= settings.stall_push_rad)
-                & (measured - old_angle < settings.stall_response * expected)
-                & (error > settings.stall_min_error_rad)
+            pushed_still = (expected >= settings.stall_push_rad) & (
+                measured - old_angle < settings.stall_response * expected
             )
-        self.held |= stalled
+        self.held |= valid & pushed_still.any(axis=0) & (error > settings.stall_min_error_rad)
