@@ -14,7 +14,7 @@ parameters compared with the print's own); for planning, one call of the model's
 With ``--pressure-floor``, only the time the chambers alone take to reach an opening gesture's
 plan, commanded as a step (the floor under any settle time).
 
-    .venv/bin/python bench/bench_gestures.py [--seeds 41 42] [--hold 3.5] [--planning-only | --pressure-floor]
+    .venv/bin/python bench/bench_gestures.py [--seeds 41 42 43] [--hold 3.5] [--planning-only | --pressure-floor]
 """
 
 from __future__ import annotations
@@ -117,7 +117,7 @@ def run_print(seed: int, closed: bool, hold_s: float, *, library, model, kinemat
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--seeds", type=int, nargs="+", default=[41, 42])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[41, 42, 43])
     parser.add_argument("--hold", type=float, default=3.5, help="seconds per gesture (default 3.5)")
     parser.add_argument("--planning-only", action="store_true", help="skip the simulated prints")
     parser.add_argument("--pressure-floor", action="store_true", help="only the chambers' own opening times")

@@ -23,7 +23,7 @@ driver:
     idle_after_s: 0.5              # ... after this long at rest; any command or motion: full rate at once
     heartbeat_period_s: 0.1        # the controller vents after watchdog_timeout_s (config/sim.yaml: 0.5 s)
     handshake_timeout_s: 2.0
-    vent_timeout_s: 5.0            # the palm lines take ~2 s to vent from -50 kPa
+    vent_timeout_s: 5.0            # the simulated lines vent from -50 kPa in about 0.1 s
     stale_after_s: 0.1             # no telemetry this long: outputs stale (diagnostics)
     link_timeout_s: 1.0            # no telemetry this long: link lost, vent attempt, reconnect
     max_frame_lag_s: 0.05          # frames older than the freshest by this much are not published

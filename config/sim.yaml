@@ -17,8 +17,9 @@ pneumatics:                     # isothermal chambers, ISO 6358 flow through eac
   atmosphere_kpa: 101.325
   supply_pressure_kpa: 200.0    # pressure pump line, behind every fill valve (gauge)
   vacuum_pressure_kpa: -70.0    # vacuum pump line, behind every exhaust valve (gauge)
-  fill_conductance_l_per_s_bar: 0.007      # sonic conductance C of a fill valve
-  exhaust_conductance_l_per_s_bar: 0.007   # sonic conductance C of an exhaust valve
+  fill_conductance_l_per_s_bar: 0.007      # sonic conductance C of the smallest line's fill valve
+  exhaust_conductance_l_per_s_bar: 0.007   # ... and exhaust valve; each line's valves are sized to its
+                                           # volume at rest, so every line has the same time constant
   critical_pressure_ratio: 0.3  # b: flow is choked below this downstream/upstream ratio
   tubing_volume_ml: 2.0         # dead volume of each line (tube and palm channel)
 

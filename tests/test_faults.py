@@ -78,12 +78,12 @@ def _latency():
 @pytest.mark.parametrize(
     ("stuck_open", "kind", "named"),
     [
-        (True, "do not follow their setpoints", "ring_distal at 10"),
+        (True, "do not follow their setpoints", "ring_distal at 12"),
         (False, "do not follow their setpoints", "for 60.0"),
     ],
 )
 def test_a_stuck_fill_valve_latches_a_fault_naming_the_chamber_and_vents_the_rest(rig, stuck_open, kind, named):
-    """Stuck open, the chamber settles where the exhaust valve balances the supply (about 108 kPa);
+    """Stuck open, the chamber settles where the exhaust valve balances the supply (about 123 kPa);
     stuck shut, it never fills: either is a fault, named, the other chambers vented, commands
     refused until enabled."""
     hand = rig(stuck_valve_channel=3, stuck_valve="fill", stuck_open=stuck_open)
@@ -95,9 +95,9 @@ def test_a_stuck_fill_valve_latches_a_fault_naming_the_chamber_and_vents_the_res
     assert np.array_equal(hand.setpoints[-1], np.zeros(12))  # what was sent: the vent
     with pytest.raises(CommandError, match="e-stop latched after a fault"):
         hand.command(COMMAND_PA)
-    report = chamber_report(hand.core)
-    if stuck_open:  # still far above its vented setpoint: named, as an error
-        assert report.level is Level.ERROR and "ring_distal" in report.message
+    if stuck_open:  # still far above its vented setpoint, once that has lasted: named, as an error
+        assert hand.run(1.0, lambda h: chamber_report(h.core).level is Level.ERROR)
+        assert "ring_distal" in chamber_report(hand.core).message
 
 
 def test_a_healthy_hand_shows_no_chamber_warning_after_gestures_or_while_venting(rig):

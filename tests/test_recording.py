@@ -61,7 +61,11 @@ def test_the_session_reads_back_whole_with_chunks_at_most_half_a_second_long(ses
     with session.path.open("rb") as stream:
         summary = make_reader(stream).get_summary()
     spans_s = [(c.message_end_time - c.message_start_time) * 1e-9 for c in summary.chunk_indexes]
-    assert len(spans_s) >= 12 and max(spans_s) <= 0.5 + 0.011  # closed by age, at the next message
+    with session.path.open("rb") as stream:
+        log_times_ns = sorted(message.log_time for _, _, message in make_reader(stream).iter_messages())
+    # Closed by age, at the next message: up to the longest wait for one later (the hand at rest
+    # streams at the idle rate).
+    assert len(spans_s) >= 12 and max(spans_s) <= 0.5 + np.diff(log_times_ns).max() * 1e-9 + 1e-3
     assert dict(summary.statistics.channel_message_counts.items()) == {
         cid: session.messages[channel.topic] for cid, channel in summary.channels.items()
     }

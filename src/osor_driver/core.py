@@ -142,7 +142,7 @@ class HandSample:
 class DriverSettings:
     heartbeat_period_s: float = 0.1
     handshake_timeout_s: float = 2.0
-    vent_timeout_s: float = 5.0  # the palm lines take ~2 s to vent from -50 kPa
+    vent_timeout_s: float = 5.0  # the simulated lines vent from -50 kPa in about 0.1 s
     stale_after_s: float = 0.1  # no telemetry for this long: outputs are stale
     link_timeout_s: float = 1.0  # no telemetry for this long: the link is lost, reconnect
     max_frame_lag_s: float = 0.05  # a frame this much older than the freshest seen is not published

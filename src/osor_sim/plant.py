@@ -5,6 +5,11 @@ through its fill valve from the pressure pump and emptied through its exhaust va
 line. Valve flow follows ISO 6358: normal volume flow q = C p_up phi(p_down / p_up) with
 phi = 1 below the critical ratio b (choked) and sqrt(1 - ((r - b) / (1 - b))^2) above it. Mass
 balance: d(p V) = p_atm (q_in - q_out) dt, so a moving joint changes its line's pressure too.
+Each line's valves are sized to it: the configured conductances are the smallest line's, and a line
+of k times its volume at rest has valves of k times their conductance. Every line then fills and
+empties with the same time constant (a distal line feeds two chambers and holds 2.5 times a
+proximal one), and moves the same pressure per control period, which the regulation's deadband is
+set against.
 
 Actuators. Hysteresis (Prandtl-Ishlinskii) on each line pressure gives the effective pressures; the
 fast path of the AOB model (osor_actuator.FastHand, chamber coupling included) gives the
@@ -74,7 +79,8 @@ class HandPlant:
         self.saturated = np.zeros(NUM_CHAMBERS, dtype=bool)
         self._volume_m3 = self._line_volumes()
         pneumatics = settings.pneumatics
-        self._conductance = np.array([[pneumatics.fill_conductance], [pneumatics.exhaust_conductance]])
+        sized = self._volume_m3 / self._volume_m3.min()  # each line's valves against the smallest line's
+        self._conductance = np.array([[pneumatics.fill_conductance], [pneumatics.exhaust_conductance]]) * sized
         self._upstream = np.full((2, NUM_CHAMBERS), pneumatics.supply_pressure_pa + pneumatics.atmosphere_pa)
         self._downstream = np.full((2, NUM_CHAMBERS), pneumatics.vacuum_pressure_pa + pneumatics.atmosphere_pa)
         self._settled = False

@@ -23,8 +23,8 @@ class PneumaticSettings:
     atmosphere_pa: float = 101_325.0
     supply_pressure_pa: float = 200_000.0  # gauge
     vacuum_pressure_pa: float = -70_000.0  # gauge
-    fill_conductance: float = 7e-11  # m^3/(s Pa), ISO 6358 sonic conductance
-    exhaust_conductance: float = 7e-11
+    fill_conductance: float = 7e-11  # m^3/(s Pa), ISO 6358 sonic conductance of the smallest line's valves
+    exhaust_conductance: float = 7e-11  # (each line's are sized to its volume: osor_sim.plant)
     critical_pressure_ratio: float = 0.3
     tubing_volume_m3: float = 2e-6
 
