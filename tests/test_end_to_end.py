@@ -284,10 +284,24 @@ def test_the_graph_can_be_split_across_processes(tmp_path, domain, monkeypatch, 
         with user_node("split_user") as (executor, node):
             states: list[JointState] = []
             node.create_subscription(JointState, JOINT_STATES_TOPIC, states.append, 10)
+            recorded: list[int] = []  # the recorder's message count, once a second
+
+            def keep(array: DiagnosticArray) -> None:
+                for status in array.status:
+                    if status.name.endswith(": recording"):
+                        recorded.append(int({v.key: v.value for v in status.values}["messages"]))
+
+            node.create_subscription(DiagnosticArray, "/diagnostics", keep, 10)
+
             # The driver (a child process of the hand side) and the recorder discover the planner
-            # each on its own: wait until both have joined the command topic.
-            joined = lambda: bool(states) and node.count_subscribers(PRESSURE_COMMAND_TOPIC) >= 2  # noqa: E731
-            assert spin_until(executor, joined, 30.0)
+            # each on its own, and the recorder the driver: wait until both have joined the command
+            # topic and the recorder takes in the resting hand's streams (25 Hz each), which only
+            # the driver's process publishes.
+            def joined() -> bool:
+                streaming = len(recorded) >= 2 and recorded[-1] - recorded[-2] >= 40
+                return bool(states) and node.count_subscribers(PRESSURE_COMMAND_TOPIC) >= 2 and streaming
+
+            assert spin_until(executor, joined, 30.0), recorded
             from osor_gestures.library import load_gesture_library
 
             library = load_gesture_library()
@@ -304,7 +318,7 @@ def test_the_graph_can_be_split_across_processes(tmp_path, domain, monkeypatch, 
     rows = {row.topic: row for row in summarize(recording)}
     # The recorder records the driver's child process. Not the planner's commands: they come in
     # 0.6-s bursts, and when the recorder matches the planner's publisher (its own discovery, seen
-    # by no other process) is a matter of seconds on a loaded machine; it once missed both bursts.
+    # by no other process) is a matter of seconds on a loaded machine.
     assert rows["/osor/joint_states"].message_count > 100
 
 
