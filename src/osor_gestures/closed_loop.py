@@ -23,9 +23,9 @@ Safety and honesty of the loop:
   some step at least ``stall_window_s`` ago, within the last ``stall_memory_s``, the angle moved
   less than ``stall_response`` of what that pressure rise moves a free joint) is held where it is:
   an object is in the way, and pressing harder only raises the contact force. Every such step is a
-  candidate start, not only the window's oldest: a finger still closing on the object when the
-  window began, whose pressure then reached its limit, or a node that skipped steps while short of
-  CPU, still shows the rise it stood still through.
+  candidate start, so a finger that was still closing on the object ``stall_window_s`` ago and whose
+  pressure has since reached its limit, or a node that skipped steps while short of CPU, still
+  shows the rise the joint stood still through.
 """
 
 from __future__ import annotations
