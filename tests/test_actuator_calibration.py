@@ -14,7 +14,7 @@ from osor_actuator.fit import CalibrationError, fit_actuators, predicted_angles
 from osor_actuator.hand import DISTAL, PALMS, PROXIMAL
 from osor_actuator.hysteresis import PlayHysteresis
 from osor_actuator.model_config import ManufacturingSpread
-from osor_actuator.sweep import SWEEP_GROUPS, ActuatorSweep
+from osor_actuator.sweep import SWEEP_GROUPS, ActuatorSweep, last_sweep_span
 from osor_cli.configuration import check_configuration
 from osor_cli.main import main
 from osor_config import ConfigError
@@ -66,6 +66,28 @@ def test_the_sweep_takes_each_group_through_both_limits_from_and_back_to_vented(
         assert np.isclose(pressure[inside][:, list(group)].min(), DEFAULT_MIN_PRESSURE_PA)
     with pytest.raises(ValueError, match="positive rate"):
         ActuatorSweep(rate_pa_s=0.0)
+
+
+@pytest.mark.parametrize("changes_only", [False, True])
+def test_a_recording_is_read_over_its_last_sweep_not_one_cut_short_before_it(changes_only):
+    """Setpoints as a recording holds them: every period, or only where they change (holds at an
+    extreme then leave the longest pauses). A sweep cut short 0.6 s in, vented, and 3 s later the
+    whole sweep: only the last one is the span."""
+    sweep = ActuatorSweep(rate_pa_s=140e3)
+    period_s = np.arange(0.0, sweep.duration_s, SAMPLE_PERIOD_S)
+    cut = period_s[period_s < sweep.rest_s + 0.6]
+    start_s = cut[-1] + 3.0
+    time_s = np.concatenate([cut, start_s + period_s])
+    pressure = np.concatenate([sweep.pressures(cut), sweep.pressures(period_s)])
+    kept = np.ones(len(time_s), dtype=bool)
+    if changes_only:
+        kept[1:] = np.any(np.diff(pressure, axis=0) != 0.0, axis=1)
+    commanded_s = time_s[kept & np.any(pressure != 0.0, axis=1)]
+    first, last = last_sweep_span(commanded_s, sweep)
+    assert first == pytest.approx(start_s, abs=SAMPLE_PERIOD_S)
+    assert last == pytest.approx(start_s + sweep.duration_s, abs=2 * SAMPLE_PERIOD_S)
+    assert last_sweep_span(commanded_s[commanded_s < start_s], sweep)[1] < start_s  # the cut one alone
+    assert last_sweep_span(np.array([]), sweep) is None
 
 
 def test_a_calibration_of_a_print_s_own_values_builds_that_print():

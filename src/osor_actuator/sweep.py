@@ -78,3 +78,20 @@ class ActuatorSweep:
             inside = (local >= 0) & (local <= span)
             out[..., list(group)] = np.where(inside, np.interp(local, knots, values), 0.0)[..., None]
         return out
+
+
+def last_sweep_span(commanded_s: np.ndarray, sweep: ActuatorSweep | None = None) -> tuple[float, float] | None:
+    """(start, end) of the last sweep among the times ``commanded_s`` (sorted) of setpoints that
+    are not vented: from its first rest to its last such setpoint; None if there are none.
+
+    Inside a sweep no such setpoints pause for longer than a hold and a rest together (a rest
+    between groups, a hold at an extreme, where the setpoint does not change), so a longer pause
+    separates two runs: a recording that holds an earlier sweep, or one another commander cut
+    short, is read over its last one."""
+    sweep = ActuatorSweep() if sweep is None else sweep
+    commanded_s = np.asarray(commanded_s, dtype=np.float64)
+    if not commanded_s.size:
+        return None
+    pauses = np.flatnonzero(np.diff(commanded_s) > sweep.hold_s + sweep.rest_s)
+    first = commanded_s[pauses[-1] + 1] if pauses.size else commanded_s[0]
+    return float(first - sweep.rest_s), float(commanded_s[-1])

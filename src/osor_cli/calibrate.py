@@ -25,7 +25,7 @@ import numpy as np
 from osor_actuator import load_hand_model, load_hysteresis
 from osor_actuator.calibration import save_actuator_calibration
 from osor_actuator.fit import CalibrationError, compared_samples, fit_actuators, predicted_angles
-from osor_actuator.sweep import ActuatorSweep, SweepError
+from osor_actuator.sweep import ActuatorSweep, SweepError, last_sweep_span
 from osor_analysis.recorded import read_recorded_hand
 from osor_estimator import JointFrames
 from osor_estimator.calibration import calibrate
@@ -142,17 +142,17 @@ def _sweep_live(namespace: str, sweep: ActuatorSweep) -> tuple[np.ndarray, np.nd
 
 
 def _recorded_sweep(recording: Path, namespace: str) -> tuple[np.ndarray, np.ndarray]:
-    """The recording's pressures and joint angles at RECORDED_PERIOD_S over the sweep: the span a
-    live sweep fits, from its first rest to the last setpoint not vented (or, without recorded
-    setpoints, all of it). The vent after a sweep and the hand at rest around it are left out."""
+    """The recording's pressures and joint angles at RECORDED_PERIOD_S over its last sweep: the
+    span a live sweep fits, from its first rest to the last setpoint not vented (or, without
+    recorded setpoints, all of it). The vent after a sweep, the hand at rest around it and an
+    earlier sweep (one cut short, too) are left out."""
     hand = read_recorded_hand(recording, namespace)
     if not len(hand.angle_rad) or not len(hand.pressure_pa):
         raise RecordingReadError(f"{recording} has no joint_states or no chamber_pressures under {namespace}")
     start_s = max(hand.angle_rad.time_s[0], hand.pressure_pa.time_s[0])
     end_s = min(hand.angle_rad.time_s[-1], hand.pressure_pa.time_s[-1])
-    commanded = hand.setpoint_pa.time_s[np.any(hand.setpoint_pa.values != 0.0, axis=1)]
-    if commanded.size:
-        start_s = max(start_s, commanded[0] - ActuatorSweep().rest_s)
-        end_s = min(end_s, commanded[-1])
+    span = last_sweep_span(hand.setpoint_pa.time_s[np.any(hand.setpoint_pa.values != 0.0, axis=1)])
+    if span is not None:
+        start_s, end_s = max(start_s, span[0]), min(end_s, span[1])
     times = np.arange(start_s, end_s, RECORDED_PERIOD_S)
     return hand.pressure_pa.at(times), hand.angle_rad.at(times)
