@@ -398,13 +398,15 @@ def hour(args: argparse.Namespace) -> None:
     for window in range(6):
         squared, count, worst, nan = 0.0, 0, 0.0, 0
         for minute in range(10):
-            c = scenario.chunk(int(60 * rate))
-            estimate = np.empty((c.time_s.size // HOUR_BATCH, c.angle_rad.shape[1]))
-            for b, k in enumerate(range(0, c.time_s.size, HOUR_BATCH)):
+            chunk = scenario.chunk(int(60 * rate))
+            estimate = np.empty((chunk.time_s.size // HOUR_BATCH, chunk.angle_rad.shape[1]))
+            for b, k in enumerate(range(0, chunk.time_s.size, HOUR_BATCH)):
                 batch = slice(k, k + HOUR_BATCH)
-                estimator.update_batch(c.accel_m_s2[batch], c.gyro_rad_s[batch], c.valid[batch], c.dt_s[batch])
+                estimator.update_batch(
+                    chunk.accel_m_s2[batch], chunk.gyro_rad_s[batch], chunk.valid[batch], chunk.dt_s[batch]
+                )
                 estimate[b] = estimator.angle_rad
-            published = c.angle_rad[HOUR_BATCH - 1 :: HOUR_BATCH]  # the truth at each batch's last frame
+            published = chunk.angle_rad[HOUR_BATCH - 1 :: HOUR_BATCH]  # the truth at each batch's last frame
             settle = int(SETTLE_S * rate / HOUR_BATCH) if window == minute == 0 else 0
             error = np.rad2deg(estimate - published)[settle:]
             nan += int(np.count_nonzero(~np.isfinite(error)))
