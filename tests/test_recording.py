@@ -105,6 +105,15 @@ def test_a_killed_recorder_leaves_all_but_its_last_chunk(tmp_path: Path):
     assert summarize(tmp_path / "recovered.mcap").from_summary_section
 
 
+def test_a_recording_closed_before_any_message_is_complete_and_empty(tmp_path: Path):
+    recording = Recording(RecordingSettings(path=tmp_path / "empty.mcap"))
+    recording.add_topic(TOPIC, TYPE, [QosSpec()])
+    recording.close()
+    summary = summarize(tmp_path / "empty.mcap")
+    assert summary.from_summary_section and [row.message_count for row in summary] == [0]
+    assert _rosbags_count(tmp_path / "empty.mcap") == 0
+
+
 def test_a_full_disk_stops_the_recording_with_one_error_and_never_raises():
     recording = Recording(RecordingSettings(path=Path("/dev/full"), chunk_seconds=0.1))
     written = _write_steady(recording, 1.0)

@@ -54,7 +54,11 @@ def summarize(path: Path) -> RecordingSummary:
     try:
         with path.open("rb") as stream:
             summary = summary_section(stream, path)
-        if summary is not None and summary.statistics is not None and summary.chunk_indexes:
+        if (
+            summary is not None
+            and summary.statistics is not None
+            and (summary.chunk_indexes or not summary.statistics.message_count)
+        ):
             return RecordingSummary(_from_summary(summary), True)
     except OSError as error:
         raise RecordingReadError(f"{path}: cannot read: {error.strerror}") from None
