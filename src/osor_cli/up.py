@@ -6,9 +6,10 @@ refuses to start instead of sharing the first one's commands.
 
 Processes. The simulated hand runs as its own process so it behaves like a device. The driver runs
 in a process of its own whenever other nodes run too (``osor up --nodes driver`` as a child), so
-nothing else shares its interpreter lock. The driver's process runs SCHED_FIFO at
-``--realtime-priority`` where the system permits it, and alone on ``--driver-cpus`` if given
-(``osor_driver.realtime``; docs/realtime.md). The other nodes run in this process on one executor:
+nothing else shares its interpreter lock; it starts with the simulated hand and is handed the
+port once the graph is claimed, so its start-up overlaps the simulator's. The driver's process
+runs SCHED_FIFO at ``--realtime-priority`` where the system permits it, and alone on
+``--driver-cpus`` if given (``osor_driver.realtime``; docs/realtime.md). The other nodes run in this process on one executor:
 rclpy's experimental EventsExecutor by default (the cheapest measured), or the
 SingleThreadedExecutor with ``--executor single``; the driver's process uses the same kind.
 
@@ -66,6 +67,8 @@ FLUSH_S = 0.3
 DRIVER_STOP_TIMEOUT_S = 30.0
 #: ``--nodes`` names, in the order they start, and their ROS node names.
 NODE_NAMES = {"recorder": RECORDER_NODE, "driver": DRIVER_NODE, "gestures": GESTURES_NODE, "demo": DEMO_NODE}
+#: ``--port`` of the driver's own process: the port comes on stdin, once the graph is claimed.
+PORT_ON_STDIN = "-"
 
 
 @dataclass(frozen=True)
@@ -125,14 +128,26 @@ class SimulatorProcess:
 
 
 class DriverProcess:
-    """``osor up --nodes driver`` as a child process, in a process group of its own."""
+    """``osor up --nodes driver`` as a child process, in a process group of its own.
 
-    def __init__(self, port: str, params: Path, options: UpOptions) -> None:
-        command = [sys.executable, "-m", "osor_cli.main", "up", "--nodes", "driver", "--port", port]
+    It starts before this graph's name is known to be free and prepares (imports, configuration,
+    real-time placement) while the simulated hand starts; it creates its node and opens the port
+    only once ``connect(port)`` hands it the port on its stdin. Closed without a port, it exits
+    having touched nothing."""
+
+    def __init__(self, params: Path, options: UpOptions) -> None:
+        command = [sys.executable, "-m", "osor_cli.main", "up", "--nodes", "driver", "--port", PORT_ON_STDIN]
         command += ["--params", str(params), "--executor", options.executor, "--namespace", options.namespace]
         command += ["--realtime-priority", str(options.realtime_priority), "--parent-pid", str(os.getpid())]
-        self.process = subprocess.Popen(command, process_group=0)
+        self.process = subprocess.Popen(command, stdin=subprocess.PIPE, text=True, process_group=0)
         place(self.process.pid, options.driver_cpus)
+
+    def connect(self, port: str) -> None:
+        """Hand the driver its port: from now on it commands the hand."""
+        assert self.process.stdin is not None
+        with contextlib.suppress(BrokenPipeError):  # it has ended: ended() says so
+            self.process.stdin.write(port + "\n")
+        self._close_stdin()
 
     def ended(self) -> bool:
         return self.process.poll() is not None
@@ -140,6 +155,7 @@ class DriverProcess:
     def stop(self, wait: Callable[[], None]) -> None:
         """SIGTERM, then ``wait()`` until it has vented and exited (``wait`` keeps this process's
         nodes running, so the recorder records the vent); killed after DRIVER_STOP_TIMEOUT_S."""
+        self._close_stdin()  # a driver still waiting for its port exits at once
         if self.process.poll() is None:
             self.process.send_signal(signal.SIGTERM)
         deadline = time.monotonic() + DRIVER_STOP_TIMEOUT_S
@@ -148,6 +164,11 @@ class DriverProcess:
         if self.process.poll() is None:
             self.process.kill()
             self.process.wait()
+
+    def _close_stdin(self) -> None:
+        if self.process.stdin is not None and not self.process.stdin.closed:
+            with contextlib.suppress(BrokenPipeError):
+                self.process.stdin.close()
 
 
 def run_up(options: UpOptions) -> int:
@@ -224,23 +245,29 @@ def _run_graph(
                 file=sys.stderr,
                 flush=True,
             )
+    driver_process = None
+    if "driver" in options.nodes and len(options.nodes) > 1:
+        driver_process = DriverProcess(configuration.params_file, options)
+        cleanup.callback(driver_process.stop, lambda: time.sleep(0.02))  # if the orderly stop never ran
     context = Context()
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
     cleanup.callback(rclpy.try_shutdown, context=context)
     if options.parent_pid is None:
         _refuse_if_running(options, context, simulator)
     port = options.port
+    if port == PORT_ON_STDIN:
+        port = sys.stdin.readline().strip()
+        if not port:
+            return 0  # the graph did not start: nothing was connected
     if simulator is not None:
         device = simulator.device_path()
         # The driver reconnects to what it was given: the stable link if there is one, not the pty
         # behind it, whose number another process may have taken after a port loss.
         port = str(options.sim_link) if options.sim_link is not None else device
         print(f"osor up: simulated hand on {port}", flush=True)
-    driver_process = None
-    if "driver" in options.nodes and len(options.nodes) > 1:
+    if driver_process is not None:
         assert port is not None
-        driver_process = DriverProcess(port, configuration.params_file, options)
-        cleanup.callback(driver_process.stop, lambda: time.sleep(0.02))  # if the orderly stop never ran
+        driver_process.connect(port)
         options = replace(options, nodes=[name for name in options.nodes if name != "driver"])
     executor_class = EventsExecutor if options.executor == "events" else SingleThreadedExecutor
     executor = executor_class(context=context)
