@@ -9,9 +9,10 @@ in a process of its own whenever other nodes run too (``osor up --nodes driver``
 nothing else shares its interpreter lock; it starts with the simulated hand and is handed the
 port once the graph is claimed, so its start-up overlaps the simulator's. The driver's process
 runs SCHED_FIFO at ``--realtime-priority`` where the system permits it, and alone on
-``--driver-cpus`` if given (``osor_driver.realtime``; docs/realtime.md). The other nodes run in this process on one executor:
-rclpy's experimental EventsExecutor by default (the cheapest measured), or the
-SingleThreadedExecutor with ``--executor single``; the driver's process uses the same kind.
+``--driver-cpus`` if given (``osor_driver.realtime``; docs/realtime.md). The other nodes run in
+this process on one executor: rclpy's experimental EventsExecutor by default (the cheapest
+measured), or the SingleThreadedExecutor with ``--executor single``; the driver's process uses the
+same kind.
 
 Shutdown is always the same, whatever ends the run (Ctrl-C, SIGTERM, ``--duration``, end of the
 demo, the driver's process ending, an internal error of the driver): stop commanding (demo,
