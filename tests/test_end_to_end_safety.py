@@ -157,6 +157,7 @@ def test_a_second_graph_on_a_name_in_use_refuses_and_another_namespace_runs_besi
             assert second.returncode == 1, refused
             assert "/osor/driver already runs" in refused and "--namespace" in refused, refused
             assert "simulated hand on" not in refused  # refused before starting anything
+            assert "[osor.driver]" not in refused  # its driver's process, already started, never connected
             right = osor("up", "--namespace", "right_hand", "--duration", "90", domain=domain + 2)
             assert spin_until(executor, lambda: bool(right_states), 30.0)
             right_before = joint_positions_from_msg(right_states[-1])
