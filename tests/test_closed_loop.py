@@ -229,3 +229,32 @@ def test_a_reached_gesture_holds_still_pressures_through_the_estimate_s_noise(pl
         plant.step(commands[-1] if commands else move._trim.pressures(), PERIOD_S)
         commands.append(move.step(time_s, noisy(plant.angle_rad.copy()), plant.velocity_rad_s, plant.pressure_pa))
     assert np.ptp(np.array(commands), axis=0).max() < 1.0  # Pa, over two seconds
+
+
+def test_the_hold_stays_still_at_the_idle_rate_and_wakes_when_a_joint_is_moved(plant_factory, library, hand_model):
+    """At the controller's idle rate each joint angle rests on fewer measurements: the estimate
+    comes five times less often, jitters more and sits a little apart from the full-rate one. A
+    held gesture keeps still pressures through that (else every trim step would bring the full rate
+    back), yet a joint that is really moved off its target wakes the trim."""
+    plan = plan_gesture(library["fist"], hand_model)
+    plant, move = plant_factory(), new_move(plan)
+    rng = np.random.default_rng(8)
+    outcome = run_move(plant, move, 4.0, lambda angle: angle + rng.normal(0.0, np.deg2rad(0.05), angle.shape))
+    assert outcome is not None and outcome.reached
+    time_s, commands, measured = move._trim._last_time_s, [], None
+    shift_rad = np.deg2rad(0.15)  # the idle estimate's offset from the full-rate one
+    for period in range(1000):  # 20 s, a joint state every fifth command: 10 Hz
+        time_s += PERIOD_S
+        plant.step(commands[-1] if commands else move._trim.pressures(), PERIOD_S)
+        if period % 5 == 0:
+            measured = plant.angle_rad + shift_rad + rng.normal(0.0, np.deg2rad(0.2), 12)
+        commands.append(move.step(time_s, measured.copy(), plant.velocity_rad_s, plant.pressure_pa))
+    assert np.ptp(np.array(commands), axis=0).max() < 1.0  # Pa, over twenty seconds
+    pushed = joint_index("index_proximal")
+    for _ in range(25):  # 0.5 s with that joint 3 degrees short of its target
+        time_s += PERIOD_S
+        plant.step(commands[-1], PERIOD_S)
+        measured = plant.angle_rad.copy()
+        measured[pushed] -= np.deg2rad(3.0)
+        commands.append(move.step(time_s, measured, plant.velocity_rad_s, plant.pressure_pa))
+    assert np.abs(commands[-1] - commands[-26]).max() > 100.0

@@ -15,10 +15,12 @@ Safety and honesty of the loop:
   integrated from a value that is not a measurement. A short gap (a stale burst) keeps the offset
   where it was, so the pressure does not jump back and forth; a joint unmeasured for
   ``open_loop_after_s`` goes open loop, its offset dropped.
-* **Deadband**: a joint that came within half of ``deadband_rad`` of its target integrates no
-  further until it is ``deadband_rad`` off again, so a reached gesture holds still pressures
-  instead of chasing the estimate's noise: the controller can then go idle (docs/scenes.md) while
-  the gesture is held.
+* **Deadband**: a joint that came within ``rest_within_rad`` of its target integrates no further
+  until its error, averaged over ``wake_average_s``, is ``wake_beyond_rad`` off again. A reached
+  gesture so holds still pressures instead of chasing the estimate's noise, and the controller
+  can go idle (docs/scenes.md) while the gesture is held. The average is over time, not samples,
+  so the hold stays still whatever the telemetry rate: at the controller's idle rate each joint
+  angle rests on fewer measurements, and its estimate jitters more than at the full rate.
 * **Contact and stall**: a joint that stops short of its target while its pressure rises (from
   some step at least ``stall_window_s`` ago, within the last ``stall_memory_s``, the angle moved
   less than ``stall_response`` of what that pressure rise moves a free joint) is held where it is:
@@ -50,8 +52,10 @@ class ClosedLoopSettings:
     max_offset_rate_rad_s: float = np.deg2rad(60.0)  # rate limit of the offset
     open_loop_after_s: float = 0.5  # a joint unmeasured this long drops its trim (open loop)
     tracking_band_pa: float = 3000.0  # integrate only once the chamber is this close to its command
-    deadband_rad: float = np.deg2rad(0.5)  # a joint that came within half this of its target rests until
-    # it is this far off again
+    rest_within_rad: float = np.deg2rad(0.25)  # a joint this close to its target rests (integrates no more)
+    wake_beyond_rad: float = np.deg2rad(1.0)  # ... until its averaged error is this large (under the
+    # settle tolerance: a held gesture stays reached)
+    wake_average_s: float = 0.5  # time constant of that average
     stall_window_s: float = 0.4  # how long a pushed joint may stand still before it counts as held
     stall_memory_s: float = 1.5  # how far back a stall's start may lie
     stall_push_rad: float = np.deg2rad(4.0)  # a pressure rise worth this much angle counts as pushing
@@ -82,6 +86,7 @@ class PressureTrim:
         self.offset_rad = np.zeros(NUM_JOINTS)
         self.held = np.zeros(NUM_JOINTS, dtype=bool)
         self._resting = np.zeros(NUM_JOINTS, dtype=bool)  # within the deadband: not integrating
+        self._average_error_rad = np.full(NUM_JOINTS, np.nan)  # over wake_average_s; NaN: not measured yet
         self._history: deque[tuple[float, np.ndarray, np.ndarray]] = deque()  # (time, pressure, angle)
         self._last_time_s: float | None = None
         self._measured_s = np.full(NUM_JOINTS, np.inf)  # when each joint was last measured (none yet)
@@ -115,9 +120,7 @@ class PressureTrim:
         blocked = (self._at_max & (push > 0)) | (self._at_min & (push < 0))
         pressure = np.asarray(pressure_pa, dtype=np.float64)
         tracking = np.abs(pressure - self._sent_pa) <= settings.tracking_band_pa
-        distance = np.abs(np.where(valid, error, 0.0))
-        band = settings.deadband_rad
-        self._resting = np.where(self._resting, distance <= band, distance <= band / 2)
+        self._update_resting(dt_s, error, valid, tracking)
         integrate = valid & tracking & ~blocked & ~self.held & ~self._resting
         change = settings.gain_per_s * dt_s * np.where(integrate, error, 0.0)
         limit = settings.max_offset_rate_rad_s * dt_s
@@ -135,6 +138,21 @@ class PressureTrim:
         pressure = np.clip(needed, low, high)
         self._sent_pa = pressure
         return TrimStep(pressure, error, self.held.copy(), self._at_max | self._at_min)
+
+    def _update_resting(self, dt_s: float, error_rad: np.ndarray, valid: np.ndarray, tracking: np.ndarray) -> None:
+        """Average each joint's error with time constant ``wake_average_s``; a joint comes to rest
+        once that average is within ``rest_within_rad`` with its chambers caught up (a joint passing
+        through on its way, or still following a fill, does not), and wakes once it exceeds
+        ``wake_beyond_rad``. An unmeasured joint keeps its average and its state."""
+        settings = self._settings
+        weight = -np.expm1(-dt_s / settings.wake_average_s)
+        first = valid & np.isnan(self._average_error_rad)
+        self._average_error_rad[first] = error_rad[first]
+        averaged = self._average_error_rad + weight * (error_rad - self._average_error_rad)
+        self._average_error_rad = np.where(valid, averaged, self._average_error_rad)
+        distance = np.abs(self._average_error_rad)
+        arriving = valid & tracking & (distance <= settings.rest_within_rad)
+        self._resting = arriving | (self._resting & ~(distance > settings.wake_beyond_rad))
 
     def _detect_stall(
         self, time_s: float, measured: np.ndarray, pressure_pa: np.ndarray, valid: np.ndarray, error: np.ndarray
