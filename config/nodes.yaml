@@ -19,12 +19,12 @@ driver:
     pressure_rate_hz: 100.0
     imu_rate_hz: 50.0              # per IMU, 13 topics; 0 publishes none
     diagnostics_rate_hz: 1.0
-    idle_telemetry_rate_hz: 25      # telemetry asked of the controller while the hand is at rest (0: full rate);
+    idle_telemetry_rate_hz: 10     # telemetry asked of the controller while the hand is at rest (0: full rate);
     idle_after_s: 0.5              # ... after this long at rest; any command or motion: full rate at once
     heartbeat_period_s: 0.1        # the controller vents after watchdog_timeout_s (config/sim.yaml: 0.5 s)
     handshake_timeout_s: 2.0
     vent_timeout_s: 5.0            # the simulated lines vent from -50 kPa in about 0.1 s
-    stale_after_s: 0.1             # no telemetry this long: outputs stale (diagnostics)
+    stale_after_s: 0.1             # telemetry this late (at rest: past the idle period): outputs stale (diagnostics)
     link_timeout_s: 1.0            # no telemetry this long: link lost, vent attempt, reconnect
     max_frame_lag_s: 0.05          # frames older than the freshest by this much are not published
     tracking_fault_kpa: 15.0       # a chamber this far from a steady setpoint ...

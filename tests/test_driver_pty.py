@@ -82,7 +82,9 @@ def test_a_hand_at_rest_on_the_pty_streams_at_the_idle_rate_until_a_command(sim_
         start = len(published.samples)
         time.sleep(1.0)
         idle = published.samples[start:]
-        assert 15 <= len(idle) <= 30 and all(StatusFlag.IDLE in s.status and s.joint_valid.all() for s in idle)
+        idle_hz = runner.core.settings.idle_telemetry_rate_hz
+        assert 0.6 * idle_hz <= len(idle) <= 1.2 * idle_hz
+        assert all(StatusFlag.IDLE in s.status and s.joint_valid.all() for s in idle)
         runner.command(np.full(12, 30e3))
         assert published.wait_for(lambda s: StatusFlag.IDLE not in s.status, 0.5)
         start = len(published.samples)

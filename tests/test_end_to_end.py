@@ -5,6 +5,7 @@ Real-time smoke tests of the whole graph (marked ``realtime``): processes, DDS, 
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -226,9 +227,11 @@ def test_a_disk_that_fills_mid_run_stops_the_recording_not_the_hand(tmp_path, do
     log_folder = {"ROS_LOG_DIR": str(tmp_path / "log")}  # ROS's own log files start empty too
     # At the full telemetry rate, not the idle one, so the disk fills and joint states go on within seconds.
     nodes = tmp_path / "nodes.yaml"
-    nodes.write_text(
-        (REPO / "config" / "nodes.yaml").read_text().replace("idle_telemetry_rate_hz: 25", "idle_telemetry_rate_hz: 0")
+    packaged, replaced = re.subn(
+        r"idle_telemetry_rate_hz: \d+", "idle_telemetry_rate_hz: 0", (REPO / "config" / "nodes.yaml").read_text()
     )
+    assert replaced == 1
+    nodes.write_text(packaged)
     process = osor(
         "up",
         "--record",
@@ -295,7 +298,7 @@ def test_the_graph_can_be_split_across_processes(tmp_path, domain, monkeypatch, 
 
             # The driver (a child process of the hand side) and the recorder discover the planner
             # each on its own, and the recorder the driver: wait until both have joined the command
-            # topic and the recorder takes in the resting hand's streams (25 Hz each), which only
+            # topic and the recorder takes in the resting hand's streams (at the idle rate), which only
             # the driver's process publishes.
             def joined() -> bool:
                 streaming = len(recorded) >= 2 and recorded[-1] - recorded[-2] >= 40

@@ -4,8 +4,11 @@ full rate back at once, safety keeps its timing, and the driver publishes throug
 import numpy as np
 import pytest
 
+from osor_config import ConfigError
+from osor_config.parameters import with_defaults
 from osor_driver.core import DriverSettings
 from osor_driver.decimation import RateGate
+from osor_driver.parameters import DRIVER_PARAMETERS, settings_from_parameters
 from osor_protocol.messages import (
     Heartbeat,
     Hello,
@@ -146,7 +149,7 @@ def test_the_driver_publishes_an_idle_hand_as_measured_and_a_command_at_the_full
     hand = rig()
     hand.run(2.0)
     idle = [s for s in hand.samples if StatusFlag.IDLE in s.status]
-    assert len(idle) > 0.9 * 1.5 * 25
+    assert len(idle) > 0.9 * 1.5 * DriverSettings().idle_telemetry_rate_hz
     assert all(s.joint_valid.all() for s in idle)
     assert np.abs(idle[-1].angle_rad - hand.plant.angle_rad).max() < LIVE_ANGLE_TOLERANCE_RAD
     assert not hand.log.messages("warning") and not hand.log.messages("error")
@@ -156,6 +159,31 @@ def test_the_driver_publishes_an_idle_hand_as_measured_and_a_command_at_the_full
     times_s = np.array([s.device_time_s for s in hand.samples])
     assert len(times_s) >= 19 and np.diff(times_s).max() < 0.006  # every fifth frame of 1 kHz again
     assert not any(StatusFlag.IDLE in s.status for s in hand.samples)
+
+
+@pytest.mark.parametrize("idle_hz", [DriverSettings().idle_telemetry_rate_hz, 5])
+def test_a_hand_at_rest_is_never_stale_between_idle_frames_and_a_silent_controller_is(rig, idle_hz):
+    """Freshness is judged against when the next frame is due: an idle period apart at rest, so a
+    rate whose period exceeds stale_after_s still reads fresh, while a controller that falls
+    silent is reported stale once its frame is that late, and fresh again when it resumes."""
+    settings = DriverSettings(idle_telemetry_rate_hz=idle_hz)
+    assert 1.0 / idle_hz >= settings.stale_after_s
+    hand = rig(settings)
+    hand.run(1.0)
+    assert StatusFlag.IDLE in hand.samples[-1].status
+    assert not hand.run(3.0, until=lambda h: h.core.stale)
+    hand.link.fall_behind(1.0 / idle_hz + 0.4)
+    assert hand.run(1.0 / idle_hz + 0.4, until=lambda h: h.core.stale)
+    assert hand.run(1.0, until=lambda h: not h.core.stale)
+    assert hand.core.enabled and not hand.core.fault
+
+
+def test_an_idle_rate_whose_frames_would_outlast_half_the_link_timeout_is_refused():
+    values = with_defaults(DRIVER_PARAMETERS, {"idle_telemetry_rate_hz": 1, "link_timeout_s": 1.0})
+    with pytest.raises(ConfigError, match=r"half of link_timeout_s \(1.0 s\).*at least 2 Hz, or 0"):
+        settings_from_parameters(values)
+    assert settings_from_parameters(values | {"idle_telemetry_rate_hz": 2}).idle_telemetry_rate_hz == 2
+    assert settings_from_parameters(values | {"idle_telemetry_rate_hz": 0}).idle_telemetry_rate_hz == 0
 
 
 def test_a_controller_that_refuses_idle_telemetry_is_used_at_its_full_rate(rig):

@@ -143,12 +143,12 @@ class DriverSettings:
     heartbeat_period_s: float = 0.1
     handshake_timeout_s: float = 2.0
     vent_timeout_s: float = 5.0  # the simulated lines vent from -50 kPa in about 0.1 s
-    stale_after_s: float = 0.1  # no telemetry for this long: outputs are stale
+    stale_after_s: float = 0.1  # telemetry this late (past a hand at rest's idle period): outputs are stale
     link_timeout_s: float = 1.0  # no telemetry for this long: the link is lost, reconnect
     max_frame_lag_s: float = 0.05  # a frame this much older than the freshest seen is not published
     reconnect_backoff_s: tuple[float, float] = (0.1, 2.0)  # first and longest wait between attempts
     setpoint_period_s: float = 0.01  # setpoints stream at this period while slewing
-    idle_telemetry_rate_hz: int = 25  # asked of the controller for a hand at rest; 0: the full rate always
+    idle_telemetry_rate_hz: int = 10  # asked of the controller for a hand at rest; 0: the full rate always
     idle_after_s: float = 0.5  # ... once it has been at rest this long
     slew_pa_per_s: float = 1_000_000.0  # per chamber
     start_enabled: bool = True  # False: refuse commands until enable(True)
@@ -245,6 +245,7 @@ class DriverCore:
         self._handshake_deadline_s = now_s + self.settings.handshake_timeout_s
         self._next_hello_s = now_s
         self._last_telemetry_s = now_s
+        self._idle_period_s = 0.0  # between frames beyond the full rate's: the idle rate's period while idle
         self._next_heartbeat_s = now_s
         self._next_setpoint_s = now_s
         self._no_session = False
@@ -424,11 +425,9 @@ class DriverCore:
             self._pending_read_s.append(now_s)
             self._last_telemetry_s = now_s
             self.samples_received += 1
-            if (
-                self.samples_received % self.output_every == 0
-                or len(self._pending) >= self._max_batch
-                or self.codec.telemetry_status(message.payload) & StatusFlag.IDLE
-            ):
+            idle = bool(self.codec.telemetry_status(message.payload) & StatusFlag.IDLE)
+            self._idle_period_s = 1.0 / self.settings.idle_telemetry_rate_hz if idle else 0.0
+            if idle or self.samples_received % self.output_every == 0 or len(self._pending) >= self._max_batch:
                 self._fuse(stamp_ns, out)
         elif isinstance(message, Status):
             self.last_status = message
@@ -450,7 +449,7 @@ class DriverCore:
             self._lose("the controller has no session (it was reset); re-handshaking", now_s, out, at_once=True)
             return
         silent_s = now_s - self._last_telemetry_s
-        self.stale = silent_s > self.settings.stale_after_s
+        self.stale = silent_s > self.settings.stale_after_s + self._idle_period_s  # late past its due time
         if silent_s > self.settings.link_timeout_s:
             self._lose(f"no telemetry for {silent_s:.2f} s", now_s, out)
             return

@@ -101,7 +101,11 @@ DRIVER_PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec("handshake_timeout_s", _DEFAULTS.handshake_timeout_s, "time allowed for HELLO_ACK (s)", 0.1, 30.0),
     ParameterSpec("vent_timeout_s", _DEFAULTS.vent_timeout_s, "time allowed for venting on shutdown (s)", 0.0, 30.0),
     ParameterSpec(
-        "stale_after_s", _DEFAULTS.stale_after_s, "no telemetry for this long marks the outputs stale (s)", 0.005, 10.0
+        "stale_after_s",
+        _DEFAULTS.stale_after_s,
+        "telemetry this late marks the outputs stale; a hand at rest's frames are due an idle period apart (s)",
+        0.005,
+        10.0,
     ),
     ParameterSpec("link_timeout_s", _DEFAULTS.link_timeout_s, "no telemetry for this long: reconnect (s)", 0.05, 60.0),
     ParameterSpec(
@@ -139,11 +143,11 @@ def limits_from_kpa(min_kpa: tuple[float, ...], max_kpa: tuple[float, ...]) -> P
 
 def settings_from_parameters(values: Mapping[str, Value]) -> DriverSettings:
     """DriverSettings from a complete set of checked parameter values (``with_defaults``)."""
-    idle_hz, stale_after_s = values["idle_telemetry_rate_hz"], values["stale_after_s"]
-    if idle_hz and idle_hz * stale_after_s < 2:
+    idle_hz, link_timeout_s = values["idle_telemetry_rate_hz"], values["link_timeout_s"]
+    if idle_hz and idle_hz * link_timeout_s < 2:
         raise ConfigError(
-            f"idle_telemetry_rate_hz {idle_hz} would leave more than half of stale_after_s ({stale_after_s} s) "
-            f"between frames of a hand at rest: at least {math.ceil(2 / stale_after_s)} Hz, or 0"
+            f"idle_telemetry_rate_hz {idle_hz} would leave more than half of link_timeout_s ({link_timeout_s} s) "
+            f"between frames of a hand at rest: at least {math.ceil(2 / link_timeout_s)} Hz, or 0"
         )
     return DriverSettings(
         heartbeat_period_s=values["heartbeat_period_s"],
