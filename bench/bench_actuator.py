@@ -4,7 +4,8 @@ References (same process): the exact forward solve with 64-point Gauss-Legendre 
 quadrature study; the configured exact model (16 points) for the fast-path tables. Inputs are 12
 random chamber pressures per call over -50..140 kPa, a quarter of them with distal lines near the
 closing kink at 0 Pa. Also: the closed-form inverse (exact, and from tabulated slopes), and what
-one simulated second of the full hand costs at 1 kHz. Prints Markdown for docs/BENCHMARKS.md.
+one simulated second of the full hand costs at 1 kHz. Every table is computed, never read from the
+table cache (its build time is measured). Prints Markdown for docs/BENCHMARKS.md.
 
     .venv/bin/python bench/bench_actuator.py [--samples N]
 """
@@ -12,6 +13,7 @@ one simulated second of the full hand costs at 1 kHz. Prints Markdown for docs/B
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import time
 
@@ -19,6 +21,7 @@ import numpy as np
 
 from osor_actuator import FastHand, load_hand_model
 from osor_actuator.slopes import TabulatedInverse
+from osor_config.table_cache import CACHE_DIR_ENV
 from osor_msgs_py.layout import FINGERS, joint_index
 from osor_sim.firmware import build_firmware
 from osor_sim.settings import load_sim_settings
@@ -123,6 +126,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--samples", type=int, default=1000, help="random pressure vectors per accuracy check")
     p = pressures(parser.parse_args().samples)
+    os.environ[CACHE_DIR_ENV] = ""  # every table computed: their build times are measured
     print(
         f"Measured {time.strftime('%Y-%m-%d')} on {platform.machine()}, Python {platform.python_version()}, "
         f"numpy {np.__version__}; {len(p)} random 12-chamber pressure vectors.\n"

@@ -21,9 +21,11 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import platform
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -37,6 +39,7 @@ from osor_actuator.calibration import calibration_of
 from osor_actuator.fit import fit_actuators
 from osor_actuator.slopes import TabulatedInverse
 from osor_actuator.sweep import ActuatorSweep
+from osor_config.table_cache import CACHE_DIR_ENV
 from osor_gestures.closed_loop import ClosedLoopSettings
 from osor_gestures.library import load_gesture_library
 from osor_gestures.motion import GestureMove, SettleSettings
@@ -216,18 +219,36 @@ def print_pressure_floor(seeds: list[int], library, model, kinematics) -> None:
 
 
 def print_planning(library, model, kinematics) -> None:
-    """Planning one gesture (as the node does, from the tabulated inverse) and loading the library,
-    against one call of the exact inverse."""
+    """Planning one gesture (as the node does, from the tabulated inverse) against one call of the
+    exact inverse; loading the library with its oppositions solved, and read from the table cache."""
     fist = library["fist"]
     inverse = TabulatedInverse(model)  # what the gesture node plans with
     plan_us = per_call_us(lambda: plan_gesture(fist, inverse), 50)
     inverse_us = per_call_us(lambda: model.pressures_for(fist.resolved_targets(model.rest_angle_rad)), 50)
-    load_s = time.perf_counter()
-    load_gesture_library(model=model, kinematics=kinematics)
-    load_s = time.perf_counter() - load_s
-    print("| planning a gesture | one call of the exact inverse (reference) | ratio | loading the library |")
+    before = os.environ.get(CACHE_DIR_ENV)
+    with tempfile.TemporaryDirectory() as cache:
+        os.environ[CACHE_DIR_ENV] = cache
+        solved_s = seconds(lambda: load_gesture_library(model=model, kinematics=kinematics))  # fills the cache
+        cached_s = seconds(lambda: load_gesture_library(model=model, kinematics=kinematics))
+    if before is None:
+        del os.environ[CACHE_DIR_ENV]
+    else:
+        os.environ[CACHE_DIR_ENV] = before
+    print(
+        "| planning a gesture | one call of the exact inverse (reference) | ratio "
+        "| loading the library: solved / cached |"
+    )
     print("|---:|---:|---:|---:|")
-    print(f"| {plan_us / 1e3:.2f} ms | {inverse_us / 1e3:.2f} ms | {plan_us / inverse_us:.1f}× | {load_s:.2f} s |")
+    print(
+        f"| {plan_us / 1e3:.2f} ms | {inverse_us / 1e3:.2f} ms | {plan_us / inverse_us:.1f}× "
+        f"| {solved_s:.2f} s / {cached_s * 1e3:.0f} ms |"
+    )
+
+
+def seconds(run) -> float:
+    start = time.perf_counter()
+    run()
+    return time.perf_counter() - start
 
 
 if __name__ == "__main__":

@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from osor_config.table_cache import cached_arrays
+
 from .chamber import ChamberBank
 from .hand import DISTAL, PALMS, PROXIMAL, HandModel
 from .tables import equilibrium_slope, interval_coefficients
@@ -56,48 +58,71 @@ def _kinks_pa(bank: ChamberBank, low_pa: float, high_pa: float) -> list[list[flo
     return kinks
 
 
+def _tabulate(
+    model: HandModel, low_pa: float, high_pa: float, points: int, interpolation: str
+) -> dict[str, np.ndarray]:
+    """The fast path's tables: per-interval polynomial coefficients of (beta, V', kappa) on each
+    column's kink-aligned grid, and the segment volume table (module docstring)."""
+    banks = ((_P, model.proximal), (_D, model.distal), (slice(10, 12), model.palm))
+    kinks = [k for _, bank in banks for k in _kinks_pa(bank, low_pa, high_pa)]  # per internal column
+    first, step = np.array([kink_aligned_grid(low_pa, high_pa, points, k) for k in kinks]).T
+    grid = first + step * np.arange(points)[:, None]  # (points, 12)
+    values = np.zeros((points, 12, 3))
+    right = np.zeros((points, 12))
+    left = np.zeros((points, 12))
+    middle = np.zeros((points - 1, 12))  # exact beta at each interval's midpoint
+    for columns, bank in banks:
+        pressure = grid[:, columns]
+        beta = bank.solve(pressure).beta_rad
+        middle[:, columns] = bank.solve((pressure[:-1] + pressure[1:]) / 2).beta_rad
+        right[:, columns] = equilibrium_slope(bank, beta, pressure, side=+1)
+        left[:, columns] = equilibrium_slope(bank, beta, pressure, side=-1)
+        volume_slope = bank.volume_slope(beta)
+        curvature = (bank.volume_slope(beta + _FD) - bank.volume_slope(beta - _FD)) / (2 * _FD)
+        values[:, columns, 0] = beta
+        values[:, columns, 1] = volume_slope
+        values[:, columns, 2] = curvature / volume_slope * right[:, columns]
+    # beta: cubic through exact values and one-sided slopes; V' and kappa only shift the
+    # distal pressure by ~1 kPa, so linear interpolation is ample for them.
+    beta_coefficients = interval_coefficients(values[:, :, 0], right, step, interpolation, left)
+    if interpolation == "hermite":
+        # A kink inside an interval (a palm's second stop, if its grid could not hold both)
+        # makes the cubic overshoot; there the chord is closer. Keep, per interval, whichever
+        # is closer to the exact midpoint.
+        linear = interval_coefficients(values[:, :, 0], right, step, "linear")
+        at_middle = (beta_coefficients * 0.5 ** np.arange(4)).sum(-1)
+        chord_better = np.abs(linear[..., 0] + 0.5 * linear[..., 1] - middle) < np.abs(at_middle - middle)
+        beta_coefficients = np.where(chord_better[..., None], linear, beta_coefficients)
+    coefficients = np.concatenate(
+        [beta_coefficients[:, :, None, :], interval_coefficients(values[:, :, 1:], None, step, "linear")], axis=2
+    )
+    volume_low, volume_step, volume = _volume_table(model, values[[0, -1], :, 0], VOLUME_POINTS)
+    return {
+        "coefficients": coefficients,
+        "first_pa": first,
+        "step_pa": step,
+        "volume_low_rad": volume_low,
+        "volume_step_rad": volume_step,
+        "volume_m3": volume,
+    }
+
+
 class FastHand:
-    """Tabulated forward map of a HandModel; see the module docstring."""
+    """Tabulated forward map of a HandModel; see the module docstring. Tabulating takes over half a
+    second and depends on the model and the grid alone, so the tables are kept on disk between
+    runs (osor_config.table_cache)."""
 
     def __init__(
         self, model: HandModel, low_pa: float, high_pa: float, points: int, interpolation: str = "hermite"
     ) -> None:
+        tables = cached_arrays(
+            "fast_hand", (model, low_pa, high_pa, points, interpolation),
+            lambda: _tabulate(model, low_pa, high_pa, points, interpolation),
+        )  # fmt: skip
         self.model = model
-        banks = ((_P, model.proximal), (_D, model.distal), (slice(10, 12), model.palm))
-        kinks = [k for _, bank in banks for k in _kinks_pa(bank, low_pa, high_pa)]  # per internal column
-        first, step = np.array([kink_aligned_grid(low_pa, high_pa, points, k) for k in kinks]).T
         self.points = points
-        grid = first + step * np.arange(points)[:, None]  # (points, 12)
-        values = np.zeros((points, 12, 3))
-        right = np.zeros((points, 12))
-        left = np.zeros((points, 12))
-        middle = np.zeros((points - 1, 12))  # exact beta at each interval's midpoint
-        for columns, bank in banks:
-            pressure = grid[:, columns]
-            beta = bank.solve(pressure).beta_rad
-            middle[:, columns] = bank.solve((pressure[:-1] + pressure[1:]) / 2).beta_rad
-            right[:, columns] = equilibrium_slope(bank, beta, pressure, side=+1)
-            left[:, columns] = equilibrium_slope(bank, beta, pressure, side=-1)
-            volume_slope = bank.volume_slope(beta)
-            curvature = (bank.volume_slope(beta + _FD) - bank.volume_slope(beta - _FD)) / (2 * _FD)
-            values[:, columns, 0] = beta
-            values[:, columns, 1] = volume_slope
-            values[:, columns, 2] = curvature / volume_slope * right[:, columns]
-        # beta: cubic through exact values and one-sided slopes; V' and kappa only shift the
-        # distal pressure by ~1 kPa, so linear interpolation is ample for them.
-        beta_coefficients = interval_coefficients(values[:, :, 0], right, step, interpolation, left)
-        if interpolation == "hermite":
-            # A kink inside an interval (a palm's second stop, if its grid could not hold both)
-            # makes the cubic overshoot; there the chord is closer. Keep, per interval, whichever
-            # is closer to the exact midpoint.
-            linear = interval_coefficients(values[:, :, 0], right, step, "linear")
-            at_middle = (beta_coefficients * 0.5 ** np.arange(4)).sum(-1)
-            chord_better = np.abs(linear[..., 0] + 0.5 * linear[..., 1] - middle) < np.abs(at_middle - middle)
-            beta_coefficients = np.where(chord_better[..., None], linear, beta_coefficients)
-        self._coefficients = np.concatenate(
-            [beta_coefficients[:, :, None, :], interval_coefficients(values[:, :, 1:], None, step, "linear")],
-            axis=2,
-        )  # (N-1, 12, 3, 4)
+        self._coefficients = tables["coefficients"]  # (N-1, 12, 3, 4)
+        first, step = tables["first_pa"], tables["step_pa"]
         # Flat layouts for np.take, row = interval * columns + column, polynomial order last.
         intervals = points - 1
         self._rows = np.ascontiguousarray(self._coefficients).reshape(intervals * 12, 3, 4)
@@ -110,7 +135,7 @@ class FastHand:
         self._first_pa, self._inverse_step = first, 1.0 / step
         self._first_distal_pa, self._inverse_step_distal = first[_D], 1.0 / step[_D]
         self._intervals = intervals
-        self._volumes = _VolumeTables(model, values[[0, -1], :, 0], VOLUME_POINTS)
+        self._volumes = _VolumeTables(model, tables["volume_low_rad"], tables["volume_step_rad"], tables["volume_m3"])
 
     def _evaluate(
         self, table: np.ndarray, pressure: np.ndarray, first_pa: np.ndarray, inverse_step: np.ndarray
@@ -152,17 +177,22 @@ class FastHand:
         return self._volumes(np.asarray(angle_rad, dtype=np.float64)[_ORDER] - self._rest[_ORDER])[_TO_JOINTS]
 
 
+def _volume_table(model: HandModel, beta_range: np.ndarray, points: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(first angle, step, segment volumes (N, 12)) on a uniform angle grid per internal column."""
+    low, high = beta_range[0] - 0.05, beta_range[1] + 0.05  # a margin for lagging or overshooting joints
+    beta = np.linspace(low, high, points)  # (N, 12)
+    volume = np.empty_like(beta)
+    for columns, bank in ((_P, model.proximal), (_D, model.distal), (slice(10, 12), model.palm)):
+        volume[:, columns] = bank.volume(beta[:, columns])
+    return low, (high - low) / (points - 1), volume
+
+
 class _VolumeTables:
     """Segment volumes V(beta) per internal column on a uniform angle grid, combined into line volumes."""
 
-    def __init__(self, model: HandModel, beta_range: np.ndarray, points: int) -> None:
-        low, high = beta_range[0] - 0.05, beta_range[1] + 0.05  # a margin for lagging or overshooting joints
-        beta = np.linspace(low, high, points)  # (N, 12)
-        volume = np.empty_like(beta)
-        for columns, bank in ((_P, model.proximal), (_D, model.distal), (slice(10, 12), model.palm)):
-            volume[:, columns] = bank.volume(beta[:, columns])
-        self._low, self._step = low, (high - low) / (points - 1)
-        self._values = volume
+    def __init__(self, model: HandModel, low_rad: np.ndarray, step_rad: np.ndarray, volume_m3: np.ndarray) -> None:
+        self._low, self._step = low_rad, step_rad
+        self._values = volume_m3
         self._columns = np.arange(12)
         self._f_a = model.finger.actuation_fraction
 

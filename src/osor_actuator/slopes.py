@@ -11,10 +11,21 @@ from __future__ import annotations
 
 import numpy as np
 
+from osor_config.table_cache import cached_arrays
+
 from .chamber import ChamberBank
 from .hand import HandModel
 
 STEP_RAD = np.deg2rad(0.02)
+
+
+def _tabulate(bank: ChamberBank, grid_rad: np.ndarray) -> dict[str, np.ndarray]:
+    """V' and U' less the stops' part (added exactly when read) of each segment along ``grid_rad``,
+    clipped to its bracket: (points, C) each."""
+    low, high = bank.bracket
+    beta = np.clip(grid_rad[:, None], low, high)
+    volume, energy = bank.slopes(beta)
+    return {"volume_slope": volume, "energy_slope": energy - bank.stop_slope(beta)}
 
 
 class SlopeTable:
@@ -28,9 +39,8 @@ class SlopeTable:
         self.bank, self.low, self.high = bank, low, high
         self.start_rad, self.step_rad = np.floor(float(low.min()) / step_rad) * step_rad, step_rad
         grid = self.start_rad + step_rad * np.arange(int(np.ceil((high.max() - self.start_rad) / step_rad)) + 2)
-        beta = np.clip(grid[:, None], low, high)
-        self._volume, energy = bank.slopes(beta)
-        self._energy = energy - bank.stop_slope(beta)
+        tables = cached_arrays("slope_table", (bank, step_rad), lambda: _tabulate(bank, grid))
+        self._volume, self._energy = tables["volume_slope"], tables["energy_slope"]
         self._columns = np.arange(bank.size)
         self._last = len(grid) - 1
 

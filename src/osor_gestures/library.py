@@ -20,6 +20,7 @@ import numpy as np
 
 from osor_actuator import HandModel, load_hand_model
 from osor_config import ConfigError, ConfigNode, load_config
+from osor_config.table_cache import cached_arrays
 from osor_kinematics import HandKinematics, load_hand_kinematics
 from osor_msgs_py.layout import (
     DEFAULT_MAX_PRESSURE_PA,
@@ -102,14 +103,22 @@ def _opposition(node: ConfigNode, reach: Reach, target_deg: np.ndarray) -> None:
     gap_m = node.number("gap_mm", low=0.0, high=150.0) * 1e-3 if "gap_mm" in node else 0.0
     node.check_unknown_keys()
     margin = OPPOSITION_MARGIN_RAD
-    angles, error_m = solve_opposition(
-        reach.kinematics,
-        reach.held,
-        finger,
-        low_rad=reach.low_rad + margin,
-        high_rad=reach.high_rad - margin,
-        gap_m=gap_m,
-    )
+
+    def solve() -> dict[str, np.ndarray]:
+        angles, error_m = solve_opposition(
+            reach.kinematics,
+            reach.held,
+            finger,
+            low_rad=reach.low_rad + margin,
+            high_rad=reach.high_rad - margin,
+            gap_m=gap_m,
+        )
+        return {"angles_rad": angles, "error_m": np.array(error_m)}
+
+    # The solve depends on the model (the reach and the held angles follow from it), the kinematics,
+    # the finger and the gap; its settings are in the code, which is part of every key.
+    solved = cached_arrays("opposition", (reach.model, reach.kinematics, finger, gap_m), solve)
+    angles, error_m = solved["angles_rad"], float(solved["error_m"])
     if error_m > OPPOSITION_TOLERANCE_M:
         raise node.error("finger", f"the thumb's pad comes no closer than {error_m * 1e3:.1f} mm to the wanted gap")
     moved = opposition_joints(finger)
