@@ -1,4 +1,5 @@
-"""Shared fixtures. DDS stays on this machine, and each test process gets its own domain.
+"""Shared fixtures. DDS stays on this machine, each test process gets its own domain, and the run
+has a table cache of its own.
 
 The suite runs on pytest-xdist's workers (pyproject.toml: ``-n auto --dist loadgroup``). Every test
 marked ``realtime`` (a pty, DDS, ``osor up`` as a subprocess) joins one group, which one worker runs
@@ -7,8 +8,15 @@ on the other workers."""
 
 from __future__ import annotations
 
+import atexit
+import compileall
+import importlib.util
 import os
+import shutil
+import sys
+import tempfile
 from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,6 +26,17 @@ from .ptyhand import serving
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ["ROS_DOMAIN_ID"] = str(worker_domain(IN_PROCESS))  # set in the controller too: workers inherit it
+if "OSOR_CACHE_DIR" not in os.environ:
+    # The run's own table cache (osor_config.table_cache), shared by its workers and the processes
+    # they start, so the user's cache is neither read nor filled, and the first users compute.
+    os.environ["OSOR_CACHE_DIR"] = tempfile.mkdtemp(prefix="osor-test-cache-")
+    atexit.register(shutil.rmtree, os.environ["OSOR_CACHE_DIR"], ignore_errors=True)
+if sys.dont_write_bytecode and "PYTEST_XDIST_WORKER" not in os.environ:
+    # Under PYTHONDONTWRITEBYTECODE no process writes the package's bytecode, so each of the many
+    # the suite starts (osor up and its children, the CLI) would compile every module it imports
+    # again, about 0.2 s each. Compiled once here, they read it (the variable stops only writing).
+    for package in Path(importlib.util.find_spec("osor_config").origin).resolve().parents[1].glob("osor_*/"):
+        compileall.compile_dir(package, quiet=1)
 
 from osor_actuator import HandModel, load_hand_model
 from osor_kinematics import HandKinematics, load_hand_kinematics
