@@ -1,10 +1,13 @@
 """Shared fixtures. DDS stays on this machine, each test process gets its own domain, and the run
 has a table cache of its own.
 
-The suite runs on pytest-xdist's workers (pyproject.toml: ``-n auto --dist loadgroup``). Every test
-marked ``realtime`` (a pty, DDS, ``osor up`` as a subprocess) joins one group, which one worker runs
-in order: two of them never share the CPUs, nor a ROS domain, while the simulated-time tests run
-on the other workers."""
+The suite runs on pytest-xdist's workers (pyproject.toml: ``-n auto --dist loadgroup``; auto is one
+more than the CPUs, below). Every test marked ``realtime`` (a pty, DDS, ``osor up`` as a
+subprocess) joins a group, which one worker runs in order, while the simulated-time tests spread
+over the workers. Most join one group, so no two of them share the CPUs. The two longest, each a
+whole session that waits on conditions only (``realtime(group="long")``), form a second group
+beside the first: the suite's time is then not the sum of every real-time test's. Each worker has
+ROS domains of its own (domains.py)."""
 
 from __future__ import annotations
 
@@ -45,10 +48,18 @@ from osor_sim.pty_server import PtyServer
 from osor_sim.settings import SimSettings, load_sim_settings
 
 
+def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
+    """``-n auto``: one worker more than CPUs. The real-time tests spend part of their time waiting
+    (for discovery, for the hand to move), and the extra worker's simulated-time tests use it."""
+    return len(os.sched_getaffinity(0)) + 1
+
+
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     for item in items:
-        if item.get_closest_marker("realtime") is not None:
-            item.add_marker(pytest.mark.xdist_group("realtime"))
+        marker = item.get_closest_marker("realtime")
+        if marker is not None:
+            group = marker.kwargs.get("group")
+            item.add_marker(pytest.mark.xdist_group("realtime" if group is None else f"realtime_{group}"))
 
 
 @pytest.fixture(scope="session")
