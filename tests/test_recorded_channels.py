@@ -27,6 +27,10 @@ PRESSURES = "/osor/chamber_pressures"
 IMU = "/osor/imu/index_distal"
 
 
+#: One worker runs this module, so its recorded session is made once, not on every worker.
+pytestmark = pytest.mark.xdist_group("recorded_channels_session")
+
+
 @pytest.fixture(scope="module")
 def session(tmp_path_factory, sim_settings, kinematics):
     return record_session(

@@ -35,6 +35,10 @@ TYPE = "std_msgs/msg/Float64MultiArray"
 SCRIPT = ((0.3, np.full(12, 80e3)), (2.3, np.full(12, -30e3)), (4.3, np.full(12, 40e3)))
 
 
+#: One worker runs this module, so its recorded session is made once, not on every worker.
+pytestmark = pytest.mark.xdist_group("recording_session")
+
+
 @pytest.fixture(scope="module")
 def session(tmp_path_factory, sim_settings, kinematics):
     """6.5 s of the simulated hand, recorded as the graph records it (0.5-s chunks)."""
