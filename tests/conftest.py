@@ -1,13 +1,13 @@
 """Shared fixtures. DDS stays on this machine, each test process gets its own domain, and the run
 has a table cache of its own.
 
-The suite runs on pytest-xdist's workers (pyproject.toml: ``-n auto --dist loadgroup``; auto is one
-more than the CPUs, below). Every test marked ``realtime`` (a pty, DDS, ``osor up`` as a
-subprocess) joins a group, which one worker runs in order, while the simulated-time tests spread
-over the workers. Most join one group, so no two of them share the CPUs. The two longest, each a
-whole session that waits on conditions only (``realtime(group="long")``), form a second group
-beside the first: the suite's time is then not the sum of every real-time test's. Each worker has
-ROS domains of its own (domains.py)."""
+The suite runs on pytest-xdist's workers (pyproject.toml: ``-n auto --dist loadgroup``, a worker
+per CPU). Every test marked ``realtime`` (a pty, DDS, ``osor up`` as a subprocess) joins a group,
+which one worker runs in order, while the simulated-time tests spread over the workers. Most join
+one group, so no two of them share the CPUs. The two longest, each a whole session that waits on
+conditions only (``realtime(group="long")``), form a second group beside the first: the suite's
+time is then not the sum of every real-time test's. Each worker has ROS domains of its own
+(domains.py)."""
 
 from __future__ import annotations
 
@@ -46,12 +46,6 @@ from osor_kinematics import HandKinematics, load_hand_kinematics
 from osor_sim.firmware import ControllerFirmware, build_firmware
 from osor_sim.pty_server import PtyServer
 from osor_sim.settings import SimSettings, load_sim_settings
-
-
-def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
-    """``-n auto``: one worker more than CPUs. The real-time tests spend part of their time waiting
-    (for discovery, for the hand to move), and the extra worker's simulated-time tests use it."""
-    return len(os.sched_getaffinity(0)) + 1
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
