@@ -1,13 +1,10 @@
 """Shared fixtures. DDS stays on this machine, each test process gets its own domain, and the run
 has a table cache of its own.
 
-The suite runs on pytest-xdist's workers (pyproject.toml: ``-n auto --dist loadgroup``, a worker
-per CPU). Every test marked ``realtime`` (a pty, DDS, ``osor up`` as a subprocess) joins a group,
-which one worker runs in order, while the simulated-time tests spread over the workers. Most join
-one group, so no two of them share the CPUs. The two longest, each a whole session that waits on
-conditions only (``realtime(group="long")``), form a second group beside the first: the suite's
-time is then not the sum of every real-time test's. Each worker has ROS domains of its own
-(domains.py)."""
+The suite runs on pytest-xdist's workers (pyproject.toml: ``-n auto --dist loadgroup``). Every test
+marked ``realtime`` (a pty, DDS, ``osor up`` as a subprocess) joins one group, which one worker runs
+in order: two of them never share the CPUs, nor a ROS domain, while the simulated-time tests run
+on the other workers."""
 
 from __future__ import annotations
 
@@ -50,10 +47,8 @@ from osor_sim.settings import SimSettings, load_sim_settings
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     for item in items:
-        marker = item.get_closest_marker("realtime")
-        if marker is not None:
-            group = marker.kwargs.get("group")
-            item.add_marker(pytest.mark.xdist_group("realtime" if group is None else f"realtime_{group}"))
+        if item.get_closest_marker("realtime") is not None:
+            item.add_marker(pytest.mark.xdist_group("realtime"))
 
 
 @pytest.fixture(scope="session")

@@ -23,7 +23,7 @@ from .domains import CALIBRATION, worker_domain
 from .processes import osor
 from .rosutil import user_node
 
-pytestmark = pytest.mark.realtime(group="long")
+pytestmark = pytest.mark.realtime
 
 SWEEP_RATE_KPA_S = "140"  # a shorter sweep than the default's (13 s instead of 33)
 

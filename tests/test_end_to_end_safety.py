@@ -187,7 +187,6 @@ def installed(tmp_path_factory) -> Path:
     return target
 
 
-@pytest.mark.realtime(group="long")
 def test_a_regular_install_runs_the_demo_from_another_folder_to_a_complete_recording(installed, tmp_path, domain):
     """No ./config there and no checkout behind it: the configuration comes with the package."""
     env = {"PYTHONPATH": str(installed)}
