@@ -201,3 +201,21 @@ def test_topic_gates_count_frames_at_the_full_rate_and_take_every_idle_frame():
     assert all(gate.passes(0.1 + k * 0.04) for k in range(10))  # idle frames, slower than the topic
     assert gate.passes(0.0)  # a new session's clock starts over
     assert not any(RateGate(0.0, 1e-3).passes(t) for t in (0.0, 1.0))
+
+
+def test_a_controller_that_streams_idle_unasked_is_judged_at_its_full_rate(rig):
+    """The driver asked no idle rate, yet the controller reports IDLE (a firmware of its own mind):
+    its frames are published as measured, and freshness keeps the full rate's timing."""
+    hand = rig(DriverSettings(idle_telemetry_rate_hz=0))
+    hand.run(0.5)
+    host = Host(hand.firmware)
+    host.send(IdleTelemetry(IDLE_HZ, round(AFTER_S * 1e3)))  # as if the host had asked
+    assert hand.run(2.0, until=lambda h: StatusFlag.IDLE in h.samples[-1].status)
+    assert hand.core.enabled and not hand.core.fault and not hand.log.messages("error")
+    hand.run(0.5)
+    assert hand.samples[-1].joint_valid.all()
+    # Frames 40 ms apart (25 Hz) are late against the full rate's 0.1 s allowance only when one
+    # is missed, so the outputs read fresh; a silent controller reads stale after 0.1 s.
+    assert not hand.run(1.0, until=lambda h: h.core.stale)
+    hand.link.fall_behind(0.3)
+    assert hand.run(0.3, until=lambda h: h.core.stale)

@@ -238,6 +238,10 @@ class DriverCore:
         self.estimator = self._new_estimator()
         self.imu_health = ImuHealth(frames, settings=settings.imu_health, absent_imus=settings.absent_imus)
         self.attitude = PalmAttitude(kinematics) if settings.fuse_orientations else None
+        idle_hz = settings.idle_telemetry_rate_hz
+        # How far apart an idle hand's frames are due; 0 with no idle rate asked, so a controller
+        # that reports IDLE unasked is judged at its full rate.
+        self._asked_idle_period_s = 1.0 / idle_hz if idle_hz else 0.0
         self._reset_session(0.0)
 
     def _reset_session(self, now_s: float) -> None:
@@ -426,7 +430,7 @@ class DriverCore:
             self._last_telemetry_s = now_s
             self.samples_received += 1
             idle = bool(self.codec.telemetry_status(message.payload) & StatusFlag.IDLE)
-            self._idle_period_s = 1.0 / self.settings.idle_telemetry_rate_hz if idle else 0.0
+            self._idle_period_s = self._asked_idle_period_s if idle else 0.0
             if idle or self.samples_received % self.output_every == 0 or len(self._pending) >= self._max_batch:
                 self._fuse(stamp_ns, out)
         elif isinstance(message, Status):

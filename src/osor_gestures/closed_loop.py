@@ -152,7 +152,7 @@ class PressureTrim:
         self._average_error_rad = np.where(valid, averaged, self._average_error_rad)
         distance = np.abs(self._average_error_rad)
         arriving = valid & tracking & (distance <= settings.rest_within_rad)
-        self._resting = arriving | (self._resting & ~(distance > settings.wake_beyond_rad))
+        self._resting = arriving | (self._resting & (distance <= settings.wake_beyond_rad))
 
     def _detect_stall(
         self, time_s: float, measured: np.ndarray, pressure_pa: np.ndarray, valid: np.ndarray, error: np.ndarray
