@@ -30,12 +30,20 @@ def spin_until(executor: Executor, condition: Callable[[], bool], timeout_s: flo
     return condition()
 
 
-def call(executor: Executor, client, request, timeout_s: float = 5.0):
-    """Call a service once it is discovered and return the response."""
+def call(executor: Executor, client, request, timeout_s: float = 5.0, resend_after_s: float = 2.0):
+    """Call a service once it is discovered and return the response. A request unanswered after
+    ``resend_after_s`` is sent again (until ``timeout_s``), as the demo does: Fast DDS drops the
+    response to a client whose response reader the service has not discovered yet, which happens to
+    the first call of a process that has just started on a loaded machine."""
     assert spin_until(executor, client.service_is_ready, timeout_s), f"service {client.srv_name} never appeared"
-    future = client.call_async(request)
-    assert spin_until(executor, future.done, timeout_s), f"service {client.srv_name} did not answer"
-    return future.result()
+    deadline = time.monotonic() + timeout_s
+    while True:
+        future = client.call_async(request)
+        wait_s = min(resend_after_s, deadline - time.monotonic())
+        if spin_until(executor, future.done, wait_s):
+            return future.result()
+        client.remove_pending_request(future)
+        assert time.monotonic() < deadline, f"service {client.srv_name} did not answer"
 
 
 def moved(response) -> bool:
@@ -54,7 +62,8 @@ def call_gesture(executor: Executor, node: Node, name: str, timeout_s: float = 1
     client = node.create_client(Trigger, gesture_service(name))
     deadline = time.monotonic() + timeout_s
     while True:
-        response = call(executor, client, Trigger.Request(), timeout_s)
+        # Answered once the move has settled: within a few seconds, so it is sent again only later.
+        response = call(executor, client, Trigger.Request(), timeout_s, resend_after_s=10.0)
         if moved(response) or time.monotonic() > deadline:
             return response
         spin_until(executor, lambda: False, 0.1)

@@ -6,6 +6,11 @@ move has settled) and ends with a table of what each gesture reached. A refused 
 not connected yet, or refuses commands: "nothing moved") is retried every ``RETRY_INTERVAL_S`` for
 up to ``retry_time_s`` before the demo reports it as failed and moves on; a gesture that moved but
 did not reach its targets is reported, not failed.
+
+A call unanswered after ``answer_timeout_s`` is sent again, within the same ``retry_time_s``: Fast
+DDS drops a service's response when the service has not yet discovered the client's response
+reader (it waits 100 ms for it), which happens to the first call of a graph that is still starting
+on a loaded machine, and the demo would otherwise wait for that answer for ever.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ class DemoNode(Node):
         self._sequence = list(values["sequence"])
         self._hold_s = values["hold_time_s"]
         self._retry_s = values["retry_time_s"]
+        self._answer_timeout_s = values["answer_timeout_s"]
         self._gesture_clients: dict[str, Client] = {
             name: self.create_client(Trigger, gesture_service(name)) for name in self._sequence
         }
@@ -41,6 +47,7 @@ class DemoNode(Node):
         self._next_call_s = 0.0
         self._first_attempt_s: float | None = None
         self._pending = None
+        self._sent_s = 0.0
         self.failures = 0
         self.results: list[tuple[str, str]] = []  # (gesture, its answer)
         self.finished = not self._sequence
@@ -50,7 +57,11 @@ class DemoNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _step(self) -> None:
-        if self._pending is not None or self._now_s() < self._next_call_s:
+        if self._pending is not None:
+            if self._now_s() - self._sent_s > self._answer_timeout_s:
+                self._unanswered()
+            return
+        if self._now_s() < self._next_call_s:
             return
         if self._index == len(self._sequence):
             self.finished = True  # the last gesture has been held too
@@ -63,32 +74,48 @@ class DemoNode(Node):
             return  # discovery still in progress; try again on the next tick
         if self._first_attempt_s is None:
             self._first_attempt_s = self._now_s()
+        self._sent_s = self._now_s()
         self._pending = client.call_async(Trigger.Request())
-        self._pending.add_done_callback(lambda future, name=name: self._done(name, future))
+        self._pending.add_done_callback(lambda future, name=name: self._answered(name, future.result()))
 
-    def _done(self, name: str, future) -> None:
+    def _unanswered(self) -> None:
+        """Give up on the pending call (its answer, should it still come, is dropped) and retry it
+        as a refused one is."""
+        name = self._sequence[self._index]
+        self._gesture_clients[name].remove_pending_request(self._pending)
         self._pending = None
-        result = future.result()
+        message = f"{name}: no answer within {self._answer_timeout_s:g} s"
+        self.get_logger().warning(f"{message}; calling again")
+        self._refused(name, message)
+
+    def _answered(self, name: str, result: Trigger.Response | None) -> None:
+        self._pending = None
+        if result is None or NOTHING_MOVED in result.message:
+            self._refused(name, getattr(result, "message", f"{name}: no response"))
+            return
+        shown = result.message.removeprefix(f"{name}: ")
+        self.results.append((name, shown))
+        if result.success:
+            self.get_logger().info(f"showing {name}: {shown}")
+        else:
+            self.get_logger().warning(f"showing {name}: {shown}")
+        self._next_gesture()
+
+    def _refused(self, name: str, message: str) -> None:
+        """Call ``name`` again shortly while ``retry_time_s`` lasts; after it, report it failed."""
         now_s = self._now_s()
-        refused = result is None or NOTHING_MOVED in result.message
-        if not refused:
-            shown = result.message.removeprefix(f"{name}: ")
-            self.results.append((name, shown))
-            if result.success:
-                self.get_logger().info(f"showing {name}: {shown}")
-            else:
-                self.get_logger().warning(f"showing {name}: {shown}")
-        elif now_s - self._first_attempt_s < self._retry_s:
+        if now_s - self._first_attempt_s < self._retry_s:
             self._next_call_s = now_s + RETRY_INTERVAL_S
             return
-        else:
-            self.failures += 1
-            message = getattr(result, "message", "no response")
-            self.results.append((name, f"failed: {message.removeprefix(f'{name}: ')}"))
-            self.get_logger().error(f"gesture {name} failed: {message}")
+        self.failures += 1
+        self.results.append((name, f"failed: {message.removeprefix(f'{name}: ')}"))
+        self.get_logger().error(f"gesture {name} failed: {message}")
+        self._next_gesture()
+
+    def _next_gesture(self) -> None:
         self._index += 1
         self._first_attempt_s = None
-        self._next_call_s = now_s + self._hold_s
+        self._next_call_s = self._now_s() + self._hold_s
 
 
 def results_table(results: list[tuple[str, str]]) -> str:
