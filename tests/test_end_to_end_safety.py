@@ -199,7 +199,18 @@ def test_a_regular_install_runs_the_demo_from_another_folder_to_a_complete_recor
         check=True,
     ).stdout.strip()
     assert where.startswith(str(installed)), where
-    process = osor("up", "--demo", "--record", "demo.mcap", domain=domain + 3, cwd=tmp_path, env=env)
+    # The packaged parameters with gestures moved faster and not held: the same demo, sooner.
+    nodes = (Path(where) / "nodes.yaml").read_text()
+    for packaged, faster in (
+        ("transition_time_s: 0.6", "transition_time_s: 0.3"),
+        ("hold_time_s: 0.5", "hold_time_s: 0"),
+    ):
+        assert nodes.count(packaged) == 1, packaged
+        nodes = nodes.replace(packaged, faster)
+    (tmp_path / "nodes.yaml").write_text(nodes)
+    process = osor(
+        "up", "--demo", "--record", "demo.mcap", "--params", "nodes.yaml", domain=domain + 3, cwd=tmp_path, env=env
+    )  # fmt: skip
     output = process.communicate(timeout=180)[0]
     assert process.returncode == 0, output
     assert output.count("[osor.demo]: showing number_") == 10, output
