@@ -1,15 +1,20 @@
 """Shared fixtures. DDS stays on this machine, each test process gets its own domain, and the run
 has a table cache of its own.
 
-The suite runs on pytest-xdist's workers (pyproject.toml: ``-n auto --dist loadgroup``). Every test
-marked ``realtime`` (a pty, DDS, ``osor up`` as a subprocess) joins one group, which one worker runs
-in order: two of them never share the CPUs, nor a ROS domain, while the simulated-time tests run
-on the other workers."""
+The suite runs on pytest-xdist's workers (pyproject.toml: ``-n auto --dist loadgroup``; auto is one
+more than the CPUs, below). Every test marked ``realtime`` (a pty, DDS, ``osor up`` as a
+subprocess) joins one group, which one worker runs in order: two of them never share the CPUs, nor
+a ROS domain. Those that run no hand in real time (``realtime(hand=False)``: a refusal, a replay,
+a node without its hand) run beside the group, on the other workers' ROS domains (domains.py).
+The simulated-time tests spread over the workers at a lower priority (nice
+``SIMULATED_TIME_NICENESS``): they only take CPU time the real-time tests leave, so a graph that
+needs the CPUs has them, as it would alone, and the time it spends waiting is not lost."""
 
 from __future__ import annotations
 
 import atexit
 import compileall
+import contextlib
 import importlib.util
 import os
 import shutil
@@ -44,10 +49,27 @@ from osor_sim.firmware import ControllerFirmware, build_firmware
 from osor_sim.pty_server import PtyServer
 from osor_sim.settings import SimSettings, load_sim_settings
 
+#: The niceness of a simulated-time test; a real-time one runs at 0, as a user's graph does.
+SIMULATED_TIME_NICENESS = 10
+
+
+def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
+    """``-n auto``: one worker more than CPUs, for the CPU time the real-time tests leave idle while
+    they wait (for discovery, for the hand to move)."""
+    return len(os.sched_getaffinity(0)) + 1
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item: pytest.Item) -> None:
+    niceness = 0 if item.get_closest_marker("realtime") is not None else SIMULATED_TIME_NICENESS
+    with contextlib.suppress(PermissionError):  # raising a thread's priority again takes privileges
+        os.setpriority(os.PRIO_PROCESS, 0, niceness)  # the calling thread, and those it starts
+
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     for item in items:
-        if item.get_closest_marker("realtime") is not None:
+        marker = item.get_closest_marker("realtime")
+        if marker is not None and marker.kwargs.get("hand", True):
             item.add_marker(pytest.mark.xdist_group("realtime"))
 
 

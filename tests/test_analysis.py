@@ -24,6 +24,10 @@ SCRIPT = ((0.3, np.full(12, 80e3)), (2.3, np.full(12, -30e3)), (4.3, np.full(12,
 INDEX_DISTAL = JOINT_NAMES.index("index_distal")
 
 
+#: One worker runs this module, so its recorded session is made once, not on every worker.
+pytestmark = pytest.mark.xdist_group("analysis_session")
+
+
 @pytest.fixture(scope="module")
 def session(tmp_path_factory, sim_settings, kinematics):
     return record_session(

@@ -15,7 +15,7 @@ from osor_ros.deferred import PendingAnswer, create_deferred_service
 
 from .rosutil import spin_until
 
-pytestmark = pytest.mark.realtime
+pytestmark = pytest.mark.realtime(hand=False)
 
 
 def test_a_call_whose_answer_is_lost_is_sent_again_and_the_demo_goes_on():

@@ -97,6 +97,7 @@ def test_a_hand_at_rest_on_the_pty_streams_at_the_idle_rate_until_a_command(sim_
         assert runner.close()
 
 
+@pytest.mark.realtime(hand=False)
 def test_a_silent_port_fails_the_handshake_clearly(kinematics):
     runner, _, _ = _runner("loop://", kinematics, DriverSettings(handshake_timeout_s=0.3))
     # loop:// echoes our own HELLO back: not a controller, so no HELLO_ACK ever arrives.
@@ -104,6 +105,7 @@ def test_a_silent_port_fails_the_handshake_clearly(kinematics):
         runner.connect()
 
 
+@pytest.mark.realtime(hand=False)
 def test_an_unopenable_port_is_reported_with_its_name():
     with pytest.raises(LinkError, match="cannot open '/dev/does-not-exist'"):
         SerialLink("/dev/does-not-exist").open()

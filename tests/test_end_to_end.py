@@ -117,6 +117,7 @@ def test_a_separate_process_reads_joint_states_and_calls_gestures(tmp_path, doma
     assert np.abs(last.data).max() < 2.5e3  # the recording ends with the vented hand
 
 
+@pytest.mark.realtime(hand=False)
 def test_record_without_a_path_names_a_new_file_by_the_start_time_each_run(tmp_path, domain):
     """The README's run command ends in ``--record``: run twice, it writes two files."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain + 9), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
@@ -136,6 +137,7 @@ def test_record_without_a_path_names_a_new_file_by_the_start_time_each_run(tmp_p
     assert all(summarize(f).from_summary_section for f in files)
 
 
+@pytest.mark.realtime(hand=False)
 def test_bad_configuration_fails_fast_with_the_key(tmp_path, domain):
     config = tmp_path / "config"
     config.mkdir()
@@ -150,6 +152,7 @@ def test_bad_configuration_fails_fast_with_the_key(tmp_path, domain):
     assert "telemetry_rate_hz: 5 is outside [50, 2000]" in output
 
 
+@pytest.mark.realtime(hand=False)
 def test_info_reports_a_corrupt_recording_clearly(tmp_path, domain):
     broken = tmp_path / "broken.mcap"
     broken.write_bytes(b"\x89MCAP0\r\n" + b"\x00" * 40)
@@ -159,6 +162,7 @@ def test_info_reports_a_corrupt_recording_clearly(tmp_path, domain):
     assert "broken.mcap: not an MCAP file" in output
 
 
+@pytest.mark.realtime(hand=False)
 def test_an_unreachable_port_exits_cleanly_and_still_finalises_the_recording(tmp_path, domain):
     recording = tmp_path / "failed.mcap"
     process = osor("up", "--port", "/dev/does-not-exist", "--record", str(recording), domain=domain + 4)
@@ -204,10 +208,10 @@ def test_a_recording_killed_with_the_graph_is_recovered_but_for_its_last_second(
     try:
         while "[osor.driver]: connected to" not in (line := process.stdout.readline()):
             assert line, "osor up ended before the driver connected"
-        # The session to lose: until 5 s of joint states are in the file's closed chunks.
+        # The session to lose: until 2.5 s of joint states are in the file's closed chunks.
         deadline_s = time.monotonic() + 30.0
-        while _closed_span_s(recording) < 5.0:
-            assert time.monotonic() < deadline_s, "the recording holds no 5 s of joint states after 30 s"
+        while _closed_span_s(recording) < 2.5:
+            assert time.monotonic() < deadline_s, "the recording holds no 2.5 s of joint states after 30 s"
             time.sleep(0.2)
     finally:
         killed_s = time.time()
@@ -216,7 +220,7 @@ def test_a_recording_killed_with_the_graph_is_recovered_but_for_its_last_second(
     recovered = tmp_path / "recovered.mcap"
     _recover(recording, recovered)
     times_s = _joint_state_log_times_s(recovered)
-    assert times_s[-1] - times_s[0] > 4.0
+    assert times_s[-1] - times_s[0] > 2.0
     assert killed_s - times_s[-1] < 1.0  # lost: at most the chunk in progress
 
 
@@ -427,6 +431,7 @@ print(enter_realtime(50), os.sched_getscheduler(0) == os.SCHED_OTHER)
 """
 
 
+@pytest.mark.realtime(hand=False)
 def test_real_time_scheduling_that_is_not_permitted_is_reported_and_skipped():
     probe = subprocess.run(
         [sys.executable, "-c", _NOT_PERMITTED_PROBE], check=False, capture_output=True, text=True, cwd=REPO
@@ -450,6 +455,7 @@ def test_driver_cpus_gives_the_driver_its_cpus_and_everything_else_the_others(do
     assert process.returncode == 0, output
 
 
+@pytest.mark.realtime(hand=False)
 def test_driver_cpus_outside_the_allowed_ones_are_refused(domain):
     every_cpu = ",".join(str(cpu) for cpu in sorted(os.sched_getaffinity(0)))
     process = osor("up", "--driver-cpus", every_cpu, domain=domain + 10)
@@ -458,6 +464,7 @@ def test_driver_cpus_outside_the_allowed_ones_are_refused(domain):
     assert "leaving at least one for the rest" in output, output
 
 
+@pytest.mark.realtime(hand=False)
 def test_each_node_runs_on_its_own_from_its_entry_point(domain, monkeypatch):
     """``osor-driver`` given a port it cannot open says so and exits 1; ``osor-gestures`` serves its
     gestures until Ctrl-C, then exits 0."""

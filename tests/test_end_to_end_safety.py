@@ -123,7 +123,7 @@ def test_after_a_port_loss_the_driver_reconnects_to_the_link_it_was_given(domain
         == 0
     )
     sim = config / "sim.yaml"
-    sim.write_text(sim.read_text().replace("port_loss_at_s: null", "port_loss_at_s: 3.0"))
+    sim.write_text(sim.read_text().replace("port_loss_at_s: null", "port_loss_at_s: 2.0"))
     link = tmp_path / "hand"
     process = osor("--config-dir", str(config), "up", "--nodes", "driver", "--sim-link", str(link), domain=domain + 1)
     lines: list[str] = []
@@ -249,6 +249,7 @@ def _assert_complete(recording: Path, output: str) -> None:
     assert rows["/osor/pressure_command"].message_count > 10
 
 
+@pytest.mark.realtime(hand=False)
 def test_a_misspelled_parameter_stops_osor_up_before_anything_starts(tmp_path, domain):
     nodes = tmp_path / "nodes.yaml"
     nodes.write_text((REPO / "config" / "nodes.yaml").read_text().replace("max_pressure_kpa:", "max_presure_kpa:"))

@@ -213,6 +213,7 @@ def test_estop_latches_until_enabled_and_parameters_are_validated(graph):
     assert values["low_latency_mode"] == "not available on this port"  # a pty refuses ASYNC_LOW_LATENCY
 
 
+@pytest.mark.realtime(hand=False)
 def test_a_gesture_without_a_driver_is_refused_with_the_reason(hand_model):
     context = Context()
     rclpy.init(context=context)

@@ -41,6 +41,10 @@ SETPOINTS = "/osor/pressure_setpoints"
 REPO = Path(__file__).resolve().parents[1]
 
 
+#: One worker runs this module, so its recorded session is made once, not on every worker.
+pytestmark = pytest.mark.xdist_group("replay_session")
+
+
 @pytest.fixture(scope="module")
 def session(tmp_path_factory, sim_settings, kinematics):
     return record_session(
@@ -118,7 +122,7 @@ def test_the_schedule_maps_recording_time_to_wall_time_and_back():
     assert schedule.log_ns(101.0) == 7_000_000_000
 
 
-@pytest.mark.realtime
+@pytest.mark.realtime(hand=False)
 def test_every_message_is_replayed_in_order_with_latched_topics_latched_and_a_clock(session, domain, monkeypatch):
     import rclpy
     from rclpy.context import Context
@@ -169,7 +173,7 @@ def test_every_message_is_replayed_in_order_with_latched_topics_latched_and_a_cl
         rclpy.try_shutdown(context=context)
 
 
-@pytest.mark.realtime
+@pytest.mark.realtime(hand=False)
 def test_the_command_line_waits_for_a_subscriber_and_remaps(session, domain, monkeypatch):
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain + 1))
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain + 1), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
