@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from .domains import IN_PROCESS, worker_domain
 from .ptyhand import serving
@@ -48,6 +49,11 @@ from osor_kinematics import HandKinematics, load_hand_kinematics
 from osor_sim.firmware import ControllerFirmware, build_firmware
 from osor_sim.pty_server import PtyServer
 from osor_sim.settings import SimSettings, load_sim_settings
+
+# Hypothesis's per-example deadline times wall-clock: a simulated-time test at low priority waits
+# for the CPUs whenever a graph needs them, so its examples take what they take.
+settings.register_profile("suite", deadline=None)
+settings.load_profile("suite")
 
 #: The niceness of a simulated-time test; a real-time one runs at 0, as a user's graph does.
 SIMULATED_TIME_NICENESS = 10
