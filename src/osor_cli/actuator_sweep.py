@@ -44,6 +44,8 @@ STALE_AFTER_S = 1.0
 #: After the sweep, wait this long at most for the chambers to read vented (within VENTED_PA).
 VENT_WAIT_S = 5.0
 VENTED_PA = 2e3
+#: Spins in a row that take in no message, after which nothing is left waiting.
+IDLE_SPINS_WHEN_DRAINED = 3
 #: How long another commander's node name may take to follow its discovered publisher.
 NAME_WAIT_S = 2.0
 #: What the graph reports as the name of a node not yet discovered (rmw's placeholder).
@@ -96,22 +98,37 @@ class _SweepNode(Node):
         self.heard_s = {"joints": -np.inf, "pressures": -np.inf}
         self.refusal: str | None = None  # None until the driver's state is known; "" while it accepts
         self.commanded = False
+        self.handled = 0  # messages taken in, to tell when the executor has none left waiting
 
     def _on_joints(self, msg: JointState, info: dict[str, int]) -> None:
         self.angle_rad = joint_positions_from_msg(msg)
         self.received["joints"].add(info, self.angle_rad)
         self.heard_s["joints"] = time.monotonic()
+        self.handled += 1
 
     def _on_pressures(self, msg: Float64MultiArray, info: dict[str, int]) -> None:
         self.pressure_pa = chamber_array_from_msg(msg)
         self.received["pressures"].add(info, self.pressure_pa)
         self.heard_s["pressures"] = time.monotonic()
+        self.handled += 1
 
     def _on_state(self, state: DiagnosticStatus) -> None:
         accepting = any(value.key == "accepting" and value.value == "true" for value in state.values)
         self.refusal = "" if accepting else state.message
+        self.handled += 1
 
-    def stale(self) -> list[str]:
+    def stale(self, executor: SingleThreadedExecutor) -> list[str]:
+        """The streams not heard for STALE_AFTER_S. Judged once every message already waiting has
+        been taken in: when this process, not the driver, was held up (a busy machine), the
+        streams' messages are queued, and the executor takes in one per spin."""
+        now = time.monotonic()
+        if all(now - heard <= STALE_AFTER_S for heard in self.heard_s.values()):
+            return []
+        idle_spins = 0  # a spin may run another entity (a guard condition, a parameter service)
+        while idle_spins < IDLE_SPINS_WHEN_DRAINED:
+            handled = self.handled
+            executor.spin_once(timeout_sec=0.0)
+            idle_spins = idle_spins + 1 if self.handled == handled else 0
         now = time.monotonic()
         return [what for what, heard in self.heard_s.items() if now - heard > STALE_AFTER_S]
 
@@ -163,7 +180,7 @@ def _wait_for_driver(node: _SweepNode, executor: SingleThreadedExecutor, namespa
     deadline_s = time.monotonic() + CONNECT_TIMEOUT_S
 
     def waiting() -> bool:
-        return node.refusal is None or bool(node.stale()) or node.command.get_subscription_count() == 0
+        return node.refusal is None or bool(node.stale(executor)) or node.command.get_subscription_count() == 0
 
     while time.monotonic() < deadline_s and waiting():
         executor.spin_once(timeout_sec=0.05)
@@ -209,7 +226,7 @@ def _sweep(
         if node.refusal:
             raise SweepError(f"the driver stopped accepting commands {elapsed_s:.1f} s into the sweep: {node.refusal}")
         _check_sole_commander(node, executor)
-        if stale := node.stale():
+        if stale := node.stale(executor):
             raise SweepError(f"no {' or '.join(stale)} from the driver for {STALE_AFTER_S:.0f} s; the sweep stopped")
         if progress is not None:
             progress(elapsed_s)
