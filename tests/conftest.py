@@ -6,9 +6,9 @@ more than the CPUs, below). Every test marked ``realtime`` (a pty, DDS, ``osor u
 subprocess) joins one group, which one worker runs in order: two of them never share the CPUs, nor
 a ROS domain. Those that run no hand in real time (``realtime(hand=False)``: a refusal, a replay,
 a node without its hand) run beside the group, on the other workers' ROS domains (domains.py).
-The simulated-time tests spread over the workers at a lower priority (nice
-``SIMULATED_TIME_NICENESS``): they only take CPU time the real-time tests leave, so a graph that
-needs the CPUs has them, as it would alone, and the time it spends waiting is not lost."""
+They and the simulated-time tests spread over the workers at a lower priority (nice
+``LOW_NICENESS``): they only take CPU time the group leaves, so a graph that needs the CPUs has
+them, as it would alone, and the time it spends waiting is not lost."""
 
 from __future__ import annotations
 
@@ -50,13 +50,13 @@ from osor_sim.firmware import ControllerFirmware, build_firmware
 from osor_sim.pty_server import PtyServer
 from osor_sim.settings import SimSettings, load_sim_settings
 
-# Hypothesis's per-example deadline times wall-clock: a simulated-time test at low priority waits
+# Hypothesis's per-example deadline times wall-clock: a test at low priority waits
 # for the CPUs whenever a graph needs them, so its examples take what they take.
 settings.register_profile("suite", deadline=None)
 settings.load_profile("suite")
 
-#: The niceness of a simulated-time test; a real-time one runs at 0, as a user's graph does.
-SIMULATED_TIME_NICENESS = 10
+#: The niceness of every test but those that run a hand in real time (0, as a user's graph).
+LOW_NICENESS = 10
 
 
 def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
@@ -65,17 +65,21 @@ def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
     return len(os.sched_getaffinity(0)) + 1
 
 
+def _runs_a_hand(item: pytest.Item) -> bool:
+    marker = item.get_closest_marker("realtime")
+    return marker is not None and marker.kwargs.get("hand", True)
+
+
 @pytest.hookimpl(tryfirst=True)
 def pytest_runtest_setup(item: pytest.Item) -> None:
-    niceness = 0 if item.get_closest_marker("realtime") is not None else SIMULATED_TIME_NICENESS
+    niceness = 0 if _runs_a_hand(item) else LOW_NICENESS
     with contextlib.suppress(PermissionError):  # raising a thread's priority again takes privileges
         os.setpriority(os.PRIO_PROCESS, 0, niceness)  # the calling thread, and those it starts
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     for item in items:
-        marker = item.get_closest_marker("realtime")
-        if marker is not None and marker.kwargs.get("hand", True):
+        if _runs_a_hand(item):
             item.add_marker(pytest.mark.xdist_group("realtime"))
 
 

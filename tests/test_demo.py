@@ -45,7 +45,7 @@ def test_a_call_whose_answer_is_lost_is_sent_again_and_the_demo_goes_on():
         for node in (server, demo):
             executor.add_node(node)
         assert spin_until(executor, lambda: demo.finished, 15.0), demo.results
-        assert len(calls) == 2 and not calls[0].sent
+        assert len(calls) >= 2 and not calls[0].sent and calls[-1].sent  # more if the answer came late
         assert demo.results == [("number_0", "reached in 0.4 s")] and demo.failures == 0
     finally:
         executor.shutdown()
