@@ -54,7 +54,7 @@ demo:
   ros__parameters:
     hold_time_s: 0.5               # after the gesture's answer (which comes once it has settled)
     retry_time_s: 10.0
-    answer_timeout_s: 30.0         # unanswered this long: sent again (a starting graph can lose an answer)
+    answer_timeout_s: 30.0         # unanswered this long: sent once more (a starting graph can lose an answer)
 recorder:
   ros__parameters:
     compression: zstd

@@ -7,10 +7,11 @@ not connected yet, or refuses commands: "nothing moved") is retried every ``RETR
 up to ``retry_time_s`` before the demo reports it as failed and moves on; a gesture that moved but
 did not reach its targets is reported, not failed.
 
-A call unanswered after ``answer_timeout_s`` is sent again, within the same ``retry_time_s``: Fast
-DDS drops a service's response when the service has not yet discovered the client's response
-reader (it waits 100 ms for it), which happens to the first call of a graph that is still starting
-on a loaded machine, and the demo would otherwise wait for that answer for ever.
+A call unanswered after ``answer_timeout_s`` is sent once more (a refusal of that call is retried
+as any is); unanswered again, the gesture failed. Fast DDS drops a service's response when the
+service has not yet discovered the client's response reader (it waits 100 ms for it), which
+happens to the first call of a graph that is still starting on a loaded machine, and the demo
+would otherwise wait for that answer for ever.
 """
 
 from __future__ import annotations
@@ -48,6 +49,7 @@ class DemoNode(Node):
         self._first_attempt_s: float | None = None
         self._pending = None
         self._sent_s = 0.0
+        self._resent = False  # the current gesture's call went unanswered once and was sent again
         self.failures = 0
         self.results: list[tuple[str, str]] = []  # (gesture, its answer)
         self.finished = not self._sequence
@@ -79,14 +81,19 @@ class DemoNode(Node):
         self._pending.add_done_callback(lambda future, name=name: self._answered(name, future.result()))
 
     def _unanswered(self) -> None:
-        """Give up on the pending call (its answer, should it still come, is dropped) and retry it
-        as a refused one is."""
+        """Give up on the pending call (its answer, should it still come, is dropped): send it once
+        more, at once and with a fresh ``retry_time_s``; a second one unanswered fails the gesture."""
         name = self._sequence[self._index]
         self._gesture_clients[name].remove_pending_request(self._pending)
         self._pending = None
         message = f"{name}: no answer within {self._answer_timeout_s:g} s"
+        if self._resent:
+            self._failed(name, f"{message}, twice")
+            return
         self.get_logger().warning(f"{message}; calling again")
-        self._refused(name, message)
+        self._resent = True
+        self._first_attempt_s = None
+        self._next_call_s = self._now_s()
 
     def _answered(self, name: str, result: Trigger.Response | None) -> None:
         self._pending = None
@@ -107,6 +114,9 @@ class DemoNode(Node):
         if now_s - self._first_attempt_s < self._retry_s:
             self._next_call_s = now_s + RETRY_INTERVAL_S
             return
+        self._failed(name, message)
+
+    def _failed(self, name: str, message: str) -> None:
         self.failures += 1
         self.results.append((name, f"failed: {message.removeprefix(f'{name}: ')}"))
         self.get_logger().error(f"gesture {name} failed: {message}")
@@ -115,6 +125,7 @@ class DemoNode(Node):
     def _next_gesture(self) -> None:
         self._index += 1
         self._first_attempt_s = None
+        self._resent = False
         self._next_call_s = self._now_s() + self._hold_s
 
 

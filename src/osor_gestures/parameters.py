@@ -33,7 +33,5 @@ DEMO_PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec("sequence", DEFAULT_SEQUENCE, "gestures to show, in order"),
     ParameterSpec("hold_time_s", 0.5, "time each gesture is held once it has settled (s)", 0.0, 60.0),
     ParameterSpec("retry_time_s", 10.0, "how long a refused gesture call is retried (s)", 0.0, 120.0),
-    ParameterSpec(
-        "answer_timeout_s", 30.0, "a gesture call unanswered this long is sent again, as a refused one (s)", 1.0, 600.0
-    ),
+    ParameterSpec("answer_timeout_s", 30.0, "a gesture call unanswered this long is sent once more (s)", 1.0, 600.0),
 )
