@@ -366,6 +366,7 @@ def test_a_graph_given_one_cpu_runs_the_simulated_hand_on_the_others(domain):
     try:
         assert process.stdout.readline().startswith("osor up: simulated hand on"), "the simulated hand did not start"
         (simulator,) = _children(process.pid)
+        assert _name(simulator) == "osor-sim"
         assert _cpus_allowed(process.pid) == {graph_cpu}
         simulator_cpus = _cpus_allowed(simulator)  # what a cpuset allows of the others
         assert simulator_cpus and graph_cpu not in simulator_cpus
@@ -375,8 +376,8 @@ def test_a_graph_given_one_cpu_runs_the_simulated_hand_on_the_others(domain):
     assert process.returncode == 0, output
 
 
-def _command_line(pid: int) -> list[str]:
-    return Path(f"/proc/{pid}/cmdline").read_bytes().decode().split("\0")
+def _name(pid: int) -> str:
+    return Path(f"/proc/{pid}/comm").read_text().strip()
 
 
 def _connected_graph(process: subprocess.Popen) -> tuple[list[str], int, int]:
@@ -387,8 +388,8 @@ def _connected_graph(process: subprocess.Popen) -> tuple[list[str], int, int]:
         lines.append(process.stdout.readline())
         assert lines[-1], "".join(lines)  # osor up ended before the driver connected
     children = _children(process.pid)
-    (driver,) = [pid for pid in children if _command_line(pid)[3:6] == ["up", "--nodes", "driver"]]
-    (simulator,) = [pid for pid in children if _command_line(pid)[3:4] == ["sim"]]
+    (driver,) = [pid for pid in children if _name(pid) == "osor-driver"]
+    (simulator,) = [pid for pid in children if _name(pid) == "osor-sim"]
     return lines, driver, simulator
 
 

@@ -7,7 +7,8 @@ refuses to start instead of sharing the first one's commands.
 Processes. The simulated hand runs as its own process so it behaves like a device. The driver runs
 in a process of its own whenever other nodes run too (``osor up --nodes driver`` as a child), so
 nothing else shares its interpreter lock; it starts with the simulated hand and is handed the
-port once the graph is claimed, so its start-up overlaps the simulator's. The driver's process
+port once the graph is claimed, so its start-up overlaps the simulator's. Both are forked before
+ROS starts (``forked.py``), so neither imports again what this process has imported. The driver's process
 runs SCHED_FIFO at ``--realtime-priority`` where the system permits it, and alone on
 ``--driver-cpus`` if given (``osor_driver.realtime``; docs/realtime.md). The other nodes run in
 this process on one executor: rclpy's experimental EventsExecutor by default (the cheapest
@@ -59,6 +60,7 @@ from osor_ros.spin import spin_for
 
 from .configuration import GraphConfiguration, check_configuration, recording_metadata
 from .exclusive import GraphInUseError, StartError, find_running, node_locks
+from .forked import ForkedProcess
 from .sim import DEVICE_LINE_PREFIX
 
 SIM_START_TIMEOUT_S = 15.0
@@ -91,15 +93,14 @@ class UpOptions:
 
 
 class SimulatorProcess:
-    """``osor sim`` as a child process on ``cpus`` (or the inherited ones); the device path is read
-    from its first line."""
+    """``osor sim`` in a child process on ``cpus`` (or the inherited ones); the device path is read
+    from the first line it prints."""
 
     def __init__(self, link: Path | None, cpus: set[int], scene: str) -> None:
-        command = [sys.executable, "-m", "osor_cli.main", "sim", "--scene", scene]
-        command += ["--link", str(link)] if link else []
+        arguments = ["sim", "--scene", scene] + (["--link", str(link)] if link else [])
         # A process group of its own, as a device has: a Ctrl-C at the terminal must not stop it
         # before the driver has vented through it (this process stops it after the port is closed).
-        self.process = subprocess.Popen(command, stdout=subprocess.PIPE, text=True, process_group=0)
+        self.process = ForkedProcess(_osor(arguments), "osor-sim", stdout_pipe=True)
         place(self.process.pid, cpus)
         self._first_line: list[str] = []
         self._reader = threading.Thread(target=lambda: self._first_line.append(self.process.stdout.readline()))
@@ -129,18 +130,18 @@ class SimulatorProcess:
 
 
 class DriverProcess:
-    """``osor up --nodes driver`` as a child process, in a process group of its own.
+    """``osor up --nodes driver`` in a child process, in a process group of its own.
 
-    It starts before this graph's name is known to be free and prepares (imports, configuration,
+    It starts before this graph's name is known to be free and prepares (configuration,
     real-time placement) while the simulated hand starts; it creates its node and opens the port
     only once ``connect(port)`` hands it the port on its stdin. Closed without a port, it exits
     having touched nothing."""
 
     def __init__(self, params: Path, options: UpOptions) -> None:
-        command = [sys.executable, "-m", "osor_cli.main", "up", "--nodes", "driver", "--port", PORT_ON_STDIN]
-        command += ["--params", str(params), "--executor", options.executor, "--namespace", options.namespace]
-        command += ["--realtime-priority", str(options.realtime_priority), "--parent-pid", str(os.getpid())]
-        self.process = subprocess.Popen(command, stdin=subprocess.PIPE, text=True, process_group=0)
+        arguments = ["up", "--nodes", "driver", "--port", PORT_ON_STDIN, "--params", str(params)]
+        arguments += ["--executor", options.executor, "--namespace", options.namespace]
+        arguments += ["--realtime-priority", str(options.realtime_priority), "--parent-pid", str(os.getpid())]
+        self.process = ForkedProcess(_osor(arguments), "osor-driver", stdin_pipe=True)
         place(self.process.pid, options.driver_cpus)
 
     def connect(self, port: str) -> None:
@@ -170,6 +171,17 @@ class DriverProcess:
         if self.process.stdin is not None and not self.process.stdin.closed:
             with contextlib.suppress(BrokenPipeError):
                 self.process.stdin.close()
+
+
+def _osor(arguments: list[str]) -> Callable[[], int]:
+    """``osor ARGUMENTS`` as a forked child's target: what the command does in a process of its own."""
+
+    def run() -> int:
+        from .main import main  # main imports this module
+
+        return main(arguments)
+
+    return run
 
 
 def run_up(options: UpOptions) -> int:
