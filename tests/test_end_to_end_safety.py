@@ -177,10 +177,13 @@ def test_a_second_graph_on_a_name_in_use_refuses_and_another_namespace_runs_besi
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory) -> Path:
     """The project installed as a user installs it (``pip install .``, not editable), into a folder
-    of its own, without its dependencies (the test environment has them)."""
+    of its own, without its dependencies (the test environment has them). Built by the backend
+    the test extras install, not in an isolated environment of its own, which pip would set up
+    again for every run."""
     target = tmp_path_factory.mktemp("installed")
+    install = [sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation"]
     subprocess.run(
-        [sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(target), str(REPO)],
+        [*install, "--target", str(target), str(REPO)],
         check=True,
         capture_output=True,
     )
