@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import re
 import signal
+import time
 
 import numpy as np
 import pytest
@@ -50,6 +51,11 @@ def test_a_live_sweep_calibrates_the_hand_and_its_recording_gives_the_same_fit(t
         assert refused.returncode == 1, output
         assert "/osor/another_commander also command the hand" in output, output
         assert not live.exists()
+        # A refusal can come a few periods into its sweep, when discovery finds the other
+        # commander late; the recording tells that cut-short sweep from the next one only by a
+        # pause longer than a hold and a rest (last_sweep_span), so the next one starts after it.
+        default = ActuatorSweep()
+        time.sleep(default.hold_s + default.rest_s)
 
         plot = tmp_path / "fit.png"
         sweep = osor(
