@@ -45,17 +45,18 @@ def test_a_sweep_held_up_takes_in_what_waits_before_it_calls_the_driver_silent()
                 pressures.publish(chamber_array_msg(np.zeros(NUM_CHAMBERS)))
 
         publish(both=True)
-        assert spin_until(executor, lambda: sweep.handled >= 2, 5.0)
+        assert spin_until(executor, lambda: sweep.stale() == [], 5.0)
         time.sleep(STALE_AFTER_S + 0.2)  # held up, while the driver goes on publishing
         for _ in range(5):
             publish(both=True)
         time.sleep(0.1)  # delivered to the sweep's readers, not yet taken in
-        assert sweep.stale(executor) == []
+        assert sweep.stale() == []
 
         time.sleep(STALE_AFTER_S + 0.2)  # now the pressures stop
         publish(both=False)
         time.sleep(0.1)
-        assert sweep.stale(executor) == ["pressures"]
+        assert sweep.stale() == ["pressures"]
+        assert len(sweep.received["joints"].time_ns) == 7 and len(sweep.received["pressures"].time_ns) == 6
     finally:
         executor.shutdown()
         for node in (driver, sweep):

@@ -20,6 +20,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -44,8 +45,9 @@ STALE_AFTER_S = 1.0
 #: After the sweep, wait this long at most for the chambers to read vented (within VENTED_PA).
 VENT_WAIT_S = 5.0
 VENTED_PA = 2e3
-#: Spins in a row that take in no message, after which nothing is left waiting.
-IDLE_SPINS_WHEN_DRAINED = 3
+#: Messages of each stream the inbox keeps until taken in: STALE_AFTER_S of joint states (200 Hz),
+#: so a sweep held up for that long loses none.
+INBOX_DEPTH = 200
 #: How long another commander's node name may take to follow its discovered publisher.
 NAME_WAIT_S = 2.0
 #: What the graph reports as the name of a node not yet discovered (rmw's placeholder).
@@ -86,51 +88,65 @@ class _Received:
 
 
 class _SweepNode(Node):
+    """The sweep's commands and the driver's state, on an executor; the driver's streams on an
+    inbox node that is never spun: ``take_waiting`` takes in what has arrived, all of it in one pass
+    once a period, at a fraction of the cost of an executor's turn per message."""
+
     def __init__(self, namespace: str, context: Context) -> None:
         super().__init__("actuator_calibration", namespace=namespace, context=context)
         self.command = self.create_publisher(Float64MultiArray, PRESSURE_COMMAND_TOPIC, COMMAND_QOS)
-        self.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_joints, SENSOR_CONSUMER_QOS)
-        self.create_subscription(Float64MultiArray, CHAMBER_PRESSURES_TOPIC, self._on_pressures, SENSOR_CONSUMER_QOS)
         self.create_subscription(DiagnosticStatus, DRIVER_STATE_TOPIC, self._on_state, LATCHED_QOS)
-        self.angle_rad: np.ndarray | None = None
-        self.pressure_pa: np.ndarray | None = None
+        self._inbox = rclpy.create_node(
+            "actuator_calibration_inbox",
+            namespace=namespace,
+            context=context,
+            start_parameter_services=False,
+            enable_rosout=False,
+        )
+        inbox_qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=INBOX_DEPTH,
+            reliability=SENSOR_CONSUMER_QOS.reliability,
+            durability=SENSOR_CONSUMER_QOS.durability,
+        )
+        self._streams = {
+            what: (self._inbox.create_subscription(kind, topic, _taken_in_batches, inbox_qos), values_of)
+            for what, kind, topic, values_of in (
+                ("joints", JointState, JOINT_STATES_TOPIC, joint_positions_from_msg),
+                ("pressures", Float64MultiArray, CHAMBER_PRESSURES_TOPIC, chamber_array_from_msg),
+            )
+        }
+        self.latest: dict[str, np.ndarray | None] = {"joints": None, "pressures": None}
         self.received = {"joints": _Received(), "pressures": _Received()}
         self.heard_s = {"joints": -np.inf, "pressures": -np.inf}
         self.refusal: str | None = None  # None until the driver's state is known; "" while it accepts
         self.commanded = False
-        self.handled = 0  # messages taken in, to tell when the executor has none left waiting
-
-    def _on_joints(self, msg: JointState, info: dict[str, int]) -> None:
-        self.angle_rad = joint_positions_from_msg(msg)
-        self.received["joints"].add(info, self.angle_rad)
-        self.heard_s["joints"] = time.monotonic()
-        self.handled += 1
-
-    def _on_pressures(self, msg: Float64MultiArray, info: dict[str, int]) -> None:
-        self.pressure_pa = chamber_array_from_msg(msg)
-        self.received["pressures"].add(info, self.pressure_pa)
-        self.heard_s["pressures"] = time.monotonic()
-        self.handled += 1
 
     def _on_state(self, state: DiagnosticStatus) -> None:
         accepting = any(value.key == "accepting" and value.value == "true" for value in state.values)
         self.refusal = "" if accepting else state.message
-        self.handled += 1
 
-    def stale(self, executor: SingleThreadedExecutor) -> list[str]:
-        """The streams not heard for STALE_AFTER_S. Judged once every message already waiting has
-        been taken in: when this process, not the driver, was held up (a busy machine), the
-        streams' messages are queued, and the executor takes in one per spin."""
-        now = time.monotonic()
-        if all(now - heard <= STALE_AFTER_S for heard in self.heard_s.values()):
-            return []
-        idle_spins = 0  # a spin may run another entity (a guard condition, a parameter service)
-        while idle_spins < IDLE_SPINS_WHEN_DRAINED:
-            handled = self.handled
-            executor.spin_once(timeout_sec=0.0)
-            idle_spins = idle_spins + 1 if self.handled == handled else 0
+    def take_waiting(self) -> None:
+        """Take in every message of the driver's streams that has arrived."""
+        for what, (subscription, values_of) in self._streams.items():
+            with subscription.handle:
+                while (taken := subscription.handle.take_message(subscription.msg_type, False)) is not None:
+                    values = values_of(taken[0])
+                    self.latest[what] = values
+                    self.received[what].add(taken[1], values)
+                    self.heard_s[what] = time.monotonic()
+
+    def stale(self) -> list[str]:
+        """The streams that brought nothing for STALE_AFTER_S. Judged once every message already
+        waiting has been taken in: when this process, not the driver, was held up (a busy
+        machine), the streams' messages are waiting."""
+        self.take_waiting()
         now = time.monotonic()
         return [what for what, heard in self.heard_s.items() if now - heard > STALE_AFTER_S]
+
+    def destroy_node(self) -> None:
+        self._inbox.destroy_node()
+        super().destroy_node()
 
     def send(self, pressure_pa: np.ndarray) -> None:
         self.command.publish(chamber_array_msg(pressure_pa))
@@ -180,7 +196,7 @@ def _wait_for_driver(node: _SweepNode, executor: SingleThreadedExecutor, namespa
     deadline_s = time.monotonic() + CONNECT_TIMEOUT_S
 
     def waiting() -> bool:
-        return node.refusal is None or bool(node.stale(executor)) or node.command.get_subscription_count() == 0
+        return node.refusal is None or bool(node.stale()) or node.command.get_subscription_count() == 0
 
     while time.monotonic() < deadline_s and waiting():
         executor.spin_once(timeout_sec=0.05)
@@ -226,7 +242,7 @@ def _sweep(
         if node.refusal:
             raise SweepError(f"the driver stopped accepting commands {elapsed_s:.1f} s into the sweep: {node.refusal}")
         _check_sole_commander(node, executor)
-        if stale := node.stale(executor):
+        if stale := node.stale():
             raise SweepError(f"no {' or '.join(stale)} from the driver for {STALE_AFTER_S:.0f} s; the sweep stopped")
         if progress is not None:
             progress(elapsed_s)
@@ -247,5 +263,11 @@ def _vent(node: _SweepNode, executor: SingleThreadedExecutor) -> None:
     while time.monotonic() < deadline_s:
         node.send(np.zeros(NUM_CHAMBERS))
         _spin_until(executor, time.monotonic() + COMMAND_PERIOD_S)
-        if node.pressure_pa is not None and np.all(np.abs(node.pressure_pa) < VENTED_PA):
+        node.take_waiting()
+        pressure_pa = node.latest["pressures"]
+        if pressure_pa is not None and np.all(np.abs(pressure_pa) < VENTED_PA):
             return
+
+
+def _taken_in_batches(_message: object) -> None:
+    """The inbox's subscriptions are never spun: ``_SweepNode.take_waiting`` takes their messages."""
