@@ -81,7 +81,10 @@ def test_the_model_s_tables_and_the_library_from_the_cache_equal_those_computed(
 
     def build():
         hand = FastHand(model, fast.low_pa, fast.high_pa, fast.points, fast.interpolation)
-        return [hand.angles(p) for p in pressure], TabulatedInverse(model).pressures_for(angle), load_gesture_library()
+        loaded = load_hand_model()
+        brackets = [np.concatenate(bank.bracket) for bank in (loaded.proximal, loaded.distal, loaded.palm)]
+        tables = [hand.angles(p) for p in pressure], TabulatedInverse(model).pressures_for(angle)
+        return *tables, load_gesture_library(), brackets
 
     monkeypatch.setenv(CACHE_DIR_ENV, "")
     computed = build()  # no cache: every table computed
@@ -89,6 +92,7 @@ def test_the_model_s_tables_and_the_library_from_the_cache_equal_those_computed(
     build()
     stored = sorted(p.name.split("-")[0] for p in cache.glob("*.npz"))
     assert stored.count("fast_hand") == 1 and stored.count("slope_table") == 2 and stored.count("opposition") >= 4
+    assert stored.count("chamber_bracket") >= 3
     read = build()  # every table read from the cache
     for mine, theirs in zip(computed[0], read[0], strict=True):
         assert all(np.array_equal(a, b) for a, b in zip(mine, theirs, strict=True))
@@ -96,3 +100,5 @@ def test_the_model_s_tables_and_the_library_from_the_cache_equal_those_computed(
     assert computed[2].names == read[2].names
     for name in computed[2].names:
         assert np.array_equal(computed[2][name].target_rad, read[2][name].target_rad, equal_nan=True), name
+    for mine, theirs in zip(computed[3], read[3], strict=True):
+        assert np.array_equal(mine, theirs)

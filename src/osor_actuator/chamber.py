@@ -18,6 +18,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from osor_config.table_cache import cached_arrays
+
 from .geometry import Bank, ModelDomainError
 from .solve import bracketed_root
 
@@ -349,7 +351,15 @@ class ChamberBank:
         contact: there a pressure would have two equilibria, and the solve could return the far
         one. So the bracket ends at the first maximum of P above the rest angle and starts at the
         last minimum below it (sampled on a grid, refined by bisection on the sign of P'); beyond
-        those pressures the chamber is flagged saturated, as at the geometric limits."""
+        those pressures the chamber is flagged saturated, as at the geometric limits.
+
+        Finding it is most of the cost of building a bank (about a tenth of a second for a hand, in
+        every process that loads one), so it is kept on disk per geometry (osor_config.table_cache)."""
+        inputs = (self.g, self.closing_factor, self.passive_stiffness, self.stop_low, self.stop_high, self._x)
+        found = cached_arrays("chamber_bracket", inputs, self._find_bracket)
+        return found["low"], found["high"]
+
+    def _find_bracket(self) -> dict[str, np.ndarray]:
         m = self.g.m
         low = 2 * m * self.g.phi_low
         high = np.minimum(2 * m * self.g.phi_flat * (1 - 1e-9), self.stop_high + STOP_MARGIN_RAD)
@@ -375,7 +385,7 @@ class ChamberBank:
             final = last - 1 - np.argmax(closing[::-1], axis=0)  # P rises from grid point ``final + 1`` on
             trough = self._trough(beta[final, columns], beta[np.minimum(final + 2, last), columns])
             low = np.where(closing.any(axis=0), trough, low)
-        return low, high
+        return {"low": low, "high": high}
 
     def _rising(self, beta: np.ndarray) -> np.ndarray:
         return self._unbounded_pressure(beta + _FD_STEP) > self._unbounded_pressure(beta - _FD_STEP)

@@ -1,9 +1,10 @@
 """Tables derived from the configuration, kept on disk between runs (pure, no rclpy).
 
-Some start-up work is the same every time for the same configuration: the simulated print's
-fast-path tables, the gesture library's solved oppositions, the planner's slope tables. Each costs
-a few tenths of a second, in every process that starts. :func:`cached_arrays` computes such a table
-once and keeps it as an ``.npz`` file, named by a digest of everything it is computed from:
+Some start-up work is the same every time for the same configuration: the chambers' solve
+brackets, the simulated print's fast-path tables, the gesture library's solved oppositions, the
+planner's slope tables. Each costs a tenth of a second or more, in every process that starts.
+:func:`cached_arrays` computes such a table once and keeps it as an ``.npz`` file, named by a
+digest of everything it is computed from:
 
 * the inputs, as the caller passes them (any picklable objects: the model, the kinematics, the
   settings). They are pickled only to be hashed, never stored or loaded;
