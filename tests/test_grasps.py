@@ -29,7 +29,7 @@ def library():
     return load_gesture_library()
 
 
-@pytest.mark.parametrize("scene_name", ["ball", "ball_thumb", "ball_index", "ball_pinky"])
+@pytest.mark.parametrize("scene_name", ["ball", "ball_thumb", "ball_index", "ball_ring", "ball_pinky"])
 def test_each_single_finger_closes_on_its_ball_and_holds_it_for_thirty_seconds(
     scene_name, library, kinematics, hand_model
 ):

@@ -1,7 +1,6 @@
 # One finger on a ball (paper Sec. V: a 60 mm sphere held by each single finger): the index closes on
 # a ball placed where its pad meets it, clear of the resting hand. The other chambers stay vented and
-# their IMUs absent. (The ring finger has no such place: it curls under the palm through the space
-# the resting index, middle and thumb take.)
+# their IMUs absent.
 description: the index closing on a 60 mm ball under the palm (fist, index only)
 joints: [index_proximal, index_distal]
 gesture: fist
