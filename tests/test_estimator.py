@@ -183,6 +183,48 @@ def test_learns_each_joint_rate_bias_online(kinematics, hand_model):
     assert (estimator.bias_std_rad_s < np.deg2rad(0.1)).all()
 
 
+@pytest.mark.parametrize("seed", [14, 16])
+def test_learns_each_accelerometer_bias_in_its_hinge_plane_online(kinematics, hand_model, seed):
+    """5 mg accelerometer biases (1 sigma per axis) turn each in-plane gravity direction by up to
+    about 0.5 deg; learnt from the two in-plane magnitudes as the wrist turns the hinge planes, they
+    are removed, and the angles come out about half as far off as without."""
+    rate = 200.0
+    scenario = _scenario(kinematics, hand_model, seed, rate, accel_bias_std_m_s2=0.05)
+    chunk = scenario.chunk(int(40 * rate))
+    rms_deg = {}
+    for prior in (0.0, 0.05):
+        estimator = _new_filter(kinematics, hand_model, dataclasses.replace(TOLD, accel_bias_std_m_s2=prior))
+        error = np.rad2deg(_track(estimator, chunk) - chunk.angle_rad)[int(rate) :]
+        rms_deg[prior] = float(np.sqrt(np.mean(error**2)))
+    assert rms_deg[0.05] < 0.7 * rms_deg[0.0], rms_deg
+    frames = JointFrames.from_kinematics(kinematics)
+    bias = scenario.imus.accel_bias_m_s2
+
+    def in_plane(rotation, vectors):
+        return np.einsum("jb,jb->j", rotation[:, 0], vectors) - 1j * np.einsum("jb,jb->j", rotation[:, 2], vectors)
+
+    true = np.stack(
+        [
+            in_plane(frames.parent_from_sensor, bias[JOINT_PARENT_IMU]),
+            in_plane(frames.child_from_sensor, bias[JOINT_CHILD_IMU]),
+        ],
+        axis=1,
+    )
+    learnt_off = np.abs(estimator.accel_bias_in_plane_m_s2 - true)
+    assert np.median(learnt_off) < 0.7 * np.median(np.abs(true)), (learnt_off, true)
+    assert learnt_off.max() < 0.1  # none learnt as something else: twice the prior's 1 sigma
+
+
+def test_no_accelerometer_bias_is_learnt_when_its_prior_is_zero(kinematics, hand_model):
+    rate = 200.0
+    chunk = _scenario(kinematics, hand_model, 14, rate, accel_bias_std_m_s2=0.05).chunk(int(5 * rate))
+    estimator = _new_filter(kinematics, hand_model, dataclasses.replace(TOLD, accel_bias_std_m_s2=0.0))
+    _track(estimator, chunk)
+    assert not estimator.accel_bias_in_plane_m_s2.any()
+    with pytest.raises(ValueError, match="accel_bias_std_m_s2 must be >= 0"):
+        EstimatorSettings(accel_bias_std_m_s2=-0.01)
+
+
 def _ideal_samples(kinematics, angle_rad, rate_rad_s):
     """Noise-free sensor-frame samples of a hand at rest on the table (palm down)."""
     world, omega = kinematics.segment_motion(angle_rad, rate_rad_s)

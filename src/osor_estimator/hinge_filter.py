@@ -24,6 +24,14 @@ vertical. A joint is one rotational DOF about a known axis, and everything it ne
   the measurement noise (acceleration rejection by evidence, not by a threshold on |f| - g);
   innovations beyond ``gate_sigma`` are rejected, and a joint that rejects everything for
   ``reacquire_after_s`` forgets its angle and re-acquires it (a wrong first lock cannot persist).
+* **Accelerometer bias.** A chip's bias in the hinge plane turns the in-plane direction by about
+  ``b / rho``. The two in-plane magnitudes of the common vector are equal, whatever the angle,
+  so their difference measures the two biases' components along the common vector; as the hinge
+  plane turns against gravity those components change, and the in-plane biases of both chips
+  (four numbers per joint) are learnt by recursive least squares from that difference alone,
+  then removed before the angle is measured. The magnitudes are compared as powers less the noise
+  each adds (``|f + n|^2`` is ``|f|^2`` plus the noise's variance, which differs between a
+  long and a short lever), so the noise itself is not learnt as a bias.
 * **Continuity.** Innovations are wrapped to (-pi, pi]; the angle itself never is.
 * **Bad samples.** NaN, inf, saturated or invalid samples contribute nothing. A parent IMU's
   missing gyro sample is its last one, for up to ``gyro_hold_s`` (parents turn more slowly than
@@ -66,10 +74,15 @@ class EstimatorSettings:
     joint_accel_std_rad_s2: float = 50.0  # ... and its uncertainty grows at this joint acceleration ...
     max_joint_rate_rad_s: float = 10.0  # ... up to this joint rate
     gravity_every: int = 2  # fuse the angle measurement on every n-th sample only (cheaper)
+    accel_bias_std_m_s2: float = 0.05  # prior on each chip's accelerometer bias in a hinge plane, per axis ...
+    accel_bias_drift_m_s2_per_sqrt_s: float = 1e-4  # ... and the random walk it may take
 
     def __post_init__(self) -> None:
         if not (isinstance(self.gravity_every, int) and self.gravity_every >= 1):
             raise ValueError(f"gravity_every must be an integer >= 1, got {self.gravity_every!r}")
+        for name in ("accel_bias_std_m_s2", "accel_bias_drift_m_s2_per_sqrt_s"):
+            if not getattr(self, name) >= 0.0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
 
 
 #: Samples at or beyond this fraction of full scale count as saturated.
@@ -136,6 +149,7 @@ class HingeFilter:
         # Per IMU and axis, the force noise of the lever-arm term per 1/T^2 of its baseline T: the gyro
         # noise at both ends of the baseline, on the lever.
         self._turn_var = 2.0 * settings.gyro_noise_rad_s**2 * np.einsum("ij,ij->i", self._lever_m, self._lever_m)
+        self._init_force_bias(rotation, gravity_only_imus)
         # Each IMU's gyro rate where its angular acceleration is measured from, and how long ago:
         # taken at every angle measurement from the IMUs whose gyro sample was usable then.
         self._baseline_rate = np.zeros((2 * NUM_JOINTS, 3))
@@ -159,6 +173,35 @@ class HingeFilter:
         self.rejected = np.zeros(NUM_JOINTS, dtype=bool)  # the measurement failed the gate
         self._noise_var = np.full(NUM_JOINTS, np.inf)
 
+    def _init_force_bias(self, rotation: np.ndarray, gravity_only_imus: np.ndarray | None) -> None:
+        """The accelerometer-bias estimates (module docstring) and what their steps reuse;
+        ``rotation`` (24, 3, 3) is each row's joint-from-sensor rotation."""
+        settings = self.settings
+        # The same noise's variance in the hinge plane, summed over its two axes: w' noise n turns
+        # into n x r, whose covariance is var (|r|^2 I - r r^T), so the plane's trace is
+        # var (2 |r|^2 - |r in the plane|^2).
+        lever_sq = np.einsum("ij,ij->i", self._lever_m, self._lever_m)
+        lever_in_plane = np.einsum("ikb,ib->ik", rotation[:, [0, 2], :], self._lever_m)
+        in_plane_sq = np.einsum("ij,ij->i", lever_in_plane, lever_in_plane)
+        self._plane_turn_trace = 2.0 * settings.gyro_noise_rad_s**2 * (2.0 * lever_sq - in_plane_sq)
+        # Each joint's estimate of its parent's (rows 0..11) and child's (12..23) accelerometer bias
+        # in the hinge plane (x - i z, as the forces), and per joint their 4x4 covariance over
+        # (parent real, parent imaginary, child real, child imaginary). A joint with a chip that
+        # reports fused gravity learns none: that chip has no accelerometer bias, and its
+        # magnitude lacks the wrist's acceleration that the other's has.
+        self._force_bias = np.zeros(2 * NUM_JOINTS, dtype=complex)
+        self._force_bias_cov = np.tile(np.eye(4) * settings.accel_bias_std_m_s2**2, (NUM_JOINTS, 1, 1))
+        learnt = np.ones(NUM_JOINTS)
+        if gravity_only_imus is not None:
+            fused = np.asarray(gravity_only_imus, dtype=bool)
+            learnt[fused[self._parent_imu] | fused[self._child_imu]] = 0.0
+        # A bias's slope in the magnitudes' difference: minus the parent's unit force, plus the child's.
+        self._bias_slope_sign = np.stack([-learnt, learnt], axis=1).astype(complex)
+        self._bias_slope = np.empty((NUM_JOINTS, 2), dtype=complex)
+        self._bias_walk = settings.accel_bias_drift_m_s2_per_sqrt_s**2 * np.eye(4)
+        self._plane_accel_noise = 2.0 * settings.accel_noise_m_s2**2
+        self._learns_force_bias = settings.accel_bias_std_m_s2 > 0.0
+
     @property
     def angle_std_rad(self) -> np.ndarray:
         return np.sqrt(self._p_aa)
@@ -166,6 +209,12 @@ class HingeFilter:
     @property
     def bias_std_rad_s(self) -> np.ndarray:
         return np.sqrt(self._p_bb)
+
+    @property
+    def accel_bias_in_plane_m_s2(self) -> np.ndarray:
+        """(12, 2) complex: what each joint has learnt of its parent's and its child's accelerometer
+        bias in its hinge plane, as ``x - i z`` of the joint's (parent) or child's frame."""
+        return self._force_bias.reshape(2, NUM_JOINTS).T
 
     @property
     def measurement_std_rad(self) -> np.ndarray:
@@ -335,9 +384,75 @@ class HingeFilter:
         # [f - w (w . r) + r |w|^2, -w'] against the rows [R, R [r]x]: R (f - w' x r - ...).
         force_and_turn = np.concatenate((force - along * rate + spin * lever, (baseline_rate - rate) * per_row), axis=1)
         projected = np.einsum("ikb,ib->ik", self._rows, force_and_turn)
-        force_var = self.settings.accel_noise_m_s2**2 + self._turn_var * (inverse * inverse)  # per IMU and axis
-        self._measure(projected[:, 0], projected[:, 1].real, force_var, usable, self._since_measurement_s)
+        inverse_sq = inverse * inverse
+        force_var = self.settings.accel_noise_m_s2**2 + self._turn_var * inverse_sq  # per IMU and axis
+        plane, force_y = projected[:, 0], projected[:, 1].real
+        n = NUM_JOINTS
+        pair_var = force_var[:n] + force_var[n:]
+        axis_disagreement = force_y[n:] - force_y[:n]
+        axis_disagreement *= axis_disagreement
+        if self._learns_force_bias:
+            plane = plane - self._force_bias
+            rho = np.abs(plane)
+            plane_noise = self._plane_accel_noise + self._plane_turn_trace * inverse_sq
+            self._learn_force_bias(
+                plane=plane,
+                rho=rho,
+                plane_noise=plane_noise,
+                pair_var=pair_var,
+                axis_disagreement=axis_disagreement,
+                usable=usable,
+            )
+        else:
+            rho = np.abs(plane)
+        self._measure(
+            plane=plane,
+            rho=rho,
+            force_var=force_var,
+            pair_var=pair_var,
+            axis_disagreement=axis_disagreement,
+            usable=usable,
+            period_s=self._since_measurement_s,
+        )
         self._since_measurement_s = 0.0
+
+    def _learn_force_bias(
+        self,
+        *,
+        plane: np.ndarray,
+        rho: np.ndarray,
+        plane_noise: np.ndarray,
+        pair_var: np.ndarray,
+        axis_disagreement: np.ndarray,
+        usable: np.ndarray,
+    ) -> None:
+        """One recursive-least-squares step on each joint's two in-plane accelerometer biases.
+
+        ``plane`` (24,) are the in-plane forces with the current biases removed, ``rho`` their
+        magnitudes and ``plane_noise`` the variance the noise adds to each squared magnitude. The
+        residual is the difference of the two magnitudes (zero for the true biases), taken from
+        the powers less their noise; its slope in a bias is minus (parent) or plus (child) the
+        unit vector of that IMU's force. Disagreement along the hinge axis (squared,
+        ``axis_disagreement``), which no bias in the plane explains, is evidence of accelerations
+        the lever-arm model misses and inflates the residual's variance as it does the angle's. A
+        residual beyond ``gate_sigma`` (a glitch, a knock) is not learnt from, as an angle beyond it
+        is not fused."""
+        n = NUM_JOINTS
+        safe_rho = np.maximum(rho, 1e-9)
+        power = rho * rho - plane_noise
+        residual = (power[:n] - power[n:]) / (safe_rho[:n] + safe_rho[n:])
+        slope = np.multiply((plane / safe_rho).reshape(2, n).T, self._bias_slope_sign, out=self._bias_slope)
+        slope = slope.view(np.float64)  # (12, 4): parent real, imaginary, child real, imaginary
+        cov = self._force_bias_cov
+        cov_slope = np.matmul(cov, slope[:, :, None])[:, :, 0]
+        excess = np.maximum(axis_disagreement - 2.0 * pair_var, 0.0)
+        variance = (slope * cov_slope).sum(axis=1) + pair_var + self.settings.dynamic_noise_gain * excess
+        learnt = usable & (residual * residual <= self.settings.gate_sigma**2 * variance)
+        gain = cov_slope * (learnt / variance)[:, None]
+        step = (gain * -residual[:, None]).view(complex)  # (12, 2): the parent's and the child's
+        self._force_bias = self._force_bias + step.T.ravel()
+        walk = self._since_measurement_s * self._bias_walk
+        self._force_bias_cov = cov - gain[:, :, None] * cov_slope[:, None, :] + walk
 
     def _predict_clean(self, gyro_rate: np.ndarray, dt_s: np.ndarray, total_s: float) -> None:
         """n prediction steps with every rate known, (n, 12) joint rates: :meth:`_predict` in closed form.
@@ -417,19 +532,27 @@ class HingeFilter:
         self.rate_known = rate_known
 
     def _measure(
-        self, plane: np.ndarray, force_y: np.ndarray, force_var: np.ndarray, usable: np.ndarray, period_s: float
+        self,
+        *,
+        plane: np.ndarray,
+        rho: np.ndarray,
+        force_var: np.ndarray,
+        pair_var: np.ndarray,
+        axis_disagreement: np.ndarray,
+        usable: np.ndarray,
+        period_s: float,
     ) -> None:
         """Fuse the common specific force's in-plane direction, parent minus child.
 
-        ``plane`` (24,) holds each IMU's in-plane force as ``rho e^{i psi}``, ``force_var`` (24,)
-        its noise per axis; the complex product gives the innovation already wrapped to (-pi, pi]."""
+        ``plane`` (24,) holds each IMU's in-plane force as ``rho e^{i psi}`` (magnitudes ``rho``),
+        ``force_var`` (24,) its noise per axis and ``pair_var`` (12,) the two IMUs' sum;
+        ``axis_disagreement`` (12,) is the squared difference of their forces along the hinge. The
+        complex product gives the innovation already wrapped to (-pi, pi]."""
         s = self.settings
         parent, child = plane[:NUM_JOINTS], plane[NUM_JOINTS:]
         innovation = np.angle(parent * child.conj() * np.exp(-1j * self.angle_rad))
-        rho = np.abs(plane)
         inverse_rho_sq = 1.0 / np.maximum(rho * rho, 1e-12)
-        disagreement = (force_y[NUM_JOINTS:] - force_y[:NUM_JOINTS]) ** 2 + (rho[NUM_JOINTS:] - rho[:NUM_JOINTS]) ** 2
-        pair_var = force_var[:NUM_JOINTS] + force_var[NUM_JOINTS:]
+        disagreement = axis_disagreement + (rho[NUM_JOINTS:] - rho[:NUM_JOINTS]) ** 2
         noise_var = (
             force_var[:NUM_JOINTS] * inverse_rho_sq[:NUM_JOINTS]
             + force_var[NUM_JOINTS:] * inverse_rho_sq[NUM_JOINTS:]
