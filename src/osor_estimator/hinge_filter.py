@@ -29,9 +29,10 @@ vertical. A joint is one rotational DOF about a known axis, and everything it ne
   so their difference measures the two biases' components along the common vector; as the hinge
   plane turns against gravity those components change, and the in-plane biases of both chips
   (four numbers per joint) are learnt by recursive least squares from that difference alone,
-  then removed before the angle is measured. The magnitudes are compared as powers less the noise
-  each adds (``|f + n|^2`` is ``|f|^2`` plus the noise's variance, which differs between a
-  long and a short lever), so the noise itself is not learnt as a bias.
+  then removed before the angle is measured. Noise across a force lengthens its magnitude by
+  ``var / 2 rho`` on average, and that part of the lever-arm term's noise differs between a long
+  and a short lever, so it is taken off each magnitude first: the noise itself is not learnt as a
+  bias.
 * **Continuity.** Innovations are wrapped to (-pi, pi]; the angle itself never is.
 * **Bad samples.** NaN, inf, saturated or invalid samples contribute nothing. A parent IMU's
   missing gyro sample is its last one, for up to ``gyro_hold_s`` (parents turn more slowly than
@@ -87,6 +88,11 @@ class EstimatorSettings:
 
 #: Samples at or beyond this fraction of full scale count as saturated.
 _SATURATION_FRACTION = 0.999
+#: Accelerometer biases are learnt only from measurements whose force noise is at most this many
+#: times the two accelerometers' own: beyond it the lever-arm term's noise (a gyro difference over a
+#: short baseline) dominates, and what it leaves in the magnitudes beyond their first-order
+#: correction outweighs what they tell of a bias a few mg in size.
+_QUIET_NOISE_RATIO = 10.0
 
 
 class HingeFilter:
@@ -149,7 +155,7 @@ class HingeFilter:
         # Per IMU and axis, the force noise of the lever-arm term per 1/T^2 of its baseline T: the gyro
         # noise at both ends of the baseline, on the lever.
         self._turn_var = 2.0 * settings.gyro_noise_rad_s**2 * np.einsum("ij,ij->i", self._lever_m, self._lever_m)
-        self._init_force_bias(rotation, gravity_only_imus)
+        self._init_force_bias(plane_row, gravity_only_imus)
         # Each IMU's gyro rate where its angular acceleration is measured from, and how long ago:
         # taken at every angle measurement from the IMUs whose gyro sample was usable then.
         self._baseline_rate = np.zeros((2 * NUM_JOINTS, 3))
@@ -173,17 +179,15 @@ class HingeFilter:
         self.rejected = np.zeros(NUM_JOINTS, dtype=bool)  # the measurement failed the gate
         self._noise_var = np.full(NUM_JOINTS, np.inf)
 
-    def _init_force_bias(self, rotation: np.ndarray, gravity_only_imus: np.ndarray | None) -> None:
+    def _init_force_bias(self, plane_row: np.ndarray, gravity_only_imus: np.ndarray | None) -> None:
         """The accelerometer-bias estimates (module docstring) and what their steps reuse;
-        ``rotation`` (24, 3, 3) is each row's joint-from-sensor rotation."""
+        ``plane_row`` (24, 3) is each row's hinge plane as a complex row."""
         settings = self.settings
-        # The same noise's variance in the hinge plane, summed over its two axes: w' noise n turns
-        # into n x r, whose covariance is var (|r|^2 I - r r^T), so the plane's trace is
-        # var (2 |r|^2 - |r in the plane|^2).
-        lever_sq = np.einsum("ij,ij->i", self._lever_m, self._lever_m)
-        lever_in_plane = np.einsum("ikb,ib->ik", rotation[:, [0, 2], :], self._lever_m)
-        in_plane_sq = np.einsum("ij,ij->i", lever_in_plane, lever_in_plane)
-        self._plane_turn_trace = 2.0 * settings.gyro_noise_rad_s**2 * (2.0 * lever_sq - in_plane_sq)
+        # The lever-arm noise across a force's in-plane direction t (what lengthens its magnitude
+        # on average): w' noise n turns into n x r, whose covariance is var (|r|^2 I - r r^T), so
+        # along t it is var (|r|^2 - (t . r)^2), with the lever in the plane as x - i z.
+        self._lever_sq = np.einsum("ij,ij->i", self._lever_m, self._lever_m)
+        self._lever_in_plane_conj = np.einsum("ib,ib->i", plane_row, self._lever_m).conj()
         # Each joint's estimate of its parent's (rows 0..11) and child's (12..23) accelerometer bias
         # in the hinge plane (x - i z, as the forces), and per joint their 4x4 covariance over
         # (parent real, parent imaginary, child real, child imaginary). A joint with a chip that
@@ -199,7 +203,7 @@ class HingeFilter:
         self._bias_slope_sign = np.stack([-learnt, learnt], axis=1).astype(complex)
         self._bias_slope = np.empty((NUM_JOINTS, 2), dtype=complex)
         self._bias_walk = settings.accel_bias_drift_m_s2_per_sqrt_s**2 * np.eye(4)
-        self._plane_accel_noise = 2.0 * settings.accel_noise_m_s2**2
+        self._accel_pair_var = 2.0 * settings.accel_noise_m_s2**2
         self._learns_force_bias = settings.accel_bias_std_m_s2 > 0.0
 
     @property
@@ -394,11 +398,10 @@ class HingeFilter:
         if self._learns_force_bias:
             plane = plane - self._force_bias
             rho = np.abs(plane)
-            plane_noise = self._plane_accel_noise + self._plane_turn_trace * inverse_sq
             self._learn_force_bias(
                 plane=plane,
                 rho=rho,
-                plane_noise=plane_noise,
+                turn_var=self.settings.gyro_noise_rad_s**2 * 2.0 * inverse_sq,
                 pair_var=pair_var,
                 axis_disagreement=axis_disagreement,
                 usable=usable,
@@ -421,7 +424,7 @@ class HingeFilter:
         *,
         plane: np.ndarray,
         rho: np.ndarray,
-        plane_noise: np.ndarray,
+        turn_var: float | np.ndarray,
         pair_var: np.ndarray,
         axis_disagreement: np.ndarray,
         usable: np.ndarray,
@@ -429,25 +432,30 @@ class HingeFilter:
         """One recursive-least-squares step on each joint's two in-plane accelerometer biases.
 
         ``plane`` (24,) are the in-plane forces with the current biases removed, ``rho`` their
-        magnitudes and ``plane_noise`` the variance the noise adds to each squared magnitude. The
-        residual is the difference of the two magnitudes (zero for the true biases), taken from
-        the powers less their noise; its slope in a bias is minus (parent) or plus (child) the
-        unit vector of that IMU's force. Disagreement along the hinge axis (squared,
-        ``axis_disagreement``), which no bias in the plane explains, is evidence of accelerations
-        the lever-arm model misses and inflates the residual's variance as it does the angle's. A
-        residual beyond ``gate_sigma`` (a glitch, a knock) is not learnt from, as an angle beyond it
-        is not fused."""
+        magnitudes and ``turn_var`` the variance of the angular acceleration's noise per axis. The
+        residual is the difference of the two magnitudes (zero for the true biases), less what
+        noise across each force's direction adds to its magnitude on average (``var / 2 rho``);
+        its slope in a bias is minus (parent) or plus (child) the unit vector of that IMU's force.
+        Disagreement along the hinge axis (squared, ``axis_disagreement``), which no bias in the
+        plane explains, is evidence of accelerations the lever-arm model misses and inflates the
+        residual's variance as it does the angle's. A residual beyond ``gate_sigma`` (a glitch, a
+        knock) is not learnt from, as an angle beyond it is not fused, and neither is a measurement
+        whose lever-arm noise swamps the accelerometers' (``_QUIET_NOISE_RATIO``)."""
         n = NUM_JOINTS
         safe_rho = np.maximum(rho, 1e-9)
-        power = rho * rho - plane_noise
-        residual = (power[:n] - power[n:]) / (safe_rho[:n] + safe_rho[n:])
-        slope = np.multiply((plane / safe_rho).reshape(2, n).T, self._bias_slope_sign, out=self._bias_slope)
+        unit = plane / safe_rho
+        across = (unit * self._lever_in_plane_conj).imag  # the lever along the direction across the force
+        across_var = self.settings.accel_noise_m_s2**2 + turn_var * (self._lever_sq - across * across)
+        lengthened = rho - 0.5 * across_var / safe_rho
+        residual = lengthened[:n] - lengthened[n:]
+        slope = np.multiply(unit.reshape(2, n).T, self._bias_slope_sign, out=self._bias_slope)
         slope = slope.view(np.float64)  # (12, 4): parent real, imaginary, child real, imaginary
         cov = self._force_bias_cov
         cov_slope = np.matmul(cov, slope[:, :, None])[:, :, 0]
         excess = np.maximum(axis_disagreement - 2.0 * pair_var, 0.0)
         variance = (slope * cov_slope).sum(axis=1) + pair_var + self.settings.dynamic_noise_gain * excess
-        learnt = usable & (residual * residual <= self.settings.gate_sigma**2 * variance)
+        quiet = pair_var <= _QUIET_NOISE_RATIO * self._accel_pair_var
+        learnt = usable & quiet & (residual * residual <= self.settings.gate_sigma**2 * variance)
         gain = cov_slope * (learnt / variance)[:, None]
         step = (gain * -residual[:, None]).view(complex)  # (12, 2): the parent's and the child's
         self._force_bias = self._force_bias + step.T.ravel()
