@@ -56,6 +56,16 @@ class LoopHingeFilter:
         self.p_ab, self.p_bb = [0.0] * 12, [settings.initial_bias_std_rad_s**2] * 12
         self.rejecting, self.ticks = [0.0] * 12, 0
         self.baseline, self.baseline_age = None, 0.0  # the gyros at the last angle measurement, and since when
+        # Each joint's parent and child accelerometer bias in its plane, their 4x4 covariance, and
+        # per side the lever's squared length and its in-plane part (x - i z, conjugated).
+        self.force_bias = [[0j, 0j] for _ in range(12)]
+        prior = settings.accel_bias_std_m_s2**2
+        self.bias_cov = [[[prior * (a == b) for b in range(4)] for a in range(4)] for _ in range(12)]
+        self.levers = [
+            [(sum(x * x for x in lever), complex(_dot(rot[0], lever), -_dot(rot[2], lever)).conjugate())
+             for rot, lever in ((rot_p, lever_p), (rot_c, lever_c))]
+            for _, rot_p, lever_p, _, rot_c, lever_c in self.sides
+        ]  # fmt: skip
 
     @staticmethod
     def _hinge_force(accel, w, baseline, lever, rotation, *, age):
@@ -89,17 +99,21 @@ class LoopHingeFilter:
                 continue
             if first:
                 self.rejecting[j] = 0.0
+                self._walk(j, self.baseline_age)
                 continue
             age = self.baseline_age
             zp, fy_p = self._hinge_force(accel[p], gyro[p], self.baseline[p], lever_p, rot_p, age=age)
             zc, fy_c = self._hinge_force(accel[c], gyro[c], self.baseline[c], lever_c, rot_c, age=age)
-            innovation = cmath.phase(zp * zc.conjugate() * cmath.exp(-1j * self.angle[j]))
-            rho_p, rho_c = max(abs(zp) ** 2, 1e-12), max(abs(zc) ** 2, 1e-12)
-            disagreement = (fy_c - fy_p) ** 2 + (abs(zc) - abs(zp)) ** 2
             # Each IMU's force noise: the accelerometer's, and the gyro's in the angular acceleration.
             turn = 2 * s.gyro_noise_rad_s**2 / (age * age)
             var_p = s.accel_noise_m_s2**2 + turn * sum(x * x for x in lever_p)
             var_c = s.accel_noise_m_s2**2 + turn * sum(x * x for x in lever_c)
+            if s.accel_bias_std_m_s2 > 0:
+                zp, zc = zp - self.force_bias[j][0], zc - self.force_bias[j][1]
+                self._learn_bias(j, zp, zc, axis_sq=(fy_c - fy_p) ** 2, pair_var=var_p + var_c, turn=turn, age=age)
+            innovation = cmath.phase(zp * zc.conjugate() * cmath.exp(-1j * self.angle[j]))
+            rho_p, rho_c = max(abs(zp) ** 2, 1e-12), max(abs(zc) ** 2, 1e-12)
+            disagreement = (fy_c - fy_p) ** 2 + (abs(zc) - abs(zp)) ** 2
             excess = max(disagreement - 2 * (var_p + var_c), 0)
             noise_var = var_p / rho_p + var_c / rho_c + s.dynamic_noise_gain * excess / min(rho_p, rho_c)
             variance = p_aa + noise_var
@@ -115,6 +129,43 @@ class LoopHingeFilter:
             self.p_aa[j], self.p_ab[j], self.p_bb[j] = (1 - gain_a) * p_aa, (1 - gain_a) * p_ab, p_bb - gain_b * p_ab
         if measure:
             self.baseline, self.baseline_age = gyro, 0.0
+
+    def _learn_bias(
+        self, j: int, zp: complex, zc: complex, *, axis_sq: float, pair_var: float, turn: float, age: float
+    ) -> None:
+        """One least-squares step on joint j's two in-plane accelerometer biases from the difference
+        of its two force magnitudes, each less what noise across its direction adds to it."""
+        s = self.s
+        lengthened, units = [], []
+        for z, (lever_sq, lever_conj) in zip((zp, zc), self.levers[j], strict=True):
+            rho = max(abs(z), 1e-9)
+            unit = z / rho
+            across = (unit * lever_conj).imag
+            lengthened.append(rho - 0.5 * (s.accel_noise_m_s2**2 + turn * (lever_sq - across * across)) / rho)
+            units.append(unit)
+        residual = lengthened[0] - lengthened[1]
+        slope = [-units[0].real, -units[0].imag, units[1].real, units[1].imag]
+        cov = self.bias_cov[j]
+        cov_slope = [sum(cov[a][b] * slope[b] for b in range(4)) for a in range(4)]
+        excess = max(axis_sq - 2 * pair_var, 0.0)
+        variance = sum(slope[a] * cov_slope[a] for a in range(4)) + pair_var + s.dynamic_noise_gain * excess
+        quiet = pair_var <= 10.0 * 2 * s.accel_noise_m_s2**2
+        if quiet and residual**2 <= s.gate_sigma**2 * variance:
+            gain = [x / variance for x in cov_slope]
+            self.force_bias[j][0] += complex(-gain[0] * residual, -gain[1] * residual)
+            self.force_bias[j][1] += complex(-gain[2] * residual, -gain[3] * residual)
+            for a in range(4):
+                for b in range(4):
+                    cov[a][b] -= gain[a] * cov_slope[b]
+        self._walk(j, age)
+
+    def _walk(self, j: int, age: float) -> None:
+        for a in range(4):
+            self.bias_cov[j][a][a] += self.s.accel_bias_drift_m_s2_per_sqrt_s**2 * age
+
+
+def _dot(a: list[float], b: list[float]) -> float:
+    return sum(x * y for x, y in zip(a, b, strict=True))
 
 
 def recorded_stream(firmware: ControllerFirmware, codec: Codec) -> tuple[list[Telemetry], np.ndarray]:
