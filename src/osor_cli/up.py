@@ -8,8 +8,8 @@ Processes. The simulated hand runs as its own process so it behaves like a devic
 in a process of its own whenever other nodes run too (``osor up --nodes driver`` as a child), so
 nothing else shares its interpreter lock; it starts with the simulated hand and is handed the
 port once the graph is claimed, so its start-up overlaps the simulator's. Both are forked before
-ROS starts (``forked.py``), so neither imports again what this process has imported. The driver's process
-runs SCHED_FIFO at ``--realtime-priority`` where the system permits it, and alone on
+ROS starts (``forked.py``), so neither imports again what this process has imported. The driver's
+process runs SCHED_FIFO at ``--realtime-priority`` where the system permits it, and alone on
 ``--driver-cpus`` if given (``osor_driver.realtime``; docs/realtime.md). The other nodes run in
 this process on one executor: rclpy's experimental EventsExecutor by default (the cheapest
 measured), or the SingleThreadedExecutor with ``--executor single``; the driver's process uses the

@@ -185,8 +185,8 @@ class HingeFilter:
         settings = self.settings
         # The lever-arm noise across a force's in-plane direction t (what lengthens its magnitude
         # on average): w' noise n turns into n x r, whose covariance is var (|r|^2 I - r r^T), so
-        # along t it is var (|r|^2 - (t . r)^2), with the lever in the plane as x - i z.
-        self._lever_sq = np.einsum("ij,ij->i", self._lever_m, self._lever_m)
+        # along t it is var (|r|^2 - (t . r)^2): the per-axis force noise less var (t . r)^2, with
+        # the lever in the plane as x - i z.
         self._lever_in_plane_conj = np.einsum("ib,ib->i", plane_row, self._lever_m).conj()
         # Each joint's estimate of its parent's (rows 0..11) and child's (12..23) accelerometer bias
         # in the hinge plane (x - i z, as the forces), and per joint their 4x4 covariance over
@@ -401,6 +401,7 @@ class HingeFilter:
             self._learn_force_bias(
                 plane=plane,
                 rho=rho,
+                force_var=force_var,
                 turn_var=self.settings.gyro_noise_rad_s**2 * 2.0 * inverse_sq,
                 pair_var=pair_var,
                 axis_disagreement=axis_disagreement,
@@ -424,6 +425,7 @@ class HingeFilter:
         *,
         plane: np.ndarray,
         rho: np.ndarray,
+        force_var: np.ndarray,
         turn_var: float | np.ndarray,
         pair_var: np.ndarray,
         axis_disagreement: np.ndarray,
@@ -432,7 +434,8 @@ class HingeFilter:
         """One recursive-least-squares step on each joint's two in-plane accelerometer biases.
 
         ``plane`` (24,) are the in-plane forces with the current biases removed, ``rho`` their
-        magnitudes and ``turn_var`` the variance of the angular acceleration's noise per axis. The
+        magnitudes, ``force_var`` their noise per axis and ``turn_var`` the variance of the angular
+        acceleration's noise per axis. The
         residual is the difference of the two magnitudes (zero for the true biases), less what
         noise across each force's direction adds to its magnitude on average (``var / 2 rho``);
         its slope in a bias is minus (parent) or plus (child) the unit vector of that IMU's force.
@@ -441,11 +444,16 @@ class HingeFilter:
         residual's variance as it does the angle's. A residual beyond ``gate_sigma`` (a glitch, a
         knock) is not learnt from, as an angle beyond it is not fused, and neither is a measurement
         whose lever-arm noise swamps the accelerometers' (``_QUIET_NOISE_RATIO``)."""
+        walk = self._since_measurement_s * self._bias_walk
+        learnable = usable & (pair_var <= _QUIET_NOISE_RATIO * self._accel_pair_var)
+        if not learnable.any():
+            self._force_bias_cov = self._force_bias_cov + walk
+            return
         n = NUM_JOINTS
         safe_rho = np.maximum(rho, 1e-9)
         unit = plane / safe_rho
         across = (unit * self._lever_in_plane_conj).imag  # the lever along the direction across the force
-        across_var = self.settings.accel_noise_m_s2**2 + turn_var * (self._lever_sq - across * across)
+        across_var = force_var - turn_var * across * across
         lengthened = rho - 0.5 * across_var / safe_rho
         residual = lengthened[:n] - lengthened[n:]
         slope = np.multiply(unit.reshape(2, n).T, self._bias_slope_sign, out=self._bias_slope)
@@ -454,12 +462,10 @@ class HingeFilter:
         cov_slope = np.matmul(cov, slope[:, :, None])[:, :, 0]
         excess = np.maximum(axis_disagreement - 2.0 * pair_var, 0.0)
         variance = (slope * cov_slope).sum(axis=1) + pair_var + self.settings.dynamic_noise_gain * excess
-        quiet = pair_var <= _QUIET_NOISE_RATIO * self._accel_pair_var
-        learnt = usable & quiet & (residual * residual <= self.settings.gate_sigma**2 * variance)
+        learnt = learnable & (residual * residual <= self.settings.gate_sigma**2 * variance)
         gain = cov_slope * (learnt / variance)[:, None]
         step = (gain * -residual[:, None]).view(complex)  # (12, 2): the parent's and the child's
         self._force_bias = self._force_bias + step.T.ravel()
-        walk = self._since_measurement_s * self._bias_walk
         self._force_bias_cov = cov - gain[:, :, None] * cov_slope[:, None, :] + walk
 
     def _predict_clean(self, gyro_rate: np.ndarray, dt_s: np.ndarray, total_s: float) -> None:
