@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import cmath
+import math
 import platform
 import struct
 import time
@@ -54,7 +55,7 @@ class LoopHingeFilter:
         self.angle, self.bias = [float(a) for a in initial], [0.0] * 12
         self.p_aa = [settings.initial_angle_std_rad**2] * 12
         self.p_ab, self.p_bb = [0.0] * 12, [settings.initial_bias_std_rad_s**2] * 12
-        self.rejecting, self.ticks = [0.0] * 12, 0
+        self.rejecting, self.unmeasured = [0.0] * 12, 0
         self.baseline, self.baseline_age = None, 0.0  # the gyros at the last angle measurement, and since when
         # Each joint's parent and child accelerometer bias in its plane, their 4x4 covariance, and
         # per side the lever's squared length and its in-plane part (x - i z, conjugated).
@@ -66,6 +67,10 @@ class LoopHingeFilter:
              for rot, lever in ((rot_p, lever_p), (rot_c, lever_c))]
             for _, rot_p, lever_p, _, rot_c, lever_c in self.sides
         ]  # fmt: skip
+        # The shortest baseline over which every joint's gyro-difference noise stays within ten
+        # times the two accelerometers' own: no angle is measured sooner.
+        longest_sq = max(lever_p + lever_c for (lever_p, _), (lever_c, _) in self.levers)
+        self.quiet_after = math.sqrt(longest_sq * settings.gyro_noise_rad_s**2 / (9.0 * settings.accel_noise_m_s2**2))
 
     @staticmethod
     def _hinge_force(accel, w, baseline, lever, rotation, *, age):
@@ -84,9 +89,9 @@ class LoopHingeFilter:
 
     def update(self, accel: list[list[float]], gyro: list[list[float]], dt: float) -> None:
         s = self.s
-        self.ticks += 1
+        self.unmeasured += 1
         self.baseline_age += dt
-        measure = self.ticks % s.gravity_every == 0
+        measure = self.unmeasured >= s.gravity_every and self.baseline_age + 0.5 * dt >= self.quiet_after
         first = measure and self.baseline is None  # no angular acceleration yet: nothing is fused
         for j, (p, rot_p, lever_p, c, rot_c, lever_c) in enumerate(self.sides):
             rate = sum(rot_c[1][k] * gyro[c][k] for k in range(3)) - sum(rot_p[1][k] * gyro[p][k] for k in range(3))
@@ -118,7 +123,7 @@ class LoopHingeFilter:
             noise_var = var_p / rho_p + var_c / rho_c + s.dynamic_noise_gain * excess / min(rho_p, rho_c)
             variance = p_aa + noise_var
             if innovation**2 > s.gate_sigma**2 * variance and p_aa < 0.25:
-                self.rejecting[j] += dt * s.gravity_every
+                self.rejecting[j] += age
                 if self.rejecting[j] > s.reacquire_after_s:
                     self.p_aa[j], self.p_ab[j], self.rejecting[j] = s.initial_angle_std_rad**2, 0.0, 0.0
                 continue
@@ -128,7 +133,7 @@ class LoopHingeFilter:
             self.bias[j] += gain_b * innovation
             self.p_aa[j], self.p_ab[j], self.p_bb[j] = (1 - gain_a) * p_aa, (1 - gain_a) * p_ab, p_bb - gain_b * p_ab
         if measure:
-            self.baseline, self.baseline_age = gyro, 0.0
+            self.baseline, self.baseline_age, self.unmeasured = gyro, 0.0, 0
 
     def _learn_bias(
         self, j: int, zp: complex, zc: complex, *, axis_sq: float, pair_var: float, turn: float, age: float

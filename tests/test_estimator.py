@@ -183,20 +183,31 @@ def test_learns_each_joint_rate_bias_online(kinematics, hand_model):
     assert (estimator.bias_std_rad_s < np.deg2rad(0.1)).all()
 
 
-@pytest.mark.parametrize("seed", [14, 16])
-def test_learns_each_accelerometer_bias_in_its_hinge_plane_online(kinematics, hand_model, seed):
+@pytest.mark.parametrize(
+    ("seed", "rate", "gyro_density_deg_s_sqrt_hz"), [(14, 200.0, None), (16, 200.0, None), (17, 1000.0, 0.1)]
+)
+def test_learns_each_accelerometer_bias_in_its_hinge_plane_online(
+    kinematics, hand_model, seed, rate, gyro_density_deg_s_sqrt_hz
+):
     """5 mg accelerometer biases (1 sigma per axis) turn each in-plane gravity direction by up to
     about 0.5 deg; learnt from the two in-plane magnitudes as the wrist turns the hinge planes, they
-    are removed, and the angles come out about half as far off as without."""
-    rate = 200.0
-    scenario = _scenario(kinematics, hand_model, seed, rate, accel_bias_std_m_s2=0.05)
-    chunk = scenario.chunk(int(40 * rate))
+    are removed, and the angles come out about half as far off as without. A noisy gyro sampled
+    fast, sample by sample, is measured only as often as its lever-arm noise lets a measurement
+    tell a bias, so its angles gain as much."""
+    told, imu = TOLD, {"accel_bias_std_m_s2": 0.05}
+    if gyro_density_deg_s_sqrt_hz is not None:
+        imu["gyro_noise_rad_s"] = float(np.deg2rad(gyro_density_deg_s_sqrt_hz) * np.sqrt(rate))
+        told = dataclasses.replace(TOLD, gyro_noise_rad_s=imu["gyro_noise_rad_s"])
+    scenario = _scenario(kinematics, hand_model, seed, rate, **imu)
+    chunk = scenario.chunk(int((40 if gyro_density_deg_s_sqrt_hz is None else 20) * rate))
     rms_deg = {}
     for prior in (0.0, 0.05):
-        estimator = _new_filter(kinematics, hand_model, dataclasses.replace(TOLD, accel_bias_std_m_s2=prior))
+        estimator = _new_filter(kinematics, hand_model, dataclasses.replace(told, accel_bias_std_m_s2=prior))
         error = np.rad2deg(_track(estimator, chunk) - chunk.angle_rad)[int(rate) :]
         rms_deg[prior] = float(np.sqrt(np.mean(error**2)))
     assert rms_deg[0.05] < 0.7 * rms_deg[0.0], rms_deg
+    if gyro_density_deg_s_sqrt_hz is not None:
+        return  # the noisy gyro's biases are learnt less closely; the angles are what it is for
     frames = JointFrames.from_kinematics(kinematics)
     bias = scenario.imus.accel_bias_m_s2
 

@@ -38,7 +38,7 @@ ESTIMATOR_PARAMETERS: tuple[ParameterSpec, ...] = tuple(
         ("coast_time_s", "while a joint's rate is unknown, its last rate is kept, fading (s)", 1e-4, 10.0),
         ("joint_accel_std_rad_s2", "meanwhile its uncertainty grows at this joint acceleration (rad/s^2)", 0.0, 1e5),
         ("max_joint_rate_rad_s", "up to this joint rate (rad/s)", 0.0, 1000.0),
-        ("gravity_every", "fuse the angle measurement on every n-th sample only", 1, 100),
+        ("gravity_every", "fuse the angle measurement on every n-th sample at most", 1, 100),
         ("accel_bias_std_m_s2", "prior on each accelerometer bias in a hinge plane (m/s^2); 0 = none", 0.0, 10.0),
         ("accel_bias_drift_m_s2_per_sqrt_s", "random walk of each accelerometer bias (m/s^2/sqrt(s))", 0.0, 1.0),
     )

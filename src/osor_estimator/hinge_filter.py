@@ -74,7 +74,7 @@ class EstimatorSettings:
     coast_time_s: float = 0.2  # while a joint's rate is unknown, its last rate is kept, fading ...
     joint_accel_std_rad_s2: float = 50.0  # ... and its uncertainty grows at this joint acceleration ...
     max_joint_rate_rad_s: float = 10.0  # ... up to this joint rate
-    gravity_every: int = 2  # fuse the angle measurement on every n-th sample only (cheaper)
+    gravity_every: int = 2  # fuse the angle measurement on every n-th sample at most (cheaper)
     accel_bias_std_m_s2: float = 0.05  # prior on each chip's accelerometer bias in a hinge plane, per axis ...
     accel_bias_drift_m_s2_per_sqrt_s: float = 1e-4  # ... and the random walk it may take
 
@@ -180,8 +180,8 @@ class HingeFilter:
         self._noise_var = np.full(NUM_JOINTS, np.inf)
 
     def _init_force_bias(self, plane_row: np.ndarray, gravity_only_imus: np.ndarray | None) -> None:
-        """The accelerometer-bias estimates (module docstring) and what their steps reuse;
-        ``plane_row`` (24, 3) is each row's hinge plane as a complex row."""
+        """The accelerometer-bias estimates (module docstring), what their steps reuse, and the
+        quiet baseline they need; ``plane_row`` (24, 3) is each row's hinge plane as a complex row."""
         settings = self.settings
         # The lever-arm noise across a force's in-plane direction t (what lengthens its magnitude
         # on average): w' noise n turns into n x r, whose covariance is var (|r|^2 I - r r^T), so
@@ -205,6 +205,21 @@ class HingeFilter:
         self._bias_walk = settings.accel_bias_drift_m_s2_per_sqrt_s**2 * np.eye(4)
         self._accel_pair_var = 2.0 * settings.accel_noise_m_s2**2
         self._learns_force_bias = settings.accel_bias_std_m_s2 > 0.0
+        self._quiet_after_s = self._quiet_baseline_s()  # no angle is measured sooner after the last
+
+    def _quiet_baseline_s(self) -> float:
+        """The shortest time between angle measurements over which the gyro difference's noise on
+        every measured joint's levers stays within ``_QUIET_NOISE_RATIO`` of the accelerometers' own.
+
+        A shorter baseline only adds measurements the lever-arm noise swamps (a noisy gyro sampled
+        fast): each is worth less than the longer one it replaces, and none is quiet enough to learn
+        accelerometer biases from. At the usual rates and gyro noise this is shorter than
+        ``gravity_every`` samples, which then decide alone."""
+        pair_turn_var = self._turn_var[:NUM_JOINTS] + self._turn_var[NUM_JOINTS:]
+        allowed_var = (_QUIET_NOISE_RATIO - 1.0) * self._accel_pair_var
+        if not (self._measurable.any() and allowed_var > 0.0):
+            return 0.0
+        return float(np.sqrt(pair_turn_var[self._measurable].max() / allowed_var))
 
     @property
     def angle_std_rad(self) -> np.ndarray:
@@ -265,7 +280,7 @@ class HingeFilter:
         rate_y = np.einsum("ib,ib->i", self._axis_row, rate)
         self._predict(rate_y[NUM_JOINTS:] - rate_y[:NUM_JOINTS], rate_known, dt_s)
         self._unmeasured += 1
-        if self._unmeasured >= self.settings.gravity_every:
+        if self._measurement_due(dt_s):
             self._unmeasured = 0
             if not self._baseline_complete:
                 usable = usable & self._baseline_fresh()
@@ -327,13 +342,22 @@ class HingeFilter:
         self._since_measurement_s += total_s
         self._clock_s += total_s
         self._unmeasured += len(dt_s)
-        if self._unmeasured >= self.settings.gravity_every:
+        if self._measurement_due(float(dt_s[-1])):
             self._unmeasured = 0
             baseline = (self._baseline_rate, self._baseline_ages())
             self._measurement = (pair[-1, :, :3], rate[-1], *baseline, self._measurable)
             self._take_baseline(rate[-1], None)
         else:
             self.gravity_used = self.rejected = self._none
+
+    def _measurement_due(self, last_dt_s: float) -> bool:
+        """Whether the angle is measured on the sample just predicted (``last_dt_s`` after the one
+        before): once ``gravity_every`` samples have been, on the sample nearest the end of a quiet
+        baseline (``_quiet_after_s``) since the last measurement."""
+        return (
+            self._unmeasured >= self.settings.gravity_every
+            and self._since_measurement_s + 0.5 * last_dt_s >= self._quiet_after_s
+        )
 
     def measure_pending(self) -> None:
         """Fuse the angle measurement :meth:`predict_batch` held back, if it held one."""
