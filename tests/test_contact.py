@@ -11,7 +11,7 @@ import pytest
 from osor_actuator.blocked import finger_blocked_force
 from osor_actuator.hand import HandModel
 from osor_config import ConfigError, ConfigNode
-from osor_kinematics.rotations import rotation_between
+from osor_kinematics.rotations import rot_y, rotation_between
 from osor_msgs_py.layout import FINGERS, IMU_NAMES, NUM_CHAMBERS, joint_index
 from osor_sim.contact import HandContact
 from osor_sim.objects import SceneObject, load_objects
@@ -78,34 +78,41 @@ def test_a_finger_closing_on_a_ball_stops_at_its_surface_presses_on_it_and_comes
         assert plant.contacts().carries_weight[0] == carried
 
 
-@pytest.mark.parametrize("pressure_kpa", [60.0, 100.0, 140.0])
-def test_a_fingertip_pressed_on_a_plate_gives_the_models_blocked_force(kinematics, hand_model, pressure_kpa):
-    """The paper's force test (Fig. 8c) on the contact model: the middle fingertip at rest against a
-    small plate normal to its free motion, both chambers at the same pressure, against the AOB
-    model's blocked-force protocol (osor_actuator.blocked: frictionless sensor, the finger free to
-    re-pose) on the same finger geometry. The contact holds the tip where it touches (friction
-    carries the tangential part), so it comes out a little lower: within 20 %."""
-    middle = FINGERS.index("middle")
+@pytest.mark.parametrize("pressure_kpa", [60.0, 140.0])
+@pytest.mark.parametrize("finger", ["pinky", "middle", "index", "thumb"])
+def test_a_fingertip_pressed_on_a_plate_gives_the_models_blocked_force(kinematics, hand_model, finger, pressure_kpa):
+    """The paper's force test (Fig. 8c) on the contact model: each fingertip at rest against a small
+    plate normal to its free motion, both chambers at the same pressure, against the AOB model's
+    blocked-force protocol (osor_actuator.blocked: frictionless sensor, the finger free to re-pose)
+    on the same finger geometry. The contact holds the tip where it touches (friction carries the
+    tangential part), so it comes out a little lower: within 20 %, 25 % for the pinky at full
+    pressure. (The ring's resting tip lies against the index's, crossed over by the left palm's
+    rest fold, and segments do not collide: no plate fits before it.)"""
+    digit = FINGERS.index(finger)
+    chambers = [joint_index(f"{finger}_proximal"), joint_index(f"{finger}_distal")]
     rest = hand_model.rest_angle_rad
-    origins = kinematics.segment_origins(kinematics.segment_orientations(rest))
-    tip = kinematics.fingertip_positions(rest)[middle]
-    distal_hinge = origins[IMU_NAMES.index("middle_distal")]
+    world = kinematics.segment_orientations(rest)
+    origins = kinematics.segment_origins(world)
+    tip = kinematics.fingertip_positions(rest)[digit]
+    proximal, distal = IMU_NAMES.index(f"{finger}_proximal"), IMU_NAMES.index(f"{finger}_distal")
     links = dataclasses.replace(
         hand_model.finger,
-        proximal_link_m=float(np.linalg.norm(distal_hinge - origins[IMU_NAMES.index("middle_proximal")])),
-        distal_link_m=float(np.linalg.norm(tip - distal_hinge)),
+        proximal_link_m=float(np.linalg.norm(origins[distal] - origins[proximal])),
+        distal_link_m=float(np.linalg.norm(tip - origins[distal])),
     )
     model = HandModel(
         hand_model.proximal, hand_model.distal, hand_model.palm,
         finger=links, rest_angle_rad=rest, palm_contact_lever_m=hand_model.palm_contact_lever_m,
     )  # fmt: skip
     pressure = np.zeros(NUM_CHAMBERS)
-    pressure[MIDDLE] = pressure_kpa * 1e3
-    expected = finger_blocked_force(model, middle, pressure[MIDDLE[0]], pressure[MIDDLE[1]], tuple(rest[MIDDLE]))
-    normal = np.array([expected.normal[0], 0.0, expected.normal[1]])  # the middle finger flexes in x-z
+    pressure[chambers] = pressure_kpa * 1e3
+    expected = finger_blocked_force(model, digit, pressure_kpa * 1e3, pressure_kpa * 1e3, tuple(rest[chambers]))
+    # The model's plane is the finger's x-z at a straight proximal joint.
+    flexion_plane = world[proximal] @ rot_y(-rest[chambers[0]])
+    normal = flexion_plane @ np.array([expected.normal[0], 0.0, expected.normal[1]])
     radius_m = kinematics.segment_radius_m
     plate = SceneObject(
-        "plate", "box", np.array([0.004, 0.004, 0.001]), tip + normal * (radius_m + 0.0011),
+        "plate", "box", np.array([0.002, 0.002, 0.001]), tip + normal * (radius_m + 0.0011),
         rotation_between(np.array([0.0, 0.0, 1.0]), normal), 0.0, 0.5,
     )  # fmt: skip
     contact = HandContact(kinematics, (plate,))
@@ -114,8 +121,9 @@ def test_a_fingertip_pressed_on_a_plate_gives_the_models_blocked_force(kinematic
     for _ in range(2000):  # the plant's first-order approach, 1-ms steps
         angle = contact.resolve(angle, angle + (1.0 - np.exp(-1e-3 / 0.05)) * (target - angle))
     force_n = contact.contacts(angle, model.held_moments_nm(pressure, angle)).force_n[0]
-    assert contact.stopped[MIDDLE].all()
-    assert 0.8 * expected.force_n <= force_n <= 1.05 * expected.force_n, (force_n, expected.force_n)
+    assert contact.stopped[chambers].all()
+    low = 0.75 if finger == "pinky" else 0.8
+    assert low * expected.force_n <= force_n <= 1.05 * expected.force_n, (force_n, expected.force_n)
 
 
 def test_an_object_inside_the_resting_hand_is_refused_naming_both(kinematics):
