@@ -13,7 +13,7 @@ from osor_actuator.hand import HandModel
 from osor_config import ConfigError, ConfigNode
 from osor_kinematics.rotations import rot_y, rotation_between
 from osor_msgs_py.layout import FINGERS, IMU_NAMES, NUM_CHAMBERS, joint_index
-from osor_sim.contact import HandContact
+from osor_sim.contact import TOUCHING_M, HandContact
 from osor_sim.objects import SceneObject, load_objects
 from osor_sim.plant import build_plant
 from osor_sim.settings import SimSettings
@@ -164,3 +164,43 @@ def test_signed_distances_of_each_shape():
     np.testing.assert_allclose(box.signed_distance_m(points[:2]), [0.0099, -0.0001])
     np.testing.assert_allclose(can.signed_distance_m(points[1:]), [-0.04, 0.01, 0.01])
     np.testing.assert_allclose(BALL.signed_distance_m(BALL.position_m + np.array([0.0, 0.0, 0.05])), 0.02)
+
+
+def _plate_before_the_tip(kinematics, rest_rad: np.ndarray, finger: str) -> SceneObject:
+    """A small plate just beyond ``finger``'s resting tip, square to the way the tip flexes."""
+    digit = FINGERS.index(finger)
+    tip = kinematics.fingertip_positions(rest_rad)[digit]
+    flexed = rest_rad.copy()
+    flexed[[joint_index(f"{finger}_proximal"), joint_index(f"{finger}_distal")]] += 1e-3
+    path = kinematics.fingertip_positions(flexed)[digit] - tip
+    path /= np.linalg.norm(path)
+    return SceneObject(
+        finger, "box", np.array([0.004, 0.004, 0.001]), tip + path * (kinematics.segment_radius_m + 0.0011),
+        rotation_between(np.array([0.0, 0.0, 1.0]), path), 0.0, 0.5,
+    )  # fmt: skip
+
+
+def test_a_joint_held_back_by_its_childs_contact_moves_on_once_the_child_leaves(kinematics, hand_model):
+    """The middle and index fingertips stop on plates; then the middle's distal joint opens (off
+    its plate) while its proximal joint still pushes, and the index keeps pressing: the middle's
+    proximal joint is no longer held back, and flexes on until the finger touches again."""
+    rest = hand_model.rest_angle_rad
+    contact = HandContact(kinematics, tuple(_plate_before_the_tip(kinematics, rest, f) for f in ("middle", "index")))
+    contact.check_clear(rest)
+    proximal, distal = MIDDLE
+    index = [joint_index("index_proximal"), joint_index("index_distal")]
+    segment = IMU_NAMES.index("middle_distal")
+
+    def approach(angle, target):
+        for _ in range(1500):  # the plant's first-order approach, 1-ms steps
+            angle = contact.resolve(angle, angle + (1.0 - np.exp(-1e-3 / 0.05)) * (target - angle))
+        return angle
+
+    target = rest.copy()
+    target[MIDDLE + index] += np.deg2rad(20.0)
+    pressed = approach(rest.copy(), target)
+    assert contact.stopped[MIDDLE + index].all() and contact.clearance_m(pressed)[segment, 0] < TOUCHING_M
+    target[distal] = rest[distal] - np.deg2rad(20.0)
+    moved_on = approach(pressed, target)
+    assert moved_on[proximal] > pressed[proximal] + np.deg2rad(5.0)  # it did not stay where it was held
+    assert contact.stopped[proximal] and contact.clearance_m(moved_on)[segment, 0] < TOUCHING_M

@@ -1,6 +1,7 @@
 """The paper's grasps in simulation: each ball scene's gesture, run through the whole pipeline (the
 simulated firmware and plant with contact, the driver's core and estimator, the gesture's closed
-loop), closes its finger on the ball and holds it for the paper's 30 s."""
+loop), closes its finger on the ball and holds it for the paper's 30 s; the pinch scene's gesture
+closes the thumb and index pads on the two faces of its tissue."""
 
 from __future__ import annotations
 
@@ -15,7 +16,8 @@ from osor_gestures.closed_loop import ClosedLoopSettings
 from osor_gestures.library import load_gesture_library
 from osor_gestures.motion import GestureMove, SettleSettings
 from osor_gestures.planner import plan_gesture, with_joints_vented
-from osor_msgs_py.layout import IMU_NAMES, JOINT_NAMES
+from osor_kinematics.rotations import from_yaw_pitch_roll
+from osor_msgs_py.layout import FINGERS, IMU_NAMES, JOINT_NAMES
 from osor_sim.settings import load_sim_settings
 
 from .simhand import SimulatedHand
@@ -29,13 +31,11 @@ def library():
     return load_gesture_library()
 
 
-@pytest.mark.parametrize("scene_name", ["ball", "ball_thumb", "ball_index", "ball_ring", "ball_pinky"])
-def test_each_single_finger_closes_on_its_ball_and_holds_it_for_thirty_seconds(
-    scene_name, library, kinematics, hand_model
-):
+def _run_scene_gesture(scene_name: str, library, kinematics, hand_model, *, hold_s: float, check) -> tuple:
+    """Run the scene's gesture on its simulated hand for 3 s and ``hold_s`` more, calling ``check``
+    (hand, seconds since the call) once a second through the hold; the move and the hand."""
     scene = load_scene(scene_name)
     active = list(scene.active_joints)
-    finger = JOINT_NAMES[active[0]].removesuffix("_proximal")
     sim = dataclasses.replace(load_sim_settings(scene=scene), ticks_per_wake=4)
     hand = SimulatedHand(sim, kinematics, output_every=5)
     hand.run(1.0)
@@ -46,20 +46,54 @@ def test_each_single_finger_closes_on_its_ball_and_holds_it_for_thirty_seconds(
         plan, np.zeros(12), hand.now_s, duration_s=0.5, limits_pa=(-50e3, 140e3),
         closed_loop=ClosedLoopSettings(), settle=SettleSettings(), hysteresis=hysteresis,
     )  # fmt: skip
-    start_s, held_angles = hand.now_s, []
-    for period in range(round((3.0 + HOLD_S) / PERIOD_S)):
+    start_s = hand.now_s
+    for period in range(round((3.0 + hold_s) / PERIOD_S)):
         hand.run(PERIOD_S)
         sample = hand.samples[-1]
         hysteresis.update(sample.pressure_pa)
         hand.command(move.step(hand.now_s, sample.angle_rad, sample.velocity_rad_s, sample.pressure_pa))
         del hand.samples[:-1]
         if hand.now_s - start_s > 3.0 and period % 50 == 0:  # once a second through the hold
-            contacts = hand.plant.contacts()
-            assert contacts.touching[IMU_NAMES.index(f"{finger}_distal"), 0], hand.now_s - start_s
-            assert contacts.carries_weight[0], hand.now_s - start_s
-            held_angles.append(hand.plant.angle_rad[active].copy())
+            check(hand, hand.now_s - start_s)
+    return move, hand
+
+
+@pytest.mark.parametrize("scene_name", ["ball", "ball_thumb", "ball_index", "ball_ring", "ball_pinky"])
+def test_each_single_finger_closes_on_its_ball_and_holds_it_for_thirty_seconds(
+    scene_name, library, kinematics, hand_model
+):
+    active = list(load_scene(scene_name).active_joints)
+    finger = JOINT_NAMES[active[0]].removesuffix("_proximal")
+    held_angles = []
+
+    def check(hand, since_s):
+        contacts = hand.plant.contacts()
+        assert contacts.touching[IMU_NAMES.index(f"{finger}_distal"), 0], since_s
+        assert contacts.carries_weight[0], since_s
+        held_angles.append(hand.plant.angle_rad[active].copy())
+
+    move, hand = _run_scene_gesture(scene_name, library, kinematics, hand_model, hold_s=HOLD_S, check=check)
     outcome = move.outcome
     assert outcome is not None and outcome.summary().startswith("fist: grasped in "), outcome
     assert set(outcome.held) == {f"{finger}_proximal", f"{finger}_distal"}
     assert np.ptp(np.rad2deg(held_angles), axis=0).max() < 0.5  # still on the ball, not slipping or pressing on
     assert 0.5 < hand.plant.contacts().force_n[0] < 12.0
+
+
+def test_the_pinch_closes_the_thumb_and_index_pads_on_the_two_faces_of_the_tissue(library, kinematics, hand_model):
+    tissue = load_scene("pinch").sim["contact"]["objects"][0]
+    fingers = [FINGERS.index("index"), FINGERS.index("thumb")]
+    touching = [IMU_NAMES.index("index_distal"), IMU_NAMES.index("thumb_distal")]
+
+    def check(hand, since_s):
+        contacts = hand.plant.contacts()
+        assert contacts.touching[touching, 0].all(), since_s
+        assert contacts.carries_weight[0], since_s
+        pads = kinematics.fingertip_pads(hand.plant.angle_rad)[0][fingers]
+        side = (pads - np.array(tissue["position_mm"]) * 1e-3) @ normal
+        assert side[0] * side[1] < 0.0, side  # one pad on each face
+
+    normal = from_yaw_pitch_roll(np.deg2rad(tissue["yaw_pitch_roll_deg"]))[:, 2]
+    move, _ = _run_scene_gesture("pinch", library, kinematics, hand_model, hold_s=10.0, check=check)
+    outcome = move.outcome
+    assert outcome is not None and outcome.summary().startswith("pinch_tissue: grasped in "), outcome

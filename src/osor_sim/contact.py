@@ -9,9 +9,10 @@ step joint by joint from the palm outwards (``HandKinematics.levels``): a joint 
 unless it would carry a segment of its subtree (its own and every one beyond it, at their
 previous angles) into an object, and is otherwise stopped where the first of them touches.
 Objects are rigid and never move, so a joint stopped this way stays in contact for as long as its
-actuator pushes, and opens freely. Far from every object nothing is computed: no point of a
-subtree moves farther than the joint's step times the subtree's reach, so once the clearance is
-known, steps are only summed until they could have used it up.
+actuator pushes (or until another joint carries its subtree off the object), and opens freely. Far
+from every object nothing is computed: no point of a subtree moves farther than the joint's step
+times the subtree's reach, so once the clearance is known, steps are only summed until they could
+have used it up.
 
 Force. The finger is as compliant as its actuator: a stopped joint presses with the moment its
 actuator exerts at the angle it is held at, ``M = p V'(b) - U'(b)`` (``HandModel.held_moments_nm``),
@@ -42,6 +43,9 @@ POINTS_PER_LINE = 6
 FALSE_POSITION_STEPS = 4
 #: A segment this close to an object touches it (a stopped joint ends just short of contact).
 TOUCHING_M = 1e-4
+#: A joint held where it stopped is let go once its subtree is this far from every object (it
+#: moves on until it touches again).
+RELEASED_M = 2e-4
 _NORMAL_STEP_M = 1e-6
 
 
@@ -152,13 +156,17 @@ class HandContact:
         candidates = (
             np.stack([proposed_rad, np.where(held, previous_rad, proposed_rad)]) if held.any() else proposed_rad[None]
         )
-        nearest = self.clearance_m(candidates)[:, 1:].min(axis=(1, 2))
+        clearance = self.clearance_m(candidates).min(axis=2)  # (candidates, 13) over the objects
+        nearest = clearance[:, 1:].min(axis=1)
         if nearest[0] >= 0.0:
             self._margin_m = float(nearest[0])
             self.stopped = self._free
             return proposed_rad
         if held.any() and nearest[1] >= 0.0:
-            self.stopped = held
+            # A held joint whose subtree another joint has carried off every object is let go: it
+            # is held back by nothing, and moves on from the next step.
+            subtree_clearance = np.where(self._subtree, clearance[1], np.inf).min(axis=1)
+            self.stopped = held & (subtree_clearance < RELEASED_M)
             self._margin_m = 0.0
             return candidates[1]
         angle = previous_rad.copy()
