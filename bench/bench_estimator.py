@@ -343,14 +343,22 @@ def targets(args: argparse.Namespace, best: dict[str, object]) -> None:
     print(f"| mounting error, 1 sigma per axis | {columns} |\n|---|---|---|---|---|")
     for mounting_deg in (0.3, 1.0, 3.0):
         print(f"| {mounting_deg} deg | {_target_spans(gain, 200.0, seconds, 0.0, mounting_deg)} |")
+    print("\n### Accelerometer biases learnt (accel_bias_std_m_s2 0.05; the wrist turning, seeds 4-9)\n")
+    print(f"| rate | dropped | {columns} |\n|---|---|---|---|---|---|")
+    for rate in (100.0, 200.0, 1000.0):
+        print(f"| {rate:.0f} Hz | 0% | {_target_spans(gain, rate, seconds, 0.0, accel_bias_std_m_s2=0.05)} |")
     print()
 
 
-def _target_spans(gain: float, rate: float, seconds: float, dropped: float, mounting_deg: float = 0.0) -> str:
-    """Each error's range over the target seeds, hinge filter then imufusion, as table cells."""
+def _target_spans(
+    gain: float, rate: float, seconds: float, dropped: float, mounting_deg: float = 0.0, **changes: float
+) -> str:
+    """Each error's range over the target seeds, hinge filter (its settings with ``changes``) then
+    imufusion, as table cells."""
     rows = []
     for seed in TARGET_SEEDS:
         run, settings = target_run(seed, rate, seconds, dropped, mounting_deg)
+        settings = dataclasses.replace(settings, **changes)
         ours, theirs = errors(run, run_hinge(run, settings)[0]), evaluate_library(run, "imufusion", gain)[0]
         rows.append((ours["rms"], ours["max"], theirs["rms"], theirs["max"]))
     return " | ".join(f"{min(column):.2f}–{max(column):.2f}" for column in zip(*rows, strict=True))
@@ -368,6 +376,7 @@ def pareto(args: argparse.Namespace) -> None:
         "no online bias (a complementary filter)": {"initial_bias_std_rad_s": 0.0, "bias_drift_rad_s_per_sqrt_s": 0.0},
         "no disagreement-based noise inflation": {"dynamic_noise_gain": 0.0},
         "accel noise assumed 4x too low": {"accel_noise_m_s2": BENCHMARK_IMU.accel_noise_m_s2 / 4},
+        "accelerometer biases learnt (accel_bias_std_m_s2 0.05)": {"accel_bias_std_m_s2": 0.05},
     }
     for label, changes in variants.items():
         settings = hinge_settings(**changes)

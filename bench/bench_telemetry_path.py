@@ -67,10 +67,11 @@ class LoopHingeFilter:
              for rot, lever in ((rot_p, lever_p), (rot_c, lever_c))]
             for _, rot_p, lever_p, _, rot_c, lever_c in self.sides
         ]  # fmt: skip
-        # The shortest baseline over which every joint's gyro-difference noise stays within ten
-        # times the two accelerometers' own: no angle is measured sooner.
+        # While biases are learnt, the shortest baseline over which every joint's gyro-difference
+        # noise stays within ten times the two accelerometers' own: no angle is measured sooner.
         longest_sq = max(lever_p + lever_c for (lever_p, _), (lever_c, _) in self.levers)
-        self.quiet_after = math.sqrt(longest_sq * settings.gyro_noise_rad_s**2 / (9.0 * settings.accel_noise_m_s2**2))
+        quiet_sq = longest_sq * settings.gyro_noise_rad_s**2 / (9.0 * settings.accel_noise_m_s2**2)
+        self.quiet_after = math.sqrt(quiet_sq) if settings.accel_bias_std_m_s2 > 0 else 0.0
 
     @staticmethod
     def _hinge_force(accel, w, baseline, lever, rotation, *, age):

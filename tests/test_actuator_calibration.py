@@ -21,6 +21,7 @@ from osor_config import ConfigError
 from osor_gestures.library import load_gesture_library
 from osor_gestures.planner import plan_gesture, planning_model
 from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA, JOINT_NAMES, joint_index
+from osor_sim.settings import load_sim_settings
 
 from .simhand import SimulatedHand, run_sweep
 
@@ -240,3 +241,29 @@ def test_an_output_that_cannot_be_written_is_refused_before_any_sweep(tmp_path, 
     assert "is a folder" in capsys.readouterr().err
     assert main(["calibrate", "--output", str(tmp_path / "frames.yaml")]) == 2
     assert "a recording is needed" in capsys.readouterr().err
+
+
+def test_a_sweep_of_a_simulated_print_is_measured_well_enough_to_fit_it(kinematics):
+    """The sweep as ``osor calibrate --actuators`` runs it, on a simulated print whose palm rests on
+    the table: the driver's core estimates the angles from the IMUs, within 0.6 deg RMS of the true
+    angles on every joint, and the fit explains them to 0.45 deg."""
+    base = load_sim_settings()
+    spread = ManufacturingSpread(2 * base.spread.modulus_relative_std, 2 * base.spread.rest_angle_std_rad)
+    hand = SimulatedHand(
+        dataclasses.replace(base, seed=17, ticks_per_wake=4, spread=spread), kinematics, output_every=5
+    )
+    hand.run(1.0)
+    sweep, start_s = ActuatorSweep(), hand.now_s
+    pressure, measured, true = [], [], []
+    while hand.now_s - start_s < sweep.duration_s:
+        hand.command(sweep.pressures(hand.now_s - start_s))
+        hand.run(SAMPLE_PERIOD_S)
+        sample = hand.samples[-1]
+        pressure.append(sample.pressure_pa)
+        measured.append(sample.angle_rad)
+        true.append(hand.plant.angle_rad.copy())
+        del hand.samples[:-1]
+    error_deg = np.rad2deg(np.array(measured) - np.array(true))
+    assert np.sqrt(np.mean(error_deg**2, axis=0)).max() < 0.6
+    fit = fit_actuators(np.array(pressure), np.array(measured))
+    assert np.rad2deg(fit.fitted_rms_rad).max() < 0.45

@@ -75,7 +75,7 @@ class EstimatorSettings:
     joint_accel_std_rad_s2: float = 50.0  # ... and its uncertainty grows at this joint acceleration ...
     max_joint_rate_rad_s: float = 10.0  # ... up to this joint rate
     gravity_every: int = 2  # fuse the angle measurement on every n-th sample at most (cheaper)
-    accel_bias_std_m_s2: float = 0.05  # prior on each chip's accelerometer bias in a hinge plane, per axis ...
+    accel_bias_std_m_s2: float = 0.0  # prior on each chip's accelerometer bias in a hinge plane, per axis ...
     accel_bias_drift_m_s2_per_sqrt_s: float = 1e-4  # ... and the random walk it may take
 
     def __post_init__(self) -> None:
@@ -205,7 +205,8 @@ class HingeFilter:
         self._bias_walk = settings.accel_bias_drift_m_s2_per_sqrt_s**2 * np.eye(4)
         self._accel_pair_var = 2.0 * settings.accel_noise_m_s2**2
         self._learns_force_bias = settings.accel_bias_std_m_s2 > 0.0
-        self._quiet_after_s = self._quiet_baseline_s()  # no angle is measured sooner after the last
+        # No angle is measured sooner after the last, while biases are learnt.
+        self._quiet_after_s = self._quiet_baseline_s() if self._learns_force_bias else 0.0
 
     def _quiet_baseline_s(self) -> float:
         """The shortest time between angle measurements over which the gyro difference's noise on
