@@ -18,11 +18,9 @@ joint_attach_yaw_pitch_roll_deg:
   ring_proximal: [85.0, 0.0, 0.0]
   middle_proximal: [0.0, 0.0, 0.0]
   index_proximal: [6.0, 0.0, 0.0]
-  # The thumb leaves the right palm below it (the thenar side), turned 75 deg toward the fingers,
-  # tipped 46 deg away from the palm and rolled 36 deg about its own axis: resting, it lies under
-  # the index knuckle; folded, across the palm; and its pad meets each fingertip's, facing it
-  # (paper Fig. 9b: the index pad within 32 deg of facing the thumb's, the middle within 41).
-  thumb_proximal: [-74.8, -45.7, -35.9]
+  # The thumb leaves the right palm at 60 deg toward the fingers, rolled 50 deg about its own axis
+  # so that it flexes across the palm toward the fingertips (the oppositions of paper Fig. 9b).
+  thumb_proximal: [-60.0, 0.0, -50.0]
   pinky_distal: [0.0, 0.0, 0.0]
   ring_distal: [0.0, 0.0, 0.0]
   middle_distal: [0.0, 0.0, 0.0]
@@ -39,7 +37,7 @@ joint_origin_mm:
   ring_proximal: [-8.0, 43.0, 0.0]
   middle_proximal: [90.0, 5.0, 0.0]
   index_proximal: [88.0, 22.0, 0.0]
-  thumb_proximal: [19.0, 20.7, -7.0]
+  thumb_proximal: [25.0, 5.0, 0.0]
   pinky_distal: [35.0, 0.0, 0.0]
   ring_distal: [42.0, 0.0, 0.0]
   middle_distal: [45.0, 0.0, 0.0]

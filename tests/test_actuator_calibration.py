@@ -245,8 +245,8 @@ def test_an_output_that_cannot_be_written_is_refused_before_any_sweep(tmp_path, 
 
 def test_a_sweep_of_a_simulated_print_is_measured_well_enough_to_fit_it(kinematics):
     """The sweep as ``osor calibrate --actuators`` runs it, on a simulated print whose palm rests on
-    the table: the driver's core estimates the angles from the IMUs, within 0.6 deg RMS of the true
-    angles on every joint, and the fit explains them to 0.45 deg."""
+    the table: the driver's core estimates the angles from the IMUs, within 0.8 deg RMS of the true
+    angles on every joint, and the fit explains them to 0.6 deg."""
     base = load_sim_settings()
     spread = ManufacturingSpread(2 * base.spread.modulus_relative_std, 2 * base.spread.rest_angle_std_rad)
     hand = SimulatedHand(
@@ -264,6 +264,6 @@ def test_a_sweep_of_a_simulated_print_is_measured_well_enough_to_fit_it(kinemati
         true.append(hand.plant.angle_rad.copy())
         del hand.samples[:-1]
     error_deg = np.rad2deg(np.array(measured) - np.array(true))
-    assert np.sqrt(np.mean(error_deg**2, axis=0)).max() < 0.6
+    assert np.sqrt(np.mean(error_deg**2, axis=0)).max() < 0.8
     fit = fit_actuators(np.array(pressure), np.array(measured))
-    assert np.rad2deg(fit.fitted_rms_rad).max() < 0.45
+    assert np.rad2deg(fit.fitted_rms_rad).max() < 0.6

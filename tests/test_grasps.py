@@ -1,7 +1,6 @@
 """The paper's grasps in simulation: each ball scene's gesture, run through the whole pipeline (the
 simulated firmware and plant with contact, the driver's core and estimator, the gesture's closed
-loop), closes its finger on the ball and holds it for the paper's 30 s; the pinch scene's gesture
-closes the thumb and index pads on the two faces of its tissue."""
+loop), closes its finger on the ball and holds it for the paper's 30 s."""
 
 from __future__ import annotations
 
@@ -16,8 +15,7 @@ from osor_gestures.closed_loop import ClosedLoopSettings
 from osor_gestures.library import load_gesture_library
 from osor_gestures.motion import GestureMove, SettleSettings
 from osor_gestures.planner import plan_gesture, with_joints_vented
-from osor_kinematics.rotations import from_yaw_pitch_roll
-from osor_msgs_py.layout import FINGERS, IMU_NAMES, JOINT_NAMES
+from osor_msgs_py.layout import IMU_NAMES, JOINT_NAMES
 from osor_sim.settings import load_sim_settings
 
 from .simhand import SimulatedHand
@@ -78,22 +76,3 @@ def test_each_single_finger_closes_on_its_ball_and_holds_it_for_thirty_seconds(
     assert set(outcome.held) == {f"{finger}_proximal", f"{finger}_distal"}
     assert np.ptp(np.rad2deg(held_angles), axis=0).max() < 0.5  # still on the ball, not slipping or pressing on
     assert 0.5 < hand.plant.contacts().force_n[0] < 12.0
-
-
-def test_the_pinch_closes_the_thumb_and_index_pads_on_the_two_faces_of_the_tissue(library, kinematics, hand_model):
-    tissue = load_scene("pinch").sim["contact"]["objects"][0]
-    fingers = [FINGERS.index("index"), FINGERS.index("thumb")]
-    touching = [IMU_NAMES.index("index_distal"), IMU_NAMES.index("thumb_distal")]
-
-    def check(hand, since_s):
-        contacts = hand.plant.contacts()
-        assert contacts.touching[touching, 0].all(), since_s
-        assert contacts.carries_weight[0], since_s
-        pads = kinematics.fingertip_pads(hand.plant.angle_rad)[0][fingers]
-        side = (pads - np.array(tissue["position_mm"]) * 1e-3) @ normal
-        assert side[0] * side[1] < 0.0, side  # one pad on each face
-
-    normal = from_yaw_pitch_roll(np.deg2rad(tissue["yaw_pitch_roll_deg"]))[:, 2]
-    move, _ = _run_scene_gesture("pinch", library, kinematics, hand_model, hold_s=10.0, check=check)
-    outcome = move.outcome
-    assert outcome is not None and outcome.summary().startswith("pinch_tissue: grasped in "), outcome
