@@ -112,7 +112,7 @@ def test_a_fingertip_pressed_on_a_plate_gives_the_models_blocked_force(kinematic
     normal = flexion_plane @ np.array([expected.normal[0], 0.0, expected.normal[1]])
     radius_m = kinematics.segment_radius_m
     plate = SceneObject(
-        "plate", "box", np.array([0.002, 0.002, 0.001]), tip + normal * (radius_m + 0.0011),
+        "plate", "box", np.array([0.004, 0.004, 0.001]), tip + normal * (radius_m + 0.0011),
         rotation_between(np.array([0.0, 0.0, 1.0]), normal), 0.0, 0.5,
     )  # fmt: skip
     contact = HandContact(kinematics, (plate,))

@@ -29,11 +29,13 @@ def library():
     return load_gesture_library()
 
 
-def _run_scene_gesture(scene_name: str, library, kinematics, hand_model, *, hold_s: float, check) -> tuple:
-    """Run the scene's gesture on its simulated hand for 3 s and ``hold_s`` more, calling ``check``
-    (hand, seconds since the call) once a second through the hold; the move and the hand."""
+@pytest.mark.parametrize("scene_name", ["ball", "ball_thumb", "ball_index", "ball_ring", "ball_pinky"])
+def test_each_single_finger_closes_on_its_ball_and_holds_it_for_thirty_seconds(
+    scene_name, library, kinematics, hand_model
+):
     scene = load_scene(scene_name)
     active = list(scene.active_joints)
+    finger = JOINT_NAMES[active[0]].removesuffix("_proximal")
     sim = dataclasses.replace(load_sim_settings(scene=scene), ticks_per_wake=4)
     hand = SimulatedHand(sim, kinematics, output_every=5)
     hand.run(1.0)
@@ -44,33 +46,18 @@ def _run_scene_gesture(scene_name: str, library, kinematics, hand_model, *, hold
         plan, np.zeros(12), hand.now_s, duration_s=0.5, limits_pa=(-50e3, 140e3),
         closed_loop=ClosedLoopSettings(), settle=SettleSettings(), hysteresis=hysteresis,
     )  # fmt: skip
-    start_s = hand.now_s
-    for period in range(round((3.0 + hold_s) / PERIOD_S)):
+    start_s, held_angles = hand.now_s, []
+    for period in range(round((3.0 + HOLD_S) / PERIOD_S)):
         hand.run(PERIOD_S)
         sample = hand.samples[-1]
         hysteresis.update(sample.pressure_pa)
         hand.command(move.step(hand.now_s, sample.angle_rad, sample.velocity_rad_s, sample.pressure_pa))
         del hand.samples[:-1]
         if hand.now_s - start_s > 3.0 and period % 50 == 0:  # once a second through the hold
-            check(hand, hand.now_s - start_s)
-    return move, hand
-
-
-@pytest.mark.parametrize("scene_name", ["ball", "ball_thumb", "ball_index", "ball_ring", "ball_pinky"])
-def test_each_single_finger_closes_on_its_ball_and_holds_it_for_thirty_seconds(
-    scene_name, library, kinematics, hand_model
-):
-    active = list(load_scene(scene_name).active_joints)
-    finger = JOINT_NAMES[active[0]].removesuffix("_proximal")
-    held_angles = []
-
-    def check(hand, since_s):
-        contacts = hand.plant.contacts()
-        assert contacts.touching[IMU_NAMES.index(f"{finger}_distal"), 0], since_s
-        assert contacts.carries_weight[0], since_s
-        held_angles.append(hand.plant.angle_rad[active].copy())
-
-    move, hand = _run_scene_gesture(scene_name, library, kinematics, hand_model, hold_s=HOLD_S, check=check)
+            contacts = hand.plant.contacts()
+            assert contacts.touching[IMU_NAMES.index(f"{finger}_distal"), 0], hand.now_s - start_s
+            assert contacts.carries_weight[0], hand.now_s - start_s
+            held_angles.append(hand.plant.angle_rad[active].copy())
     outcome = move.outcome
     assert outcome is not None and outcome.summary().startswith("fist: grasped in "), outcome
     assert set(outcome.held) == {f"{finger}_proximal", f"{finger}_distal"}

@@ -460,8 +460,8 @@ class HingeFilter:
 
         ``plane`` (24,) are the in-plane forces with the current biases removed, ``rho`` their
         magnitudes, ``force_var`` their noise per axis and ``turn_var`` the variance of the angular
-        acceleration's noise per axis. The
-        residual is the difference of the two magnitudes (zero for the true biases), less what
+        acceleration's noise per axis. The residual is the difference of the two magnitudes (zero
+        for the true biases), less what
         noise across each force's direction adds to its magnitude on average (``var / 2 rho``);
         its slope in a bias is minus (parent) or plus (child) the unit vector of that IMU's force.
         Disagreement along the hinge axis (squared, ``axis_disagreement``), which no bias in the
