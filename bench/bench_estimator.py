@@ -377,6 +377,7 @@ def pareto(args: argparse.Namespace) -> None:
         "no disagreement-based noise inflation": {"dynamic_noise_gain": 0.0},
         "accel noise assumed 4x too low": {"accel_noise_m_s2": BENCHMARK_IMU.accel_noise_m_s2 / 4},
         "accelerometer biases learnt (accel_bias_std_m_s2 0.05)": {"accel_bias_std_m_s2": 0.05},
+        "... in motion too (still_rate_rad_s inf)": {"accel_bias_std_m_s2": 0.05, "still_rate_rad_s": float("inf")},
     }
     for label, changes in variants.items():
         settings = hinge_settings(**changes)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import cmath
+import dataclasses
 import math
 import platform
 import struct
@@ -72,6 +73,17 @@ class LoopHingeFilter:
         longest_sq = max(lever_p + lever_c for (lever_p, _), (lever_c, _) in self.levers)
         quiet_sq = longest_sq * settings.gyro_noise_rad_s**2 / (9.0 * settings.accel_noise_m_s2**2)
         self.quiet_after = math.sqrt(quiet_sq) if settings.accel_bias_std_m_s2 > 0 else 0.0
+        # Biases are learnt only while a joint and every joint up its chain to the palm base are
+        # still: each joint's mean rate between measurements, averaged over 20 ms.
+        parent_joint = {int(JOINT_CHILD_IMU[i]): i for i in range(12)}
+        self.chain = []
+        for j in range(12):
+            joints, imu = [j], int(JOINT_PARENT_IMU[j])
+            while imu in parent_joint:
+                joints.append(parent_joint[imu])
+                imu = int(JOINT_PARENT_IMU[parent_joint[imu]])
+            self.chain.append(joints)
+        self.mean_rate, self.angle_measured = [0.0] * 12, list(self.angle)
 
     @staticmethod
     def _hinge_force(accel, w, baseline, lever, rotation, *, age):
@@ -94,18 +106,17 @@ class LoopHingeFilter:
         self.baseline_age += dt
         measure = self.unmeasured >= s.gravity_every and self.baseline_age + 0.5 * dt >= self.quiet_after
         first = measure and self.baseline is None  # no angular acceleration yet: nothing is fused
+        self._predict(gyro, dt)
+        if not measure:
+            return
+        learning = s.accel_bias_std_m_s2 > 0
+        still = self._still(self.baseline_age) if learning else []
         for j, (p, rot_p, lever_p, c, rot_c, lever_c) in enumerate(self.sides):
-            rate = sum(rot_c[1][k] * gyro[c][k] for k in range(3)) - sum(rot_p[1][k] * gyro[p][k] for k in range(3))
-            self.angle[j] += (rate - self.bias[j]) * dt
-            p_aa = self.p_aa[j] - 2 * dt * self.p_ab[j] + dt * dt * self.p_bb[j] + 2 * s.gyro_noise_rad_s**2 * dt * dt
-            p_ab = self.p_ab[j] - dt * self.p_bb[j]
-            p_bb = self.p_bb[j] + s.bias_drift_rad_s_per_sqrt_s**2 * dt
-            self.p_aa[j], self.p_ab[j], self.p_bb[j] = p_aa, p_ab, p_bb
-            if not measure:
-                continue
+            p_aa, p_ab, p_bb = self.p_aa[j], self.p_ab[j], self.p_bb[j]
             if first:
                 self.rejecting[j] = 0.0
-                self._walk(j, self.baseline_age)
+                if learning:
+                    self._walk(j, self.baseline_age)
                 continue
             age = self.baseline_age
             zp, fy_p = self._hinge_force(accel[p], gyro[p], self.baseline[p], lever_p, rot_p, age=age)
@@ -116,7 +127,9 @@ class LoopHingeFilter:
             var_c = s.accel_noise_m_s2**2 + turn * sum(x * x for x in lever_c)
             if s.accel_bias_std_m_s2 > 0:
                 zp, zc = zp - self.force_bias[j][0], zc - self.force_bias[j][1]
-                self._learn_bias(j, zp, zc, axis_sq=(fy_c - fy_p) ** 2, pair_var=var_p + var_c, turn=turn, age=age)
+            if learning:
+                axis_sq, pair_var = (fy_c - fy_p) ** 2, var_p + var_c
+                self._learn_bias(j, zp, zc, axis_sq=axis_sq, pair_var=pair_var, turn=turn, period=age, still=still[j])
             innovation = cmath.phase(zp * zc.conjugate() * cmath.exp(-1j * self.angle[j]))
             rho_p, rho_c = max(abs(zp) ** 2, 1e-12), max(abs(zc) ** 2, 1e-12)
             disagreement = (fy_c - fy_p) ** 2 + (abs(zc) - abs(zp)) ** 2
@@ -133,11 +146,38 @@ class LoopHingeFilter:
             self.angle[j] += gain_a * innovation
             self.bias[j] += gain_b * innovation
             self.p_aa[j], self.p_ab[j], self.p_bb[j] = (1 - gain_a) * p_aa, (1 - gain_a) * p_ab, p_bb - gain_b * p_ab
-        if measure:
-            self.baseline, self.baseline_age, self.unmeasured = gyro, 0.0, 0
+        self.baseline, self.baseline_age, self.unmeasured = gyro, 0.0, 0
+        self.angle_measured = list(self.angle)
+
+    def _predict(self, gyro: list[list[float]], dt: float) -> None:
+        s = self.s
+        for j, (p, rot_p, _, c, rot_c, _) in enumerate(self.sides):
+            rate = sum(rot_c[1][k] * gyro[c][k] for k in range(3)) - sum(rot_p[1][k] * gyro[p][k] for k in range(3))
+            self.angle[j] += (rate - self.bias[j]) * dt
+            p_aa = self.p_aa[j] - 2 * dt * self.p_ab[j] + dt * dt * self.p_bb[j] + 2 * s.gyro_noise_rad_s**2 * dt * dt
+            self.p_ab[j] -= dt * self.p_bb[j]
+            self.p_aa[j], self.p_bb[j] = p_aa, self.p_bb[j] + s.bias_drift_rad_s_per_sqrt_s**2 * dt
+
+    def _still(self, period: float) -> list[bool]:
+        """Whether each joint and every joint up its chain turned slower than ``still_rate_rad_s``,
+        by their mean rates since the last measurement, averaged over 20 ms."""
+        decay = math.exp(-period / 0.02)
+        for j in range(12):
+            rate = (self.angle[j] - self.angle_measured[j]) / period
+            self.mean_rate[j] = decay * self.mean_rate[j] + (1 - decay) * rate
+        return [all(abs(self.mean_rate[i]) <= self.s.still_rate_rad_s for i in self.chain[j]) for j in range(12)]
 
     def _learn_bias(
-        self, j: int, zp: complex, zc: complex, *, axis_sq: float, pair_var: float, turn: float, age: float
+        self,
+        j: int,
+        zp: complex,
+        zc: complex,
+        *,
+        axis_sq: float,
+        pair_var: float,
+        turn: float,
+        period: float,
+        still: bool,
     ) -> None:
         """One least-squares step on joint j's two in-plane accelerometer biases from the difference
         of its two force magnitudes, each less what noise across its direction adds to it."""
@@ -156,18 +196,18 @@ class LoopHingeFilter:
         excess = max(axis_sq - 2 * pair_var, 0.0)
         variance = sum(slope[a] * cov_slope[a] for a in range(4)) + pair_var + s.dynamic_noise_gain * excess
         quiet = pair_var <= 10.0 * 2 * s.accel_noise_m_s2**2
-        if quiet and residual**2 <= s.gate_sigma**2 * variance:
+        if still and quiet and residual**2 <= s.gate_sigma**2 * variance:
             gain = [x / variance for x in cov_slope]
             self.force_bias[j][0] += complex(-gain[0] * residual, -gain[1] * residual)
             self.force_bias[j][1] += complex(-gain[2] * residual, -gain[3] * residual)
             for a in range(4):
                 for b in range(4):
                     cov[a][b] -= gain[a] * cov_slope[b]
-        self._walk(j, age)
+        self._walk(j, period)
 
-    def _walk(self, j: int, age: float) -> None:
+    def _walk(self, j: int, period: float) -> None:
         for a in range(4):
-            self.bias_cov[j][a][a] += self.s.accel_bias_drift_m_s2_per_sqrt_s**2 * age
+            self.bias_cov[j][a][a] += self.s.accel_bias_drift_m_s2_per_sqrt_s**2 * period
 
 
 def _dot(a: list[float], b: list[float]) -> float:
@@ -220,13 +260,19 @@ def estimator_rows(
     frames, settings, initial = JointFrames.from_kinematics(kinematics), EstimatorSettings(), np.full(12, 0.8)
     vectorised, looped = HingeFilter(frames, settings, initial), LoopHingeFilter(frames, settings, initial)
     batched = HingeFilter(frames, settings, initial)
-    worst = 0.0
+    learning = dataclasses.replace(settings, accel_bias_std_m_s2=0.05)
+    learner, looped_learner = HingeFilter(frames, learning, initial), LoopHingeFilter(frames, learning, initial)
+    worst = worst_learning = 0.0
     single_error, batch_error, published_error = [], [], []
     valid_batch, dt_batch = np.ones((BATCH, NUM_IMUS), bool), np.full(BATCH, DT)
     for k, (a, g) in enumerate(zip(accel, gyro, strict=True)):
         vectorised.update(a, g, valid, DT)
         looped.update(a.tolist(), g.tolist(), DT)
         worst = max(worst, float(np.max(np.abs(vectorised.angle_rad - np.array(looped.angle)))))
+        learner.update(a, g, valid, DT)
+        looped_learner.update(a.tolist(), g.tolist(), DT)
+        difference = np.abs(learner.angle_rad - np.array(looped_learner.angle))
+        worst_learning = max(worst_learning, float(np.max(difference)))
         if (k + 1) % BATCH == 0:
             # As the driver runs it: the prediction is published, then the measurement is fused.
             batched.predict_batch(accel[k + 1 - BATCH : k + 1], gyro[k + 1 - BATCH : k + 1], valid_batch, dt_batch)
@@ -242,6 +288,9 @@ def estimator_rows(
     loop = per_call_us(lambda: looped.update(a0_list, g0_list, DT), n)
     a5, g5 = accel[-BATCH:], gyro[-BATCH:]
     batch = per_call_us(lambda: batched.update_batch(a5, g5, valid_batch, dt_batch), n) / BATCH
+    learnt_mg = np.abs(learner.accel_bias_in_plane_m_s2).max() / 9.80665e-3
+    learn = per_call_us(lambda: learner.update(a0, g0, valid, DT), n)
+    learn_loop = per_call_us(lambda: looped_learner.update(a0_list, g0_list, DT), n)
     rows = [
         (
             "estimator, 12 joints / 13 IMUs, one frame",
@@ -255,6 +304,12 @@ def estimator_rows(
             f"{batch / estimate:.2f}× one frame",
             f"{rms_deg[1]:.2f}° RMS from the true angles (as published, before the batch's measurement: "
             f"{rms_deg[2]:.2f}°; one frame at a time: {rms_deg[0]:.2f}°)",
+        ),
+        (
+            "estimator learning accelerometer biases, one frame",
+            learn,
+            f"{learn / learn_loop:.2f}× per-joint Python ({learn_loop:.1f} µs)",
+            f"{worst_learning:.1e} rad (biases up to {learnt_mg:.1f} mg learnt)",
         ),
     ]
     return rows, vectorised
@@ -316,12 +371,13 @@ def main() -> None:
     stream, truth = recorded_stream(firmware, codec)
     rows = codec_rows(codec, stream, n)
     estimate_rows, estimator = estimator_rows(stream, truth, TelemetryScale.from_hello(firmware.hello_ack), n)
-    rows += [*estimate_rows, message_row(estimator.angle_rad, estimator.velocity_rad_s, n)]
+    message = message_row(estimator.angle_rad, estimator.velocity_rad_s, n)
+    rows += [*estimate_rows, message]
     tick_us = per_call_us(lambda: firmware.tick(1.0, DT), n)
     rows.append(("simulated controller tick (1 kHz)", tick_us, f"{1e3 / tick_us:.1f}× real time", "—"))
-    one_by_one = sum(cost for _, cost, _, _ in rows[:2]) + rows[3][1] + rows[5][1]
-    batched = rows[0][1] + rows[2][1] + rows[4][1] + rows[5][1] / BATCH
-    rows.append(core_row(firmware, codec, n, rows[0][1] + rows[2][1] + rows[4][1]))
+    one_by_one = rows[0][1] + rows[1][1] + estimate_rows[0][1] + message[1]
+    batched = rows[0][1] + rows[2][1] + estimate_rows[1][1] + message[1] / BATCH
+    rows.append(core_row(firmware, codec, n, rows[0][1] + rows[2][1] + estimate_rows[1][1]))
 
     print(
         f"Measured {time.strftime('%Y-%m-%d')} on {platform.machine()}, Python {platform.python_version()}, "

@@ -43,8 +43,9 @@ driver:
       joint_accel_std_rad_s2: 50.0
       max_joint_rate_rad_s: 10.0
       gravity_every: 2
-      accel_bias_std_m_s2: 0.0           # > 0 learns accelerometer biases: only for a palm that turns (docs/estimator.md)
+      accel_bias_std_m_s2: 0.0           # > 0 learns accelerometer biases: for a palm that turns (docs/estimator.md) ...
       accel_bias_drift_m_s2_per_sqrt_s: 0.0001
+      still_rate_rad_s: 0.05             # ... while a joint and those it hangs from turn slower than this
 gestures:
   ros__parameters:
     transition_time_s: 0.6

@@ -18,6 +18,8 @@ from osor_actuator.sweep import SWEEP_GROUPS, ActuatorSweep, last_sweep_span
 from osor_cli.configuration import check_configuration
 from osor_cli.main import main
 from osor_config import ConfigError
+from osor_driver.core import DriverSettings
+from osor_estimator import EstimatorSettings
 from osor_gestures.library import load_gesture_library
 from osor_gestures.planner import plan_gesture, planning_model
 from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA, JOINT_NAMES, joint_index
@@ -243,15 +245,22 @@ def test_an_output_that_cannot_be_written_is_refused_before_any_sweep(tmp_path, 
     assert "a recording is needed" in capsys.readouterr().err
 
 
-def test_a_sweep_of_a_simulated_print_is_measured_well_enough_to_fit_it(kinematics):
+@pytest.mark.parametrize("accel_bias_std_m_s2", [0.0, 0.05])
+def test_a_sweep_of_a_simulated_print_is_measured_well_enough_to_fit_it(kinematics, accel_bias_std_m_s2):
     """The sweep as ``osor calibrate --actuators`` runs it, on a simulated print whose palm rests on
     the table: the driver's core estimates the angles from the IMUs, within 0.8 deg RMS of the true
-    angles on every joint, and the fit explains them to 0.6 deg."""
+    angles on every joint, and the fit explains them to 0.6 deg; accelerometer biases learnt too
+    (only while joints are still: learnt in motion, they put joints 2 deg off)."""
     base = load_sim_settings()
     spread = ManufacturingSpread(2 * base.spread.modulus_relative_std, 2 * base.spread.rest_angle_std_rad)
-    hand = SimulatedHand(
-        dataclasses.replace(base, seed=17, ticks_per_wake=4, spread=spread), kinematics, output_every=5
+    sim = dataclasses.replace(base, seed=17, ticks_per_wake=4, spread=spread)
+    estimator = EstimatorSettings(
+        gyro_noise_rad_s=base.imu.gyro_noise_rad_s,
+        accel_noise_m_s2=base.imu.accel_noise_m_s2,
+        accel_bias_std_m_s2=accel_bias_std_m_s2,
     )
+    settings = DriverSettings(absent_imus=sim.imu.absent_imus, estimator=estimator)
+    hand = SimulatedHand(sim, kinematics, settings, output_every=5)
     hand.run(1.0)
     sweep, start_s = ActuatorSweep(), hand.now_s
     pressure, measured, true = [], [], []

@@ -236,6 +236,27 @@ def test_no_accelerometer_bias_is_learnt_when_its_prior_is_zero(kinematics, hand
         EstimatorSettings(accel_bias_std_m_s2=-0.01)
 
 
+def test_only_a_joint_that_is_still_with_all_it_hangs_from_learns_accelerometer_biases(kinematics, hand_model):
+    """A moving finger's accelerations are not known well enough to learn a bias from: the joint
+    that turns and the one hanging from it learn nothing, every other joint does."""
+    estimator = _new_filter(kinematics, hand_model, dataclasses.replace(TOLD, accel_bias_std_m_s2=0.05))
+    bias = np.random.default_rng(3).normal(0.0, 0.05, (NUM_IMUS, 3))
+    moving = joint_index("middle_proximal")
+    rate = np.zeros(12)
+    rate[moving] = 0.5  # 29 deg/s, ten times the stillness learning needs
+    angle, valid, dt = hand_model.rest_angle_rad.copy(), np.ones(NUM_IMUS, dtype=bool), 1e-3
+    for _ in range(int(1.5 / dt)):
+        angle = angle + rate * dt
+        accel, gyro = _ideal_samples(kinematics, angle, rate)
+        estimator.update(accel + bias, gyro, valid, dt)
+    learnt = np.abs(estimator.accel_bias_in_plane_m_s2).max(axis=1)
+    hanging = np.array([moving, joint_index("middle_distal")])
+    assert not learnt[hanging].any()
+    assert (np.delete(learnt, hanging) > 0.0).all(), learnt
+    with pytest.raises(ValueError, match="still_rate_rad_s must be >= 0"):
+        EstimatorSettings(still_rate_rad_s=-1.0)
+
+
 def _ideal_samples(kinematics, angle_rad, rate_rad_s):
     """Noise-free sensor-frame samples of a hand at rest on the table (palm down)."""
     world, omega = kinematics.segment_motion(angle_rad, rate_rad_s)

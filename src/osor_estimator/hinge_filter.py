@@ -76,23 +76,37 @@ class EstimatorSettings:
     max_joint_rate_rad_s: float = 10.0  # ... up to this joint rate
     gravity_every: int = 2  # fuse the angle measurement on every n-th sample at most (cheaper)
     accel_bias_std_m_s2: float = 0.0  # prior on each chip's accelerometer bias in a hinge plane, per axis ...
-    accel_bias_drift_m_s2_per_sqrt_s: float = 1e-4  # ... and the random walk it may take
+    accel_bias_drift_m_s2_per_sqrt_s: float = 1e-4  # ... and the random walk it may take ...
+    still_rate_rad_s: float = 0.05  # ... learnt while a joint and those it hangs from turn slower than this
 
     def __post_init__(self) -> None:
         if not (isinstance(self.gravity_every, int) and self.gravity_every >= 1):
             raise ValueError(f"gravity_every must be an integer >= 1, got {self.gravity_every!r}")
-        for name in ("accel_bias_std_m_s2", "accel_bias_drift_m_s2_per_sqrt_s"):
+        for name in ("accel_bias_std_m_s2", "accel_bias_drift_m_s2_per_sqrt_s", "still_rate_rad_s"):
             if not getattr(self, name) >= 0.0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
 
 
 #: Samples at or beyond this fraction of full scale count as saturated.
 _SATURATION_FRACTION = 0.999
+#: A joint's rate for the stillness that bias learning needs is its mean rate between angle
+#: measurements, averaged over this long (s): a still finger, not one between two gyro samples.
+_STILL_AVERAGE_S = 0.02
 #: Accelerometer biases are learnt only from measurements whose force noise is at most this many
 #: times the two accelerometers' own: beyond it the lever-arm term's noise (a gyro difference over a
 #: short baseline) dominates, and what it leaves in the magnitudes beyond their first-order
 #: correction outweighs what they tell of a bias a few mg in size.
 _QUIET_NOISE_RATIO = 10.0
+
+
+def _hangs_from(frames: JointFrames) -> np.ndarray:
+    """(12, 12) bool: ``[j, i]`` when joint ``i`` is ``j`` or one of the joints ``j`` hangs from
+    (the joint whose child IMU is ``j``'s parent IMU, and so on to the palm base)."""
+    parent_joint = frames.child_imu[None, :] == frames.parent_imu[:, None]  # [j, i]: i is j's parent joint
+    chain = np.eye(NUM_JOINTS, dtype=bool)
+    for _ in range(NUM_JOINTS):
+        chain = chain | (chain.astype(int) @ parent_joint.astype(int) > 0)
+    return chain
 
 
 class HingeFilter:
@@ -155,7 +169,7 @@ class HingeFilter:
         # Per IMU and axis, the force noise of the lever-arm term per 1/T^2 of its baseline T: the gyro
         # noise at both ends of the baseline, on the lever.
         self._turn_var = 2.0 * settings.gyro_noise_rad_s**2 * np.einsum("ij,ij->i", self._lever_m, self._lever_m)
-        self._init_force_bias(plane_row, gravity_only_imus)
+        self._init_force_bias(plane_row, gravity_only_imus, _hangs_from(frames))
         # Each IMU's gyro rate where its angular acceleration is measured from, and how long ago:
         # taken at every angle measurement from the IMUs whose gyro sample was usable then.
         self._baseline_rate = np.zeros((2 * NUM_JOINTS, 3))
@@ -179,10 +193,16 @@ class HingeFilter:
         self.rejected = np.zeros(NUM_JOINTS, dtype=bool)  # the measurement failed the gate
         self._noise_var = np.full(NUM_JOINTS, np.inf)
 
-    def _init_force_bias(self, plane_row: np.ndarray, gravity_only_imus: np.ndarray | None) -> None:
+    def _init_force_bias(
+        self, plane_row: np.ndarray, gravity_only_imus: np.ndarray | None, hangs_from: np.ndarray
+    ) -> None:
         """The accelerometer-bias estimates (module docstring), what their steps reuse, and the
-        quiet baseline they need; ``plane_row`` (24, 3) is each row's hinge plane as a complex row."""
+        quiet baseline and stillness they need; ``plane_row`` (24, 3) is each row's hinge plane as a
+        complex row, ``hangs_from`` (12, 12) marks each joint's own row and the joints it hangs from."""
         settings = self.settings
+        self._hangs_from = hangs_from.astype(float)
+        self._mean_rate_rad_s = np.zeros(NUM_JOINTS)  # each joint's rate averaged over _STILL_AVERAGE_S
+        self._angle_measured_rad = self.angle_rad.copy()  # the angles the last measurement left
         # The lever-arm noise across a force's in-plane direction t (what lengthens its magnitude
         # on average): w' noise n turns into n x r, whose covariance is var (|r|^2 I - r r^T), so
         # along t it is var (|r|^2 - (t . r)^2): the per-axis force noise less var (t . r)^2, with
@@ -422,7 +442,8 @@ class HingeFilter:
         axis_disagreement *= axis_disagreement
         if self._learns_force_bias:
             plane = plane - self._force_bias
-            rho = np.abs(plane)
+        rho = np.abs(plane)
+        if self._learns_force_bias:
             self._learn_force_bias(
                 plane=plane,
                 rho=rho,
@@ -430,10 +451,8 @@ class HingeFilter:
                 turn_var=self.settings.gyro_noise_rad_s**2 * 2.0 * inverse_sq,
                 pair_var=pair_var,
                 axis_disagreement=axis_disagreement,
-                usable=usable,
+                usable=usable & self._still_joints(),
             )
-        else:
-            rho = np.abs(plane)
         self._measure(
             plane=plane,
             rho=rho,
@@ -444,6 +463,21 @@ class HingeFilter:
             period_s=self._since_measurement_s,
         )
         self._since_measurement_s = 0.0
+        self._angle_measured_rad = self.angle_rad
+
+    def _still_joints(self) -> np.ndarray:
+        """Joints (12,) that, with every joint they hang from, turn slower than ``still_rate_rad_s``:
+        the mean rate since the last measurement (the gyros integrated, not one noisy sample),
+        averaged over ``_STILL_AVERAGE_S``. Only they learn accelerometer
+        biases: a moving finger's lever-arm term is known only as well as gyro differences resolve
+        its accelerations, and what they miss of a valve's jolt (tenths of a m/s^2) is larger
+        than the biases themselves."""
+        period_s = self._since_measurement_s
+        mean_rate = (self.angle_rad - self._angle_measured_rad) / max(period_s, 1e-9)
+        decay = math.exp(-period_s / _STILL_AVERAGE_S)
+        self._mean_rate_rad_s = decay * self._mean_rate_rad_s + (1.0 - decay) * mean_rate
+        moving = (np.abs(self._mean_rate_rad_s) > self.settings.still_rate_rad_s).astype(float)
+        return self._hangs_from @ moving == 0.0
 
     def _learn_force_bias(
         self,
