@@ -44,7 +44,6 @@ FAULTS = {
 def run(fault: dict, seed: int) -> dict:
     settings = dataclasses.replace(load_sim_settings(), seed=seed)
     hand = SimulatedHand(settings, load_hand_kinematics(), output_every=5, imu_fault_at_s=FAULT_AT_S, **fault)
-    truth: dict[int, np.ndarray] = {}  # the plant's angles at each published sample's device time
     rng = np.random.default_rng(seed)
     first_report: float | None = None
     message = ""
@@ -52,25 +51,19 @@ def run(fault: dict, seed: int) -> dict:
         hand.command(rng.uniform(-40e3, 130e3, 12))
         step_end = hand.now_s + 0.4
         while hand.now_s < step_end:
-            published = len(hand.samples)
             hand.run(0.005)
-            for sample in hand.samples[published:]:
-                truth[sample.index] = hand.plant.angle_rad.copy()
             report = imu_report(hand.core)
             if fault and hand.now_s > FAULT_AT_S and report.level.name == "ERROR":
                 first_report = first_report if first_report is not None else hand.now_s - FAULT_AT_S
                 message = report.message
             elif not fault:
                 message = report.message
-    worst, unknown = 0.0, 0
-    for sample in hand.samples:
-        if sample.index in truth and sample.device_time_s > 0.2:  # after the estimator's first lock
-            error = np.abs(sample.angle_rad - truth[sample.index])
-            valid = np.isfinite(sample.angle_rad)
-            unknown += int((~valid).sum())
-            if valid.any():
-                worst = max(worst, float(np.rad2deg(error[valid].max())))
-    return {"worst_deg": worst, "detected_s": first_report, "message": message, "unknown": unknown}
+    samples = [sample for sample in hand.samples if sample.device_time_s > 0.2]  # after the first lock
+    angle = np.array([sample.angle_rad for sample in samples])
+    error = np.abs(angle - hand.true_angles_rad(np.array([sample.device_time_s for sample in samples])))
+    valid = np.isfinite(angle)
+    worst = float(np.rad2deg(error[valid].max())) if valid.any() else 0.0
+    return {"worst_deg": worst, "detected_s": first_report, "message": message, "unknown": int((~valid).sum())}
 
 
 def main() -> None:

@@ -49,6 +49,8 @@ class VirtualLink:
         self._scheduled: deque[tuple[float, bytes]] = deque()  # computed ahead, not sent yet
         self._output = ControllerOutput(firmware)
         self._inbox = bytearray()  # arrived at the host, not read yet
+        self.tick_times_s: list[np.ndarray] = []  # every tick's device time, batch by batch ...
+        self.true_angles_rad: list[np.ndarray] = []  # ... and the plant's joint angles at its end
         faults = firmware.faults
         self._loss_at_s = faults.port_loss_at_s
         self._gone_until_s: float | None = None
@@ -107,6 +109,8 @@ class VirtualLink:
                 self._next_tick_s = float(times[-1]) + self._period_s
                 frames = self.firmware.ticks(times, np.full(self._batch, self._period_s))
                 self._scheduled.extend(zip(times.tolist(), frames, strict=True))
+                self.tick_times_s.append(times)
+                self.true_angles_rad.append(self.firmware.period_angles_rad)
             tick_s, frames = self._scheduled.popleft()
             self.now_s = max(self.now_s, tick_s)
             self._lose_port_if_due()
@@ -238,6 +242,12 @@ class SimulatedHand:
     def close(self) -> bool:
         """The runner's close, in simulated time: vent, wait for the chambers to empty, close."""
         return self.runner.close()
+
+    def true_angles_rad(self, device_time_s: np.ndarray) -> np.ndarray:
+        """The plant's joint angles (n, 12) at the end of the ticks at ``device_time_s`` (n,):
+        samples' own times, not the later moments they were published at."""
+        times = np.concatenate(self.link.tick_times_s)
+        return np.concatenate(self.link.true_angles_rad)[np.searchsorted(times, device_time_s - 1e-9)]
 
     def last_error_angle_deg(self, joints: list[int] | None = None) -> float:
         """Worst |estimate - truth| over ``joints`` (default all) in the last sample, degrees."""

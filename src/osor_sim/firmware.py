@@ -129,6 +129,7 @@ class ControllerFirmware:
         self._last_stamp_us = -1
         self._frozen_raw: np.ndarray | None = None  # what a frozen IMU keeps sending
         self._unsampled_s = 0.0  # how long the hand has moved since the IMUs were last sampled
+        self.period_angles_rad = np.empty((0, NUM_JOINTS))  # the true angles after each period of the last ticks()
         self._idle_period_s: float | None = None  # the host's idle telemetry period; None: full rate only
         self._idle_after_s = 0.0
         self._rest_since_s: float | None = None  # since when the hand has been at rest
@@ -232,6 +233,7 @@ class ControllerFirmware:
                 self._control_period(float(time_s[k + quiet]), float(dt_s[k + quiet]), periods, k + quiet)
                 quiet += 1
             k += quiet
+        self.period_angles_rad = periods.angle_rad
         return self._frames(time_s, dt_s, periods)
 
     @property
