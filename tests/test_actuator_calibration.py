@@ -263,16 +263,16 @@ def test_a_sweep_of_a_simulated_print_is_measured_well_enough_to_fit_it(kinemati
     hand = SimulatedHand(sim, kinematics, settings, output_every=5)
     hand.run(1.0)
     sweep, start_s = ActuatorSweep(), hand.now_s
-    pressure, measured, true = [], [], []
+    pressure, measured, measured_at_s = [], [], []
     while hand.now_s - start_s < sweep.duration_s:
         hand.command(sweep.pressures(hand.now_s - start_s))
         hand.run(SAMPLE_PERIOD_S)
         sample = hand.samples[-1]
         pressure.append(sample.pressure_pa)
         measured.append(sample.angle_rad)
-        true.append(hand.plant.angle_rad.copy())
+        measured_at_s.append(sample.device_time_s)
         del hand.samples[:-1]
-    error_deg = np.rad2deg(np.array(measured) - np.array(true))
+    error_deg = np.rad2deg(np.array(measured) - hand.true_angles_rad(np.array(measured_at_s)))
     assert np.sqrt(np.mean(error_deg**2, axis=0)).max() < 0.8
     fit = fit_actuators(np.array(pressure), np.array(measured))
     assert np.rad2deg(fit.fitted_rms_rad).max() < 0.6
