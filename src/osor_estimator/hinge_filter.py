@@ -32,7 +32,8 @@ vertical. A joint is one rotational DOF about a known axis, and everything it ne
   then removed before the angle is measured. Noise across a force lengthens its magnitude by
   ``var / 2 rho`` on average, and that part of the lever-arm term's noise differs between a long
   and a short lever, so it is taken off each magnitude first: the noise itself is not learnt as a
-  bias.
+  bias. Only joints that are still, with every joint they hang from, learn: the accelerations of
+  a moving finger that gyro differences miss are larger than the biases.
 * **Continuity.** Innovations are wrapped to (-pi, pi]; the angle itself never is.
 * **Bad samples.** NaN, inf, saturated or invalid samples contribute nothing. A parent IMU's
   missing gyro sample is its last one, for up to ``gyro_hold_s`` (parents turn more slowly than
