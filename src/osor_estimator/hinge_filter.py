@@ -441,8 +441,7 @@ class HingeFilter:
         pair_var = force_var[:n] + force_var[n:]
         axis_disagreement = force_y[n:] - force_y[:n]
         axis_disagreement *= axis_disagreement
-        if self._learns_force_bias:
-            plane = plane - self._force_bias
+        plane = plane - self._force_bias if self._learns_force_bias else plane
         rho = np.abs(plane)
         if self._learns_force_bias:
             self._learn_force_bias(
@@ -469,10 +468,9 @@ class HingeFilter:
     def _still_joints(self) -> np.ndarray:
         """Joints (12,) that, with every joint they hang from, turn slower than ``still_rate_rad_s``:
         the mean rate since the last measurement (the gyros integrated, not one noisy sample),
-        averaged over ``_STILL_AVERAGE_S``. Only they learn accelerometer
-        biases: a moving finger's lever-arm term is known only as well as gyro differences resolve
-        its accelerations, and what they miss of a valve's jolt (tenths of a m/s^2) is larger
-        than the biases themselves."""
+        averaged over ``_STILL_AVERAGE_S``. Only they learn accelerometer biases: a moving finger's
+        lever-arm term is known only as well as gyro differences resolve its accelerations, and
+        what they miss of a valve's jolt (tenths of a m/s^2) is larger than the biases themselves."""
         period_s = self._since_measurement_s
         mean_rate = (self.angle_rad - self._angle_measured_rad) / max(period_s, 1e-9)
         decay = math.exp(-period_s / _STILL_AVERAGE_S)
