@@ -29,6 +29,7 @@ from rclpy.serialization import serialize_message
 from osor_driver.core import DriverCore
 from osor_estimator import EstimatorSettings, HingeFilter, JointFrames
 from osor_kinematics import load_hand_kinematics
+from osor_kinematics.hand import STANDARD_GRAVITY_M_S2
 from osor_msgs_py.cdr import JointStateCdr
 from osor_msgs_py.convert import joint_state_msg
 from osor_msgs_py.layout import JOINT_CHILD_IMU, JOINT_PARENT_IMU, NUM_IMUS
@@ -288,7 +289,7 @@ def estimator_rows(
     loop = per_call_us(lambda: looped.update(a0_list, g0_list, DT), n)
     a5, g5 = accel[-BATCH:], gyro[-BATCH:]
     batch = per_call_us(lambda: batched.update_batch(a5, g5, valid_batch, dt_batch), n) / BATCH
-    learnt_mg = np.abs(learner.accel_bias_in_plane_m_s2).max() / 9.80665e-3
+    learnt_mg = np.abs(learner.accel_bias_in_plane_m_s2).max() / (1e-3 * STANDARD_GRAVITY_M_S2)
     learn = per_call_us(lambda: learner.update(a0, g0, valid, DT), n)
     learn_loop = per_call_us(lambda: looped_learner.update(a0_list, g0_list, DT), n)
     rows = [

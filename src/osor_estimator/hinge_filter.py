@@ -106,7 +106,7 @@ def _hangs_from(frames: JointFrames) -> np.ndarray:
     parent_joint = frames.child_imu[None, :] == frames.parent_imu[:, None]  # [j, i]: i is j's parent joint
     chain = np.eye(NUM_JOINTS, dtype=bool)
     for _ in range(NUM_JOINTS):
-        chain = chain | (chain.astype(int) @ parent_joint.astype(int) > 0)
+        chain = chain | (chain @ parent_joint)
     return chain
 
 
@@ -201,7 +201,7 @@ class HingeFilter:
         quiet baseline and stillness they need; ``plane_row`` (24, 3) is each row's hinge plane as a
         complex row, ``hangs_from`` (12, 12) marks each joint's own row and the joints it hangs from."""
         settings = self.settings
-        self._hangs_from = hangs_from.astype(float)
+        self._hangs_from = hangs_from
         self._mean_rate_rad_s = np.zeros(NUM_JOINTS)  # each joint's rate averaged over _STILL_AVERAGE_S
         self._angle_measured_rad = self.angle_rad.copy()  # the angles the last measurement left
         # The lever-arm noise across a force's in-plane direction t (what lengthens its magnitude
@@ -475,8 +475,8 @@ class HingeFilter:
         mean_rate = (self.angle_rad - self._angle_measured_rad) / max(period_s, 1e-9)
         decay = math.exp(-period_s / _STILL_AVERAGE_S)
         self._mean_rate_rad_s = decay * self._mean_rate_rad_s + (1.0 - decay) * mean_rate
-        moving = (np.abs(self._mean_rate_rad_s) > self.settings.still_rate_rad_s).astype(float)
-        return self._hangs_from @ moving == 0.0
+        moving = np.abs(self._mean_rate_rad_s) > self.settings.still_rate_rad_s
+        return ~(self._hangs_from @ moving)
 
     def _learn_force_bias(
         self,
@@ -494,8 +494,8 @@ class HingeFilter:
         ``plane`` (24,) are the in-plane forces with the current biases removed, ``rho`` their
         magnitudes, ``force_var`` their noise per axis and ``turn_var`` the variance of the angular
         acceleration's noise per axis. The residual is the difference of the two magnitudes (zero
-        for the true biases), less what
-        noise across each force's direction adds to its magnitude on average (``var / 2 rho``);
+        for the true biases), less what noise across each force's direction adds to its magnitude
+        on average (``var / 2 rho``);
         its slope in a bias is minus (parent) or plus (child) the unit vector of that IMU's force.
         Disagreement along the hinge axis (squared, ``axis_disagreement``), which no bias in the
         plane explains, is evidence of accelerations the lever-arm model misses and inflates the
