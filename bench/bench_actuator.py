@@ -78,6 +78,23 @@ def inverse_row(p: np.ndarray) -> tuple:
     return cost, relative, tabulated_cost, difference_pa
 
 
+def held_moment_row(p: np.ndarray) -> tuple[float, float, float, float]:
+    """The moments of joints held between rest and their free equilibrium (where contact holds
+    them) at each pressure vector: (exact µs, table µs, largest error N m, largest moment N m),
+    three poses per call as a slide's Newton step asks."""
+    model = load_hand_model()
+    fast = FastHand(model, -80e3, 200e3, 1001, "hermite")
+    rng = np.random.default_rng(5)
+    free = model.equilibrium(p).angle_rad
+    held = model.rest_angle_rad + rng.uniform(0.0, 1.0, p.shape) * (free - model.rest_angle_rad)
+    exact = np.stack([model.held_moments_nm(pressure, angle) for pressure, angle in zip(p, held, strict=True)])
+    tabulated = np.stack([fast.held_moments_nm(pressure, angle) for pressure, angle in zip(p, held, strict=True)])
+    poses = np.repeat(held[:1], 3, axis=0)
+    exact_us = per_call_us(lambda: model.held_moments_nm(p[0], poses), 200)
+    table_us = per_call_us(lambda: fast.held_moments_nm(p[0], poses), 2000)
+    return exact_us, table_us, float(np.abs(tabulated - exact).max()), float(np.abs(exact).max())
+
+
 def simulator_rows() -> list[tuple]:
     rows = []
     scenarios = (("continuous motion (new setpoints every 0.2 s)", 0.2), ("holding a gesture (settled)", None))
@@ -160,6 +177,14 @@ def main() -> None:
         f"inverse(forward(p)) = p to {relative:.1e} relative (pressures floored at 1 kPa). "
         f"From tabulated slopes (the planner's): {tabulated_cost:.0f} µs per call ({cost / tabulated_cost:.0f}× "
         f"faster), at most {difference_pa:.2g} Pa from the exact one.\n"
+    )
+
+    exact_us, table_us, error_nm, largest_nm = held_moment_row(p)
+    print(
+        f"Moments of held joints (what contact presses with, three poses per call as a slide's Newton step "
+        f"asks): exact {exact_us:.0f} µs, from the fast path's segment table {table_us:.0f} µs "
+        f"({exact_us / table_us:.0f}× faster), at most {error_nm:.1e} N m from the exact ones (moments up to "
+        f"{largest_nm:.2f} N m).\n"
     )
 
     print("### Simulated hand, per simulated millisecond (1 kHz)\n")

@@ -143,3 +143,16 @@ def test_a_print_with_spread_differs_reproducibly_from_the_nominal_hand(hand_mod
     np.testing.assert_array_equal(angles[0], angles[1])
     assert np.abs(angles[0] - angles[2]).max() > 0.1 * DEG
     assert np.abs(angles[0] - hand_model.equilibrium(p).angle_rad).max() < 5 * DEG
+
+
+def test_held_moments_match_the_exact_model(fast, hand_model, rng):
+    """Joints held between their rest and their free equilibrium (where contact holds them), at
+    random pressures: the tables give the exact model's moments to a few millionths of a newton
+    metre (a finger presses with 0.1 N m and more at full pressure), the palms' travel stops
+    included."""
+    pressure = rng.uniform(-50e3, 140e3, 12)
+    free = hand_model.equilibrium(pressure).angle_rad
+    held = hand_model.rest_angle_rad + rng.uniform(0.0, 1.0, (50, 12)) * (free - hand_model.rest_angle_rad)
+    np.testing.assert_allclose(
+        fast.held_moments_nm(pressure, held), hand_model.held_moments_nm(pressure, held), rtol=0.0, atol=5e-6
+    )

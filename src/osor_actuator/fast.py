@@ -15,6 +15,10 @@ One lookup for all 12 columns gives b0 and the auxiliary V', kappa; a second loo
 columns gives b_S. Each lookup is one gather of per-interval cubic (or linear) coefficients and a
 Horner step; columns are kept contiguous internally (proximal, distal, palms) so no per-chamber
 Python and no fancy indexing runs per call except the final reorder.
+
+The segment table holds V(b), V'(b) and U'(b) per column on a uniform angle grid: the line
+volumes, and the moments of joints that contact holds away from their equilibrium
+(``HandModel.held_moments_nm``, linear in the pressures given V' and U').
 """
 
 from __future__ import annotations
@@ -28,7 +32,7 @@ from .hand import DISTAL, PALMS, PROXIMAL, HandModel
 from .tables import equilibrium_slope, interval_coefficients
 
 _FD = 1e-6
-VOLUME_POINTS = 2001  # linear V(beta) per column over the table's angle range
+SEGMENT_POINTS = 2001  # linear V(beta), V'(beta), U'(beta) per column over the table's angle range
 _ORDER = np.concatenate([PROXIMAL, DISTAL, PALMS])  # internal column -> joint
 _TO_JOINTS = np.argsort(_ORDER)  # joint -> internal column
 _P, _D = slice(0, 5), slice(5, 10)
@@ -37,7 +41,8 @@ _P, _D = slice(0, 5), slice(5, 10)
 def kink_aligned_grid(low_pa: float, high_pa: float, points: int, kinks_pa: list[float]) -> tuple[float, float]:
     """(first node, step) of ``points`` uniform pressures covering about [low, high] with the first
     two of ``kinks_pa`` (sorted) exactly on nodes: the step is adjusted by less than one part in
-    the number of intervals between them."""
+    the number of intervals between them. (The same for any quantity: the segment table aligns
+    angles with it.)"""
     step = (high_pa - low_pa) / (points - 1)
     if len(kinks_pa) >= 2:
         intervals = max(1, round((kinks_pa[1] - kinks_pa[0]) / step))
@@ -62,7 +67,7 @@ def _tabulate(
     model: HandModel, low_pa: float, high_pa: float, points: int, interpolation: str
 ) -> dict[str, np.ndarray]:
     """The fast path's tables: per-interval polynomial coefficients of (beta, V', kappa) on each
-    column's kink-aligned grid, and the segment volume table (module docstring)."""
+    column's kink-aligned grid, and the segment table of volumes and slopes (module docstring)."""
     banks = ((_P, model.proximal), (_D, model.distal), (slice(10, 12), model.palm))
     kinks = [k for _, bank in banks for k in _kinks_pa(bank, low_pa, high_pa)]  # per internal column
     first, step = np.array([kink_aligned_grid(low_pa, high_pa, points, k) for k in kinks]).T
@@ -96,7 +101,7 @@ def _tabulate(
     coefficients = np.concatenate(
         [beta_coefficients[:, :, None, :], interval_coefficients(values[:, :, 1:], None, step, "linear")], axis=2
     )
-    volume_low, volume_step, volume = _volume_table(model, values[[0, -1], :, 0], VOLUME_POINTS)
+    volume_low, volume_step, volume, segment_slopes = _segment_table(model, values[[0, -1], :, 0], SEGMENT_POINTS)
     return {
         "coefficients": coefficients,
         "first_pa": first,
@@ -104,6 +109,7 @@ def _tabulate(
         "volume_low_rad": volume_low,
         "volume_step_rad": volume_step,
         "volume_m3": volume,
+        "segment_slopes": segment_slopes,
     }
 
 
@@ -135,7 +141,9 @@ class FastHand:
         self._first_pa, self._inverse_step = first, 1.0 / step
         self._first_distal_pa, self._inverse_step_distal = first[_D], 1.0 / step[_D]
         self._intervals = intervals
-        self._volumes = _VolumeTables(model, tables["volume_low_rad"], tables["volume_step_rad"], tables["volume_m3"])
+        self._segments = _SegmentTables(
+            model, tables["volume_low_rad"], tables["volume_step_rad"], tables["volume_m3"], tables["segment_slopes"]
+        )
 
     def _evaluate(
         self, table: np.ndarray, pressure: np.ndarray, first_pa: np.ndarray, inverse_step: np.ndarray
@@ -174,35 +182,74 @@ class FastHand:
 
     def line_volumes(self, angle_rad: np.ndarray) -> np.ndarray:
         """Gas volume behind each of the 12 channels at the given joint angles, m^3 (contract order)."""
-        return self._volumes(np.asarray(angle_rad, dtype=np.float64)[_ORDER] - self._rest[_ORDER])[_TO_JOINTS]
+        return self._segments.line_volumes(np.asarray(angle_rad, dtype=np.float64)[_ORDER] - self._rest[_ORDER])[
+            _TO_JOINTS
+        ]
+
+    def held_moments_nm(self, pressure_pa: np.ndarray, angle_rad: np.ndarray) -> np.ndarray:
+        """``HandModel.held_moments_nm`` from tables: the moment each actuator exerts on whatever
+        holds its joint at ``angle_rad`` (..., 12) under ``pressure_pa`` (12,), contract order."""
+        beta = np.asarray(angle_rad, dtype=np.float64)[..., _ORDER] - self._rest[_ORDER]
+        line = np.broadcast_to(np.asarray(pressure_pa, dtype=np.float64)[_ORDER], beta.shape)
+        return self._segments.held_moments(line, beta)[..., _TO_JOINTS]
 
 
-def _volume_table(model: HandModel, beta_range: np.ndarray, points: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(first angle, step, segment volumes (N, 12)) on a uniform angle grid per internal column."""
+def _segment_table(
+    model: HandModel, beta_range: np.ndarray, points: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(first angle, step, segment volumes (N, 12), slopes (N, 12, 2): V' and U') on a uniform
+    angle grid per internal column, with its travel stops (where U' kinks) on nodes."""
     low, high = beta_range[0] - 0.05, beta_range[1] + 0.05  # a margin for lagging or overshooting joints
-    beta = np.linspace(low, high, points)  # (N, 12)
+    banks = ((_P, model.proximal), (_D, model.distal), (slice(10, 12), model.palm))
+    stops = np.concatenate([np.stack([bank.stop_low, bank.stop_high], axis=-1) for _, bank in banks])  # (12, 2)
+    first, step = np.array(
+        [
+            kink_aligned_grid(lo, hi, points, sorted(s for s in column if lo < s < hi))
+            for lo, hi, column in zip(low, high, stops, strict=True)
+        ]
+    ).T
+    beta = first + step * np.arange(points)[:, None]  # (N, 12)
     volume = np.empty_like(beta)
-    for columns, bank in ((_P, model.proximal), (_D, model.distal), (slice(10, 12), model.palm)):
+    slopes = np.empty((*beta.shape, 2))
+    for columns, bank in banks:
         volume[:, columns] = bank.volume(beta[:, columns])
-    return low, (high - low) / (points - 1), volume
+        slopes[:, columns] = np.stack(bank.slopes(beta[:, columns]), axis=-1)
+    return first, step, volume, slopes
 
 
-class _VolumeTables:
-    """Segment volumes V(beta) per internal column on a uniform angle grid, combined into line volumes."""
+class _SegmentTables:
+    """Segment volume V(beta) and its slopes V'(beta), U'(beta) per internal column on a uniform
+    angle grid, linearly interpolated: the line volumes and the moments of held joints."""
 
-    def __init__(self, model: HandModel, low_rad: np.ndarray, step_rad: np.ndarray, volume_m3: np.ndarray) -> None:
+    def __init__(
+        self, model: HandModel, low_rad: np.ndarray, step_rad: np.ndarray, volume_m3: np.ndarray, slopes: np.ndarray
+    ) -> None:
         self._low, self._step = low_rad, step_rad
-        self._values = volume_m3
+        self._values = np.concatenate([volume_m3[..., None], slopes], axis=-1)  # (N, 12, 3)
         self._columns = np.arange(12)
         self._f_a = model.finger.actuation_fraction
+        self._leak = model.finger.coupling * self._f_a
 
-    def __call__(self, beta: np.ndarray) -> np.ndarray:
+    def _at(self, beta: np.ndarray) -> np.ndarray:
+        """(..., 12, 3): V, V', U' of each internal column at ``beta`` (..., 12)."""
         u = np.minimum(np.maximum((beta - self._low) / self._step, 0.0), len(self._values) - 1.0)
         index = np.minimum(u.astype(np.intp), len(self._values) - 2)
-        s = u - index
+        s = (u - index)[..., None]
         below = self._values[index, self._columns]
-        segment = below + s * (self._values[index + 1, self._columns] - below)
+        return below + s * (self._values[index + 1, self._columns] - below)
+
+    def line_volumes(self, beta: np.ndarray) -> np.ndarray:
+        segment = self._at(beta)[..., 0]
         line = segment.copy()
-        line[_P] = self._f_a * segment[_P]
-        line[_D] += (1 - self._f_a) * segment[_P]
+        line[..., _P] = self._f_a * segment[..., _P]
+        line[..., _D] += (1 - self._f_a) * segment[..., _P]
         return line
+
+    def held_moments(self, line_pa: np.ndarray, beta: np.ndarray) -> np.ndarray:
+        """``HandModel.held_moments_nm`` from the tables, internal columns (..., 12)."""
+        at = self._at(beta)
+        pressure = line_pa.copy()
+        pressure[..., _P] = self._f_a * line_pa[..., _P] + (1 - self._f_a) * line_pa[..., _D]
+        moment = pressure * at[..., 1] - at[..., 2]
+        moment[..., _D] += self._leak * line_pa[..., _P] * at[..., _P, 1]
+        return moment
