@@ -78,19 +78,30 @@ def test_a_finger_closing_on_a_ball_stops_at_its_surface_presses_on_it_and_comes
         assert plant.contacts().carries_weight[0] == carried
 
 
+#: A fingertip's force on a plate of each friction coefficient, as fractions of the model's
+#: blocked force (a frictionless sensor): all of it without friction, less where friction holds.
+PLATE_FORCE_BOUNDS = {0.0: (0.98, 1.02), 0.5: (0.8, 1.0)}
+
+
+@pytest.mark.parametrize("friction", sorted(PLATE_FORCE_BOUNDS))
 @pytest.mark.parametrize("pressure_kpa", [60.0, 140.0])
-@pytest.mark.parametrize("finger", ["pinky", "middle", "index", "thumb"])
-def test_a_fingertip_pressed_on_a_plate_gives_the_models_blocked_force(kinematics, hand_model, finger, pressure_kpa):
-    """The paper's force test (Fig. 8c) on the contact model: each fingertip at rest against a small
+@pytest.mark.parametrize("finger", FINGERS)
+def test_a_fingertip_pressed_on_a_plate_gives_the_models_blocked_force(
+    kinematics, hand_model, finger, pressure_kpa, friction
+):
+    """The paper's force test (Fig. 8c) on the contact model: each fingertip at rest against a
     plate normal to its free motion, both chambers at the same pressure, against the AOB model's
-    blocked-force protocol (osor_actuator.blocked: frictionless sensor, the finger free to re-pose)
-    on the same finger geometry. The contact holds the tip where it touches (friction carries the
-    tangential part), so it comes out a little lower: within 20 %, 25 % for the pinky at full
-    pressure. (The ring's resting tip lies against the index's, crossed over by the left palm's
-    rest fold, and segments do not collide: no plate fits before it.)"""
+    blocked-force protocol (osor_actuator.blocked: a frictionless sensor, the finger free to
+    re-pose) on the same finger geometry. On a frictionless plate the finger slides to exactly that
+    pose and force; with friction it stops sliding where friction holds it, and presses less. The
+    other fingers are held open by vacuum, out of the plate's way (at rest the ring's tip lies
+    against the index's and the pinky's behind the middle's, crossed over by the left palm's rest
+    fold, and segments do not collide)."""
     digit = FINGERS.index(finger)
     chambers = [joint_index(f"{finger}_proximal"), joint_index(f"{finger}_distal")]
-    rest = hand_model.rest_angle_rad
+    others_open = np.full(NUM_CHAMBERS, -50e3)
+    others_open[[*chambers, joint_index("left_palm"), joint_index("right_palm")]] = 0.0
+    rest = hand_model.equilibrium(others_open).angle_rad  # the finger and the palm at rest
     world = kinematics.segment_orientations(rest)
     origins = kinematics.segment_origins(world)
     tip = kinematics.fingertip_positions(rest)[digit]
@@ -102,28 +113,40 @@ def test_a_fingertip_pressed_on_a_plate_gives_the_models_blocked_force(kinematic
     )
     model = HandModel(
         hand_model.proximal, hand_model.distal, hand_model.palm,
-        finger=links, rest_angle_rad=rest, palm_contact_lever_m=hand_model.palm_contact_lever_m,
+        finger=links, rest_angle_rad=hand_model.rest_angle_rad, palm_contact_lever_m=hand_model.palm_contact_lever_m,
     )  # fmt: skip
-    pressure = np.zeros(NUM_CHAMBERS)
+    pressure = others_open.copy()
     pressure[chambers] = pressure_kpa * 1e3
     expected = finger_blocked_force(model, digit, pressure_kpa * 1e3, pressure_kpa * 1e3, tuple(rest[chambers]))
     # The model's plane is the finger's x-z at a straight proximal joint.
     flexion_plane = world[proximal] @ rot_y(-rest[chambers[0]])
     normal = flexion_plane @ np.array([expected.normal[0], 0.0, expected.normal[1]])
-    radius_m = kinematics.segment_radius_m
+    # The plate reaches, in the finger's plane, from where the tip starts to where the protocol's
+    # frictionless sensor lets it slide, and a little beyond.
+    hinge = world[proximal][:, 1]
+    along = np.cross(hinge, normal)
+    blocked = rest.copy()
+    blocked[chambers] += expected.beta_rad
+    slide_m = float((kinematics.fingertip_positions(blocked)[digit] - tip) @ along)
     plate = SceneObject(
-        "plate", "box", np.array([0.004, 0.004, 0.001]), tip + normal * (radius_m + 0.0011),
-        rotation_between(np.array([0.0, 0.0, 1.0]), normal), 0.0, 0.5,
+        "plate", "box", np.array([abs(slide_m) / 2 + 0.003, 0.004, 0.001]),
+        tip + along * slide_m / 2 + normal * (kinematics.segment_radius_m + 0.0011),
+        np.column_stack([along, hinge, normal]), 0.0, friction,
     )  # fmt: skip
     contact = HandContact(kinematics, (plate,))
     contact.check_clear(rest)
     target, angle = model.equilibrium(pressure).angle_rad, rest.copy()
-    for _ in range(2000):  # the plant's first-order approach, 1-ms steps
+    for _ in range(600):  # the plant's first-order approach, 1-ms steps: 12 time constants
         angle = contact.resolve(angle, angle + (1.0 - np.exp(-1e-3 / 0.05)) * (target - angle))
-    force_n = contact.contacts(angle, model.held_moments_nm(pressure, angle)).force_n[0]
-    assert contact.stopped[chambers].all()
-    low = 0.75 if finger == "pinky" else 0.8
-    assert low * expected.force_n <= force_n <= 1.05 * expected.force_n, (force_n, expected.force_n)
+        angle = contact.slide(angle, lambda poses: model.held_moments_nm(pressure, poses))
+    contacts = contact.contacts(angle, model.held_moments_nm(pressure, angle))
+    assert contact.stopped[chambers].all() and contacts.touching[distal, 0]
+    if friction == 0.0:  # slid to the protocol's pose
+        np.testing.assert_allclose(angle[chambers], blocked[chambers], atol=np.deg2rad(0.2))
+    low, high = PLATE_FORCE_BOUNDS[friction]
+    assert low * expected.force_n <= contacts.force_n[0] <= high * expected.force_n, (
+        contacts.force_n[0], expected.force_n
+    )  # fmt: skip
 
 
 def test_an_object_inside_the_resting_hand_is_refused_naming_both(kinematics):

@@ -60,6 +60,8 @@ def test_each_single_finger_closes_on_its_ball_and_holds_it_for_thirty_seconds(
             held_angles.append(hand.plant.angle_rad[active].copy())
     outcome = move.outcome
     assert outcome is not None and outcome.summary().startswith("fist: grasped in "), outcome
-    assert set(outcome.held) == {f"{finger}_proximal", f"{finger}_distal"}
+    # The proximal joint stands still against the ball; the distal one too, unless the tip slid along
+    # the ball until the distal joint reached its target.
+    assert f"{finger}_proximal" in outcome.held and set(outcome.held) <= {f"{finger}_proximal", f"{finger}_distal"}
     assert np.ptp(np.rad2deg(held_angles), axis=0).max() < 0.5  # still on the ball, not slipping or pressing on
     assert 0.5 < hand.plant.contacts().force_n[0] < 12.0

@@ -7,4 +7,4 @@ gesture: fist
 sim:
   contact:
     objects:
-      - {name: ball, shape: sphere, diameter_mm: 60.0, position_mm: [30.0, -30.0, -40.0], mass_kg: 0.1, friction: 0.8}
+      - {name: ball, shape: sphere, diameter_mm: 60.0, position_mm: [35.0, -20.0, -50.0], mass_kg: 0.1, friction: 0.8}

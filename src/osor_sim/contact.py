@@ -14,17 +14,26 @@ from every object nothing is computed: no point of a subtree moves farther than 
 times the subtree's reach, so once the clearance is known, steps are only summed until they could
 have used it up.
 
+Sliding. A finger held at one point by both its joints is statically determinate: its two
+moments fix the normal force N and the tangential force T (in the finger's plane) at that point.
+Where ``|T|`` exceeds the object's friction coefficient times N, the tip cannot stick: ``slide``
+re-poses the finger along the surface (the contact point keeps touching) to where friction just
+holds it, ``|T| = friction N``. On a frictionless object that is the AOB model's blocked-force
+pose (``osor_actuator.blocked``), and its force.
+
 Force. The finger is as compliant as its actuator: a stopped joint presses with the moment its
 actuator exerts at the angle it is held at, ``M = p V'(b) - U'(b)`` (``HandModel.held_moments_nm``),
 and the contact takes it as a normal force ``N`` on its lever ``g = ((c - o) x n) . a`` (contact
-point c, hinge o, outward normal n, hinge axis a). Joints stopped by the same contact (a finger's
-two joints held by its tip) share one ``N``, the least-squares fit to their moments: friction is
-taken to carry the rest. An object's contacts could carry its weight when its friction
-coefficient times the summed normal force reaches it; the objects themselves never move.
+point c on the object's surface, hinge o, outward normal n, hinge axis a). A finger held by both
+its joints at one point has its exact N from the balance above; any other set of joints stopped by
+the same contact shares one N, the least-squares fit to their moments (friction taken to carry the
+rest). An object's contacts could carry its weight when its friction coefficient times the summed
+normal force reaches it; the objects themselves never move.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,7 +41,15 @@ import numpy as np
 from osor_config import ConfigError
 from osor_kinematics import HandKinematics
 from osor_kinematics.hand import STANDARD_GRAVITY_M_S2
-from osor_msgs_py.layout import FINGERS, IMU_NAMES, JOINT_CHILD_IMU, JOINT_PARENT_IMU, NUM_IMUS, NUM_JOINTS
+from osor_msgs_py.layout import (
+    FINGERS,
+    IMU_NAMES,
+    JOINT_CHILD_IMU,
+    JOINT_PARENT_IMU,
+    NUM_IMUS,
+    NUM_JOINTS,
+    joint_index,
+)
 
 from .objects import SceneObject
 
@@ -46,7 +63,20 @@ TOUCHING_M = 1e-4
 #: A joint held where it stopped is let go once its subtree is this far from every object (it
 #: moves on until it touches again).
 RELEASED_M = 2e-4
+#: A held finger slides once its tangential force exceeds friction times its normal force by this
+#: fraction, and slides to where it no longer does.
+SLIP_TOLERANCE = 1e-6
+#: A sliding finger's contact point keeps this clearance: touching, on the free side.
+SLIDING_M = 0.5 * TOUCHING_M
+#: Newton steps of one slide (each: the residuals at three poses, in one batched pass).
+SLIDE_NEWTON_STEPS = 6
+#: Largest change of a joint angle in one Newton step of a slide.
+MAX_SLIDE_STEP_RAD = 0.05
+_SLIDE_NUDGE_RAD = 1e-6
 _NORMAL_STEP_M = 1e-6
+#: A point, then a normal step along +x, +y, +z, then along -x, -y, -z: the signed distance and its
+#: central-difference gradient (the outward normal) in one evaluation.
+_PROBE_OFFSETS_M = np.concatenate([np.zeros((1, 3)), np.eye(3), -np.eye(3)]) * _NORMAL_STEP_M
 
 
 @dataclass(frozen=True)
@@ -88,6 +118,10 @@ class HandContact:
             subtree[j, sorted(below)] = True
         subtree[:, 0] = False  # the palm base never moves
         self._subtree = subtree
+        # Each finger's (proximal, distal) joint: its distal joint hangs from its proximal one.
+        self._finger_pairs = np.array(
+            [(joint_index(f"{finger}_proximal"), joint_index(f"{finger}_distal")) for finger in FINGERS]
+        )
         # How far a point of each joint's subtree can be from its hinge: the lengths of the longest
         # chain of lines below it, plus the radius (any pose: the triangle inequality).
         line_m = {
@@ -116,15 +150,19 @@ class HandContact:
                 f"hand by {-clearance[segment, number] * 1e3:.1f} mm; move it away from the hand"
             )
 
-    def _geometry(self, angle_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def _geometry(
+        self, angle_rad: np.ndarray, with_distances: bool = True
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
         """Segment orientations (..., 13, 3, 3) and hinges (..., 13, 3), the skeleton's sample
-        points (..., P, 3) and their signed distances to each object (..., P, objects), at
-        ``angle_rad`` (..., 12): any leading axes are one batched pass."""
+        points (..., P, 3) and (``with_distances``) their signed distances to each object (..., P,
+        objects), at ``angle_rad`` (..., 12): any leading axes are one batched pass."""
         world = self.kinematics.segment_orientations(angle_rad)
         origin = self.kinematics.segment_origins(world)
         points = origin[..., self._owner, :] + np.einsum(
             "...pij,pj->...pi", world[..., self._owner, :, :], self._points_m
         )
+        if not with_distances:
+            return world, origin, points, None
         return world, origin, points, np.stack([o.signed_distance_m(points) for o in self.objects], axis=-1)
 
     def _segment_clearance(self, distance_m: np.ndarray) -> np.ndarray:
@@ -207,8 +245,118 @@ class HandContact:
             )
         return start + free * (end - start)
 
+    def slide(self, angle_rad: np.ndarray, held_moment_nm: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+        """``angle_rad`` (after ``resolve``) with every finger held at one point by both its joints
+        re-posed along the object's surface while its actuators push along it harder than friction
+        holds (``|T| > friction N``), to where friction just holds it. ``held_moment_nm`` gives the
+        actuators' moments at any angles (..., 12)."""
+        if not self.stopped[self._finger_pairs].all(axis=1).any():
+            return angle_rad
+        world, origin, points, distance = self._geometry(angle_rad)
+        grips = self._grips(distance)
+        if grips is None:
+            return angle_rad
+        pairs, obj, point = grips
+        friction = np.array([self.objects[o].friction for o in obj])
+        normal_n, tangential_n, _ = self._pair_loads(
+            (world[None], origin[None], points[None]), pairs, obj, point, held_moment_nm(angle_rad[None])
+        )
+        slipping = np.abs(tangential_n[0]) > friction * normal_n[0] * (1.0 + SLIP_TOLERANCE)
+        if not slipping.any():
+            return angle_rad
+        pairs, obj, point, friction = pairs[slipping], obj[slipping], point[slipping], friction[slipping]
+        joints = pairs.ravel()
+        angle = angle_rad.copy()
+        edge = np.sign(tangential_n[0, slipping])  # the side of the friction cone it slides to
+        for _ in range(SLIDE_NEWTON_STEPS):
+            # The residuals at the angles and with each pair's proximal, then distal joint, nudged
+            # (fingers are independent: every pair is nudged at once).
+            poses = np.repeat(angle[None], 3, axis=0)
+            poses[1, pairs[:, 0]] += _SLIDE_NUDGE_RAD
+            poses[2, pairs[:, 1]] += _SLIDE_NUDGE_RAD
+            normal_n, tangential_n, clearance = self._pair_loads(
+                self._geometry(poses, with_distances=False)[:3], pairs, obj, point, held_moment_nm(poses)
+            )
+            residual = np.stack(
+                [clearance - SLIDING_M, tangential_n - edge * friction * normal_n], axis=-1
+            )  # (3, F, 2)
+            jacobian = np.stack([residual[1] - residual[0], residual[2] - residual[0]], axis=-1) / _SLIDE_NUDGE_RAD
+            # A finger with no direction to slide in (a singular balance) stays where it is.
+            step = np.nan_to_num(-_solve_2x2(jacobian, residual[0]), nan=0.0)
+            step = np.clip(step, -MAX_SLIDE_STEP_RAD, MAX_SLIDE_STEP_RAD)
+            angle[joints] += step.ravel()
+            if np.abs(step).max() < 1e-6:  # what is left after it is of its square's order
+                break
+        return angle
+
+    def _grips(self, distance: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The fingers held at one contact by both joints, from the sample points' distances to the
+        objects: (pairs (F, 2) proximal and distal joint, object (F,), sample point (F,)), or None."""
+        pairs = self._finger_pairs[self.stopped[self._finger_pairs].all(axis=1)]
+        if not len(pairs):
+            return None
+        obj, point = self._nearest(distance, pairs.ravel())
+        same = (obj[0::2] == obj[1::2]) & (point[0::2] == point[1::2])
+        if not same.any():
+            return None
+        return pairs[same], obj[0::2][same], point[0::2][same]
+
+    def _nearest(self, distance: np.ndarray, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each of ``joints``' contact: the object and the sample point of its subtree nearest it."""
+        count = len(self.objects)
+        in_subtree = self._subtree[joints][:, self._owner]  # (J, P)
+        masked = np.where(in_subtree[:, :, None], distance[None], np.inf).reshape(len(joints), -1)
+        nearest = masked.argmin(axis=1)
+        return nearest % count, nearest // count
+
+    def _surface(
+        self, points_m: np.ndarray, obj: np.ndarray, point: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For sample ``point`` of ``points_m`` (..., P, 3) against object ``obj`` (each (C,)): the
+        nearest surface point (..., C, 3), the outward normal there and the sample point's clearance
+        (..., C)."""
+        at = points_m[..., point, :]
+        # Each point and its six neighbours a small step away along the axes, in one evaluation.
+        probes = at[..., None, :] + _PROBE_OFFSETS_M  # (..., C, 7, 3)
+        values = np.stack([self.objects[o].signed_distance_m(probes[..., c, :, :]) for c, o in enumerate(obj)], axis=-2)
+        distance = values[..., 0]
+        gradient = values[..., 1:4] - values[..., 4:7]
+        normal = gradient / np.maximum(np.linalg.norm(gradient, axis=-1, keepdims=True), 1e-12)
+        return at - distance[..., None] * normal, normal, distance - self.radius_m
+
+    def _pair_loads(
+        self,
+        geometry: tuple[np.ndarray, np.ndarray, np.ndarray],
+        pairs: np.ndarray,
+        obj: np.ndarray,
+        point: np.ndarray,
+        held_moment_nm: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Normal and tangential force (N) and the contact point's clearance (m), each (K, F), of
+        the fingers ``pairs`` held at ``point`` on ``obj`` in K poses, given each pose's
+        ``_geometry`` (orientations, hinges, sample points) and actuator moments (K, 12): the two
+        joints' moments fix both forces, the tangential one along the surface in the finger's plane."""
+        world, origin, points = geometry
+        contact_m, normal, clearance = self._surface(points, obj, point)
+        child = JOINT_CHILD_IMU[pairs]  # (F, 2): the proximal and distal segment
+        axis = world[:, child[:, 0]][..., 1]  # (K, F, 3): both hinges of a finger are parallel
+        # A force along d at c turns joint j by ((c - o_j) x d) . a = (c - o_j) . (d x a). For the
+        # normal, d x a = n x a; for the tangent t = (a x n) / |a x n|, t x a = (n - (n . a) a) / |a x n|.
+        normal_turn = np.cross(normal, axis)
+        tangent_turn = (normal - np.einsum("kfi,kfi->kf", normal, axis)[..., None] * axis) / np.linalg.norm(
+            normal_turn, axis=-1, keepdims=True
+        )
+        arm = contact_m[:, :, None, :] - origin[:, child]  # (K, F, 2, 3)
+        levers = np.einsum("kfji,kfci->kfjc", arm, np.stack([normal_turn, tangent_turn], axis=-2))  # (K, F, 2, 2)
+        moment = held_moment_nm[:, pairs]  # (K, F, 2)
+        # The object pushes back with N along the normal and T along the tangent; they balance the
+        # actuators' moments: levers @ (N, T) = -moment.
+        normal_n, tangential_n = np.moveaxis(_solve_2x2(levers, -moment), -1, 0)
+        return normal_n, tangential_n, clearance
+
     def contacts(self, angle_rad: np.ndarray, held_moment_nm: np.ndarray) -> Contacts:
-        """The contact forces at ``angle_rad`` (after ``resolve``) from the actuators' moments there."""
+        """The contact forces at ``angle_rad`` (after ``resolve`` and ``slide``) from the actuators'
+        moments there."""
         count = len(self.objects)
         world, origin, points, distance = self._geometry(angle_rad)
         touching = self._segment_clearance(distance) < TOUCHING_M
@@ -216,22 +364,29 @@ class HandContact:
         joints = np.flatnonzero(self.stopped & (held_moment_nm > 0.0))
         if not joints.size:
             return self._contacts(force, touching)
-        # Each stopped joint's contact: the point of its subtree nearest an object.
-        in_subtree = self._subtree[joints][:, self._owner]  # (J, P)
-        masked = np.where(in_subtree[:, :, None], distance[None], np.inf).reshape(len(joints), -1)
-        nearest = masked.argmin(axis=1)
-        point, obj = nearest // count, nearest % count
-        contact_m = points[point]
-        normal = np.stack([self._normal(self.objects[o], c) for o, c in zip(obj, contact_m, strict=True)])
+        obj, point = self._nearest(distance, joints)
+        contact_m, normal, _ = self._surface(points, obj, point)
         child = JOINT_CHILD_IMU[joints]
         axis = world[child, :, 1]
         lever_m = np.abs(np.einsum("ji,ji->j", np.cross(contact_m - origin[child], normal), axis))
         moment = held_moment_nm[joints]
-        # One normal force per contact (object and sample point), fit to the moments it holds.
         key = obj * len(points) + point
-        _, group = np.unique(key, return_inverse=True)
+        _, group, size = np.unique(key, return_inverse=True, return_counts=True)
+        # One normal force per contact (object and sample point): a finger held there by both its
+        # joints has it from the exact balance of both moments (``slide`` keeps its tangential part
+        # inside friction); any other set of joints, the least-squares fit to their moments.
         numerator, denominator = np.bincount(group, moment * lever_m), np.bincount(group, lever_m * lever_m)
         per_contact = numerator / np.maximum(denominator, 1e-12)
+        grips = self._grips(distance)
+        if grips is not None:
+            pairs, pair_obj, pair_point = grips
+            geometry = (world[None], origin[None], points[None])
+            exact = self._pair_loads(geometry, pairs, pair_obj, pair_point, held_moment_nm[None])[0][0]
+            pressing = np.isin(pairs, joints).all(axis=1) & np.isfinite(exact)
+            pair_group = group[np.searchsorted(joints, pairs[pressing, 0])]
+            whole = size[pair_group] == 2  # no other joint presses through the same point
+            # A balance that needs the object to pull (N < 0) holds nothing there.
+            per_contact[pair_group[whole]] = np.maximum(exact[pressing][whole], 0.0)
         first = np.unique(group, return_index=True)[1]
         np.add.at(force, obj[first], per_contact)
         return self._contacts(force, touching)
@@ -242,12 +397,17 @@ class HandContact:
         carries = (force_n > 0.0) & (friction * force_n >= weight_n)
         return Contacts(force_n, touching, self.stopped.copy(), carries)
 
-    @staticmethod
-    def _normal(scene_object: SceneObject, point_m: np.ndarray) -> np.ndarray:
-        """Outward unit normal of ``scene_object`` nearest ``point_m``: the signed distance's gradient."""
-        offsets = np.eye(3) * _NORMAL_STEP_M
-        gradient = scene_object.signed_distance_m(point_m + offsets) - scene_object.signed_distance_m(point_m - offsets)
-        return gradient / max(float(np.linalg.norm(gradient)), 1e-12)
+
+def _solve_2x2(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
+    """``matrix`` (..., 2, 2) solved against ``vector`` (..., 2) by Cramer's rule, in one pass; NaN
+    where the matrix is singular (no unique solution)."""
+    (a, b), (c, d) = np.moveaxis(matrix, (-2, -1), (0, 1))
+    determinant = a * d - b * c
+    scale = np.abs(matrix).max(axis=(-2, -1)) ** 2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inverse = np.where(np.abs(determinant) > 1e-12 * scale, 1.0 / determinant, np.nan)
+    x, y = vector[..., 0], vector[..., 1]
+    return np.stack([(d * x - b * y) * inverse, (a * y - c * x) * inverse], axis=-1)
 
 
 def _with(angle: np.ndarray, joints: np.ndarray, values: np.ndarray) -> np.ndarray:

@@ -14,8 +14,9 @@ set against.
 Actuators. Hysteresis (Prandtl-Ishlinskii) on each line pressure gives the effective pressures; the
 fast path of the AOB model (osor_actuator.FastHand, chamber coupling included) gives the
 quasi-static joint angles; each joint follows with a first-order lag, and stops where a segment
-meets one of the scene's objects (``osor_sim.contact``). The plant's hand is one seeded "print" of
-the nominal design (per-chamber modulus and rest-angle spread).
+meets one of the scene's objects, a finger sliding along it where friction cannot hold its tip
+(``osor_sim.contact``; the actuators' moments there from the fast path's tables). The plant's
+hand is one seeded "print" of the nominal design (per-chamber modulus and rest-angle spread).
 
 IMUs. ``osor_sim.imu``: specific force (gravity and each IMU point's acceleration, from the segment
 tree and the wrist's motion) and angular rate in each chip's own frame, with noise, drifting gyro
@@ -143,6 +144,10 @@ class HandPlant:
         proposed = self.angle_rad + blend * (target - self.angle_rad)
         if self.contact is not None:
             proposed = self.contact.resolve(self.angle_rad, proposed)
+            if self.contact.stopped.any():
+                proposed = self.contact.slide(
+                    proposed, functools.partial(self.actuators.held_moments_nm, self._effective_pa)
+                )
             target = np.where(self.contact.stopped, proposed, target)  # an object is where it rests
         self.angle_rad = proposed
         return target
@@ -152,7 +157,7 @@ class HandPlant:
         the moments the actuators exert on the joints the objects hold back."""
         if self.contact is None:
             return None
-        moment = self.actuators.model.held_moments_nm(self._effective_pa, self.angle_rad)
+        moment = self.actuators.held_moments_nm(self._effective_pa, self.angle_rad)
         return self.contact.contacts(self.angle_rad, moment)
 
     def _step_pneumatics(self, dt_s: float, fill: np.ndarray, exhaust: np.ndarray, p: PneumaticSettings) -> None:
