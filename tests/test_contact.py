@@ -227,3 +227,41 @@ def test_a_joint_held_back_by_its_childs_contact_moves_on_once_the_child_leaves(
     moved_on = approach(pressed, target)
     assert moved_on[proximal] > pressed[proximal] + np.deg2rad(5.0)  # it did not stay where it was held
     assert contact.stopped[proximal] and contact.clearance_m(moved_on)[segment, 0] < TOUCHING_M
+
+
+def test_random_balls_and_valves_never_let_a_finger_into_an_object_or_outside_friction(kinematics):
+    """Stress: balls of random size, place and friction within the fingers' reach, each under random
+    valve patterns for 1.5 s: the joints stay finite and never carry a segment into the ball, every
+    force is finite and pushes, and every finger held at one point by both joints either sits
+    inside the friction cone or is sliding (a long slide takes a few steps)."""
+    rng = np.random.default_rng(2024)
+    cases, pressed = 0, 0
+    while cases < 12:
+        friction = float(rng.choice([0.0, 0.3, 0.8, 1.5]))
+        ball = SceneObject(
+            "ball", "sphere", np.full(3, rng.uniform(0.015, 0.045)),
+            rng.uniform([0.03, -0.04, -0.09], [0.12, 0.05, -0.03]), np.eye(3), 0.1, friction,
+        )  # fmt: skip
+        try:
+            plant = build_plant(dataclasses.replace(SimSettings(seed=cases), objects=(ball,)), kinematics)
+        except ConfigError:  # it overlaps the resting hand
+            continue
+        cases += 1
+        gripped = False
+        for step in range(1500):
+            if step % 200 == 0:
+                fill = rng.random(NUM_CHAMBERS) < 0.5
+                exhaust = ~fill & (rng.random(NUM_CHAMBERS) < 0.5)
+            plant.step(1e-3, fill, exhaust)
+            if step % 10:
+                continue
+            assert np.isfinite(plant.angle_rad).all()
+            assert plant.contact.clearance_m(plant.angle_rad).min() >= 0.0
+            force_n = plant.contacts().force_n
+            assert np.isfinite(force_n).all() and (force_n >= 0.0).all()
+            pairs, normal_n, tangential_n = plant.contact.finger_loads(plant.angle_rad, plant.held_moments_nm())
+            sticking = (normal_n > 0.0) & (plant.velocity_rad_s[pairs] == 0.0).all(axis=1)
+            assert (np.abs(tangential_n[sticking]) <= friction * normal_n[sticking] * (1.0 + 1e-4) + 1e-9).all()
+            gripped |= bool(sticking.any())
+        pressed += gripped
+    assert pressed >= 4  # the stress reached fingers pressed on balls, not only free fingers

@@ -14,12 +14,13 @@ from every object nothing is computed: no point of a subtree moves farther than 
 times the subtree's reach, so once the clearance is known, steps are only summed until they could
 have used it up.
 
-Sliding. A finger held at one point by both its joints is statically determinate: its two
-moments fix the normal force N and the tangential force T (in the finger's plane) at that point.
-Where ``|T|`` exceeds the object's friction coefficient times N, the tip cannot stick: ``slide``
-re-poses the finger along the surface (the contact point keeps touching) to where friction just
-holds it, ``|T| = friction N``. On a frictionless object that is the AOB model's blocked-force
-pose (``osor_actuator.blocked``), and its force.
+Sliding. A finger held at one point by both its joints (and touching nowhere else) is statically
+determinate: its two moments fix the normal force N and the tangential force T (in the finger's
+plane) at that point, the point of its skeleton nearest the object. Where ``|T|`` exceeds the
+object's friction coefficient times N, the tip cannot stick: ``slide`` re-poses the finger along
+the surface (that point keeps touching) to where friction just holds it, ``|T| = friction N``. On
+a frictionless object that is the AOB model's blocked-force pose (``osor_actuator.blocked``), and
+its force.
 
 Force. The finger is as compliant as its actuator: a stopped joint presses with the moment its
 actuator exerts at the angle it is held at, ``M = p V'(b) - U'(b)`` (``HandModel.held_moments_nm``),
@@ -70,7 +71,9 @@ SLIP_TOLERANCE = 1e-6
 SLIDING_M = 0.5 * TOUCHING_M
 #: Newton steps of one slide (each: the residuals at three poses, in one batched pass).
 SLIDE_NEWTON_STEPS = 6
-#: Largest change of a joint angle in one Newton step of a slide.
+#: Probes along each skeleton line where a sliding finger's contact point is sought.
+_SKELETON_PROBES = 17
+#: Largest change of a joint angle in one Newton step of a slide (a longer step is shortened).
 MAX_SLIDE_STEP_RAD = 0.05
 _SLIDE_NUDGE_RAD = 1e-6
 _NORMAL_STEP_M = 1e-6
@@ -118,6 +121,9 @@ class HandContact:
             subtree[j, sorted(below)] = True
         subtree[:, 0] = False  # the palm base never moves
         self._subtree = subtree
+        # The first sample of each line of each joint's subtree (a line's samples are contiguous).
+        line_owner = self._owner[::POINTS_PER_LINE]
+        self._line_starts = [np.flatnonzero(subtree[j][line_owner]) * POINTS_PER_LINE for j in range(NUM_JOINTS)]
         # Each finger's (proximal, distal) joint: its distal joint hangs from its proximal one.
         self._finger_pairs = np.array(
             [(joint_index(f"{finger}_proximal"), joint_index(f"{finger}_distal")) for finger in FINGERS]
@@ -248,26 +254,32 @@ class HandContact:
     def slide(self, angle_rad: np.ndarray, held_moment_nm: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
         """``angle_rad`` (after ``resolve``) with every finger held at one point by both its joints
         re-posed along the object's surface while its actuators push along it harder than friction
-        holds (``|T| > friction N``), to where friction just holds it. ``held_moment_nm`` gives the
-        actuators' moments at any angles (..., 12)."""
+        holds (``|T| > friction N``), toward where friction just holds it. ``held_moment_nm`` gives
+        the actuators' moments at any angles (..., 12).
+
+        Newton on the finger's two angles keeps the point of its skeleton nearest the object
+        touching (clearance ``SLIDING_M``) and moves its tangential force to the friction cone's
+        edge; a slide travels at most ``SLIDE_NEWTON_STEPS`` steps of ``MAX_SLIDE_STEP_RAD`` in one
+        call, so a long one takes a few. A finger whose slide would end inside an object (or that
+        finds no direction to slide in) stays where it is for this step."""
         if not self.stopped[self._finger_pairs].all(axis=1).any():
             return angle_rad
         world, origin, points, distance = self._geometry(angle_rad)
         grips = self._grips(distance)
         if grips is None:
             return angle_rad
-        pairs, obj, point = grips
+        pairs, obj = grips
         friction = np.array([self.objects[o].friction for o in obj])
         normal_n, tangential_n, _ = self._pair_loads(
-            (world[None], origin[None], points[None]), pairs, obj, point, held_moment_nm(angle_rad[None])
+            (world[None], origin[None], points[None]), pairs, obj, held_moment_nm(angle_rad[None])
         )
         slipping = np.abs(tangential_n[0]) > friction * normal_n[0] * (1.0 + SLIP_TOLERANCE)
         if not slipping.any():
             return angle_rad
-        pairs, obj, point, friction = pairs[slipping], obj[slipping], point[slipping], friction[slipping]
+        pairs, obj, friction = pairs[slipping], obj[slipping], friction[slipping]
+        cone_edge = np.sign(tangential_n[0, slipping]) * friction  # the side of the cone it slides to
         joints = pairs.ravel()
         angle = angle_rad.copy()
-        edge = np.sign(tangential_n[0, slipping])  # the side of the friction cone it slides to
         for _ in range(SLIDE_NEWTON_STEPS):
             # The residuals at the angles and with each pair's proximal, then distal joint, nudged
             # (fingers are independent: every pair is nudged at once).
@@ -275,31 +287,59 @@ class HandContact:
             poses[1, pairs[:, 0]] += _SLIDE_NUDGE_RAD
             poses[2, pairs[:, 1]] += _SLIDE_NUDGE_RAD
             normal_n, tangential_n, clearance = self._pair_loads(
-                self._geometry(poses, with_distances=False)[:3], pairs, obj, point, held_moment_nm(poses)
+                self._geometry(poses, with_distances=False)[:3], pairs, obj, held_moment_nm(poses)
             )
-            residual = np.stack(
-                [clearance - SLIDING_M, tangential_n - edge * friction * normal_n], axis=-1
-            )  # (3, F, 2)
+            residual = np.stack([clearance - SLIDING_M, tangential_n - cone_edge * normal_n], axis=-1)  # (3, F, 2)
             jacobian = np.stack([residual[1] - residual[0], residual[2] - residual[0]], axis=-1) / _SLIDE_NUDGE_RAD
             # A finger with no direction to slide in (a singular balance) stays where it is.
             step = np.nan_to_num(-_solve_2x2(jacobian, residual[0]), nan=0.0)
-            step = np.clip(step, -MAX_SLIDE_STEP_RAD, MAX_SLIDE_STEP_RAD)
+            # A long step is shortened along its own direction (the touch stays first order right).
+            step *= np.minimum(1.0, MAX_SLIDE_STEP_RAD / np.maximum(np.abs(step).max(axis=-1, keepdims=True), 1e-300))
             angle[joints] += step.ravel()
             if np.abs(step).max() < 1e-6:  # what is left after it is of its square's order
                 break
+        clearance = self.clearance_m(angle)  # (13, objects)
+        subtree_clearance = np.where(self._subtree[pairs[:, 0]][:, :, None], clearance[None], np.inf).min(axis=(1, 2))
+        inside = pairs[subtree_clearance < 0.0].ravel()
+        angle[inside] = angle_rad[inside]
         return angle
 
-    def _grips(self, distance: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    def finger_loads(
+        self, angle_rad: np.ndarray, held_moment_nm: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The fingers held at one point by both joints at ``angle_rad`` (after ``resolve`` and
+        ``slide``), as (proximal, distal) joint pairs (F, 2), with the normal and the tangential force
+        (N, (F,) each) that balance the actuators' moments ``held_moment_nm`` (12,) there: what
+        ``slide`` keeps inside the friction cone, ``|T| <= friction N``."""
+        return self._finger_loads(self._geometry(angle_rad), held_moment_nm)
+
+    def _finger_loads(
+        self, geometry: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], held_moment_nm: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        world, origin, points, distance = geometry
+        grips = self._grips(distance)
+        if grips is None:
+            return np.zeros((0, 2), dtype=int), np.zeros(0), np.zeros(0)
+        pairs, obj = grips
+        normal_n, tangential_n, _ = self._pair_loads(
+            (world[None], origin[None], points[None]), pairs, obj, held_moment_nm[None]
+        )
+        return pairs, normal_n[0], tangential_n[0]
+
+    def _grips(self, distance: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """The fingers held at one contact by both joints, from the sample points' distances to the
-        objects: (pairs (F, 2) proximal and distal joint, object (F,), sample point (F,)), or None."""
+        objects: (pairs (F, 2) proximal and distal joint, object (F,)), or None. A finger touching
+        at a second point too is held at two, which its two moments cannot resolve: not a grip."""
         pairs = self._finger_pairs[self.stopped[self._finger_pairs].all(axis=1)]
         if not len(pairs):
             return None
         obj, point = self._nearest(distance, pairs.ravel())
-        same = (obj[0::2] == obj[1::2]) & (point[0::2] == point[1::2])
+        touching = (distance - self.radius_m < TOUCHING_M).any(axis=-1)  # (P,) any object
+        points_touching = (self._subtree[pairs[:, 0]][:, self._owner] & touching).sum(axis=1)
+        same = (obj[0::2] == obj[1::2]) & (point[0::2] == point[1::2]) & (points_touching <= 1)
         if not same.any():
             return None
-        return pairs[same], obj[0::2][same], point[0::2][same]
+        return pairs[same], obj[0::2][same]
 
     def _nearest(self, distance: np.ndarray, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Each of ``joints``' contact: the object and the sample point of its subtree nearest it."""
@@ -309,35 +349,55 @@ class HandContact:
         nearest = masked.argmin(axis=1)
         return nearest % count, nearest // count
 
-    def _surface(
-        self, points_m: np.ndarray, obj: np.ndarray, point: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """For sample ``point`` of ``points_m`` (..., P, 3) against object ``obj`` (each (C,)): the
-        nearest surface point (..., C, 3), the outward normal there and the sample point's clearance
-        (..., C)."""
-        at = points_m[..., point, :]
+    def _surface(self, at_m: np.ndarray, obj: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For sample points ``at_m`` (..., C, 3) against object ``obj`` (each (C,)): the nearest
+        surface point (..., C, 3), the outward normal there and the sample point's clearance (..., C)."""
         # Each point and its six neighbours a small step away along the axes, in one evaluation.
-        probes = at[..., None, :] + _PROBE_OFFSETS_M  # (..., C, 7, 3)
+        probes = at_m[..., None, :] + _PROBE_OFFSETS_M  # (..., C, 7, 3)
         values = np.stack([self.objects[o].signed_distance_m(probes[..., c, :, :]) for c, o in enumerate(obj)], axis=-2)
         distance = values[..., 0]
         gradient = values[..., 1:4] - values[..., 4:7]
         normal = gradient / np.maximum(np.linalg.norm(gradient, axis=-1, keepdims=True), 1e-12)
-        return at - distance[..., None] * normal, normal, distance - self.radius_m
+        return at_m - distance[..., None] * normal, normal, distance - self.radius_m
+
+    def _skeleton_nearest(self, points_m: np.ndarray, pairs: np.ndarray, obj: np.ndarray) -> np.ndarray:
+        """(K, F, 3): in each of K poses (sample points (K, P, 3)), the point of each finger's
+        skeleton lines nearest its object: the lines sampled finely, and the nearest sample
+        refined by the parabola through it and its neighbours. Unlike the sample points it moves
+        smoothly as the finger slides, so a slide keeps it, not a sample, touching."""
+        nearest = np.empty((len(points_m), len(pairs), 3))
+        fraction = np.linspace(0.0, 1.0, _SKELETON_PROBES)
+        for f, (joint, o) in enumerate(zip(pairs[:, 0], obj, strict=True)):
+            start = points_m[:, self._line_starts[joint]]  # (K, L, 3)
+            along = points_m[:, self._line_starts[joint] + POINTS_PER_LINE - 1] - start
+            distance = self.objects[o].signed_distance_m(start[:, :, None] + fraction[:, None] * along[:, :, None])
+            flat = distance.reshape(len(points_m), -1).argmin(axis=1)
+            line, probe = np.divmod(flat, _SKELETON_PROBES)
+            inner = np.clip(probe, 1, _SKELETON_PROBES - 2)
+            rows = np.arange(len(points_m))
+            below, here, above = (distance[rows, line, inner + k] for k in (-1, 0, 1))
+            curvature = below - 2.0 * here + above
+            with np.errstate(divide="ignore", invalid="ignore"):
+                vertex = fraction[inner] + np.clip(0.5 * (below - above) / curvature, -1.0, 1.0) * fraction[1]
+            # Where the distance is straight along the line (a flat face), the nearest probe is it.
+            at = np.where(curvature > 0.0, vertex, fraction[probe])
+            nearest[:, f] = start[rows, line] + at[:, None] * along[rows, line]
+        return nearest
 
     def _pair_loads(
         self,
         geometry: tuple[np.ndarray, np.ndarray, np.ndarray],
         pairs: np.ndarray,
         obj: np.ndarray,
-        point: np.ndarray,
         held_moment_nm: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Normal and tangential force (N) and the contact point's clearance (m), each (K, F), of
-        the fingers ``pairs`` held at ``point`` on ``obj`` in K poses, given each pose's
-        ``_geometry`` (orientations, hinges, sample points) and actuator moments (K, 12): the two
-        joints' moments fix both forces, the tangential one along the surface in the finger's plane."""
+        """Normal and tangential force (N) and the contact's clearance (m), each (K, F), of the
+        fingers ``pairs`` held on ``obj`` in K poses, given each pose's ``_geometry`` (orientations,
+        hinges, sample points) and actuator moments (K, 12): the contact is the point of the
+        finger's skeleton nearest the object, and the two joints' moments fix both forces there,
+        the tangential one along the surface in the finger's plane."""
         world, origin, points = geometry
-        contact_m, normal, clearance = self._surface(points, obj, point)
+        contact_m, normal, clearance = self._surface(self._skeleton_nearest(points, pairs, obj), obj)
         child = JOINT_CHILD_IMU[pairs]  # (F, 2): the proximal and distal segment
         axis = world[:, child[:, 0]][..., 1]  # (K, F, 3): both hinges of a finger are parallel
         # A force along d at c turns joint j by ((c - o_j) x d) . a = (c - o_j) . (d x a). For the
@@ -365,7 +425,7 @@ class HandContact:
         if not joints.size:
             return self._contacts(force, touching)
         obj, point = self._nearest(distance, joints)
-        contact_m, normal, _ = self._surface(points, obj, point)
+        contact_m, normal, _ = self._surface(points[point], obj)
         child = JOINT_CHILD_IMU[joints]
         axis = world[child, :, 1]
         lever_m = np.abs(np.einsum("ji,ji->j", np.cross(contact_m - origin[child], normal), axis))
@@ -377,16 +437,12 @@ class HandContact:
         # inside friction); any other set of joints, the least-squares fit to their moments.
         numerator, denominator = np.bincount(group, moment * lever_m), np.bincount(group, lever_m * lever_m)
         per_contact = numerator / np.maximum(denominator, 1e-12)
-        grips = self._grips(distance)
-        if grips is not None:
-            pairs, pair_obj, pair_point = grips
-            geometry = (world[None], origin[None], points[None])
-            exact = self._pair_loads(geometry, pairs, pair_obj, pair_point, held_moment_nm[None])[0][0]
-            pressing = np.isin(pairs, joints).all(axis=1) & np.isfinite(exact)
-            pair_group = group[np.searchsorted(joints, pairs[pressing, 0])]
-            whole = size[pair_group] == 2  # no other joint presses through the same point
-            # A balance that needs the object to pull (N < 0) holds nothing there.
-            per_contact[pair_group[whole]] = np.maximum(exact[pressing][whole], 0.0)
+        pairs, exact, _ = self._finger_loads((world, origin, points, distance), held_moment_nm)
+        pressing = np.isin(pairs, joints).all(axis=1) & np.isfinite(exact)
+        pair_group = group[np.searchsorted(joints, pairs[pressing, 0])]
+        whole = size[pair_group] == 2  # no other joint presses through the same point
+        # A balance that needs the object to pull (N < 0) holds nothing there.
+        per_contact[pair_group[whole]] = np.maximum(exact[pressing][whole], 0.0)
         first = np.unique(group, return_index=True)[1]
         np.add.at(force, obj[first], per_contact)
         return self._contacts(force, touching)

@@ -157,8 +157,12 @@ class HandPlant:
         the moments the actuators exert on the joints the objects hold back."""
         if self.contact is None:
             return None
-        moment = self.actuators.held_moments_nm(self._effective_pa, self.angle_rad)
-        return self.contact.contacts(self.angle_rad, moment)
+        return self.contact.contacts(self.angle_rad, self.held_moments_nm())
+
+    def held_moments_nm(self) -> np.ndarray:
+        """The moment each actuator exerts now on whatever holds its joint where it is (12,): 0 at
+        a free joint's equilibrium, what an object held back by contact feels."""
+        return self.actuators.held_moments_nm(self._effective_pa, self.angle_rad)
 
     def _step_pneumatics(self, dt_s: float, fill: np.ndarray, exhaust: np.ndarray, p: PneumaticSettings) -> None:
         line = self.pressure_pa + p.atmosphere_pa
