@@ -24,12 +24,13 @@ its force.
 
 Force. The finger is as compliant as its actuator: a stopped joint presses with the moment its
 actuator exerts at the angle it is held at, ``M = p V'(b) - U'(b)`` (``HandModel.held_moments_nm``),
-and the contact takes it as a normal force ``N`` on its lever ``g = ((c - o) x n) . a`` (contact
-point c on the object's surface, hinge o, outward normal n, hinge axis a). A finger held by both
-its joints at one point has its exact N from the balance above; any other set of joints stopped by
-the same contact shares one N, the least-squares fit to their moments (friction taken to carry the
-rest). An object's contacts could carry its weight when its friction coefficient times the summed
-normal force reaches it; the objects themselves never move.
+and the contact's force F balances it: ``((c - o) x F) . a = -M`` (contact point c on the object's
+surface, hinge o, hinge axis a). A finger held by both its joints at one point has its exact F from
+the balance above. Any other contact (object and sample point) takes the least F that balances the
+moments of the joints it stops, as an isotropically compliant contact would, its tangential part
+cut to the friction cone's edge; its normal part is the contact's force. An object's contacts
+could carry its weight when its friction coefficient times the summed normal force reaches it; the
+objects themselves never move.
 """
 
 from __future__ import annotations
@@ -416,35 +417,40 @@ class HandContact:
 
     def contacts(self, angle_rad: np.ndarray, held_moment_nm: np.ndarray) -> Contacts:
         """The contact forces at ``angle_rad`` (after ``resolve`` and ``slide``) from the actuators'
-        moments there."""
-        count = len(self.objects)
+        moments there: a finger held at one point by both joints has the normal force of their
+        exact balance (``slide`` keeps it inside friction); every other contact (object and sample
+        point) the normal part of the least force that balances the moments of the stopped joints
+        pressing through it (``_contact_normal_force``)."""
         world, origin, points, distance = self._geometry(angle_rad)
         touching = self._segment_clearance(distance) < TOUCHING_M
-        force = np.zeros(count)
-        joints = np.flatnonzero(self.stopped & (held_moment_nm > 0.0))
+        force = np.zeros(len(self.objects))
+        gripped = np.zeros(NUM_JOINTS, dtype=bool)
+        grips = self._grips(distance)
+        if grips is not None:
+            pairs, pair_obj = grips
+            normal_n = self._pair_loads(
+                (world[None], origin[None], points[None]), pairs, pair_obj, held_moment_nm[None]
+            )[0][0]
+            determinate = np.isfinite(normal_n)
+            gripped[pairs[determinate].ravel()] = True
+            # A balance that needs the object to pull (N < 0) holds nothing there.
+            np.add.at(force, pair_obj[determinate], np.maximum(normal_n[determinate], 0.0))
+        joints = np.flatnonzero(self.stopped & (held_moment_nm > 0.0) & ~gripped)
         if not joints.size:
             return self._contacts(force, touching)
         obj, point = self._nearest(distance, joints)
         contact_m, normal, _ = self._surface(points[point], obj)
         child = JOINT_CHILD_IMU[joints]
-        axis = world[child, :, 1]
-        lever_m = np.abs(np.einsum("ji,ji->j", np.cross(contact_m - origin[child], normal), axis))
+        # The force F an object pushes back with at c turns joint j by ((c - o_j) x F) . a_j =
+        # R_j . F, R_j = a_j x (c - o_j): it balances the actuators' moments, R F = -M.
+        turn = np.cross(world[child, :, 1], contact_m - origin[child])  # (J, 3)
         moment = held_moment_nm[joints]
-        key = obj * len(points) + point
-        _, group, size = np.unique(key, return_inverse=True, return_counts=True)
-        # One normal force per contact (object and sample point): a finger held there by both its
-        # joints has it from the exact balance of both moments (``slide`` keeps its tangential part
-        # inside friction); any other set of joints, the least-squares fit to their moments.
-        numerator, denominator = np.bincount(group, moment * lever_m), np.bincount(group, lever_m * lever_m)
-        per_contact = numerator / np.maximum(denominator, 1e-12)
-        pairs, exact, _ = self._finger_loads((world, origin, points, distance), held_moment_nm)
-        pressing = np.isin(pairs, joints).all(axis=1) & np.isfinite(exact)
-        pair_group = group[np.searchsorted(joints, pairs[pressing, 0])]
-        whole = size[pair_group] == 2  # no other joint presses through the same point
-        # A balance that needs the object to pull (N < 0) holds nothing there.
-        per_contact[pair_group[whole]] = np.maximum(exact[pressing][whole], 0.0)
-        first = np.unique(group, return_index=True)[1]
-        np.add.at(force, obj[first], per_contact)
+        _, first, group = np.unique(obj * len(points) + point, return_index=True, return_inverse=True)
+        for number, j in enumerate(first):
+            members = group == number
+            force[obj[j]] += _contact_normal_force(
+                turn[members], -moment[members], normal[j], self.objects[obj[j]].friction
+            )
         return self._contacts(force, touching)
 
     def _contacts(self, force_n: np.ndarray, touching: np.ndarray) -> Contacts:
@@ -452,6 +458,23 @@ class HandContact:
         weight_n = np.array([o.mass_kg for o in self.objects]) * STANDARD_GRAVITY_M_S2
         carries = (force_n > 0.0) & (friction * force_n >= weight_n)
         return Contacts(force_n, touching, self.stopped.copy(), carries)
+
+
+def _contact_normal_force(turn: np.ndarray, balance_nm: np.ndarray, normal: np.ndarray, friction: float) -> float:
+    """The normal force (N) of one contact whose force F must satisfy ``turn @ F = balance_nm``
+    (one row per joint it holds back): the least such force, which an isotropically compliant
+    contact takes (one joint: F along the way its rotation would move the point), its tangential
+    part cut to the friction cone's edge where it would leave the cone; 0 if it would pull."""
+    force = np.linalg.lstsq(turn, balance_nm, rcond=None)[0]
+    normal_n = float(force @ normal)
+    if normal_n <= 0.0:
+        return 0.0
+    tangential = force - normal_n * normal
+    size = float(np.linalg.norm(tangential))
+    if size <= friction * normal_n:
+        return normal_n
+    along_edge = turn @ (normal + friction * tangential / size)
+    return max(float(along_edge @ balance_nm) / max(float(along_edge @ along_edge), 1e-300), 0.0)
 
 
 def _solve_2x2(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
