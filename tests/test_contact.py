@@ -12,7 +12,7 @@ from osor_actuator.blocked import finger_blocked_force
 from osor_actuator.hand import HandModel
 from osor_config import ConfigError, ConfigNode
 from osor_kinematics.rotations import rot_y, rotation_between
-from osor_msgs_py.layout import FINGERS, IMU_NAMES, NUM_CHAMBERS, joint_index
+from osor_msgs_py.layout import FINGERS, IMU_NAMES, JOINT_CHILD_IMU, JOINT_PARENT_IMU, NUM_CHAMBERS, joint_index
 from osor_sim.contact import TOUCHING_M, HandContact, _contact_normal_force
 from osor_sim.objects import SceneObject, load_objects
 from osor_sim.plant import build_plant
@@ -284,3 +284,43 @@ def test_a_contact_holding_one_joint_takes_the_least_force_inside_friction(tilt_
         expected = moment_nm / (radius_m * (np.cos(tilt) + friction * np.sin(tilt)))
     assert force_n == pytest.approx(expected, rel=1e-9)
     assert _contact_normal_force(turn, np.array([moment_nm]), normal, friction) == 0.0
+
+
+@pytest.mark.parametrize("pressure_kpa", [60.0, 140.0])
+@pytest.mark.parametrize("palm", ["left_palm", "right_palm"])
+def test_a_palm_pressed_on_a_plate_gives_the_models_palm_force(kinematics, hand_model, palm, pressure_kpa):
+    """The paper's palm force test on the contact model: a palm folds a resting finger it carries
+    onto a small plate just beyond that finger's tip (the tip farthest from the palm's hinge with
+    room for a plate), square to the tip's motion. It presses with the AOB model's palm blocked
+    force (``palm_blocked_force_n``, at ``palm_contact_lever_m``) carried over to the tip's lever,
+    a little less as the palm gives a fraction of a degree before it stops."""
+    joint = joint_index(palm)
+    rest = hand_model.rest_angle_rad
+    segment = JOINT_CHILD_IMU[joint]
+    world = kinematics.segment_orientations(rest)
+    hinge, axis = kinematics.segment_origins(world)[segment], world[segment][:, 1]
+    carried = [f for f in FINGERS if JOINT_PARENT_IMU[joint_index(f"{f}_proximal")] == segment]
+    points = kinematics.fingertip_positions(rest)[[FINGERS.index(f) for f in carried]]
+    motion = np.cross(axis, points - hinge)  # each tip's motion per radian of the palm
+    for order in np.argsort(-np.linalg.norm(motion, axis=1)):
+        lever_m = float(np.linalg.norm(motion[order]))
+        toward = motion[order] / lever_m
+        plate = SceneObject(
+            "plate", "box", np.array([0.004, 0.004, 0.001]),
+            points[order] + toward * (kinematics.segment_radius_m + 0.0011),
+            np.column_stack([np.cross(axis, toward), axis, toward]), 0.0, 0.5,
+        )  # fmt: skip
+        contact = HandContact(kinematics, (plate,))
+        if (contact.clearance_m(rest) >= 0.0).all():
+            break
+    pressure = np.zeros(NUM_CHAMBERS)
+    pressure[joint] = pressure_kpa * 1e3
+    target, angle = hand_model.equilibrium(pressure).angle_rad, rest.copy()
+    for _ in range(600):  # the plant's first-order approach, 1-ms steps
+        angle = contact.resolve(angle, angle + (1.0 - np.exp(-1e-3 / 0.05)) * (target - angle))
+    palms = [joint_index("left_palm"), joint_index("right_palm")]
+    expected = hand_model.palm_blocked_force_n(pressure[palms])[palms.index(joint)]
+    expected *= hand_model.palm_contact_lever_m / lever_m
+    force_n = contact.contacts(angle, hand_model.held_moments_nm(pressure, angle)).force_n[0]
+    assert contact.stopped[joint]
+    assert 0.8 * expected <= force_n <= expected, (force_n, expected)
