@@ -70,11 +70,9 @@ RELEASED_M = 2e-4
 SLIP_TOLERANCE = 1e-6
 #: A sliding finger's contact point keeps this clearance: touching, on the free side.
 SLIDING_M = 0.5 * TOUCHING_M
-#: Newton steps of one slide (each: the residuals at three poses, in one batched pass).
-SLIDE_NEWTON_STEPS = 6
 #: Probes along each skeleton line where a sliding finger's contact point is sought.
 _SKELETON_PROBES = 17
-#: Largest change of a joint angle in one Newton step of a slide (a longer step is shortened).
+#: Largest change of a joint angle in one step of a slide (a longer Newton step is shortened).
 MAX_SLIDE_STEP_RAD = 0.05
 _SLIDE_NUDGE_RAD = 1e-6
 _NORMAL_STEP_M = 1e-6
@@ -145,6 +143,8 @@ class HandContact:
         self._free = np.zeros(NUM_JOINTS, dtype=bool)
         self.stopped = self._free
         self._push_sign = np.zeros(NUM_JOINTS)  # the direction each stopped joint was stepping in
+        # slide's grips at the angles and stops it last saw: (angles, stopped, grips, levers)
+        self._held_grips: tuple | None = None
 
     def check_clear(self, angle_rad: np.ndarray) -> None:
         """Refuse objects that overlap the hand at ``angle_rad`` (its rest): a segment cannot start
@@ -254,56 +254,72 @@ class HandContact:
 
     def slide(self, angle_rad: np.ndarray, held_moment_nm: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
         """``angle_rad`` (after ``resolve``) with every finger held at one point by both its joints
-        re-posed along the object's surface while its actuators push along it harder than friction
+        moved along the object's surface while its actuators push along it harder than friction
         holds (``|T| > friction N``), toward where friction just holds it. ``held_moment_nm`` gives
         the actuators' moments at any angles (..., 12).
 
-        Newton on the finger's two angles keeps the point of its skeleton nearest the object
-        touching (clearance ``SLIDING_M``) and moves its tangential force to the friction cone's
-        edge; a slide travels at most ``SLIDE_NEWTON_STEPS`` steps of ``MAX_SLIDE_STEP_RAD`` in one
-        call, so a long one takes a few. A finger whose slide would end inside an object (or that
+        One Newton step per call (per plant step) on the finger's two angles keeps the point of its
+        skeleton nearest the object touching (clearance ``SLIDING_M``) and moves its tangential
+        force toward the friction cone's edge: a slide converges over a few steps, and moves at
+        most ``MAX_SLIDE_STEP_RAD`` a step. A finger whose step would end inside an object (or that
         finds no direction to slide in) stays where it is for this step."""
         if not self.stopped[self._finger_pairs].all(axis=1).any():
             return angle_rad
-        world, origin, points, distance = self._geometry(angle_rad)
-        grips = self._grips(distance)
+        cached = self._held_grips
+        if cached is not None and np.array_equal(cached[0], angle_rad) and np.array_equal(cached[1], self.stopped):
+            # The hand has not moved since the last call (a finger sticks while its pressure
+            # changes): the grips and their levers stand, and the forces cost one moment evaluation.
+            grips, levers = cached[2], cached[3]
+            if grips is None:
+                return angle_rad
+            moment = held_moment_nm(angle_rad[None])[:, grips[0]]
+            normal_n, tangential_n = _solve_2x2(levers, (-moment[..., 0], -moment[..., 1]))
+            if not self._slipping(grips[1], normal_n[0], tangential_n[0]).any():
+                return angle_rad
+        # The angles, and with every finger's proximal, then distal joint nudged, in one batch: the
+        # first for the grips and their forces, all three for a Newton step (fingers are independent).
+        poses = np.repeat(angle_rad[None], 3, axis=0)
+        poses[1, self._finger_pairs[:, 0]] += _SLIDE_NUDGE_RAD
+        poses[2, self._finger_pairs[:, 1]] += _SLIDE_NUDGE_RAD
+        world, origin, points, _ = self._geometry(poses, with_distances=False)
+        grips = self._grips(np.stack([o.signed_distance_m(points[0]) for o in self.objects], axis=-1))
         if grips is None:
+            self._held_grips = (angle_rad.copy(), self.stopped.copy(), None, None)
             return angle_rad
         pairs, obj = grips
-        friction = np.array([self.objects[o].friction for o in obj])
-        normal_n, tangential_n, _ = self._pair_loads(
-            (world[None], origin[None], points[None]), pairs, obj, held_moment_nm(angle_rad[None])
-        )
-        slipping = np.abs(tangential_n[0]) > friction * normal_n[0] * (1.0 + SLIP_TOLERANCE)
+        levers, clearance = self._pair_levers((world, origin, points), pairs, obj)
+        moment = held_moment_nm(poses)[:, pairs]  # (3, F, 2)
+        normal_n, tangential_n = _solve_2x2(levers, (-moment[..., 0], -moment[..., 1]))
+        self._held_grips = (angle_rad.copy(), self.stopped.copy(), grips, tuple(lever[:1] for lever in levers))
+        slipping = self._slipping(obj, normal_n[0], tangential_n[0])
         if not slipping.any():
             return angle_rad
-        pairs, obj, friction = pairs[slipping], obj[slipping], friction[slipping]
-        cone_edge = np.sign(tangential_n[0, slipping]) * friction  # the side of the cone it slides to
-        joints = pairs.ravel()
+        friction = np.array([self.objects[o].friction for o in obj])
+        cone_edge = np.sign(tangential_n[0]) * friction  # the side of the cone each finger slides to
+        residual = np.stack([clearance - SLIDING_M, tangential_n - cone_edge * normal_n], axis=-1)[:, slipping]
+        # Columns: the residuals' change with the proximal, then the distal angle.
+        by_proximal, by_distal = (
+            (residual[1] - residual[0]) / _SLIDE_NUDGE_RAD,
+            (residual[2] - residual[0]) / _SLIDE_NUDGE_RAD,
+        )
+        jacobian = (by_proximal[:, 0], by_distal[:, 0], by_proximal[:, 1], by_distal[:, 1])
+        # A finger with no direction to slide in (a singular balance) stays where it is.
+        step = np.nan_to_num(-np.stack(_solve_2x2(jacobian, (residual[0, :, 0], residual[0, :, 1])), axis=-1), nan=0.0)
+        # A long step is shortened along its own direction (the touch stays first order right).
+        step *= np.minimum(1.0, MAX_SLIDE_STEP_RAD / np.maximum(np.abs(step).max(axis=-1, keepdims=True), 1e-300))
+        sliding = pairs[slipping]
         angle = angle_rad.copy()
-        for _ in range(SLIDE_NEWTON_STEPS):
-            # The residuals at the angles and with each pair's proximal, then distal joint, nudged
-            # (fingers are independent: every pair is nudged at once).
-            poses = np.repeat(angle[None], 3, axis=0)
-            poses[1, pairs[:, 0]] += _SLIDE_NUDGE_RAD
-            poses[2, pairs[:, 1]] += _SLIDE_NUDGE_RAD
-            normal_n, tangential_n, clearance = self._pair_loads(
-                self._geometry(poses, with_distances=False)[:3], pairs, obj, held_moment_nm(poses)
-            )
-            residual = np.stack([clearance - SLIDING_M, tangential_n - cone_edge * normal_n], axis=-1)  # (3, F, 2)
-            jacobian = np.stack([residual[1] - residual[0], residual[2] - residual[0]], axis=-1) / _SLIDE_NUDGE_RAD
-            # A finger with no direction to slide in (a singular balance) stays where it is.
-            step = np.nan_to_num(-_solve_2x2(jacobian, residual[0]), nan=0.0)
-            # A long step is shortened along its own direction (the touch stays first order right).
-            step *= np.minimum(1.0, MAX_SLIDE_STEP_RAD / np.maximum(np.abs(step).max(axis=-1, keepdims=True), 1e-300))
-            angle[joints] += step.ravel()
-            if np.abs(step).max() < 1e-6:  # what is left after it is of its square's order
-                break
+        angle[sliding.ravel()] += step.ravel()
         clearance = self.clearance_m(angle)  # (13, objects)
-        subtree_clearance = np.where(self._subtree[pairs[:, 0]][:, :, None], clearance[None], np.inf).min(axis=(1, 2))
-        inside = pairs[subtree_clearance < 0.0].ravel()
+        subtree_clearance = np.where(self._subtree[sliding[:, 0]][:, :, None], clearance[None], np.inf).min(axis=(1, 2))
+        inside = sliding[subtree_clearance < 0.0].ravel()
         angle[inside] = angle_rad[inside]
         return angle
+
+    def _slipping(self, obj: np.ndarray, normal_n: np.ndarray, tangential_n: np.ndarray) -> np.ndarray:
+        """Which grips push along the surface harder than their object's friction holds."""
+        friction = np.array([self.objects[o].friction for o in obj])
+        return np.abs(tangential_n) > friction * normal_n * (1.0 + SLIP_TOLERANCE)
 
     def finger_loads(
         self, angle_rad: np.ndarray, held_moment_nm: np.ndarray
@@ -358,7 +374,7 @@ class HandContact:
         values = np.stack([self.objects[o].signed_distance_m(probes[..., c, :, :]) for c, o in enumerate(obj)], axis=-2)
         distance = values[..., 0]
         gradient = values[..., 1:4] - values[..., 4:7]
-        normal = gradient / np.maximum(np.linalg.norm(gradient, axis=-1, keepdims=True), 1e-12)
+        normal = gradient / np.maximum(np.sqrt((gradient * gradient).sum(axis=-1, keepdims=True)), 1e-12)
         return at_m - distance[..., None] * normal, normal, distance - self.radius_m
 
     def _skeleton_nearest(self, points_m: np.ndarray, pairs: np.ndarray, obj: np.ndarray) -> np.ndarray:
@@ -394,26 +410,37 @@ class HandContact:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Normal and tangential force (N) and the contact's clearance (m), each (K, F), of the
         fingers ``pairs`` held on ``obj`` in K poses, given each pose's ``_geometry`` (orientations,
-        hinges, sample points) and actuator moments (K, 12): the contact is the point of the
-        finger's skeleton nearest the object, and the two joints' moments fix both forces there,
-        the tangential one along the surface in the finger's plane."""
+        hinges, sample points) and actuator moments (K, 12): the two joints' moments fix both forces
+        at the contact (``_pair_levers``)."""
+        levers, clearance = self._pair_levers(geometry, pairs, obj)
+        moment = held_moment_nm[:, pairs]  # (K, F, 2)
+        # The object pushes back with N along the normal and T along the tangent; they balance the
+        # actuators' moments: levers @ (N, T) = -moment.
+        normal_n, tangential_n = _solve_2x2(levers, (-moment[..., 0], -moment[..., 1]))
+        return normal_n, tangential_n, clearance
+
+    def _pair_levers(
+        self, geometry: tuple[np.ndarray, np.ndarray, np.ndarray], pairs: np.ndarray, obj: np.ndarray
+    ) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
+        """The levers (proximal normal, proximal tangent, distal normal, distal tangent; m, each
+        (K, F)) of a normal and a tangential force at each finger's contact (the point of its
+        skeleton nearest its object, the tangent along the surface in the finger's plane) about its
+        two hinges, and the contact's clearance (K, F)."""
         world, origin, points = geometry
         contact_m, normal, clearance = self._surface(self._skeleton_nearest(points, pairs, obj), obj)
         child = JOINT_CHILD_IMU[pairs]  # (F, 2): the proximal and distal segment
         axis = world[:, child[:, 0]][..., 1]  # (K, F, 3): both hinges of a finger are parallel
         # A force along d at c turns joint j by ((c - o_j) x d) . a = (c - o_j) . (d x a). For the
         # normal, d x a = n x a; for the tangent t = (a x n) / |a x n|, t x a = (n - (n . a) a) / |a x n|.
-        normal_turn = np.cross(normal, axis)
-        tangent_turn = (normal - np.einsum("kfi,kfi->kf", normal, axis)[..., None] * axis) / np.linalg.norm(
-            normal_turn, axis=-1, keepdims=True
+        normal_turn = _cross(normal, axis)
+        tangent_turn = (normal - (normal * axis).sum(axis=-1, keepdims=True) * axis) / np.sqrt(
+            (normal_turn * normal_turn).sum(axis=-1, keepdims=True)
         )
         arm = contact_m[:, :, None, :] - origin[:, child]  # (K, F, 2, 3)
-        levers = np.einsum("kfji,kfci->kfjc", arm, np.stack([normal_turn, tangent_turn], axis=-2))  # (K, F, 2, 2)
-        moment = held_moment_nm[:, pairs]  # (K, F, 2)
-        # The object pushes back with N along the normal and T along the tangent; they balance the
-        # actuators' moments: levers @ (N, T) = -moment.
-        normal_n, tangential_n = np.moveaxis(_solve_2x2(levers, -moment), -1, 0)
-        return normal_n, tangential_n, clearance
+        normal_lever = (arm * normal_turn[:, :, None]).sum(axis=-1)  # (K, F, 2 joints)
+        tangent_lever = (arm * tangent_turn[:, :, None]).sum(axis=-1)
+        levers = (normal_lever[..., 0], tangent_lever[..., 0], normal_lever[..., 1], tangent_lever[..., 1])
+        return levers, clearance
 
     def contacts(self, angle_rad: np.ndarray, held_moment_nm: np.ndarray) -> Contacts:
         """The contact forces at ``angle_rad`` (after ``resolve`` and ``slide``) from the actuators'
@@ -477,16 +504,24 @@ def _contact_normal_force(turn: np.ndarray, balance_nm: np.ndarray, normal: np.n
     return max(float(along_edge @ balance_nm) / max(float(along_edge @ along_edge), 1e-300), 0.0)
 
 
-def _solve_2x2(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
-    """``matrix`` (..., 2, 2) solved against ``vector`` (..., 2) by Cramer's rule, in one pass; NaN
-    where the matrix is singular (no unique solution)."""
-    (a, b), (c, d) = np.moveaxis(matrix, (-2, -1), (0, 1))
+def _solve_2x2(
+    matrix: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], vector: tuple[np.ndarray, np.ndarray]
+) -> tuple[np.ndarray, np.ndarray]:
+    """The 2x2 systems ``[[a, b], [c, d]] (x, y) = (u, v)``, given as their entries (arrays of one
+    shape), by Cramer's rule in one pass; NaN where a matrix is singular (no unique solution)."""
+    (a, b, c, d), (u, v) = matrix, vector
     determinant = a * d - b * c
-    scale = np.abs(matrix).max(axis=(-2, -1)) ** 2
+    scale = np.maximum(np.maximum(np.abs(a), np.abs(b)), np.maximum(np.abs(c), np.abs(d))) ** 2
     with np.errstate(divide="ignore", invalid="ignore"):
         inverse = np.where(np.abs(determinant) > 1e-12 * scale, 1.0 / determinant, np.nan)
-    x, y = vector[..., 0], vector[..., 1]
-    return np.stack([(d * x - b * y) * inverse, (a * y - c * x) * inverse], axis=-1)
+    return (d * u - b * v) * inverse, (a * v - c * u) * inverse
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` over the last axis (3,), without ``np.cross``'s per-call overhead."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def _with(angle: np.ndarray, joints: np.ndarray, values: np.ndarray) -> np.ndarray:
