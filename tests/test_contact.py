@@ -13,7 +13,7 @@ from osor_actuator.hand import HandModel
 from osor_config import ConfigError, ConfigNode
 from osor_kinematics.rotations import rot_y, rotation_between
 from osor_msgs_py.layout import FINGERS, IMU_NAMES, JOINT_CHILD_IMU, JOINT_PARENT_IMU, NUM_CHAMBERS, joint_index
-from osor_sim.contact import TOUCHING_M, HandContact, _contact_normal_force
+from osor_sim.contact import TOUCHING_M, HandContact
 from osor_sim.objects import SceneObject, load_objects
 from osor_sim.plant import build_plant
 from osor_sim.settings import SimSettings
@@ -265,25 +265,6 @@ def test_random_balls_and_valves_never_let_a_finger_into_an_object_or_outside_fr
             gripped |= bool(sticking.any())
         pressed += gripped
     assert pressed >= 4  # the stress reached fingers pressed on balls, not only free fingers
-
-
-@pytest.mark.parametrize("tilt_deg", [0.0, 20.0, 60.0])
-def test_a_contact_holding_one_joint_takes_the_least_force_inside_friction(tilt_deg):
-    """One joint (axis z, contact 40 mm out along x, so its rotation moves the point along y) held
-    by a surface whose normal is tilted from that motion: the least force that balances the moment
-    lies along the motion, and its part along the surface is cut to friction (0.5) where the tilt
-    exceeds the friction angle (27 deg). A surface the joint turns away from holds nothing."""
-    radius_m, moment_nm, friction = 0.04, 0.1, 0.5
-    turn = np.cross([0.0, 0.0, 1.0], [radius_m, 0.0, 0.0])[None]  # R = a x (c - o)
-    tilt = np.deg2rad(tilt_deg)
-    normal = np.array([np.sin(tilt), -np.cos(tilt), 0.0])  # the surface pushes back against +y
-    force_n = _contact_normal_force(turn, np.array([-moment_nm]), normal, friction)
-    if np.tan(tilt) <= friction:
-        expected = moment_nm / radius_m * np.cos(tilt)
-    else:  # on the cone's edge: N (cos + friction sin) r = M
-        expected = moment_nm / (radius_m * (np.cos(tilt) + friction * np.sin(tilt)))
-    assert force_n == pytest.approx(expected, rel=1e-9)
-    assert _contact_normal_force(turn, np.array([moment_nm]), normal, friction) == 0.0
 
 
 @pytest.mark.parametrize("pressure_kpa", [60.0, 140.0])

@@ -54,6 +54,7 @@ from osor_msgs_py.layout import (
 )
 
 from .objects import SceneObject
+from .statics import contact_normal_force, cross, solve_2x2
 
 #: Sample points per line of a segment's skeleton (hinge to a child's hinge or to a fingertip).
 POINTS_PER_LINE = 6
@@ -273,7 +274,7 @@ class HandContact:
             if grips is None:
                 return angle_rad
             moment = held_moment_nm(angle_rad[None])[:, grips[0]]
-            normal_n, tangential_n = _solve_2x2(levers, (-moment[..., 0], -moment[..., 1]))
+            normal_n, tangential_n = solve_2x2(levers, (-moment[..., 0], -moment[..., 1]))
             if not self._slipping(grips[1], normal_n[0], tangential_n[0]).any():
                 return angle_rad
         # The angles, and with every finger's proximal, then distal joint nudged, in one batch: the
@@ -289,7 +290,7 @@ class HandContact:
         pairs, obj = grips
         levers, clearance = self._pair_levers((world, origin, points), pairs, obj)
         moment = held_moment_nm(poses)[:, pairs]  # (3, F, 2)
-        normal_n, tangential_n = _solve_2x2(levers, (-moment[..., 0], -moment[..., 1]))
+        normal_n, tangential_n = solve_2x2(levers, (-moment[..., 0], -moment[..., 1]))
         self._held_grips = (angle_rad.copy(), self.stopped.copy(), grips, tuple(lever[:1] for lever in levers))
         slipping = self._slipping(obj, normal_n[0], tangential_n[0])
         if not slipping.any():
@@ -304,7 +305,7 @@ class HandContact:
         )
         jacobian = (by_proximal[:, 0], by_distal[:, 0], by_proximal[:, 1], by_distal[:, 1])
         # A finger with no direction to slide in (a singular balance) stays where it is.
-        step = np.nan_to_num(-np.stack(_solve_2x2(jacobian, (residual[0, :, 0], residual[0, :, 1])), axis=-1), nan=0.0)
+        step = np.nan_to_num(-np.stack(solve_2x2(jacobian, (residual[0, :, 0], residual[0, :, 1])), axis=-1), nan=0.0)
         # A long step is shortened along its own direction (the touch stays first order right).
         step *= np.minimum(1.0, MAX_SLIDE_STEP_RAD / np.maximum(np.abs(step).max(axis=-1, keepdims=True), 1e-300))
         sliding = pairs[slipping]
@@ -416,7 +417,7 @@ class HandContact:
         moment = held_moment_nm[:, pairs]  # (K, F, 2)
         # The object pushes back with N along the normal and T along the tangent; they balance the
         # actuators' moments: levers @ (N, T) = -moment.
-        normal_n, tangential_n = _solve_2x2(levers, (-moment[..., 0], -moment[..., 1]))
+        normal_n, tangential_n = solve_2x2(levers, (-moment[..., 0], -moment[..., 1]))
         return normal_n, tangential_n, clearance
 
     def _pair_levers(
@@ -432,7 +433,7 @@ class HandContact:
         axis = world[:, child[:, 0]][..., 1]  # (K, F, 3): both hinges of a finger are parallel
         # A force along d at c turns joint j by ((c - o_j) x d) . a = (c - o_j) . (d x a). For the
         # normal, d x a = n x a; for the tangent t = (a x n) / |a x n|, t x a = (n - (n . a) a) / |a x n|.
-        normal_turn = _cross(normal, axis)
+        normal_turn = cross(normal, axis)
         tangent_turn = (normal - (normal * axis).sum(axis=-1, keepdims=True) * axis) / np.sqrt(
             (normal_turn * normal_turn).sum(axis=-1, keepdims=True)
         )
@@ -447,7 +448,7 @@ class HandContact:
         moments there: a finger held at one point by both joints has the normal force of their
         exact balance (``slide`` keeps it inside friction); every other contact (object and sample
         point) the normal part of the least force that balances the moments of the stopped joints
-        pressing through it (``_contact_normal_force``)."""
+        pressing through it (``statics.contact_normal_force``)."""
         world, origin, points, distance = self._geometry(angle_rad)
         touching = self._segment_clearance(distance) < TOUCHING_M
         force = np.zeros(len(self.objects))
@@ -475,7 +476,7 @@ class HandContact:
         _, first, group = np.unique(obj * len(points) + point, return_index=True, return_inverse=True)
         for number, j in enumerate(first):
             members = group == number
-            force[obj[j]] += _contact_normal_force(
+            force[obj[j]] += contact_normal_force(
                 turn[members], -moment[members], normal[j], self.objects[obj[j]].friction
             )
         return self._contacts(force, touching)
@@ -485,43 +486,6 @@ class HandContact:
         weight_n = np.array([o.mass_kg for o in self.objects]) * STANDARD_GRAVITY_M_S2
         carries = (force_n > 0.0) & (friction * force_n >= weight_n)
         return Contacts(force_n, touching, self.stopped.copy(), carries)
-
-
-def _contact_normal_force(turn: np.ndarray, balance_nm: np.ndarray, normal: np.ndarray, friction: float) -> float:
-    """The normal force (N) of one contact whose force F must satisfy ``turn @ F = balance_nm``
-    (one row per joint it holds back): the least such force, which an isotropically compliant
-    contact takes (one joint: F along the way its rotation would move the point), its tangential
-    part cut to the friction cone's edge where it would leave the cone; 0 if it would pull."""
-    force = np.linalg.lstsq(turn, balance_nm, rcond=None)[0]
-    normal_n = float(force @ normal)
-    if normal_n <= 0.0:
-        return 0.0
-    tangential = force - normal_n * normal
-    size = float(np.linalg.norm(tangential))
-    if size <= friction * normal_n:
-        return normal_n
-    along_edge = turn @ (normal + friction * tangential / size)
-    return max(float(along_edge @ balance_nm) / max(float(along_edge @ along_edge), 1e-300), 0.0)
-
-
-def _solve_2x2(
-    matrix: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], vector: tuple[np.ndarray, np.ndarray]
-) -> tuple[np.ndarray, np.ndarray]:
-    """The 2x2 systems ``[[a, b], [c, d]] (x, y) = (u, v)``, given as their entries (arrays of one
-    shape), by Cramer's rule in one pass; NaN where a matrix is singular (no unique solution)."""
-    (a, b, c, d), (u, v) = matrix, vector
-    determinant = a * d - b * c
-    scale = np.maximum(np.maximum(np.abs(a), np.abs(b)), np.maximum(np.abs(c), np.abs(d))) ** 2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inverse = np.where(np.abs(determinant) > 1e-12 * scale, 1.0 / determinant, np.nan)
-    return (d * u - b * v) * inverse, (a * v - c * u) * inverse
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a x b`` over the last axis (3,), without ``np.cross``'s per-call overhead."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def _with(angle: np.ndarray, joints: np.ndarray, values: np.ndarray) -> np.ndarray:
