@@ -63,12 +63,17 @@ def _kinks_pa(bank: ChamberBank, low_pa: float, high_pa: float) -> list[list[flo
     return kinks
 
 
+def _banks(model: HandModel) -> tuple[tuple[slice, ChamberBank], ...]:
+    """Each chamber bank of ``model`` with its internal columns: proximal, distal, palms."""
+    return ((_P, model.proximal), (_D, model.distal), (slice(10, 12), model.palm))
+
+
 def _tabulate(
     model: HandModel, low_pa: float, high_pa: float, points: int, interpolation: str
 ) -> dict[str, np.ndarray]:
     """The fast path's tables: per-interval polynomial coefficients of (beta, V', kappa) on each
     column's kink-aligned grid, and the segment table of volumes and slopes (module docstring)."""
-    banks = ((_P, model.proximal), (_D, model.distal), (slice(10, 12), model.palm))
+    banks = _banks(model)
     kinks = [k for _, bank in banks for k in _kinks_pa(bank, low_pa, high_pa)]  # per internal column
     first, step = np.array([kink_aligned_grid(low_pa, high_pa, points, k) for k in kinks]).T
     grid = first + step * np.arange(points)[:, None]  # (points, 12)
@@ -200,7 +205,7 @@ def _segment_table(
     """(first angle, step, segment volumes (N, 12), slopes (N, 12, 2): V' and U') on a uniform
     angle grid per internal column, with its travel stops (where U' kinks) on nodes."""
     low, high = beta_range[0] - 0.05, beta_range[1] + 0.05  # a margin for lagging or overshooting joints
-    banks = ((_P, model.proximal), (_D, model.distal), (slice(10, 12), model.palm))
+    banks = _banks(model)
     stops = np.concatenate([np.stack([bank.stop_low, bank.stop_high], axis=-1) for _, bank in banks])  # (12, 2)
     first, step = np.array(
         [

@@ -99,6 +99,7 @@ class HandContact:
     def __init__(self, kinematics: HandKinematics, objects: tuple[SceneObject, ...]) -> None:
         self.kinematics = kinematics
         self.objects = objects
+        self._friction = np.array([o.friction for o in objects])
         self.radius_m = kinematics.segment_radius_m
         points, owner = [], []
         for segment in range(NUM_IMUS):
@@ -273,8 +274,7 @@ class HandContact:
             grips, levers = cached[2], cached[3]
             if grips is None:
                 return angle_rad
-            moment = held_moment_nm(angle_rad[None])[:, grips[0]]
-            normal_n, tangential_n = solve_2x2(levers, (-moment[..., 0], -moment[..., 1]))
+            normal_n, tangential_n = _balance(levers, held_moment_nm(angle_rad[None])[:, grips[0]])
             if not self._slipping(grips[1], normal_n[0], tangential_n[0]).any():
                 return angle_rad
         # The angles, and with every finger's proximal, then distal joint nudged, in one batch: the
@@ -289,14 +289,12 @@ class HandContact:
             return angle_rad
         pairs, obj = grips
         levers, clearance = self._pair_levers((world, origin, points), pairs, obj)
-        moment = held_moment_nm(poses)[:, pairs]  # (3, F, 2)
-        normal_n, tangential_n = solve_2x2(levers, (-moment[..., 0], -moment[..., 1]))
+        normal_n, tangential_n = _balance(levers, held_moment_nm(poses)[:, pairs])  # (3, F) each
         self._held_grips = (angle_rad.copy(), self.stopped.copy(), grips, tuple(lever[:1] for lever in levers))
         slipping = self._slipping(obj, normal_n[0], tangential_n[0])
         if not slipping.any():
             return angle_rad
-        friction = np.array([self.objects[o].friction for o in obj])
-        cone_edge = np.sign(tangential_n[0]) * friction  # the side of the cone each finger slides to
+        cone_edge = np.sign(tangential_n[0]) * self._friction[obj]  # the side of the cone each finger slides to
         residual = np.stack([clearance - SLIDING_M, tangential_n - cone_edge * normal_n], axis=-1)[:, slipping]
         # Columns: the residuals' change with the proximal, then the distal angle.
         by_proximal, by_distal = (
@@ -319,8 +317,7 @@ class HandContact:
 
     def _slipping(self, obj: np.ndarray, normal_n: np.ndarray, tangential_n: np.ndarray) -> np.ndarray:
         """Which grips push along the surface harder than their object's friction holds."""
-        friction = np.array([self.objects[o].friction for o in obj])
-        return np.abs(tangential_n) > friction * normal_n * (1.0 + SLIP_TOLERANCE)
+        return np.abs(tangential_n) > self._friction[obj] * normal_n * (1.0 + SLIP_TOLERANCE)
 
     def finger_loads(
         self, angle_rad: np.ndarray, held_moment_nm: np.ndarray
@@ -329,20 +326,22 @@ class HandContact:
         ``slide``), as (proximal, distal) joint pairs (F, 2), with the normal and the tangential force
         (N, (F,) each) that balance the actuators' moments ``held_moment_nm`` (12,) there: what
         ``slide`` keeps inside the friction cone, ``|T| <= friction N``."""
-        return self._finger_loads(self._geometry(angle_rad), held_moment_nm)
+        pairs, _, normal_n, tangential_n = self._finger_loads(self._geometry(angle_rad), held_moment_nm)
+        return pairs, normal_n, tangential_n
 
     def _finger_loads(
         self, geometry: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], held_moment_nm: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``finger_loads`` from a pose's ``_geometry``, with each grip's object: (pairs, objects,
+        normal forces, tangential forces)."""
         world, origin, points, distance = geometry
         grips = self._grips(distance)
         if grips is None:
-            return np.zeros((0, 2), dtype=int), np.zeros(0), np.zeros(0)
+            return np.zeros((0, 2), dtype=int), np.zeros(0, dtype=int), np.zeros(0), np.zeros(0)
         pairs, obj = grips
-        normal_n, tangential_n, _ = self._pair_loads(
-            (world[None], origin[None], points[None]), pairs, obj, held_moment_nm[None]
-        )
-        return pairs, normal_n[0], tangential_n[0]
+        levers = self._pair_levers((world[None], origin[None], points[None]), pairs, obj)[0]
+        normal_n, tangential_n = _balance(levers, held_moment_nm[None, pairs])
+        return pairs, obj, normal_n[0], tangential_n[0]
 
     def _grips(self, distance: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """The fingers held at one contact by both joints, from the sample points' distances to the
@@ -402,24 +401,6 @@ class HandContact:
             nearest[:, f] = start[rows, line] + at[:, None] * along[rows, line]
         return nearest
 
-    def _pair_loads(
-        self,
-        geometry: tuple[np.ndarray, np.ndarray, np.ndarray],
-        pairs: np.ndarray,
-        obj: np.ndarray,
-        held_moment_nm: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Normal and tangential force (N) and the contact's clearance (m), each (K, F), of the
-        fingers ``pairs`` held on ``obj`` in K poses, given each pose's ``_geometry`` (orientations,
-        hinges, sample points) and actuator moments (K, 12): the two joints' moments fix both forces
-        at the contact (``_pair_levers``)."""
-        levers, clearance = self._pair_levers(geometry, pairs, obj)
-        moment = held_moment_nm[:, pairs]  # (K, F, 2)
-        # The object pushes back with N along the normal and T along the tangent; they balance the
-        # actuators' moments: levers @ (N, T) = -moment.
-        normal_n, tangential_n = solve_2x2(levers, (-moment[..., 0], -moment[..., 1]))
-        return normal_n, tangential_n, clearance
-
     def _pair_levers(
         self, geometry: tuple[np.ndarray, np.ndarray, np.ndarray], pairs: np.ndarray, obj: np.ndarray
     ) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
@@ -453,16 +434,11 @@ class HandContact:
         touching = self._segment_clearance(distance) < TOUCHING_M
         force = np.zeros(len(self.objects))
         gripped = np.zeros(NUM_JOINTS, dtype=bool)
-        grips = self._grips(distance)
-        if grips is not None:
-            pairs, pair_obj = grips
-            normal_n = self._pair_loads(
-                (world[None], origin[None], points[None]), pairs, pair_obj, held_moment_nm[None]
-            )[0][0]
-            determinate = np.isfinite(normal_n)
-            gripped[pairs[determinate].ravel()] = True
-            # A balance that needs the object to pull (N < 0) holds nothing there.
-            np.add.at(force, pair_obj[determinate], np.maximum(normal_n[determinate], 0.0))
+        pairs, pair_obj, normal_n, _ = self._finger_loads((world, origin, points, distance), held_moment_nm)
+        determinate = np.isfinite(normal_n)
+        gripped[pairs[determinate].ravel()] = True
+        # A balance that needs the object to pull (N < 0) holds nothing there.
+        np.add.at(force, pair_obj[determinate], np.maximum(normal_n[determinate], 0.0))
         joints = np.flatnonzero(self.stopped & (held_moment_nm > 0.0) & ~gripped)
         if not joints.size:
             return self._contacts(force, touching)
@@ -471,21 +447,26 @@ class HandContact:
         child = JOINT_CHILD_IMU[joints]
         # The force F an object pushes back with at c turns joint j by ((c - o_j) x F) . a_j =
         # R_j . F, R_j = a_j x (c - o_j): it balances the actuators' moments, R F = -M.
-        turn = np.cross(world[child, :, 1], contact_m - origin[child])  # (J, 3)
+        turn = cross(world[child, :, 1], contact_m - origin[child])  # (J, 3)
         moment = held_moment_nm[joints]
         _, first, group = np.unique(obj * len(points) + point, return_index=True, return_inverse=True)
         for number, j in enumerate(first):
             members = group == number
-            force[obj[j]] += contact_normal_force(
-                turn[members], -moment[members], normal[j], self.objects[obj[j]].friction
-            )
+            force[obj[j]] += contact_normal_force(turn[members], -moment[members], normal[j], self._friction[obj[j]])
         return self._contacts(force, touching)
 
     def _contacts(self, force_n: np.ndarray, touching: np.ndarray) -> Contacts:
-        friction = np.array([o.friction for o in self.objects])
         weight_n = np.array([o.mass_kg for o in self.objects]) * STANDARD_GRAVITY_M_S2
-        carries = (force_n > 0.0) & (friction * force_n >= weight_n)
+        carries = (force_n > 0.0) & (self._friction * force_n >= weight_n)
         return Contacts(force_n, touching, self.stopped.copy(), carries)
+
+
+def _balance(
+    levers: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], held_moment_nm: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The normal and tangential force (..., F) at each grip with these ``levers`` (``_pair_levers``)
+    that balance its (proximal, distal) actuators' moments (..., F, 2): levers @ (N, T) = -moment."""
+    return solve_2x2(levers, (-held_moment_nm[..., 0], -held_moment_nm[..., 1]))
 
 
 def _with(angle: np.ndarray, joints: np.ndarray, values: np.ndarray) -> np.ndarray:

@@ -144,10 +144,9 @@ class HandPlant:
         proposed = self.angle_rad + blend * (target - self.angle_rad)
         if self.contact is not None:
             proposed = self.contact.resolve(self.angle_rad, proposed)
-            if self.contact.stopped.any():
-                proposed = self.contact.slide(
-                    proposed, functools.partial(self.actuators.held_moments_nm, self._effective_pa)
-                )
+            proposed = self.contact.slide(
+                proposed, functools.partial(self.actuators.held_moments_nm, self._effective_pa)
+            )
             target = np.where(self.contact.stopped, proposed, target)  # an object is where it rests
         self.angle_rad = proposed
         return target
