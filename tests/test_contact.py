@@ -11,7 +11,7 @@ import pytest
 from osor_actuator.blocked import finger_blocked_force
 from osor_actuator.hand import HandModel
 from osor_config import ConfigError, ConfigNode
-from osor_kinematics.rotations import rot_y, rotation_between
+from osor_kinematics.rotations import from_yaw_pitch_roll, rot_y, rotation_between
 from osor_msgs_py.layout import FINGERS, IMU_NAMES, JOINT_CHILD_IMU, JOINT_PARENT_IMU, NUM_CHAMBERS, joint_index
 from osor_sim.contact import TOUCHING_M, HandContact
 from osor_sim.objects import SceneObject, load_objects
@@ -64,18 +64,40 @@ def test_a_finger_closing_on_a_ball_stops_at_its_surface_presses_on_it_and_comes
     assert contacts.stopped[MIDDLE[0]]
     assert contacts.touching[IMU_NAMES.index("middle_distal"), 0]
     assert 0.5 < contacts.force_n[0] < 6.3  # the paper's finger force at 140 kPa bounds it
+    # Alone, the finger pushes the ball away from it: nothing opposes that push, so the hand holds
+    # no ball there, whatever friction times its force adds up to. Most of the weight is left (all
+    # of it, were the finger to let go).
     weight_n = BALL.mass_kg * 9.80665
-    assert contacts.carries_weight[0] == (BALL.friction * contacts.force_n[0] >= weight_n)
+    assert BALL.friction * contacts.force_n[0] > weight_n
+    assert not contacts.held[0]
+    assert 0.5 * weight_n < contacts.unbalanced_n[0] <= weight_n
 
     harder = _plant(kinematics, (BALL,))
     _close_middle_finger(harder, 0.7)  # a higher pressure behind the same contact
     assert (harder.pressure_pa[MIDDLE] > held.pressure_pa[MIDDLE]).all()
     assert harder.contacts().force_n[0] > contacts.force_n[0]
-    for mass_kg, carried in ((0.01, True), (10.0, False)):  # a ping-pong ball, and a bowling ball
-        ball = dataclasses.replace(BALL, mass_kg=mass_kg)
-        plant = _plant(kinematics, (ball,))
-        _close_middle_finger(plant, 0.45)
-        assert plant.contacts().carries_weight[0] == carried
+    light = _plant(kinematics, (dataclasses.replace(BALL, mass_kg=0.01),))
+    _close_middle_finger(light, 0.45)
+    assert not light.contacts().held[0]  # a ping-pong ball: friction on the push is 12 times its weight, yet not held
+
+
+@pytest.mark.parametrize(("roll_deg", "held"), [(0.0, False), (180.0, True)])
+def test_a_ball_touching_the_palm_rests_in_it_only_when_the_palm_faces_up(kinematics, hand_model, roll_deg, held):
+    """Nothing presses the ball; the rigid palm base touches it from above. Mounted palm down (as
+    kinematics.yaml ships) the palm cannot carry it: all its weight is left. Palm up, the ball
+    rests in the palm: the same contact, in the palm base frame, now pushes against gravity."""
+    below_line = np.array([0.054, 0.003, -0.02705])  # under a sample of the line to the middle knuckle
+    ball = SceneObject("ball", "sphere", np.full(3, 0.018), below_line, np.eye(3), 0.05, 0.8)
+    mounted = dataclasses.replace(kinematics, palm_base_in_world=from_yaw_pitch_roll(np.deg2rad([0.0, 0.0, roll_deg])))
+    contact = HandContact(mounted, (ball,))
+    rest = hand_model.rest_angle_rad
+    contact.check_clear(rest)
+    contact.resolve(rest, rest)
+    contacts = contact.contacts(rest, np.zeros(NUM_CHAMBERS))
+    assert contacts.touching[0, 0] and contacts.force_n[0] == 0.0
+    assert contacts.held[0] == held
+    if not held:
+        assert contacts.unbalanced_n[0] == pytest.approx(ball.mass_kg * 9.80665, rel=1e-6)
 
 
 #: A fingertip's force on a plate of each friction coefficient, as fractions of the model's

@@ -1,6 +1,9 @@
-"""The paper's grasps in simulation: each ball scene's gesture, run through the whole pipeline (the
-simulated firmware and plant with contact, the driver's core and estimator, the gesture's closed
-loop), closes its finger on the ball and holds it for the paper's 30 s."""
+"""The paper's single-finger ball test in simulation: each ball scene's gesture, run through the
+whole pipeline (the simulated firmware and plant with contact, the driver's core and estimator, the
+gesture's closed loop), closes its finger on the ball and presses it steadily for the paper's 30 s.
+On the paper's 60 mm ball a single finger pushes with nothing opposing it, so the held check
+(``Contacts.held``) says it would not carry the ball, and that is never taken for a grasp; a 40 mm
+ball the middle finger presses against the palm is carried throughout."""
 
 from __future__ import annotations
 
@@ -29,8 +32,13 @@ def library():
     return load_gesture_library()
 
 
-@pytest.mark.parametrize("scene_name", ["ball", "ball_thumb", "ball_index", "ball_ring", "ball_pinky"])
-def test_each_single_finger_closes_on_its_ball_and_holds_it_for_thirty_seconds(
+#: Each single-finger scene, and whether its ball is carried: only where the palm opposes the finger.
+SCENES_CARRIED = {"ball": False, "ball_thumb": False, "ball_index": False, "ball_ring": False, "ball_pinky": False,
+                  "ball_palm": True}  # fmt: skip
+
+
+@pytest.mark.parametrize("scene_name", sorted(SCENES_CARRIED))
+def test_each_single_finger_closes_on_its_ball_and_presses_it_steadily_for_thirty_seconds(
     scene_name, library, kinematics, hand_model
 ):
     scene = load_scene(scene_name)
@@ -56,7 +64,8 @@ def test_each_single_finger_closes_on_its_ball_and_holds_it_for_thirty_seconds(
         if hand.now_s - start_s > 3.0 and period % 50 == 0:  # once a second through the hold
             contacts = hand.plant.contacts()
             assert contacts.touching[IMU_NAMES.index(f"{finger}_distal"), 0], hand.now_s - start_s
-            assert contacts.carries_weight[0], hand.now_s - start_s
+            assert contacts.force_n[0] > 0.5, hand.now_s - start_s
+            assert contacts.held[0] == SCENES_CARRIED[scene_name], hand.now_s - start_s
             held_angles.append(hand.plant.angle_rad[active].copy())
     outcome = move.outcome
     assert outcome is not None and outcome.summary().startswith("fist: grasped in "), outcome

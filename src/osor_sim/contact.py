@@ -1,8 +1,9 @@
 """The hand's segments against a scene's rigid objects: joints stop where a segment meets an object.
 
 Geometry. Each of the 13 segments is a swept sphere of radius ``kinematics.segment_radius_m`` around the
-lines from its hinge to its children's hinges (or its fingertip), sampled at a few points. Its
-clearance to an object is the objects' signed distance at those points minus the radius.
+lines from its hinge to its children's hinges (or its fingertip), sampled at a few points, in the
+palm base frame the objects are fixed in. Its clearance to an object is the objects' signed
+distance at those points minus the radius.
 
 Motion. The plant moves every joint toward its quasi-static angle; ``resolve`` then takes that
 step joint by joint from the palm outwards (``HandKinematics.levels``): a joint takes its step
@@ -28,9 +29,15 @@ and the contact's force F balances it: ``((c - o) x F) . a = -M`` (contact point
 surface, hinge o, hinge axis a). A finger held by both its joints at one point has its exact F from
 the balance above. Any other contact (object and sample point) takes the least F that balances the
 moments of the joints it stops, as an isotropically compliant contact would, its tangential part
-cut to the friction cone's edge; its normal part is the contact's force. An object's contacts
-could carry its weight when its friction coefficient times the summed normal force reaches it; the
-objects themselves never move.
+cut to the friction cone's edge; its normal part is the contact's force.
+
+Held. The objects themselves never move; whether the hand would hold one is whether forces at its
+contacts could balance its weight (at its centre; gravity as kinematics.yaml mounts the palm base),
+force and torque: each actuated contact pushing with at most its normal force (a finger the object
+gives way from pushes less) and any tangential force and moment about its normal within friction (a
+soft pad's, ``CONTACT_TORSION_M``), and the palm base, rigid, pushing back along any direction of
+its friction cone (``statics.unbalanced_load``). Two fingers pushing an object the same way hold
+nothing, whatever friction times their force adds up to.
 """
 
 from __future__ import annotations
@@ -54,7 +61,7 @@ from osor_msgs_py.layout import (
 )
 
 from .objects import SceneObject
-from .statics import contact_normal_force, cross, solve_2x2
+from .statics import ObjectContacts, contact_normal_force, cross, solve_2x2, unbalanced_load
 
 #: Sample points per line of a segment's skeleton (hinge to a child's hinge or to a fingertip).
 POINTS_PER_LINE = 6
@@ -71,6 +78,13 @@ RELEASED_M = 2e-4
 SLIP_TOLERANCE = 1e-6
 #: A sliding finger's contact point keeps this clearance: touching, on the free side.
 SLIDING_M = 0.5 * TOUCHING_M
+#: The lever of a contact's torsional friction (m): a soft segment's patch resists turning about
+#: the contact's normal with up to friction x N x this (Hertz: 3 pi / 16 of a patch radius of about
+#: 2 mm for newtons on a 9 mm TPU segment).
+CONTACT_TORSION_M = 1e-3
+#: The share of an object's loads (its weight and its contacts' set normal forces) that may stay
+#: unbalanced where the hand holds it (the balance is solved iteratively).
+BALANCE_TOLERANCE = 1e-3
 #: Probes along each skeleton line where a sliding finger's contact point is sought.
 _SKELETON_PROBES = 17
 #: Largest change of a joint angle in one step of a slide (a longer Newton step is shortened).
@@ -80,17 +94,21 @@ _NORMAL_STEP_M = 1e-6
 #: A point, then a normal step along +x, +y, +z, then along -x, -y, -z: the signed distance and its
 #: central-difference gradient (the outward normal) in one evaluation.
 _PROBE_OFFSETS_M = np.concatenate([np.zeros((1, 3)), np.eye(3), -np.eye(3)]) * _NORMAL_STEP_M
+#: The frame contact is computed in: the palm base's, where the objects are fixed.
+_PALM_BASE = np.eye(3)
 
 
 @dataclass(frozen=True)
 class Contacts:
-    """What the objects feel: the normal force on each (N, summed over its contacts) and which
-    segments touch it, and the joints the objects hold back."""
+    """What the objects feel: the normal force the actuators press on each with (N, summed over its
+    contacts), which segments touch it, the joints the objects hold back, and whether the hand
+    could hold each against its weight."""
 
     force_n: np.ndarray  # (objects,)
     touching: np.ndarray  # (13, objects) bool
     stopped: np.ndarray  # (12,) bool
-    carries_weight: np.ndarray  # (objects,) bool: friction on the normal force could hold its weight
+    unbalanced_n: np.ndarray  # (objects,): the least wrench (N) the contacts leave on it
+    held: np.ndarray  # (objects,) bool: unbalanced_n within BALANCE_TOLERANCE of the loads
 
 
 class HandContact:
@@ -100,6 +118,8 @@ class HandContact:
         self.kinematics = kinematics
         self.objects = objects
         self._friction = np.array([o.friction for o in objects])
+        # Gravity in the palm base frame, the hand mounted as kinematics.yaml has it.
+        self._gravity_unit = kinematics.palm_base_in_world.T @ np.array([0.0, 0.0, -1.0])
         self.radius_m = kinematics.segment_radius_m
         points, owner = [], []
         for segment in range(NUM_IMUS):
@@ -125,6 +145,16 @@ class HandContact:
         # The first sample of each line of each joint's subtree (a line's samples are contiguous).
         line_owner = self._owner[::POINTS_PER_LINE]
         self._line_starts = [np.flatnonzero(subtree[j][line_owner]) * POINTS_PER_LINE for j in range(NUM_JOINTS)]
+        self._palm_line_starts = np.flatnonzero(line_owner == 0) * POINTS_PER_LINE
+        # A signed distance changes by no more than the distance moved, so a line whose samples all
+        # clear an object by more than half their spacing cannot touch it between them.
+        self._palm_half_spacing_m = (
+            0.5
+            * np.array(
+                [np.linalg.norm(self._points_m[start + POINTS_PER_LINE - 1]) for start in self._palm_line_starts]
+            )
+            / (POINTS_PER_LINE - 1)
+        )
         # Each finger's (proximal, distal) joint: its distal joint hangs from its proximal one.
         self._finger_pairs = np.array(
             [(joint_index(f"{finger}_proximal"), joint_index(f"{finger}_distal")) for finger in FINGERS]
@@ -165,7 +195,7 @@ class HandContact:
         """Segment orientations (..., 13, 3, 3) and hinges (..., 13, 3), the skeleton's sample
         points (..., P, 3) and (``with_distances``) their signed distances to each object (..., P,
         objects), at ``angle_rad`` (..., 12): any leading axes are one batched pass."""
-        world = self.kinematics.segment_orientations(angle_rad)
+        world = self.kinematics.segment_orientations(angle_rad, _PALM_BASE)
         origin = self.kinematics.segment_origins(world)
         points = origin[..., self._owner, :] + np.einsum(
             "...pij,pj->...pi", world[..., self._owner, :, :], self._points_m
@@ -288,7 +318,7 @@ class HandContact:
             self._held_grips = (angle_rad.copy(), self.stopped.copy(), None, None)
             return angle_rad
         pairs, obj = grips
-        levers, clearance = self._pair_levers((world, origin, points), pairs, obj)
+        levers, clearance, _ = self._pair_levers((world, origin, points), pairs, obj)
         normal_n, tangential_n = _balance(levers, held_moment_nm(poses)[:, pairs])  # (3, F) each
         self._held_grips = (angle_rad.copy(), self.stopped.copy(), grips, tuple(lever[:1] for lever in levers))
         slipping = self._slipping(obj, normal_n[0], tangential_n[0])
@@ -326,22 +356,21 @@ class HandContact:
         ``slide``), as (proximal, distal) joint pairs (F, 2), with the normal and the tangential force
         (N, (F,) each) that balance the actuators' moments ``held_moment_nm`` (12,) there: what
         ``slide`` keeps inside the friction cone, ``|T| <= friction N``."""
-        pairs, _, normal_n, tangential_n = self._finger_loads(self._geometry(angle_rad), held_moment_nm)
-        return pairs, normal_n, tangential_n
+        grips = self._finger_loads(self._geometry(angle_rad), held_moment_nm)
+        return grips.pairs, grips.normal_n, grips.tangential_n
 
     def _finger_loads(
         self, geometry: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], held_moment_nm: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``finger_loads`` from a pose's ``_geometry``, with each grip's object: (pairs, objects,
-        normal forces, tangential forces)."""
+    ) -> _Grips:
+        """``finger_loads`` from a pose's ``_geometry``, with each grip's object and contact."""
         world, origin, points, distance = geometry
         grips = self._grips(distance)
         if grips is None:
-            return np.zeros((0, 2), dtype=int), np.zeros(0, dtype=int), np.zeros(0), np.zeros(0)
+            return _Grips(np.zeros((0, 2), dtype=int), np.zeros(0, dtype=int), *np.zeros((2, 0)), *np.zeros((2, 0, 3)))
         pairs, obj = grips
-        levers = self._pair_levers((world[None], origin[None], points[None]), pairs, obj)[0]
+        levers, _, (contact_m, normal) = self._pair_levers((world[None], origin[None], points[None]), pairs, obj)
         normal_n, tangential_n = _balance(levers, held_moment_nm[None, pairs])
-        return pairs, obj, normal_n[0], tangential_n[0]
+        return _Grips(pairs, obj, normal_n[0], tangential_n[0], contact_m[0], normal[0])
 
     def _grips(self, distance: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """The fingers held at one contact by both joints, from the sample points' distances to the
@@ -377,16 +406,17 @@ class HandContact:
         normal = gradient / np.maximum(np.sqrt((gradient * gradient).sum(axis=-1, keepdims=True)), 1e-12)
         return at_m - distance[..., None] * normal, normal, distance - self.radius_m
 
-    def _skeleton_nearest(self, points_m: np.ndarray, pairs: np.ndarray, obj: np.ndarray) -> np.ndarray:
-        """(K, F, 3): in each of K poses (sample points (K, P, 3)), the point of each finger's
-        skeleton lines nearest its object: the lines sampled finely, and the nearest sample
-        refined by the parabola through it and its neighbours. Unlike the sample points it moves
-        smoothly as the finger slides, so a slide keeps it, not a sample, touching."""
-        nearest = np.empty((len(points_m), len(pairs), 3))
+    def _skeleton_nearest(self, points_m: np.ndarray, lines: list[np.ndarray], obj: np.ndarray) -> np.ndarray:
+        """(K, F, 3): in each of K poses (sample points (K, P, 3)), the point of each of F sets of
+        skeleton lines (their first samples' indices, ``lines``) nearest its object: the lines
+        sampled finely, and the nearest sample refined by the parabola through it and its
+        neighbours. Unlike the sample points it moves smoothly as a finger slides, so a slide keeps
+        it, not a sample, touching; and it is where a line meets a round object."""
+        nearest = np.empty((len(points_m), len(lines), 3))
         fraction = np.linspace(0.0, 1.0, _SKELETON_PROBES)
-        for f, (joint, o) in enumerate(zip(pairs[:, 0], obj, strict=True)):
-            start = points_m[:, self._line_starts[joint]]  # (K, L, 3)
-            along = points_m[:, self._line_starts[joint] + POINTS_PER_LINE - 1] - start
+        for f, (starts, o) in enumerate(zip(lines, obj, strict=True)):
+            start = points_m[:, starts]  # (K, L, 3)
+            along = points_m[:, starts + POINTS_PER_LINE - 1] - start
             distance = self.objects[o].signed_distance_m(start[:, :, None] + fraction[:, None] * along[:, :, None])
             flat = distance.reshape(len(points_m), -1).argmin(axis=1)
             line, probe = np.divmod(flat, _SKELETON_PROBES)
@@ -403,13 +433,15 @@ class HandContact:
 
     def _pair_levers(
         self, geometry: tuple[np.ndarray, np.ndarray, np.ndarray], pairs: np.ndarray, obj: np.ndarray
-    ) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
+    ) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray, tuple[np.ndarray, np.ndarray]]:
         """The levers (proximal normal, proximal tangent, distal normal, distal tangent; m, each
         (K, F)) of a normal and a tangential force at each finger's contact (the point of its
         skeleton nearest its object, the tangent along the surface in the finger's plane) about its
-        two hinges, and the contact's clearance (K, F)."""
+        two hinges, the contact's clearance (K, F), and the contact: its point on the object's
+        surface and the outward normal there (K, F, 3 each)."""
         world, origin, points = geometry
-        contact_m, normal, clearance = self._surface(self._skeleton_nearest(points, pairs, obj), obj)
+        subtrees = [self._line_starts[joint] for joint in pairs[:, 0]]
+        contact_m, normal, clearance = self._surface(self._skeleton_nearest(points, subtrees, obj), obj)
         child = JOINT_CHILD_IMU[pairs]  # (F, 2): the proximal and distal segment
         axis = world[:, child[:, 0]][..., 1]  # (K, F, 3): both hinges of a finger are parallel
         # A force along d at c turns joint j by ((c - o_j) x d) . a = (c - o_j) . (d x a). For the
@@ -422,43 +454,90 @@ class HandContact:
         normal_lever = (arm * normal_turn[:, :, None]).sum(axis=-1)  # (K, F, 2 joints)
         tangent_lever = (arm * tangent_turn[:, :, None]).sum(axis=-1)
         levers = (normal_lever[..., 0], tangent_lever[..., 0], normal_lever[..., 1], tangent_lever[..., 1])
-        return levers, clearance
+        return levers, clearance, (contact_m, normal)
 
     def contacts(self, angle_rad: np.ndarray, held_moment_nm: np.ndarray) -> Contacts:
         """The contact forces at ``angle_rad`` (after ``resolve`` and ``slide``) from the actuators'
-        moments there: a finger held at one point by both joints has the normal force of their
-        exact balance (``slide`` keeps it inside friction); every other contact (object and sample
-        point) the normal part of the least force that balances the moments of the stopped joints
-        pressing through it (``statics.contact_normal_force``)."""
+        moments there, and whether they hold each object. A finger held at one point by both joints
+        has the normal force of their exact balance (``slide`` keeps it inside friction); every
+        other contact (object and sample point) the normal part of the least force that balances
+        the moments of the stopped joints pressing through it (``statics.contact_normal_force``).
+        The palm base, rigid, pushes back with whatever its touching points need. An object is held
+        where those contacts, each pushing with at most its normal force and with friction, can
+        balance its weight (``statics.unbalanced_load``)."""
         world, origin, points, distance = self._geometry(angle_rad)
         touching = self._segment_clearance(distance) < TOUCHING_M
-        force = np.zeros(len(self.objects))
         gripped = np.zeros(NUM_JOINTS, dtype=bool)
-        pairs, pair_obj, normal_n, _ = self._finger_loads((world, origin, points, distance), held_moment_nm)
-        determinate = np.isfinite(normal_n)
-        gripped[pairs[determinate].ravel()] = True
+        grips = self._finger_loads((world, origin, points, distance), held_moment_nm)
+        determinate = np.isfinite(grips.normal_n)
+        gripped[grips.pairs[determinate].ravel()] = True
         # A balance that needs the object to pull (N < 0) holds nothing there.
-        np.add.at(force, pair_obj[determinate], np.maximum(normal_n[determinate], 0.0))
+        parts = [
+            (grips.obj[determinate], grips.contact_m[determinate], grips.normal[determinate],
+             np.maximum(grips.normal_n[determinate], 0.0))
+        ]  # fmt: skip
         joints = np.flatnonzero(self.stopped & (held_moment_nm > 0.0) & ~gripped)
-        if not joints.size:
-            return self._contacts(force, touching)
-        obj, point = self._nearest(distance, joints)
-        contact_m, normal, _ = self._surface(points[point], obj)
-        child = JOINT_CHILD_IMU[joints]
-        # The force F an object pushes back with at c turns joint j by ((c - o_j) x F) . a_j =
-        # R_j . F, R_j = a_j x (c - o_j): it balances the actuators' moments, R F = -M.
-        turn = cross(world[child, :, 1], contact_m - origin[child])  # (J, 3)
-        moment = held_moment_nm[joints]
-        _, first, group = np.unique(obj * len(points) + point, return_index=True, return_inverse=True)
-        for number, j in enumerate(first):
-            members = group == number
-            force[obj[j]] += contact_normal_force(turn[members], -moment[members], normal[j], self._friction[obj[j]])
-        return self._contacts(force, touching)
+        if joints.size:
+            obj, point = self._nearest(distance, joints)
+            contact_m, normal, _ = self._surface(points[point], obj)
+            child = JOINT_CHILD_IMU[joints]
+            # The force F an object pushes back with at c turns joint j by ((c - o_j) x F) . a_j =
+            # R_j . F, R_j = a_j x (c - o_j): it balances the actuators' moments, R F = -M.
+            turn = cross(world[child, :, 1], contact_m - origin[child])  # (J, 3)
+            moment = held_moment_nm[joints]
+            _, first, group = np.unique(obj * len(points) + point, return_index=True, return_inverse=True)
+            normal_n = [
+                contact_normal_force(turn[group == n], -moment[group == n], normal[j], self._friction[obj[j]])
+                for n, j in enumerate(first)
+            ]
+            parts.append((obj[first], contact_m[first], normal[first], np.array(normal_n)))
+        pushing = sum(len(part[0]) for part in parts)
+        parts.append(self._palm_contacts(points, distance))
+        obj, contact_m, normal, normal_n = (np.concatenate(column) for column in zip(*parts, strict=True))
+        force = np.bincount(obj, weights=normal_n, minlength=len(self.objects))
+        reacting = np.arange(len(obj)) >= pushing
+        unbalanced, held = np.zeros(len(self.objects)), np.zeros(len(self.objects), dtype=bool)
+        for number, scene_object in enumerate(self.objects):
+            on = obj == number
+            count = int(on.sum())
+            weight_n = scene_object.mass_kg * STANDARD_GRAVITY_M_S2
+            tolerance_n = BALANCE_TOLERANCE * (weight_n + force[number]) + 1e-9
+            on_object = ObjectContacts(
+                contact_m[on] - scene_object.position_m, -normal[on], normal_n[on],
+                np.full(count, scene_object.friction), reacting[on], np.full(count, CONTACT_TORSION_M),
+            )  # fmt: skip
+            _, unbalanced[number] = unbalanced_load(on_object, self._gravity_unit * weight_n, tolerance_n)
+            held[number] = unbalanced[number] <= tolerance_n
+        return Contacts(force, touching, self.stopped.copy(), unbalanced, held)
 
-    def _contacts(self, force_n: np.ndarray, touching: np.ndarray) -> Contacts:
-        weight_n = np.array([o.mass_kg for o in self.objects]) * STANDARD_GRAVITY_M_S2
-        carries = (force_n > 0.0) & (self._friction * force_n >= weight_n)
-        return Contacts(force_n, touching, self.stopped.copy(), carries)
+    def _palm_contacts(
+        self, points: np.ndarray, distance: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The palm base's lines touching an object, each at its point nearest it, as contacts that
+        push with no force of their own: (objects, surface points, outward normals, zero normal
+        forces)."""
+        palm_lines = self._palm_line_starts
+        near = (distance[palm_lines[:, None] + np.arange(POINTS_PER_LINE)] - self.radius_m).min(axis=1)  # (L, objects)
+        line, obj = np.nonzero(near < TOUCHING_M + self._palm_half_spacing_m[:, None])
+        if not line.size:
+            return obj, np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
+        nearest = self._skeleton_nearest(points[None], [palm_lines[[k]] for k in line], obj)[0]
+        contact_m, normal, clearance = self._surface(nearest, obj)
+        touching = clearance < TOUCHING_M
+        return obj[touching], contact_m[touching], normal[touching], np.zeros(int(touching.sum()))
+
+
+@dataclass(frozen=True)
+class _Grips:
+    """The fingers held at one point by both joints: (proximal, distal) joint pairs (F, 2), each
+    one's object, normal and tangential force (F,), and contact point and outward normal (F, 3)."""
+
+    pairs: np.ndarray
+    obj: np.ndarray
+    normal_n: np.ndarray
+    tangential_n: np.ndarray
+    contact_m: np.ndarray
+    normal: np.ndarray
 
 
 def _balance(
