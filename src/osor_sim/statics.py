@@ -111,7 +111,8 @@ def unbalanced_load(contacts: ObjectContacts, load_n: np.ndarray, tolerance_n: f
     point = contacts.point_m
     scale_m = max(float(np.sqrt((point * point).sum(axis=-1)).max()), 1e-6)
     lever = point / scale_m
-    spin = (contacts.torsion_m / scale_m)[:, None] * contacts.normal  # torque per unit of moment / torsion_m
+    # The torque (over scale_m) of one newton of a contact's fourth load, its moment over torsion_m.
+    spin = (contacts.torsion_m / scale_m)[:, None] * contacts.normal
     # 1 / a bound on |A|^2, A: the contacts' loads -> the wrench on the object.
     step = 1.0 / (count + float((lever * lever).sum() + (spin * spin).sum()))
 
