@@ -45,15 +45,18 @@ def domain() -> int:
 
 def test_the_ball_scene_closes_a_finger_on_the_ball_and_reports_the_grasp(domain, monkeypatch):
     """Across processes: the scene's ball in the simulated hand, its vented joints in the gesture
-    node's plans, the stall on the ball in the answer and on /diagnostics."""
+    node's plans, the stall on the ball in the answer and on /diagnostics, and what the simulated
+    hand says of the ball once the hand rests."""
     process = osor("up", "--scene", "ball", "--duration", "60", domain=domain)
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     try:
         with user_node("e2e_grasp") as (executor, node):
             reports: list[DiagnosticStatus] = []
+            links: list[DiagnosticStatus] = []
 
             def keep(array: DiagnosticArray) -> None:
                 reports.extend(status for status in array.status if status.name.endswith("gestures: gesture"))
+                links.extend(status for status in array.status if status.name.endswith(": link"))
 
             node.create_subscription(DiagnosticArray, "/diagnostics", keep, 10)
             reply = call_gesture(executor, node, "fist", 30.0)
@@ -65,11 +68,19 @@ def test_the_ball_scene_closes_a_finger_on_the_ball_and_reports_the_grasp(domain
                 return values.get("state") == "grasped" and "middle_proximal" in values.get("held_by_contact", "")
 
             assert spin_until(executor, grasp_reported, 5.0), reports[-1:]
+
+            def resting() -> bool:  # the controller streams at its idle rate: the hand is at rest
+                values = {v.key: v.value for v in links[-1].values} if links else {}
+                return float(values.get("telemetry_rate_hz", "inf")) < 20.0
+
+            assert spin_until(executor, resting, 10.0), links[-1:]
     finally:
         os.killpg(process.pid, signal.SIGINT)
         output, _ = process.communicate(timeout=30)
     assert process.returncode == 0, output
     assert "clamped" not in output  # the gestures leave the scene's vented chambers alone
+    # The simulated hand's own word: the finger rests on the ball, which nothing opposes it on.
+    assert "osor-sim: ball: not carried (middle_distal touching, pressing " in output, output
 
 
 def test_a_separate_process_reads_joint_states_and_calls_gestures(tmp_path, domain, monkeypatch, hand_model):

@@ -30,7 +30,9 @@ def run_sim(link: Path | None, seed: int | None, scene: str = DEFAULT_SCENE) -> 
     settings = load_sim_settings(scene=load_scene(scene))
     if seed is not None:
         settings = dataclasses.replace(settings, seed=seed)
-    server = PtyServer(build_firmware(settings), link)
+    server = PtyServer(
+        build_firmware(settings), link, report=lambda line: print(f"osor-sim: {line}", file=sys.stderr, flush=True)
+    )
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())

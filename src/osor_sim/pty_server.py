@@ -7,6 +7,10 @@ are dropped whole and counted, as a real controller's UART would overrun.
 
 Link faults (osor_sim.faults) are applied here: bytes dropped or corrupted on the way out, output
 stalls, and the device vanishing for a while (with ``link_path``, it comes back at the same path).
+
+With ``report``, each time the hand comes to rest (the controller goes idle) the scene's objects
+are checked and what changed is reported (``osor_sim.grasp_report``): at rest, so the check never
+takes time from a moving hand's ticks.
 """
 
 from __future__ import annotations
@@ -19,11 +23,13 @@ import select
 import threading
 import time
 import tty
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
 from .firmware import ControllerFirmware
+from .grasp_report import GraspReport
 from .output import ControllerOutput
 
 #: If the loop falls this far behind real time it runs the missed periods without sending their
@@ -38,9 +44,15 @@ IDLE_POLL_S = 0.04
 class PtyServer:
     """A pseudo-terminal with the emulated controller on its master side."""
 
-    def __init__(self, firmware: ControllerFirmware, link_path: Path | None = None) -> None:
+    def __init__(
+        self, firmware: ControllerFirmware, link_path: Path | None = None, report: Callable[[str], None] | None = None
+    ) -> None:
         self.firmware = firmware
         self.link_path = link_path
+        plant = firmware.plant
+        self._report = report
+        self._grasps = GraspReport(plant.contact.objects) if report is not None and plant.contact is not None else None
+        self._was_idle = False
         self.overruns = 0
         self.port_losses = 0
         self._faults = firmware.faults
@@ -86,8 +98,14 @@ class PtyServer:
                 deadline = time.monotonic()
             self._send(self.firmware.receive(self._read_available(), sim_time_s), sim_time_s, tick=False)
             if self.firmware.idle:
+                if not self._was_idle:
+                    self._report_objects()
+                    # What the host sent meanwhile counts before the periods that came due run.
+                    self._send(self.firmware.receive(self._read_available(), sim_time_s), sim_time_s, tick=False)
+                self._was_idle = True
                 sim_time_s, deadline = self._rest_idle(sim_time_s, deadline, period_s, loss_at)
                 continue
+            self._was_idle = False
             times_s = sim_time_s + period_s * np.arange(1, ticks_per_wake + 1)
             sim_time_s = float(times_s[-1])
             ticks = zip(times_s.tolist(), self.firmware.ticks(times_s, dt_s), strict=True)
@@ -112,6 +130,12 @@ class PtyServer:
                 self._send(self.firmware.receive(self._read_available(), sim_time_s), sim_time_s, tick=False)
                 self.firmware.run_unsent(sim_time_s, sim_time_s - delay)
                 sim_time_s -= delay
+
+    def _report_objects(self) -> None:
+        """What changed about the scene's objects, now that the hand has come to rest."""
+        if self._grasps is not None:
+            for line in self._grasps.lines(self.firmware.plant.contacts()):
+                self._report(line)
 
     def _rest_idle(
         self, sim_time_s: float, deadline: float, period_s: float, loss_at: float | None
