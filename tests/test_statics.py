@@ -110,11 +110,12 @@ def test_two_contacts_resist_a_turn_about_the_line_through_them_only_with_torsio
     assert (high <= 1e-6) if held else (high > 1e-3), (low, high)
 
 
+GOLDEN_ANGLE_RAD = np.pi * (3.0 - np.sqrt(5.0))  # a Fibonacci lattice's turn from point to point
 #: Directions on the unit sphere of a soft contact's (tangential force, moment / torsion_m) space,
 #: and their covering radius (rad): the cone's polyhedral bounds are cut through these.
 _SPHERE = np.array(
     [
-        (np.sqrt(1 - z * z) * np.cos(2.39996 * k), np.sqrt(1 - z * z) * np.sin(2.39996 * k), z)
+        (np.sqrt(1 - z * z) * np.cos(GOLDEN_ANGLE_RAD * k), np.sqrt(1 - z * z) * np.sin(GOLDEN_ANGLE_RAD * k), z)
         for k, z in enumerate(np.linspace(-1 + 1 / 96, 1 - 1 / 96, 96))
     ]
 )

@@ -492,7 +492,9 @@ class HandContact:
             ]
             parts.append((obj[first], contact_m[first], normal[first], np.array(normal_n)))
         pushing = sum(len(part[0]) for part in parts)
-        parts.append(self._palm_contacts(points, distance))
+        palm = self._palm_contacts(points, distance)
+        touching[0, palm[0]] = True  # where a palm line meets an object between its samples too
+        parts.append(palm)
         obj, contact_m, normal, normal_n = (np.concatenate(column) for column in zip(*parts, strict=True))
         force = np.bincount(obj, weights=normal_n, minlength=len(self.objects))
         reacting = np.arange(len(obj)) >= pushing
