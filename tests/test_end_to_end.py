@@ -79,8 +79,10 @@ def test_the_ball_scene_closes_a_finger_on_the_ball_and_reports_the_grasp(domain
         output, _ = process.communicate(timeout=30)
     assert process.returncode == 0, output
     assert "clamped" not in output  # the gestures leave the scene's vented chambers alone
-    # The simulated hand's own word: the finger rests on the ball, which nothing opposes it on.
+    # The simulated hand's own word: the finger rests on the ball, which nothing opposes it on;
+    # checking that once the hand rested cost the controller no watchdog trip.
     assert "osor-sim: ball: not carried (middle_distal touching, pressing " in output, output
+    assert "osor-sim: stopped; watchdog trips 0," in output, output
 
 
 def test_a_separate_process_reads_joint_states_and_calls_gestures(tmp_path, domain, monkeypatch, hand_model):
