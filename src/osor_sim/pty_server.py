@@ -49,9 +49,8 @@ class PtyServer:
     ) -> None:
         self.firmware = firmware
         self.link_path = link_path
-        plant = firmware.plant
-        self._report = report
-        self._grasps = GraspReport(plant.contact.objects) if report is not None and plant.contact is not None else None
+        contact = firmware.plant.contact
+        self._objects_report = (GraspReport(contact.objects), report) if report and contact is not None else None
         self._was_idle = False
         self.overruns = 0
         self.port_losses = 0
@@ -98,10 +97,8 @@ class PtyServer:
                 deadline = time.monotonic()
             self._send(self.firmware.receive(self._read_available(), sim_time_s), sim_time_s, tick=False)
             if self.firmware.idle:
-                if not self._was_idle:
-                    self._report_objects()
-                    # What the host sent meanwhile counts before the periods that came due run.
-                    self._send(self.firmware.receive(self._read_available(), sim_time_s), sim_time_s, tick=False)
+                if not self._was_idle and self._objects_report is not None:
+                    self._report_objects(*self._objects_report, sim_time_s)
                 self._was_idle = True
                 sim_time_s, deadline = self._rest_idle(sim_time_s, deadline, period_s, loss_at)
                 continue
@@ -131,11 +128,12 @@ class PtyServer:
                 self.firmware.run_unsent(sim_time_s, sim_time_s - delay)
                 sim_time_s -= delay
 
-    def _report_objects(self) -> None:
-        """What changed about the scene's objects, now that the hand has come to rest."""
-        if self._grasps is not None:
-            for line in self._grasps.lines(self.firmware.plant.contacts()):
-                self._report(line)
+    def _report_objects(self, grasps: GraspReport, report: Callable[[str], None], sim_time_s: float) -> None:
+        """What changed about the scene's objects, now that the hand has come to rest; then what
+        the host sent meanwhile, so that it counts before the periods that came due run."""
+        for line in grasps.lines(self.firmware.plant.contacts()):
+            report(line)
+        self._send(self.firmware.receive(self._read_available(), sim_time_s), sim_time_s, tick=False)
 
     def _rest_idle(
         self, sim_time_s: float, deadline: float, period_s: float, loss_at: float | None
