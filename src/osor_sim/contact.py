@@ -462,7 +462,7 @@ class HandContact:
         has the normal force of their exact balance (``slide`` keeps it inside friction); every
         other contact (object and sample point) the normal part of the least force that balances
         the moments of the stopped joints pressing through it (``statics.contact_normal_force``).
-        The palm base, rigid, pushes back with whatever its touching points need. An object is held
+        The palm base, rigid, pushes back with whatever its touching lines need. An object is held
         where those contacts, each pushing with at most its normal force and with friction, can
         balance its weight (``statics.unbalanced_load``)."""
         world, origin, points, distance = self._geometry(angle_rad)
