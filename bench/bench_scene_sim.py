@@ -7,7 +7,10 @@ random pressure on each active chamber every 0.4 s (in the ball scene the finger
 whenever its pressure is high); *at rest*: no command after the first second (idle telemetry at
 the driver's default). The reference, measured in the same run, is the full hand moving. Then the
 scaling, the full hand moving: with the first ``n`` IMUs of the joint chains fitted (the others
-absent), and with only the first ``n`` chambers commanded (the others vented). Prints Markdown.
+absent), and with only the first ``n`` chambers commanded (the others vented). Last, the held
+check (``HandPlant.contacts``: whether the hand would carry each object, which the simulated hand
+runs each time it comes to rest) in two ball scenes, once the scene's gesture (closed loop, as
+the gesture node runs it) has pressed the finger on its ball, against the same reference. Prints Markdown.
 
     .venv/bin/python bench/bench_scene_sim.py [--seconds 5] [--repeats 3]
 """
@@ -26,13 +29,19 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from tests.simhand import SimulatedHand
 
+from osor_actuator import load_hand_model, load_hysteresis
 from osor_config.scenes import load_scene
 from osor_driver.core import DriverSettings
+from osor_gestures.closed_loop import ClosedLoopSettings
+from osor_gestures.library import load_gesture_library
+from osor_gestures.motion import GestureMove, SettleSettings
+from osor_gestures.planner import plan_gesture, with_joints_vented
 from osor_kinematics import load_hand_kinematics
 from osor_msgs_py.layout import IMU_NAMES, JOINT_CHILD_IMU, JOINT_PARENT_IMU, NUM_JOINTS
 from osor_sim.settings import load_sim_settings
 
 COMMAND_PERIOD_S = 0.4
+GESTURE_PERIOD_S = 0.02  # the gesture node's command period
 
 
 @dataclass(frozen=True)
@@ -71,6 +80,36 @@ def cpu_per_simulated_s(case: Case, seconds: float) -> float:
         hand.run(COMMAND_PERIOD_S)
         hand.samples.clear()
     return (time.process_time() - start) / seconds
+
+
+def held_check(scene_name: str, repeats: int) -> tuple[float, bool]:
+    """CPU seconds of one held check (fastest of ``repeats``) once the scene's gesture, moved to
+    and held by the gesture node's closed loop, has pressed the finger on the scene's object; and
+    whether the object is held."""
+    scene = load_scene(scene_name)
+    absent = tuple(IMU_NAMES.index(n) for n in scene.absent_imus)
+    sim = dataclasses.replace(load_sim_settings(scene=scene), ticks_per_wake=4)
+    hand = SimulatedHand(sim, load_hand_kinematics(), DriverSettings(absent_imus=absent), output_every=5)
+    inactive = tuple(int(j) for j in np.setdiff1d(np.arange(NUM_JOINTS), scene.active_joints))
+    plan = with_joints_vented(plan_gesture(load_gesture_library()[scene.gesture], load_hand_model()), inactive)
+    hysteresis = load_hysteresis()
+    hand.run(1.0)
+    move = GestureMove(
+        plan, np.zeros(NUM_JOINTS), hand.now_s, duration_s=0.5, limits_pa=(-50e3, 140e3),
+        closed_loop=ClosedLoopSettings(), settle=SettleSettings(), hysteresis=hysteresis,
+    )  # fmt: skip
+    while move.outcome is None:
+        hand.run(GESTURE_PERIOD_S)
+        sample = hand.samples[-1]
+        hysteresis.update(sample.pressure_pa)
+        hand.command(move.step(hand.now_s, sample.angle_rad, sample.velocity_rad_s, sample.pressure_pa))
+        hand.samples.clear()
+    best = np.inf
+    for _ in range(repeats):
+        start = time.process_time()
+        contacts = hand.plant.contacts()
+        best = min(best, time.process_time() - start)
+    return best, bool(contacts.held[0])
 
 
 def chain_order() -> list[int]:
@@ -112,6 +151,12 @@ def main() -> None:
         print(f"| all | {reference:.3f} | 1.00 |")
         for n, case in rows.items():
             print(f"| {n} | {cost[case]:.3f} | {cost[case] / reference:.2f} |")
+    print()
+    print("| held check, pressed finger | held | CPU ms per check | x a simulated s of the full hand moving |")
+    print("|---|---|---:|---:|")
+    for scene in ("ball", "ball_palm"):
+        check_s, held = held_check(scene, 10 * args.repeats)
+        print(f"| {scene} | {'yes' if held else 'no'} | {check_s * 1e3:.1f} | {check_s / reference:.3f} |")
 
 
 if __name__ == "__main__":
