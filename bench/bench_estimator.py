@@ -33,8 +33,10 @@ from ahrs.filters import EKF, Madgwick, Mahony
 from osor_actuator import load_hand_model
 from osor_estimator import EstimatorSettings, HingeFilter, JointFrames
 from osor_estimator.angles import hinge_angle
+from osor_estimator.axis_tilt import tilt_and_twist
 from osor_kinematics import load_hand_kinematics
 from osor_kinematics import quaternion as quat
+from osor_kinematics.rotations import rot_y
 from osor_msgs_py.layout import JOINT_CHILD_IMU, JOINT_PARENT_IMU, NUM_IMUS
 from osor_sim.scenario import BENCHMARK_IMU, G, Scenario, ScenarioChunk, ScenarioSettings, hand_reach_rad
 
@@ -98,8 +100,12 @@ def errors(run: Run, estimate_rad: np.ndarray) -> dict[str, float]:
     return out
 
 
-def run_hinge(run: Run, settings: EstimatorSettings, ticks: int | None = None) -> tuple[np.ndarray, float]:
-    estimator = HingeFilter(JointFrames.from_kinematics(KINEMATICS), settings, MODEL.rest_angle_rad)
+def run_hinge(
+    run: Run, settings: EstimatorSettings, ticks: int | None = None, frames: JointFrames | None = None
+) -> tuple[np.ndarray, float]:
+    """The hinge filter over the run, on the configured frames unless told ``frames``."""
+    frames = JointFrames.from_kinematics(KINEMATICS) if frames is None else frames
+    estimator = HingeFilter(frames, settings, MODEL.rest_angle_rad)
     c = run.chunk
     out = np.empty_like(c.angle_rad)
     start = time.perf_counter()
@@ -318,16 +324,29 @@ def noisy_mems(rate: float) -> dict[str, float]:
 
 def target_run(
     seed: int, rate: float, seconds: float, dropped: float, mounting_deg: float = 0.0
-) -> tuple[Run, EstimatorSettings]:
+) -> tuple[Run, EstimatorSettings, np.ndarray]:
     """A run of a noisy MEMS hand with no rest calibration: 0.1 deg/s/sqrt(Hz) gyro noise density,
     0.5 deg/s gyro bias, 0.02 g accelerometer noise, 5 mg accelerometer bias, and the chips
-    ``mounting_deg`` (1 sigma per axis) off the mountings both the filter and the anchor are told."""
+    ``mounting_deg`` (1 sigma per axis) off the mountings both the filter and the anchor are told;
+    also the chips' true mountings (13, 3, 3)."""
     imu = noisy_mems(rate)
     run = make_run(
         seed, rate, seconds, drop_probability=dropped, mounting_error_std_rad=float(np.deg2rad(mounting_deg)), **imu
     )
     told = dataclasses.replace(run, mounting=KINEMATICS.imu_mounting)  # what the anchor's angles are taken with
-    return told, hinge_settings(gyro_noise_rad_s=imu["gyro_noise_rad_s"])
+    return told, hinge_settings(gyro_noise_rad_s=imu["gyro_noise_rad_s"]), run.mounting
+
+
+def true_tilts_frames(mounting: np.ndarray) -> JointFrames:
+    """The frames of chips at ``mounting`` (13, 3, 3) as far as the gyros can show them: their
+    true tilts, but the configured rotations about each hinge (``axis_tilt.tilt_and_twist``)."""
+    configured, true = JointFrames.from_kinematics(KINEMATICS), JointFrames.from_kinematics(KINEMATICS, mounting)
+    sides = {}
+    for side in ("parent_from_sensor", "child_from_sensor"):
+        actual = getattr(true, side)
+        _, twist = tilt_and_twist(actual @ np.swapaxes(getattr(configured, side), 1, 2))
+        sides[side] = rot_y(-twist) @ actual
+    return dataclasses.replace(true, **sides)
 
 
 def targets(args: argparse.Namespace, best: dict[str, object]) -> None:
@@ -340,9 +359,19 @@ def targets(args: argparse.Namespace, best: dict[str, object]) -> None:
     for rate, dropped in itertools.product((100.0, 200.0, 1000.0), (0.0, 0.1)):
         print(f"| {rate:.0f} Hz | {dropped:.0%} | {_target_spans(gain, rate, seconds, dropped)} |")
     print("\n### Mounting errors (200 Hz, seeds 4-9, the chips off the configured mountings)\n")
-    print(f"| mounting error, 1 sigma per axis | {columns} |\n|---|---|---|---|---|")
+    print(f"| mounting error, 1 sigma per axis | hinge axes | {columns} |\n|---|---|---|---|---|---|")
+    three_deg = float(np.deg2rad(3.0))
+    rows = [(0.0, "learnt (`mounting_std_rad` 0.052)", {"mounting_std_rad": three_deg})]
     for mounting_deg in (0.3, 1.0, 3.0):
-        print(f"| {mounting_deg} deg | {_target_spans(gain, 200.0, seconds, 0.0, mounting_deg)} |")
+        prior = float(np.deg2rad(mounting_deg))
+        rows += [
+            (mounting_deg, "configured", {}),
+            (mounting_deg, f"learnt (`mounting_std_rad` {prior:.3f})", {"mounting_std_rad": prior}),
+            (mounting_deg, "told the true tilts (the floor)", {"true_tilts": True}),
+        ]
+    for mounting_deg, label, changes in rows:
+        spans = _target_spans(gain, 200.0, seconds, 0.0, mounting_deg, **changes)
+        print(f"| {mounting_deg} deg | {label} | {spans} |")
     print("\n### Accelerometer biases learnt (accel_bias_std_m_s2 0.05; the wrist turning, seeds 4-9)\n")
     print(f"| rate | dropped | {columns} |\n|---|---|---|---|---|---|")
     for rate in (100.0, 200.0, 1000.0):
@@ -351,15 +380,24 @@ def targets(args: argparse.Namespace, best: dict[str, object]) -> None:
 
 
 def _target_spans(
-    gain: float, rate: float, seconds: float, dropped: float, mounting_deg: float = 0.0, **changes: float
+    gain: float,
+    rate: float,
+    seconds: float,
+    dropped: float,
+    mounting_deg: float = 0.0,
+    *,
+    true_tilts: bool = False,
+    **changes: float,
 ) -> str:
-    """Each error's range over the target seeds, hinge filter (its settings with ``changes``) then
-    imufusion, as table cells."""
+    """Each error's range over the target seeds, hinge filter (its settings with ``changes``, on
+    frames with the chips' true tilts if ``true_tilts``) then imufusion, as table cells."""
     rows = []
     for seed in TARGET_SEEDS:
-        run, settings = target_run(seed, rate, seconds, dropped, mounting_deg)
+        run, settings, mounting = target_run(seed, rate, seconds, dropped, mounting_deg)
         settings = dataclasses.replace(settings, **changes)
-        ours, theirs = errors(run, run_hinge(run, settings)[0]), evaluate_library(run, "imufusion", gain)[0]
+        frames = true_tilts_frames(mounting) if true_tilts else None
+        ours = errors(run, run_hinge(run, settings, frames=frames)[0])
+        theirs = evaluate_library(run, "imufusion", gain)[0]
         rows.append((ours["rms"], ours["max"], theirs["rms"], theirs["max"]))
     return " | ".join(f"{min(column):.2f}–{max(column):.2f}" for column in zip(*rows, strict=True))
 
@@ -378,6 +416,7 @@ def pareto(args: argparse.Namespace) -> None:
         "accel noise assumed 4x too low": {"accel_noise_m_s2": BENCHMARK_IMU.accel_noise_m_s2 / 4},
         "accelerometer biases learnt (accel_bias_std_m_s2 0.05)": {"accel_bias_std_m_s2": 0.05},
         "... in motion too (still_rate_rad_s inf)": {"accel_bias_std_m_s2": 0.05, "still_rate_rad_s": float("inf")},
+        "hinge-axis tilts learnt (mounting_std_rad 0.052)": {"mounting_std_rad": float(np.deg2rad(3.0))},
     }
     for label, changes in variants.items():
         settings = hinge_settings(**changes)

@@ -46,6 +46,7 @@ driver:
       accel_bias_std_m_s2: 0.0           # > 0 learns accelerometer biases: for a palm that turns (docs/estimator.md) ...
       accel_bias_drift_m_s2_per_sqrt_s: 0.0001
       still_rate_rad_s: 0.05             # ... while a joint and those it hangs from turn slower than this
+      mounting_std_rad: 0.0              # > 0 learns each chip's hinge-axis tilt from the gyros (docs/estimator.md)
 gestures:
   ros__parameters:
     transition_time_s: 0.6

@@ -42,6 +42,7 @@ ESTIMATOR_PARAMETERS: tuple[ParameterSpec, ...] = tuple(
         ("accel_bias_std_m_s2", "prior on each accelerometer bias in a hinge plane (m/s^2); 0 = none", 0.0, 10.0),
         ("accel_bias_drift_m_s2_per_sqrt_s", "random walk of each accelerometer bias (m/s^2/sqrt(s))", 0.0, 1.0),
         ("still_rate_rad_s", "biases are learnt while a joint's chain turns slower than this (rad/s)", 0.0, 100.0),
+        ("mounting_std_rad", "prior on each chip's hinge-axis tilt (rad); 0 = the configured axes", 0.0, 0.5),
     )
 )
 

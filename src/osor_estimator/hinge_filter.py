@@ -34,6 +34,9 @@ vertical. A joint is one rotational DOF about a known axis, and everything it ne
   and a short lever, so it is taken off each magnitude first: the noise itself is not learnt as a
   bias. Only joints that are still, with every joint they hang from, learn: the accelerations of
   a moving finger that gyro differences miss are larger than the biases.
+* **Mountings.** With ``mounting_std_rad`` set, each joint learns how far its hinge axis is tilted
+  in its two chips from their gyros alone (``axis_tilt``), and projects on the frames so turned. A
+  chip turned about the hinge itself is a constant offset of the angle that no IMU data reveals.
 * **Continuity.** Innovations are wrapped to (-pi, pi]; the angle itself never is.
 * **Bad samples.** NaN, inf, saturated or invalid samples contribute nothing. A parent IMU's
   missing gyro sample is its last one, for up to ``gyro_hold_s`` (parents turn more slowly than
@@ -56,6 +59,7 @@ import numpy as np
 from osor_kinematics.hand import STANDARD_GRAVITY_M_S2
 from osor_msgs_py.layout import NUM_IMUS, NUM_JOINTS
 
+from .axis_tilt import AxisTilts
 from .frames import JointFrames
 
 
@@ -79,11 +83,12 @@ class EstimatorSettings:
     accel_bias_std_m_s2: float = 0.0  # prior on each chip's accelerometer bias in a hinge plane, per axis ...
     accel_bias_drift_m_s2_per_sqrt_s: float = 1e-4  # ... and the random walk it may take ...
     still_rate_rad_s: float = 0.05  # ... learnt while a joint and those it hangs from turn slower than this
+    mounting_std_rad: float = 0.0  # prior on each chip's hinge-axis tilt, per axis; > 0 learns the tilts
 
     def __post_init__(self) -> None:
         if not (isinstance(self.gravity_every, int) and self.gravity_every >= 1):
             raise ValueError(f"gravity_every must be an integer >= 1, got {self.gravity_every!r}")
-        for name in ("accel_bias_std_m_s2", "accel_bias_drift_m_s2_per_sqrt_s", "still_rate_rad_s"):
+        for name in ("accel_bias_std_m_s2", "accel_bias_drift_m_s2_per_sqrt_s", "still_rate_rad_s", "mounting_std_rad"):
             if not getattr(self, name) >= 0.0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
 
@@ -135,9 +140,6 @@ class HingeFilter:
         self._parent_imu, self._child_imu = frames.parent_imu, frames.child_imu
         self._pair_imus = np.concatenate([frames.parent_imu, frames.child_imu])
         rotation = np.concatenate([frames.parent_from_sensor, frames.child_from_sensor])  # (24, 3, 3)
-        # The hinge plane as a complex number x - i z (its argument is psi), and the hinge axis y.
-        plane_row = rotation[:, 0, :] - 1j * rotation[:, 2, :]
-        self._axis_row = np.ascontiguousarray(rotation[:, 1, :])
         self._full_scale = np.array([full_scale[0]] * 3 + [full_scale[1]] * 3) * _SATURATION_FRACTION
         self.angle_rad = np.zeros(NUM_JOINTS) if initial_angle_rad is None else np.array(initial_angle_rad, float)
         self.bias_rad_s = np.zeros(NUM_JOINTS)
@@ -170,7 +172,7 @@ class HingeFilter:
         # Per IMU and axis, the force noise of the lever-arm term per 1/T^2 of its baseline T: the gyro
         # noise at both ends of the baseline, on the lever.
         self._turn_var = 2.0 * settings.gyro_noise_rad_s**2 * np.einsum("ij,ij->i", self._lever_m, self._lever_m)
-        self._init_force_bias(plane_row, gravity_only_imus, _hangs_from(frames))
+        self._init_force_bias(gravity_only_imus, _hangs_from(frames))
         # Each IMU's gyro rate where its angular acceleration is measured from, and how long ago:
         # taken at every angle measurement from the IMUs whose gyro sample was usable then.
         self._baseline_rate = np.zeros((2 * NUM_JOINTS, 3))
@@ -179,36 +181,37 @@ class HingeFilter:
         self._baseline_complete = False  # every row's baseline from the latest measurement
         self._since_measurement_s = 0.0  # time since the last angle measurement was fused
         self._measurement: tuple | None = None  # the arguments of a measurement held back (predict_batch)
-        # Projection rows (24, 2, 6): the hinge plane as a complex row and the hinge axis, next to
-        # the same rows times [r]x (so that row . (w' x r) = (row [r]x) . w'): one product projects
-        # both the force part and the angular-acceleration part of the hinge point's force.
-        rows = np.stack([plane_row, self._axis_row.astype(complex)], axis=1)
         r = self._lever_m
-        lever_cross = np.zeros((2 * NUM_JOINTS, 3, 3))  # lever_cross @ w = w x r
-        lever_cross[:, 0, 1], lever_cross[:, 0, 2], lever_cross[:, 1, 2] = r[:, 2], -r[:, 1], r[:, 0]
-        lever_cross -= np.swapaxes(lever_cross, 1, 2)
-        self._rows = np.concatenate([rows, rows @ lever_cross], axis=2)
+        self._lever_cross = np.zeros((2 * NUM_JOINTS, 3, 3))  # lever_cross @ w = w x r
+        self._lever_cross[:, 0, 1], self._lever_cross[:, 0, 2], self._lever_cross[:, 1, 2] = r[:, 2], -r[:, 1], r[:, 0]
+        self._lever_cross -= np.swapaxes(self._lever_cross, 1, 2)
+        self._set_frames(rotation)
+        self._tilts = (
+            AxisTilts(
+                rotation,
+                tilt_std_rad=settings.mounting_std_rad,
+                gyro_bias_std_rad_s=settings.initial_bias_std_rad_s,
+                bias_drift_rad_s_per_sqrt_s=settings.bias_drift_rad_s_per_sqrt_s,
+                gyro_noise_rad_s=settings.gyro_noise_rad_s,
+                gate_sigma=settings.gate_sigma,
+            )
+            if settings.mounting_std_rad > 0.0
+            else None
+        )
         # Observable per-step state:
         self.gravity_used = np.zeros(NUM_JOINTS, dtype=bool)  # an angle measurement was fused
         self.rate_known = np.zeros(NUM_JOINTS, dtype=bool)  # both gyros gave a usable sample
         self.rejected = np.zeros(NUM_JOINTS, dtype=bool)  # the measurement failed the gate
         self._noise_var = np.full(NUM_JOINTS, np.inf)
 
-    def _init_force_bias(
-        self, plane_row: np.ndarray, gravity_only_imus: np.ndarray | None, hangs_from: np.ndarray
-    ) -> None:
+    def _init_force_bias(self, gravity_only_imus: np.ndarray | None, hangs_from: np.ndarray) -> None:
         """The accelerometer-bias estimates (module docstring), what their steps reuse, and the
-        quiet baseline and stillness they need; ``plane_row`` (24, 3) is each row's hinge plane as a
-        complex row, ``hangs_from`` (12, 12) marks each joint's own row and the joints it hangs from."""
+        quiet baseline and stillness they need; ``hangs_from`` (12, 12) marks each joint's own row
+        and the joints it hangs from."""
         settings = self.settings
         self._hangs_from = hangs_from
         self._mean_rate_rad_s = np.zeros(NUM_JOINTS)  # each joint's rate averaged over _STILL_AVERAGE_S
         self._angle_measured_rad = self.angle_rad.copy()  # the angles the last measurement left
-        # The lever-arm noise across a force's in-plane direction t (what lengthens its magnitude
-        # on average): w' noise n turns into n x r, whose covariance is var (|r|^2 I - r r^T), so
-        # along t it is var (|r|^2 - (t . r)^2): the per-axis force noise less var (t . r)^2, with
-        # the lever in the plane as x - i z.
-        self._lever_in_plane_conj = np.einsum("ib,ib->i", plane_row, self._lever_m).conj()
         # Each joint's estimate of its parent's (rows 0..11) and child's (12..23) accelerometer bias
         # in the hinge plane (x - i z, as the forces), and per joint their 4x4 covariance over
         # (parent real, parent imaginary, child real, child imaginary). A joint with a chip that
@@ -228,6 +231,22 @@ class HingeFilter:
         self._learns_force_bias = settings.accel_bias_std_m_s2 > 0.0
         # No angle is measured sooner after the last, while biases are learnt.
         self._quiet_after_s = self._quiet_baseline_s() if self._learns_force_bias else 0.0
+
+    def _set_frames(self, rotation: np.ndarray) -> None:
+        """Project on the frames ``rotation`` (24, 3, 3): each joint's parent rows, then its child rows."""
+        # The hinge plane as a complex number x - i z (its argument is psi), and the hinge axis y.
+        self._plane_row = rotation[:, 0, :] - 1j * rotation[:, 2, :]
+        self._axis_row = np.ascontiguousarray(rotation[:, 1, :])
+        # Projection rows (24, 2, 6): the hinge plane as a complex row and the hinge axis, next to
+        # the same rows times [r]x (so that row . (w' x r) = (row [r]x) . w'): one product projects
+        # both the force part and the angular-acceleration part of the hinge point's force.
+        rows = np.stack([self._plane_row, self._axis_row.astype(complex)], axis=1)
+        self._rows = np.concatenate([rows, rows @ self._lever_cross], axis=2)
+        # The lever-arm noise across a force's in-plane direction t (what lengthens its magnitude
+        # on average): w' noise n turns into n x r, whose covariance is var (|r|^2 I - r r^T), so
+        # along t it is var (|r|^2 - (t . r)^2): the per-axis force noise less var (t . r)^2, with
+        # the lever in the plane as x - i z.
+        self._lever_in_plane_conj = np.einsum("ib,ib->i", self._plane_row, self._lever_m).conj()
 
     def _quiet_baseline_s(self) -> float:
         """The shortest time between angle measurements over which the gyro difference's noise on
@@ -256,6 +275,13 @@ class HingeFilter:
         """(12, 2) complex: what each joint has learnt of its parent's and its child's accelerometer
         bias in its hinge plane, as ``x - i z`` of the joint's (parent) or child's frame."""
         return self._force_bias.reshape(2, NUM_JOINTS).T
+
+    @property
+    def axis_tilt_rad(self) -> np.ndarray:
+        """(12, 4) how far each joint's hinge axis is learnt to be tilted in its chips (rad; zero
+        unless ``mounting_std_rad`` > 0): the parent's frame about the joint frame's x and z, then
+        the child's about the child segment frame's x and z (``axis_tilt``)."""
+        return np.zeros((NUM_JOINTS, 4)) if self._tilts is None else self._tilts.tilt_rad.copy()
 
     @property
     def measurement_std_rad(self) -> np.ndarray:
@@ -426,6 +452,8 @@ class HingeFilter:
         its lever arm r, w' x r + w (w . r) - r |w|^2, taken straight onto the two rows needed (the
         hinge plane and the hinge axis); w' is the rate's change since ``baseline_rate``, taken
         ``baseline_s`` ago (one time for all rows, or (24,))."""
+        if self._tilts is not None:
+            self._learn_tilts(rate, usable)
         lever = self._lever_m
         along = np.einsum("ij,ij->i", rate, lever)[:, None]
         spin = np.einsum("ij,ij->i", rate, rate)[:, None]
@@ -464,6 +492,14 @@ class HingeFilter:
         )
         self._since_measurement_s = 0.0
         self._angle_measured_rad = self.angle_rad
+
+    def _learn_tilts(self, rate: np.ndarray, usable: np.ndarray) -> None:
+        """Refine the hinge axes' tilts from the rates (24, 3) of the joints ``usable`` (12,), and
+        project on the frames they turn once they have moved (``axis_tilt``)."""
+        plane_rate = np.einsum("ib,ib->i", self._plane_row, rate)
+        axis_rate = np.einsum("ib,ib->i", self._axis_row, rate)
+        if self._tilts.learn(plane_rate, axis_rate, usable, self._since_measurement_s):
+            self._set_frames(self._tilts.frames())
 
     def _still_joints(self) -> np.ndarray:
         """Joints (12,) that, with every joint they hang from, turn slower than ``still_rate_rad_s``:
