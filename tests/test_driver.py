@@ -15,10 +15,10 @@ from hypothesis import strategies as st
 from osor_driver.commands import CommandError, PressureLimits, validate_command
 from osor_driver.core import DriverCore, DriverSettings, LinkState
 from osor_driver.diagnostics import Level as DiagnosticLevel
-from osor_driver.diagnostics import chamber_report, safety_report
+from osor_driver.diagnostics import chamber_report, imu_report, safety_report
 from osor_driver.link import LinkError
 from osor_estimator import JointFrames
-from osor_msgs_py.layout import IMU_NAMES
+from osor_msgs_py.layout import IMU_NAMES, JOINT_NAMES
 
 from .simhand import SimulatedHand
 from .tolerances import LIVE_ANGLE_TOLERANCE_RAD
@@ -59,6 +59,26 @@ def test_commanded_pressures_move_the_joints_the_estimate_follows_and_closing_ve
     assert hand.core.state is LinkState.CLOSED and not hand.link.is_open
     assert np.abs(hand.samples[-1].pressure_pa).max() < 2e3
     assert ("info", "chambers vented") in hand.log.lines
+
+
+@pytest.mark.parametrize("mounting_std_rad", [0.0, 0.05])
+def test_the_imus_diagnostics_say_how_certain_each_joint_is_and_what_tilts_it_learnt(make, mounting_std_rad):
+    estimator = dataclasses.replace(DriverSettings().estimator, mounting_std_rad=mounting_std_rad)
+    hand = make(DriverSettings(estimator=estimator), output_every=5)
+    hand.command(60e3)
+    hand.run(1.0)
+    values = imu_report(hand.core).values
+    assert values["joint_order"].split() == list(JOINT_NAMES)
+    angle_std_deg = np.array(values["angle_std_deg"].split(), dtype=float)
+    assert np.allclose(angle_std_deg, np.rad2deg(hand.core.estimator.angle_std_rad), atol=0.01)
+    assert angle_std_deg.max() < 1.0  # every joint measured by now
+    assert values["reacquisitions"].split() == ["0"] * len(JOINT_NAMES)
+    if not mounting_std_rad:
+        assert "hinge_tilt_deg" not in values
+        return
+    tilt_deg = np.array(values["hinge_tilt_deg"].split(), dtype=float)
+    assert tilt_deg.shape == (len(JOINT_NAMES),) and (tilt_deg >= 0.0).all()
+    assert np.allclose(tilt_deg, np.rad2deg(np.abs(hand.core.estimator.axis_tilt_rad).max(axis=1)), atol=0.01)
 
 
 def test_decimated_outputs_fuse_every_frame_and_hand_over_every_fifth(make):

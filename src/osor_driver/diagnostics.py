@@ -61,6 +61,10 @@ def _kpa(values: np.ndarray) -> str:
     return " ".join(f"{v / 1e3:.1f}" for v in values)
 
 
+def _degrees(values_rad: np.ndarray) -> str:
+    return " ".join(f"{v:.2f}" for v in np.rad2deg(values_rad))
+
+
 def _names(names: tuple[str, ...], mask: np.ndarray) -> str:
     return ", ".join(names[i] for i in np.flatnonzero(mask))
 
@@ -179,11 +183,17 @@ def imu_report(core: DriverCore) -> Report:
         level, message = Level.WARN, "; ".join(causes)
     else:
         level, message = Level.OK, f"{len(IMU_NAMES)} IMUs healthy, every joint measured"
+    estimator = core.estimator
     values = {
         "unknown_joints": _names(JOINT_NAMES, unknown) or "none",
         "faulty_imus": _names(IMU_NAMES, health.faulty) or "none",
         "invalid_samples": " ".join(str(v) for v in health.invalid_samples),
         "implausible_samples": " ".join(str(v) for v in health.implausible_samples),
         "order": " ".join(IMU_NAMES),
+        "angle_std_deg": _degrees(estimator.angle_std_rad),
+        "reacquisitions": " ".join(str(v) for v in estimator.reacquisitions),
+        "joint_order": " ".join(JOINT_NAMES),
     }
+    if estimator.settings.mounting_std_rad > 0.0:  # the hinge-axis tilts learnt, the largest of each joint's
+        values["hinge_tilt_deg"] = _degrees(np.abs(estimator.axis_tilt_rad).max(axis=1))
     return Report(level, "imus", message, values)
