@@ -8,11 +8,12 @@ gyros alone (Seel et al. 2012, as ``calibration`` fits them offline): a hinge ad
 about its axis, so the parts of the two chips' rates perpendicular to it have equal magnitude,
 ``|w_p x j_p| = |w_c x j_c|``, at every instant.
 
-Each joint keeps four small rotations: its parent chip's frame turned about the joint frame's x and
-z, and its child chip's about the child segment frame's x and z. One extended-Kalman step on the
-two magnitudes' difference, per angle measurement, refines them. A rotation about the hinge itself
-(a twist) changes neither magnitude: it is a constant offset of the joint angle, and only a
-reference of known angles reveals it (``osor calibrate``).
+Each joint keeps four small rotations, its parent chip's frame turned about the joint frame's x and
+z and its child chip's about the child segment frame's x and z, with the two chips' gyro biases
+across the hinge (``AxisTilts``). An extended-Kalman step on the two magnitudes' difference, at
+most every ``_LEARN_EVERY_S``, refines them. A rotation about the hinge itself (a twist) changes
+neither magnitude: it is a constant offset of the joint angle, and only a reference of known
+angles reveals it (``osor calibrate``).
 """
 
 from __future__ import annotations
