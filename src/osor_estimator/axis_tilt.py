@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from osor_kinematics import quaternion as quat
 from osor_kinematics.rotations import rot_y
 from osor_msgs_py.layout import NUM_JOINTS
 
@@ -42,17 +43,10 @@ _TILT_WALK_RAD_PER_SQRT_S = 1e-5
 
 
 def _small_rotations(tilt_rad: np.ndarray) -> np.ndarray:
-    """(n, 3, 3) rotations by the rotation vectors ``(x, 0, z)`` of ``tilt_rad`` (n, 2) (Rodrigues)."""
+    """(n, 3, 3) rotations by the rotation vectors ``(x, 0, z)`` of ``tilt_rad`` (n, 2)."""
     vector = np.zeros((len(tilt_rad), 3))
     vector[:, 0], vector[:, 2] = tilt_rad[:, 0], tilt_rad[:, 1]
-    angle = np.linalg.norm(vector, axis=1)
-    safe = np.where(angle > 0.0, angle, 1.0)
-    k = vector / safe[:, None]
-    cross = np.zeros((len(tilt_rad), 3, 3))
-    cross[:, 0, 1], cross[:, 0, 2], cross[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
-    cross -= np.swapaxes(cross, 1, 2)
-    sin, one_minus_cos = np.sin(angle)[:, None, None], (1.0 - np.cos(angle))[:, None, None]
-    return np.eye(3) + sin * cross + one_minus_cos * (cross @ cross)
+    return quat.to_matrix(quat.from_rotation_vector(vector))
 
 
 def tilt_and_twist(error: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
