@@ -13,6 +13,7 @@ from osor_estimator.calibration import fit_hinge_axes
 from osor_kinematics.rotations import from_yaw_pitch_roll, rot_y
 from osor_msgs_py.layout import JOINT_CHILD_IMU, NUM_JOINTS
 from osor_sim.scenario import BENCHMARK_IMU, Scenario, ScenarioSettings, hand_reach_rad
+from osor_sim.wrist import WristMotionSettings
 
 RATE_HZ = 200.0
 MOUNTING_STD_RAD = float(np.deg2rad(3.0))
@@ -22,11 +23,12 @@ TOLD = EstimatorSettings(
 LEARNING = dataclasses.replace(TOLD, mounting_std_rad=MOUNTING_STD_RAD)
 
 
-def _scenario(kinematics, hand_model, seed: int, **imu_changes) -> Scenario:
+def _scenario(kinematics, hand_model, seed: int, *, wrist_turning: bool = True, **imu_changes) -> Scenario:
     reach = hand_reach_rad(hand_model)
     start = np.random.default_rng(seed + 1000).uniform(reach[:, 0], reach[:, 1])
     imu = dataclasses.replace(BENCHMARK_IMU, **imu_changes)
-    return Scenario(ScenarioSettings(seed=seed, rate_hz=RATE_HZ, imu=imu), kinematics, reach, start)
+    wrist = WristMotionSettings(enabled=wrist_turning)
+    return Scenario(ScenarioSettings(seed=seed, rate_hz=RATE_HZ, imu=imu, wrist=wrist), kinematics, reach, start)
 
 
 def _track(kinematics, hand_model, settings: EstimatorSettings, chunk) -> tuple[HingeFilter, np.ndarray]:
@@ -47,11 +49,18 @@ def _true_tilts_and_offsets(kinematics, mounting: np.ndarray) -> tuple[np.ndarra
     return np.concatenate([parent_tilt, child_tilt], axis=1), child_twist - parent_twist
 
 
-def test_tilted_chips_are_learnt_and_only_the_twists_about_the_hinges_stay_in_the_angles(kinematics, hand_model):
-    """Chips 3 deg (1 sigma per axis) off: the tilts are learnt to a fraction of a degree within 30 s
-    of motion with the wrist turning, and what then remains of the angle error is each joint's
-    constant twist offset, which no estimator that reads only the IMUs can remove."""
-    scenario = _scenario(kinematics, hand_model, 21, mounting_error_std_rad=MOUNTING_STD_RAD)
+@pytest.mark.parametrize("wrist_turning", [True, False])
+def test_tilted_chips_are_learnt_and_only_the_twists_about_the_hinges_stay_in_the_angles(
+    kinematics, hand_model, wrist_turning
+):
+    """Chips 3 deg (1 sigma per axis) off: with the wrist turning, the tilts are learnt to a fraction
+    of a degree within 30 s of motion, and what then remains of the angle error is each joint's
+    constant twist offset, which no estimator that reads only the IMUs can remove. On a still
+    palm the fingers' own motion shows fewer of the tilts, but it shows the ones that matter
+    there: the error beyond the twists is a seventh of what it is without learning."""
+    scenario = _scenario(
+        kinematics, hand_model, 21, wrist_turning=wrist_turning, mounting_error_std_rad=MOUNTING_STD_RAD
+    )
     chunk = scenario.chunk(int(30 * RATE_HZ))
     tilts, offsets = _true_tilts_and_offsets(kinematics, scenario.imus.mounting)
     beyond_twist = {}
@@ -59,10 +68,13 @@ def test_tilted_chips_are_learnt_and_only_the_twists_about_the_hinges_stay_in_th
         estimator, angle = _track(kinematics, hand_model, settings, chunk)
         error = angle - chunk.angle_rad - offsets
         beyond_twist[settings.mounting_std_rad] = np.rad2deg(np.sqrt(np.mean(error[int(10 * RATE_HZ) :] ** 2)))
+    assert 5.0 * beyond_twist[MOUNTING_STD_RAD] < beyond_twist[0.0], beyond_twist
+    if not wrist_turning:
+        assert beyond_twist[MOUNTING_STD_RAD] < 1.0, beyond_twist
+        return
     learnt_off = np.rad2deg(np.abs(estimator.axis_tilt_rad - tilts))
     assert np.median(learnt_off) < 0.3 and learnt_off.max() < 1.5, learnt_off
     assert beyond_twist[MOUNTING_STD_RAD] < 0.7, beyond_twist  # the estimator's RMS target
-    assert 5.0 * beyond_twist[MOUNTING_STD_RAD] < beyond_twist[0.0], beyond_twist
 
 
 def test_a_chip_turned_about_its_hinge_offsets_the_angle_and_is_not_taken_for_a_tilt(kinematics, hand_model):
