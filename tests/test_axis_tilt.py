@@ -131,7 +131,8 @@ def test_the_online_tilts_agree_with_the_offline_gauss_newton_fit(seed):
     frames = np.tile(np.eye(3), (2 * NUM_JOINTS, 1, 1))
     for rate in chip:
         projected = np.einsum("rab,rb->ra", frames, rate)
-        if tilts.learn(projected[:, 0] - 1j * projected[:, 2], projected[:, 1], np.ones(NUM_JOINTS, bool), 0.01):
+        plane_rate, axis_rate = projected[:, 0] - 1j * projected[:, 2], projected[:, 1]
+        if tilts.due(0.01) and tilts.learn(plane_rate, axis_rate, np.ones(NUM_JOINTS, bool)):
             frames = tilts.frames()
     frames = tilts.frames()
     online = frames[:, 1, :]  # the hinge axis in each chip's frame

@@ -116,14 +116,17 @@ class AxisTilts:
         turn = _small_rotations(np.concatenate([self._state[:, :2], self._state[:, 2:4]]))
         return turn @ self._nominal
 
-    def learn(self, plane_rate: np.ndarray, axis_rate: np.ndarray, usable: np.ndarray, period_s: float) -> bool:
-        """One step from both chips' rates in the current frames: ``plane_rate`` (24,) complex,
-        ``x - i z`` (its magnitude is the perpendicular rate), ``axis_rate`` (24,) along the hinge,
-        for the joints ``usable`` (12,); ``period_s`` since the last step. Returns whether the
-        estimate has moved far enough from the frames' tilts for :meth:`frames` to be rebuilt."""
+    def due(self, period_s: float) -> bool:
+        """Whether a step is due, ``period_s`` after the last call: one every ``_LEARN_EVERY_S``
+        at most, so that a caller projects the rates only for the samples that are learnt from."""
         self._since_learnt_s += period_s
-        if self._since_learnt_s < _LEARN_EVERY_S:
-            return False
+        return self._since_learnt_s >= _LEARN_EVERY_S
+
+    def learn(self, plane_rate: np.ndarray, axis_rate: np.ndarray, usable: np.ndarray) -> bool:
+        """One step (when :meth:`due`) from both chips' rates in the current frames: ``plane_rate``
+        (24,) complex, ``x - i z`` (its magnitude is the perpendicular rate), ``axis_rate`` (24,)
+        along the hinge, for the joints ``usable`` (12,). Returns whether the estimate has moved far
+        enough from the frames' tilts for :meth:`frames` to be rebuilt."""
         self._cov = self._cov + self._since_learnt_s * self._walk
         self._since_learnt_s = 0.0
         magnitude = np.abs(plane_rate)

@@ -496,9 +496,11 @@ class HingeFilter:
     def _learn_tilts(self, rate: np.ndarray, usable: np.ndarray) -> None:
         """Refine the hinge axes' tilts from the rates (24, 3) of the joints ``usable`` (12,), and
         project on the frames they turn once they have moved (``axis_tilt``)."""
+        if not self._tilts.due(self._since_measurement_s):
+            return
         plane_rate = np.einsum("ib,ib->i", self._plane_row, rate)
         axis_rate = np.einsum("ib,ib->i", self._axis_row, rate)
-        if self._tilts.learn(plane_rate, axis_rate, usable, self._since_measurement_s):
+        if self._tilts.learn(plane_rate, axis_rate, usable):
             self._set_frames(self._tilts.frames())
 
     def _still_joints(self) -> np.ndarray:
