@@ -4,9 +4,6 @@
 # Joint j: R_child = R_parent * A_j * rot_y(angle_j); A_j is given here as intrinsic
 # yaw-pitch-roll (z-y'-x'') in degrees. Positive angles flex toward the palm.
 
-# World from palm base. Palm down, back of the hand up: gravity is -z in the palm base frame.
-palm_base_yaw_pitch_roll_deg: [0.0, 0.0, 0.0]
-
 joint_attach_yaw_pitch_roll_deg:
   # The palm actuators fold about hinges along the palm's x axis, so their joint frames are turned
   # by -90 deg (left, pinky side) and +90 deg (right, thumb side) about z.

@@ -53,7 +53,12 @@ contact:                        # rigid objects fixed in front of the hand (a sc
                                 # segments' thickness is kinematics.yaml's segment_radius_mm
   objects: []                   # each: name, shape (sphere | cylinder | box), diameter_mm (sphere,
                                 # cylinder), length_mm (cylinder, along its z), size_mm (box: x y z),
-                                # position_mm and yaw_pitch_roll_deg (palm base frame), mass_kg, friction
+                                # position_mm and yaw_pitch_roll_deg (palm base frame), mass_kg, friction,
+                                # placed_when_clear (true: put there once no segment overlaps it)
+
+mounting_yaw_pitch_roll_deg: [0.0, 0.0, 0.0]  # world from palm base (intrinsic z-y'-x''): palm down,
+                                # back of the hand up; [0, 90, 0] hangs the hand fingers down. Gravity
+                                # (world -z) reaches the IMUs and the held check; the driver needs none
 
 wrist_motion:                   # the palm base turning and moving (gravity changes direction)
   enabled: false

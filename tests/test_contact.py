@@ -11,12 +11,13 @@ import pytest
 from osor_actuator.blocked import finger_blocked_force
 from osor_actuator.hand import HandModel
 from osor_config import ConfigError, ConfigNode
-from osor_kinematics.rotations import from_yaw_pitch_roll, rot_y, rotation_between
+from osor_config.scenes import Scene
+from osor_kinematics.rotations import rot_y, rotation_between
 from osor_msgs_py.layout import FINGERS, IMU_NAMES, JOINT_CHILD_IMU, JOINT_PARENT_IMU, NUM_CHAMBERS, joint_index
 from osor_sim.contact import TOUCHING_M, HandContact
 from osor_sim.objects import SceneObject, load_objects
 from osor_sim.plant import build_plant
-from osor_sim.settings import SimSettings
+from osor_sim.settings import SimSettings, load_sim_settings
 
 MIDDLE = [joint_index("middle_proximal"), joint_index("middle_distal")]
 #: A 60 mm ball under the palm, within reach of the middle finger's tip only when it closes hard.
@@ -82,22 +83,64 @@ def test_a_finger_closing_on_a_ball_stops_at_its_surface_presses_on_it_and_comes
 
 
 @pytest.mark.parametrize(("roll_deg", "held"), [(0.0, False), (180.0, True)])
-def test_a_ball_touching_the_palm_rests_in_it_only_when_the_palm_faces_up(kinematics, hand_model, roll_deg, held):
+def test_a_ball_touching_the_palm_rests_in_it_only_when_the_palm_faces_up(kinematics, roll_deg, held):
     """Nothing presses the ball; the rigid palm base touches it from above. Mounted palm down (as
-    kinematics.yaml ships) the palm cannot carry it: all its weight is left. Palm up, the ball
-    rests in the palm: the same contact, in the palm base frame, now pushes against gravity."""
+    sim.yaml ships) the palm cannot carry it: all its weight is left. A scene that turns the hand
+    over (``mounting_yaw_pitch_roll_deg``) has the ball rest in the palm: the same contact, in the
+    palm base frame, now pushes against gravity."""
     below_line = np.array([0.054, 0.003, -0.02705])  # under a sample of the line to the middle knuckle
     ball = SceneObject("ball", "sphere", np.full(3, 0.018), below_line, np.eye(3), 0.05, 0.8)
-    mounted = dataclasses.replace(kinematics, palm_base_in_world=from_yaw_pitch_roll(np.deg2rad([0.0, 0.0, roll_deg])))
-    contact = HandContact(mounted, (ball,))
-    rest = hand_model.rest_angle_rad
-    contact.check_clear(rest)
-    contact.resolve(rest, rest)
-    contacts = contact.contacts(rest, np.zeros(NUM_CHAMBERS))
+    turned = Scene("turned", "the hand turned", tuple(range(NUM_CHAMBERS)), None, {},
+                   {"mounting_yaw_pitch_roll_deg": [0.0, 0.0, roll_deg]})  # fmt: skip
+    plant = build_plant(dataclasses.replace(load_sim_settings(scene=turned), objects=(ball,)), kinematics)
+    contacts = plant.contacts()
     assert contacts.touching[0, 0] and contacts.force_n[0] == 0.0
     assert contacts.held[0] == held
     if not held:
         assert contacts.unbalanced_n[0] == pytest.approx(ball.mass_kg * 9.80665, rel=1e-6)
+
+
+def test_an_object_waiting_for_room_is_placed_once_the_hand_opens_and_then_stops_it(kinematics):
+    """A ball where the resting thumb lies: not there (nothing touches or stops on it) until vacuum
+    has straightened the thumb out of its way; from then on the thumb, closing again, meets it and
+    never enters it."""
+    thumb = [joint_index("thumb_proximal"), joint_index("thumb_distal")]
+    rest_tip = kinematics.fingertip_pads(_plant(kinematics, ()).angle_rad)[0][FINGERS.index("thumb")]
+    ball = SceneObject("ball", "sphere", np.full(3, 0.01), rest_tip - np.array([0.0, 0.0, 0.002]), np.eye(3), 0.01, 0.8,
+                       placed_when_clear=True)  # fmt: skip
+    plant = _plant(kinematics, (ball,))
+    assert plant.contact.clearance_m(plant.angle_rad).min() == np.inf  # inside the thumb, and not there
+    assert not plant.contacts().placed[0] and not plant.contacts().touching.any()
+    valves = np.zeros((2, NUM_CHAMBERS), dtype=bool)
+    valves[1, thumb] = True  # exhaust toward the vacuum line
+    for _ in range(1500):
+        plant.step(1e-3, valves[0], valves[1])
+    assert plant.contacts().placed[0]
+    valves[:] = False
+    valves[0, thumb] = True  # fill: the thumb closes on the ball it left room for
+    stopped, clearance_m = [], []
+    for _ in range(300):
+        plant.step(1e-3, valves[0], valves[1])
+        stopped.append(plant.contact.stopped[thumb].all())
+        clearance_m.append(plant.contact.clearance_m(plant.angle_rad).min())
+    assert any(stopped)
+    assert min(clearance_m) >= 0.0
+
+
+def test_an_object_waiting_for_room_may_not_overlap_the_palm_base(kinematics, hand_model):
+    """The palm base never moves: an object inside it would wait for ever, so it is refused; one
+    inside a resting finger is not (the finger can move out of its way)."""
+    in_palm = SceneObject("slab", "box", np.full(3, 0.005), np.array([0.04, 0.0, -0.005]), np.eye(3), 0.01, 0.8,
+                          placed_when_clear=True)  # fmt: skip
+    with pytest.raises(ConfigError, match="slab: overlaps the palm_base segment"):
+        HandContact(kinematics, (in_palm,)).check_clear(hand_model.rest_angle_rad)
+    tip = kinematics.fingertip_pads(hand_model.rest_angle_rad)[0][FINGERS.index("middle")]
+    in_finger = dataclasses.replace(in_palm, position_m=tip)
+    HandContact(kinematics, (in_finger,)).check_clear(hand_model.rest_angle_rad)
+    with pytest.raises(ConfigError, match="slab: overlaps the middle_distal segment"):
+        HandContact(kinematics, (dataclasses.replace(in_finger, placed_when_clear=False),)).check_clear(
+            hand_model.rest_angle_rad
+        )
 
 
 #: A fingertip's force on a plate of each friction coefficient, as fractions of the model's

@@ -14,12 +14,17 @@ BALL = SceneObject("ball", "sphere", np.full(3, 0.02), np.zeros(3), np.eye(3), 0
 CUP = SceneObject("cup", "cylinder", np.array([0.04, 0.04, 0.05]), np.zeros(3), np.eye(3), 0.2, 0.5)
 
 
-def _contacts(touching: dict[str, list[str]], force_n, unbalanced_n, held) -> Contacts:
+def _contacts(touching: dict[str, list[str]], force_n, unbalanced_n, held, placed=(True, True)) -> Contacts:
     table = np.zeros((NUM_IMUS, 2), dtype=bool)
     for number, name in enumerate(("ball", "cup")):
         table[[IMU_NAMES.index(s) for s in touching.get(name, [])], number] = True
     return Contacts(
-        np.array(force_n, float), table, np.zeros(NUM_CHAMBERS, bool), np.array(unbalanced_n, float), np.array(held)
+        np.array(force_n, float),
+        table,
+        np.zeros(NUM_CHAMBERS, bool),
+        np.array(unbalanced_n, float),
+        np.array(held),
+        np.array(placed),
     )
 
 
@@ -39,3 +44,11 @@ def test_each_change_is_said_once_and_nothing_else():
         "cup: not carried (thumb_distal touching, pressing 3.0 N; 1.00 N of its 1.96 N weight unbalanced)"
     ]  # the ball's force moved, but not what touches it nor whether it is carried
     assert report.lines(_contacts({}, [0, 0], [0.49, 1.96], [False, False])) == ["ball: untouched", "cup: untouched"]
+
+
+def test_an_object_waiting_for_room_is_said_to_wait_then_placed():
+    report = GraspReport((BALL, CUP))
+    waiting = _contacts({}, [0, 0], [0.49, 1.96], [False, False], placed=(True, False))
+    assert report.lines(waiting) == ["cup: waiting for the hand to leave room for it"]
+    assert report.lines(waiting) == []
+    assert report.lines(_contacts({}, [0, 0], [0.49, 1.96], [False, False])) == ["cup: untouched"]

@@ -41,7 +41,7 @@ class HandKinematics:
     """Fixed geometry of the segment tree and of the IMUs on it."""
 
     attach: np.ndarray  # (12, 3, 3) parent -> joint frame at zero angle
-    palm_base_in_world: np.ndarray  # (3, 3)
+    palm_base_in_world: np.ndarray  # (3, 3) world from palm base: identity as loaded; sim.yaml mounts it
     joint_origin_m: np.ndarray  # (12, 3) hinge of each joint in its parent's frame
     imu_position_m: np.ndarray  # (13, 3) each IMU in its segment's frame
     imu_mounting: np.ndarray  # (13, 3, 3) segment-from-sensor rotation of each IMU
@@ -130,7 +130,8 @@ class HandKinematics:
 
 
 def load_hand_kinematics(directory: Path | None = None) -> HandKinematics:
-    """Geometry from ``kinematics.yaml``: attachment rotations, hinge positions, IMU poses, palm pose."""
+    """Geometry from ``kinematics.yaml``: attachment rotations, hinge positions, IMU poses; the palm
+    base frame is the world's (how a hand is mounted is the simulated world's: ``sim.yaml``)."""
     config = load_config("kinematics.yaml", directory)
 
     def per_name(key: str, names: tuple[str, ...], what: str) -> np.ndarray:
@@ -144,8 +145,7 @@ def load_hand_kinematics(directory: Path | None = None) -> HandKinematics:
     origin_m = per_name("joint_origin_mm", JOINT_NAMES, "joint") * 1e-3
     imu_position_m = per_name("imu_position_mm", IMU_NAMES, "IMU") * 1e-3
     mounting = from_yaw_pitch_roll(np.deg2rad(per_name("imu_mounting_yaw_pitch_roll_deg", IMU_NAMES, "IMU")))
-    palm = from_yaw_pitch_roll(np.deg2rad(config.numbers("palm_base_yaw_pitch_roll_deg", length=3)))
     fingertip_m = per_name("fingertip_mm", FINGERS, "finger") * 1e-3
     radius_m = config.number("segment_radius_mm", low=1.0, high=30.0) * 1e-3
     config.check_unknown_keys()
-    return HandKinematics(attach, palm, origin_m, imu_position_m, mounting, fingertip_m, radius_m)
+    return HandKinematics(attach, np.eye(3), origin_m, imu_position_m, mounting, fingertip_m, radius_m)

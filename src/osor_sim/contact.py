@@ -31,8 +31,12 @@ the balance above. Any other contact (object and sample point) takes the least F
 moments of the joints it stops, as an isotropically compliant contact would, its tangential part
 cut to the friction cone's edge; its normal part is the contact's force.
 
+Placing. An object is fixed from the start, clear of the resting hand, or (``placed_when_clear``)
+waits until no segment overlaps it, as an object is put into a hand that has opened for it: until
+then it is not there at all (``placed``), and ``place_waiting`` puts it there.
+
 Held. The objects themselves never move; whether the hand would hold one is whether forces at its
-contacts could balance its weight (at its centre; gravity as kinematics.yaml mounts the palm base),
+contacts could balance its weight (at its centre; gravity as sim.yaml mounts the palm base),
 force and torque: each actuated contact pushing with at most its normal force (a finger the object
 gives way from pushes less) and any tangential force and moment about its normal within friction (a
 soft pad's, ``CONTACT_TORSION_M``), and the palm base, rigid, pushing back along any direction of
@@ -109,6 +113,7 @@ class Contacts:
     stopped: np.ndarray  # (12,) bool
     unbalanced_n: np.ndarray  # (objects,): the least wrench (N) the contacts leave on it
     held: np.ndarray  # (objects,) bool: unbalanced_n within BALANCE_TOLERANCE of the loads
+    placed: np.ndarray  # (objects,) bool: there (False: waiting for the hand to leave room)
 
 
 class HandContact:
@@ -117,6 +122,7 @@ class HandContact:
     def __init__(self, kinematics: HandKinematics, objects: tuple[SceneObject, ...]) -> None:
         self.kinematics = kinematics
         self.objects = objects
+        self.placed = np.array([not o.placed_when_clear for o in objects], dtype=bool)
         self._friction = np.array([o.friction for o in objects])
         # Gravity in the palm base frame, the hand mounted as kinematics.yaml has it.
         self._gravity_unit = kinematics.palm_base_in_world.T @ np.array([0.0, 0.0, -1.0])
@@ -178,10 +184,27 @@ class HandContact:
         # slide's grips at the angles and stops it last saw: (angles, stopped, grips, levers)
         self._held_grips: tuple | None = None
 
+    @property
+    def waiting(self) -> bool:
+        """Some object waits for the hand to leave room for it."""
+        return not self.placed.all()
+
+    def place_waiting(self, angle_rad: np.ndarray) -> bool:
+        """Put each waiting object no segment overlaps at ``angle_rad`` in place; whether any was."""
+        distance = self._geometry(angle_rad, placed_only=False)[3]
+        room = ~self.placed & (self._segment_clearance(distance).min(axis=0) >= 0.0)
+        if not room.any():
+            return False
+        self.placed |= room
+        self._margin_m = -np.inf  # the clearance to the new object is not known yet
+        return True
+
     def check_clear(self, angle_rad: np.ndarray) -> None:
-        """Refuse objects that overlap the hand at ``angle_rad`` (its rest): a segment cannot start
-        inside a rigid object."""
-        clearance = self.clearance_m(angle_rad)
+        """Refuse objects placed from the start that overlap the hand at ``angle_rad`` (its rest): a
+        segment cannot start inside a rigid object. One that waits for room may overlap any segment
+        but the palm base, which never moves out of its way."""
+        clearance = self._segment_clearance(self._geometry(angle_rad, placed_only=False)[3])
+        clearance[1:, ~self.placed] = np.inf
         if (clearance < 0.0).any():
             segment, number = np.unravel_index(int(clearance.argmin()), clearance.shape)
             raise ConfigError(
@@ -190,11 +213,12 @@ class HandContact:
             )
 
     def _geometry(
-        self, angle_rad: np.ndarray, with_distances: bool = True
+        self, angle_rad: np.ndarray, with_distances: bool = True, placed_only: bool = True
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
         """Segment orientations (..., 13, 3, 3) and hinges (..., 13, 3), the skeleton's sample
         points (..., P, 3) and (``with_distances``) their signed distances to each object (..., P,
-        objects), at ``angle_rad`` (..., 12): any leading axes are one batched pass."""
+        objects; infinite to one not placed yet, unless not ``placed_only``), at ``angle_rad``
+        (..., 12): any leading axes are one batched pass."""
         world = self.kinematics.segment_orientations(angle_rad, _PALM_BASE)
         origin = self.kinematics.segment_origins(world)
         points = origin[..., self._owner, :] + np.einsum(
@@ -202,7 +226,8 @@ class HandContact:
         )
         if not with_distances:
             return world, origin, points, None
-        return world, origin, points, np.stack([o.signed_distance_m(points) for o in self.objects], axis=-1)
+        distance = np.stack([o.signed_distance_m(points) for o in self.objects], axis=-1)
+        return world, origin, points, np.where(self.placed | (not placed_only), distance, np.inf)
 
     def _segment_clearance(self, distance_m: np.ndarray) -> np.ndarray:
         """(..., 13, objects) from the points' signed distances: each segment's nearest, less its radius."""
@@ -510,7 +535,7 @@ class HandContact:
             )  # fmt: skip
             _, unbalanced[number] = unbalanced_load(on_object, self._gravity_unit * weight_n, tolerance_n)
             held[number] = unbalanced[number] <= tolerance_n
-        return Contacts(force, touching, self.stopped.copy(), unbalanced, held)
+        return Contacts(force, touching, self.stopped.copy(), unbalanced, held, self.placed.copy())
 
     def _palm_contacts(
         self, points: np.ndarray, distance: np.ndarray

@@ -19,14 +19,14 @@ class GraspReport:
 
     def __init__(self, objects: tuple[SceneObject, ...]) -> None:
         self.objects = objects
-        self._said: list[tuple[tuple[str, ...], bool]] = [((), False)] * len(objects)  # untouched
+        self._said: list[tuple[bool, tuple[str, ...], bool]] = [(True, (), False)] * len(objects)  # untouched
 
     def lines(self, contacts: Contacts) -> list[str]:
-        """One line per object whose touching segments or held state differ from the last said."""
+        """One line per object whose placing, touching segments or held state differ from the last said."""
         lines = []
         for number, scene_object in enumerate(self.objects):
             touching = tuple(IMU_NAMES[k] for k in contacts.touching[:, number].nonzero()[0])
-            state = (touching, bool(contacts.held[number]))
+            state = (bool(contacts.placed[number]), touching, bool(contacts.held[number]))
             if state == self._said[number]:
                 continue
             self._said[number] = state
@@ -36,6 +36,8 @@ class GraspReport:
 
 def _describe(scene_object: SceneObject, contacts: Contacts, number: int, touching: tuple[str, ...]) -> str:
     weight_n = scene_object.mass_kg * STANDARD_GRAVITY_M_S2
+    if not contacts.placed[number]:
+        return "waiting for the hand to leave room for it"
     if not touching:
         return "untouched"
     pressed = f"{', '.join(touching)} touching, pressing {contacts.force_n[number]:.1f} N"

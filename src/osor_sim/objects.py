@@ -1,9 +1,10 @@
 """Rigid objects a scene puts in front of the simulated hand: spheres, capped cylinders and boxes.
 
 Each object is fixed in the palm base frame (``kinematics.yaml``: x along the middle finger, z out
-of the back of the hand, so objects to grasp sit at negative z). What the contact model needs of
-it is its signed distance: metres from a point to its surface, negative inside. A thin sheet, such
-as the paper's tissue, is a box a fraction of a millimetre thick.
+of the back of the hand, so objects to grasp sit at negative z), from the start or from when the
+hand leaves room for it (``placed_when_clear``). What the contact model needs of it is its signed
+distance: metres from a point to its surface, negative inside. A thin sheet, such as the paper's
+tissue, is a box a fraction of a millimetre thick.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ class SceneObject:
     palm_from_object: np.ndarray  # (3, 3)
     mass_kg: float
     friction: float
+    placed_when_clear: bool = False  # not there until no segment overlaps it (osor_sim.contact)
 
     def signed_distance_m(self, points_m: np.ndarray) -> np.ndarray:
         """Distance of each point (..., 3), palm base frame, to the surface; negative inside."""
@@ -86,6 +88,7 @@ def _load_object(item: ConfigNode, number: int) -> SceneObject:
         palm_from_object=from_yaw_pitch_roll(orientation),
         mass_kg=item.number("mass_kg", low=0.0, high=50.0),
         friction=item.number("friction", low=0.0, high=5.0),
+        placed_when_clear=item.boolean("placed_when_clear") if "placed_when_clear" in item else False,
     )
     item.check_unknown_keys()
     return scene_object

@@ -25,6 +25,7 @@ bias, accelerometer bias and mounting error. One seeded Generator feeds every ra
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from pathlib import Path
 
@@ -34,6 +35,7 @@ from osor_actuator import FastHand, load_fast_path_settings, load_hand_model, lo
 from osor_actuator.hysteresis import PlayHysteresis
 from osor_actuator.model_config import ManufacturingSpread
 from osor_kinematics import HandKinematics
+from osor_kinematics.rotations import from_yaw_pitch_roll
 from osor_msgs_py.layout import NUM_CHAMBERS, NUM_IMUS
 
 from .contact import Contacts, HandContact
@@ -71,7 +73,8 @@ class HandPlant:
         self.settings = settings
         self.actuators = actuators
         self.hysteresis = hysteresis
-        self.kinematics = kinematics
+        mounted = from_yaw_pitch_roll(np.array(settings.mounting_yaw_pitch_roll_rad))
+        self.kinematics = kinematics = dataclasses.replace(kinematics, palm_base_in_world=mounted)
         self.rng = rng
         self.pressure_pa = np.zeros(NUM_CHAMBERS)  # gauge, true line pressures
         self.hysteresis.reset(self.pressure_pa)
@@ -143,6 +146,8 @@ class HandPlant:
         blend = 1.0 - np.exp(-dt_s / self.settings.mechanical_time_constant_s)
         proposed = self.angle_rad + blend * (target - self.angle_rad)
         if self.contact is not None:
+            if self.contact.waiting:
+                self.contact.place_waiting(self.angle_rad)
             proposed = self.contact.resolve(self.angle_rad, proposed)
             proposed = self.contact.slide(
                 proposed, functools.partial(self.actuators.held_moments_nm, self._effective_pa)

@@ -49,6 +49,8 @@ class SimSettings:
     wrist: WristMotionSettings = field(default_factory=WristMotionSettings)
     faults: FaultSettings = field(default_factory=FaultSettings)
     objects: tuple[SceneObject, ...] = ()  # rigid, fixed in the palm base frame (osor_sim.contact)
+    # World from palm base, intrinsic yaw-pitch-roll (z-y'-x''): (0, 0, 0) is palm down, gravity -z.
+    mounting_yaw_pitch_roll_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 def config_int(node: ConfigNode, key: str, choices: tuple[int, ...]) -> int:
@@ -141,6 +143,7 @@ def load_sim_settings(directory: Path | None = None, scene: Scene | None = None)
         wrist=_wrist(config.node("wrist_motion")),
         faults=load_faults(config.node("faults")),
         objects=load_objects(config.node("contact")),
+        mounting_yaw_pitch_roll_rad=tuple(np.deg2rad(config.numbers("mounting_yaw_pitch_roll_deg", length=3)).tolist()),
     )
     config.check_unknown_keys()
     if settings.status_rate_hz > settings.telemetry_rate_hz:
