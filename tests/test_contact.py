@@ -268,6 +268,25 @@ def _plate_before_the_tip(kinematics, rest_rad: np.ndarray, finger: str) -> Scen
     )  # fmt: skip
 
 
+def test_a_feather_light_plate_pushed_by_one_fingertip_is_not_carried(kinematics):
+    """However light, an object one fingertip pushes sideways falls: what is left unbalanced is
+    compared with its weight, not with the newtons the finger presses with."""
+    free = _plant(kinematics, ())
+    plate = dataclasses.replace(
+        _plate_before_the_tip(kinematics, free.angle_rad, "index"), half_extent_m=np.array([0.01, 0.01, 0.001]),
+        mass_kg=1e-5,
+    )  # fmt: skip
+    plant = _plant(kinematics, (plate,))
+    fill, closed = np.zeros(NUM_CHAMBERS, dtype=bool), np.zeros(NUM_CHAMBERS, dtype=bool)
+    fill[[joint_index("index_proximal"), joint_index("index_distal")]] = True
+    for step in range(800):
+        plant.step(1e-3, fill if step < 300 else closed, closed)
+    contacts = plant.contacts()
+    assert contacts.force_n[0] > 1.0  # pressing newtons on a tenth of a millinewton
+    assert not contacts.held[0]
+    assert contacts.unbalanced_n[0] > 0.5 * plate.mass_kg * 9.80665
+
+
 def test_a_joint_held_back_by_its_childs_contact_moves_on_once_the_child_leaves(kinematics, hand_model):
     """The middle and index fingertips stop on plates; then the middle's distal joint opens (off
     its plate) while its proximal joint still pushes, and the index keeps pressing: the middle's

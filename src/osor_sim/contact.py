@@ -86,8 +86,9 @@ SLIDING_M = 0.5 * TOUCHING_M
 #: the contact's normal with up to friction x N x this (Hertz: 3 pi / 16 of a patch radius of about
 #: 2 mm for newtons on a 9 mm TPU segment).
 CONTACT_TORSION_M = 1e-3
-#: The share of an object's loads (its weight and its contacts' set normal forces) that may stay
-#: unbalanced where the hand holds it (the balance is solved iteratively).
+#: The share of an object's weight that may stay unbalanced where the hand holds it (the balance
+#: is solved iteratively). Of its weight alone: a light object pressed hard is held only where
+#: its weight, not the presses, is balanced.
 BALANCE_TOLERANCE = 1e-3
 #: Probes along each skeleton line where a sliding finger's contact point is sought.
 _SKELETON_PROBES = 17
@@ -112,7 +113,7 @@ class Contacts:
     touching: np.ndarray  # (13, objects) bool
     stopped: np.ndarray  # (12,) bool
     unbalanced_n: np.ndarray  # (objects,): the least wrench (N) the contacts leave on it
-    held: np.ndarray  # (objects,) bool: unbalanced_n within BALANCE_TOLERANCE of the loads
+    held: np.ndarray  # (objects,) bool: unbalanced_n within BALANCE_TOLERANCE of the weight
     placed: np.ndarray  # (objects,) bool: there (False: waiting for the hand to leave room)
 
 
@@ -528,7 +529,7 @@ class HandContact:
             on = obj == number
             count = int(on.sum())
             weight_n = scene_object.mass_kg * STANDARD_GRAVITY_M_S2
-            tolerance_n = BALANCE_TOLERANCE * (weight_n + force[number]) + 1e-9
+            tolerance_n = BALANCE_TOLERANCE * weight_n + 1e-9
             on_object = ObjectContacts(
                 contact_m[on] - scene_object.position_m, -normal[on], normal_n[on],
                 np.full(count, scene_object.friction), reacting[on], np.full(count, CONTACT_TORSION_M),
