@@ -217,6 +217,14 @@ gestures:
     kind: pinch
     description: a 60 mm ball between thumb and pinky
     opposition: {finger: pinky, gap_mm: 60.0}
+  hook_ball_middle:
+    kind: grasp
+    description: the middle finger curled under a 60 mm ball against the palm, the others straight out of its way
+    fingers: {pinky: extended, ring: extended, middle: curled, index: extended, thumb: extended}
+  hook_ball_index:
+    kind: grasp
+    description: the index finger curled under a 60 mm ball against the palm, the others straight out of its way
+    fingers: {pinky: extended, ring: extended, middle: extended, index: curled, thumb: extended}
   hook_index:
     kind: grasp
     description: single-finger hook (a bag's handle) on the index finger, the others closed

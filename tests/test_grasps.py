@@ -1,9 +1,11 @@
 """The paper's single-finger ball test in simulation: each ball scene's gesture, run through the
 whole pipeline (the simulated firmware and plant with contact, the driver's core and estimator, the
 gesture's closed loop), closes its finger on the ball and presses it steadily for the paper's 30 s.
-On the paper's 60 mm ball a single finger pushes with nothing opposing it, so the held check
-(``Contacts.held``) says it would not carry the ball, and that is never taken for a grasp; a 40 mm
-ball the middle finger presses against the palm is carried throughout."""
+Held palm down, a single finger pushes the paper's 60 mm ball with nothing opposing it, so the held
+check (``Contacts.held``) says it would not carry the ball, and that is never taken for a grasp; a
+40 mm ball the middle finger presses against the palm is carried throughout. Hanging fingers down,
+the hand opens, the 60 mm ball is put against its palm, and the middle or the index finger curls
+under it: carried throughout."""
 
 from __future__ import annotations
 
@@ -18,7 +20,7 @@ from osor_gestures.closed_loop import ClosedLoopSettings
 from osor_gestures.library import load_gesture_library
 from osor_gestures.motion import GestureMove, SettleSettings
 from osor_gestures.planner import plan_gesture, with_joints_vented
-from osor_msgs_py.layout import IMU_NAMES, JOINT_NAMES
+from osor_msgs_py.layout import IMU_NAMES, JOINT_NAMES, joint_index
 from osor_sim.settings import load_sim_settings
 
 from .simhand import SimulatedHand
@@ -32,43 +34,58 @@ def library():
     return load_gesture_library()
 
 
-#: Each single-finger scene, and whether its ball is carried: only where the palm opposes the finger.
-SCENES_CARRIED = {"ball": False, "ball_thumb": False, "ball_index": False, "ball_ring": False, "ball_pinky": False,
-                  "ball_palm": True}  # fmt: skip
+#: Each single-finger scene: its finger, and whether its ball is carried (only where the palm
+#: opposes the finger).
+SCENES = {"ball": ("middle", False), "ball_thumb": ("thumb", False), "ball_index": ("index", False),
+          "ball_ring": ("ring", False), "ball_pinky": ("pinky", False), "ball_palm": ("middle", True),
+          "hook_ball_middle": ("middle", True), "hook_ball_index": ("index", True)}  # fmt: skip
 
 
-@pytest.mark.parametrize("scene_name", sorted(SCENES_CARRIED))
+def _move(hand: SimulatedHand, plan, hysteresis) -> GestureMove:
+    return GestureMove(
+        plan, hand.samples[-1].pressure_pa, hand.now_s, duration_s=0.5, limits_pa=(-50e3, 140e3),
+        closed_loop=ClosedLoopSettings(), settle=SettleSettings(), hysteresis=hysteresis,
+    )  # fmt: skip
+
+
+def _step(hand: SimulatedHand, move: GestureMove, hysteresis) -> None:
+    hand.run(PERIOD_S)
+    sample = hand.samples[-1]
+    hysteresis.update(sample.pressure_pa)
+    hand.command(move.step(hand.now_s, sample.angle_rad, sample.velocity_rad_s, sample.pressure_pa))
+    del hand.samples[:-1]
+
+
+@pytest.mark.parametrize("scene_name", sorted(SCENES))
 def test_each_single_finger_closes_on_its_ball_and_presses_it_steadily_for_thirty_seconds(
     scene_name, library, kinematics, hand_model
 ):
     scene = load_scene(scene_name)
-    active = list(scene.active_joints)
-    finger = JOINT_NAMES[active[0]].removesuffix("_proximal")
+    finger, carried = SCENES[scene_name]
+    fingers_joints = [joint_index(f"{finger}_proximal"), joint_index(f"{finger}_distal")]
     sim = dataclasses.replace(load_sim_settings(scene=scene), ticks_per_wake=4)
     hand = SimulatedHand(sim, kinematics, output_every=5)
     hand.run(1.0)
-    inactive = tuple(j for j in range(len(JOINT_NAMES)) if j not in active)
-    plan = with_joints_vented(plan_gesture(library[scene.gesture], hand_model), inactive)
+    inactive = tuple(j for j in range(len(JOINT_NAMES)) if j not in scene.active_joints)
     hysteresis = load_hysteresis()
-    move = GestureMove(
-        plan, np.zeros(12), hand.now_s, duration_s=0.5, limits_pa=(-50e3, 140e3),
-        closed_loop=ClosedLoopSettings(), settle=SettleSettings(), hysteresis=hysteresis,
-    )  # fmt: skip
+    if not hand.plant.contacts().placed[0]:  # the ball waits for the hand to open
+        opening = _move(hand, with_joints_vented(plan_gesture(library["open"], hand_model), inactive), hysteresis)
+        while not hand.plant.contacts().placed[0]:
+            assert hand.now_s < 4.0, "the open hand left no room for the ball"
+            _step(hand, opening, hysteresis)
+        assert not hand.plant.contacts().held[0]  # against the open hand's palm it would fall: the finger carries it
+    move = _move(hand, with_joints_vented(plan_gesture(library[scene.gesture], hand_model), inactive), hysteresis)
     start_s, held_angles = hand.now_s, []
     for period in range(round((3.0 + HOLD_S) / PERIOD_S)):
-        hand.run(PERIOD_S)
-        sample = hand.samples[-1]
-        hysteresis.update(sample.pressure_pa)
-        hand.command(move.step(hand.now_s, sample.angle_rad, sample.velocity_rad_s, sample.pressure_pa))
-        del hand.samples[:-1]
+        _step(hand, move, hysteresis)
         if hand.now_s - start_s > 3.0 and period % 50 == 0:  # once a second through the hold
             contacts = hand.plant.contacts()
             assert contacts.touching[IMU_NAMES.index(f"{finger}_distal"), 0], hand.now_s - start_s
             assert contacts.force_n[0] > 0.5, hand.now_s - start_s
-            assert contacts.held[0] == SCENES_CARRIED[scene_name], hand.now_s - start_s
-            held_angles.append(hand.plant.angle_rad[active].copy())
+            assert contacts.held[0] == carried, hand.now_s - start_s
+            held_angles.append(hand.plant.angle_rad[fingers_joints].copy())
     outcome = move.outcome
-    assert outcome is not None and outcome.summary().startswith("fist: grasped in "), outcome
+    assert outcome is not None and outcome.summary().startswith(f"{scene.gesture}: grasped in "), outcome
     # The proximal joint stands still against the ball; the distal one too, unless the tip slid along
     # the ball until the distal joint reached its target.
     assert f"{finger}_proximal" in outcome.held and set(outcome.held) <= {f"{finger}_proximal", f"{finger}_distal"}
