@@ -9,6 +9,7 @@ import pytest
 
 from osor_estimator import EstimatorSettings, HingeFilter, JointFrames
 from osor_kinematics.hand import GRAVITY_WORLD_M_S2
+from osor_kinematics.rotations import rot_y
 from osor_msgs_py.layout import IMU_NAMES, JOINT_CHILD_IMU, JOINT_PARENT_IMU, NUM_IMUS, joint_index
 from osor_sim.scenario import BENCHMARK_IMU, Scenario, ScenarioSettings, hand_reach_rad
 
@@ -278,6 +279,28 @@ def test_the_angle_is_continuous_beyond_180_degrees(kinematics, hand_model):
         estimator.update(accel, gyro, np.ones(13, dtype=bool), dt)
     assert angle[joint] > np.deg2rad(300)
     np.testing.assert_allclose(estimator.angle_rad, angle, atol=np.deg2rad(0.2))
+
+
+def test_a_hinge_vertical_from_the_start_stays_unknown_until_it_turns(kinematics, hand_model):
+    """Hanging fingers down, the palm joints' hinges are vertical: what their IMUs see in the hinge
+    plane is their accelerometers' bias and noise, the same in every sample, and no angle. They stay
+    unknown (no lock on the bias), and are measured right once the hand tilts."""
+    rng = np.random.default_rng(7)
+    bias_m_s2 = rng.normal(0.0, 0.02, (NUM_IMUS, 3))  # 2 mg per axis
+    palms = [joint_index("left_palm"), joint_index("right_palm")]
+    estimator = _new_filter(kinematics, hand_model, EstimatorSettings())
+    angle, still = hand_model.rest_angle_rad, np.zeros(12)
+    for pitch_deg, seconds in ((90.0, 2.0), (60.0, 1.0)):
+        mounted = dataclasses.replace(kinematics, palm_base_in_world=rot_y(np.deg2rad(pitch_deg)))
+        accel, gyro = _ideal_samples(mounted, angle, still)
+        for _ in range(int(seconds / 1e-3)):
+            noisy = accel + bias_m_s2 + rng.normal(0.0, 0.05, accel.shape)
+            estimator.update(noisy, gyro + rng.normal(0.0, 0.005, gyro.shape), np.ones(13, dtype=bool), 1e-3)
+        if pitch_deg == 90.0:
+            assert (estimator.angle_std_rad[palms] > 1.0).all(), estimator.angle_std_rad[palms]
+            fingers = np.setdiff1d(np.arange(12), palms)
+            assert np.rad2deg(np.abs(estimator.angle_rad - angle)[fingers]).max() < 2.0
+    np.testing.assert_allclose(estimator.angle_rad[palms], angle[palms], atol=np.deg2rad(2.0))
 
 
 def test_bad_samples_are_rejected_without_corrupting_the_state(kinematics, hand_model):

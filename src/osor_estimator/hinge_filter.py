@@ -11,8 +11,10 @@ vertical. A joint is one rotational DOF about a known axis, and everything it ne
 * **Angle.** Any vector common to both segments (gravity, plus the wrist's linear acceleration)
   has in-plane direction ``psi(v) = atan2(-v_z, v_x)``, and ``q = psi(f_p) - psi(f_c)``. Its noise is
   ``sigma_f^2 (1/rho_p^2 + 1/rho_c^2)`` with ``rho`` the in-plane magnitudes, so the filter weighs
-  it by how much of the common vector lies in the hinge plane: a vertical hinge gets no weight,
-  and the bias learnt before keeps the gyro path accurate until it turns back.
+  it by how much of the common vector lies in the hinge plane; a hinge within about 3 deg of
+  vertical is not measured at all (its in-plane part is the chips' noise and bias), and the bias
+  learnt before keeps the gyro path accurate until it turns back. A joint whose hinge is vertical
+  from the start stays unknown until it turns.
 * **Dynamics.** Turning segments accelerate their IMUs differently: each IMU's lever-arm
   acceleration ``w' x r + w x (w x r)`` (gyro rates, the kinematics' IMU positions) is removed, so
   both forces are the hinge point's. The angular acceleration ``w'`` is the gyro's difference
@@ -98,6 +100,11 @@ _SATURATION_FRACTION = 0.999
 #: A joint's rate for the stillness that bias learning needs is its mean rate between angle
 #: measurements, averaged over this long (s): a still finger, not one between two gyro samples.
 _STILL_AVERAGE_S = 0.02
+#: A hinge is measured only while the common force's in-plane part is at least this (m/s^2) in
+#: both IMUs: nearer vertical, that part is the chips' noise and bias, whose direction says nothing
+#: of the angle however many samples agree on it (a bias is the same in each). 0.05 g: a hinge
+#: 3 deg or more from vertical; a 2-mg bias then turns the direction by 2 deg at most.
+_MIN_IN_PLANE_M_S2 = 0.05 * STANDARD_GRAVITY_M_S2
 #: Accelerometer biases are learnt only from measurements whose force noise is at most this many
 #: times the two accelerometers' own: beyond it the lever-arm term's noise (a gyro difference over a
 #: short baseline) dominates, and what it leaves in the magnitudes beyond their first-order
@@ -674,6 +681,7 @@ class HingeFilter:
         )
         p_aa, p_ab = self._p_aa, self._p_ab
         variance = p_aa + noise_var
+        usable = usable & (np.minimum(rho[:NUM_JOINTS], rho[NUM_JOINTS:]) >= _MIN_IN_PLANE_M_S2)
         # Gate outliers, except while an angle is still unknown (its first measurement decides).
         gated = (innovation * innovation > s.gate_sigma**2 * variance) & (p_aa < 0.25)
         fuse = usable & ~gated
