@@ -125,7 +125,7 @@ class HandContact:
         self.objects = objects
         self.placed = np.array([not o.placed_when_clear for o in objects], dtype=bool)
         self._friction = np.array([o.friction for o in objects])
-        # Gravity in the palm base frame, the hand mounted as kinematics.yaml has it.
+        # Gravity in the palm base frame, the hand mounted as the plant has it (sim.yaml).
         self._gravity_unit = kinematics.palm_base_in_world.T @ np.array([0.0, 0.0, -1.0])
         self.radius_m = kinematics.segment_radius_m
         points, owner = [], []
@@ -190,15 +190,13 @@ class HandContact:
         """Some object waits for the hand to leave room for it."""
         return not self.placed.all()
 
-    def place_waiting(self, angle_rad: np.ndarray) -> bool:
-        """Put each waiting object no segment overlaps at ``angle_rad`` in place; whether any was."""
+    def place_waiting(self, angle_rad: np.ndarray) -> None:
+        """Put each waiting object no segment overlaps at ``angle_rad`` in place."""
         distance = self._geometry(angle_rad, placed_only=False)[3]
         room = ~self.placed & (self._segment_clearance(distance).min(axis=0) >= 0.0)
-        if not room.any():
-            return False
-        self.placed |= room
-        self._margin_m = -np.inf  # the clearance to the new object is not known yet
-        return True
+        if room.any():
+            self.placed |= room
+            self._margin_m = -np.inf  # the clearance to the new object is not known yet
 
     def check_clear(self, angle_rad: np.ndarray) -> None:
         """Refuse objects placed from the start that overlap the hand at ``angle_rad`` (its rest): a
