@@ -62,7 +62,7 @@ def test_each_single_finger_closes_on_its_ball_and_presses_it_steadily_for_thirt
 ):
     scene = load_scene(scene_name)
     finger, carried = SCENES[scene_name]
-    fingers_joints = [joint_index(f"{finger}_proximal"), joint_index(f"{finger}_distal")]
+    finger_joints = [joint_index(f"{finger}_proximal"), joint_index(f"{finger}_distal")]
     sim = dataclasses.replace(load_sim_settings(scene=scene), ticks_per_wake=4)
     hand = SimulatedHand(sim, kinematics, output_every=5)
     hand.run(1.0)
@@ -83,7 +83,7 @@ def test_each_single_finger_closes_on_its_ball_and_presses_it_steadily_for_thirt
             assert contacts.touching[IMU_NAMES.index(f"{finger}_distal"), 0], hand.now_s - start_s
             assert contacts.force_n[0] > 0.5, hand.now_s - start_s
             assert contacts.held[0] == carried, hand.now_s - start_s
-            held_angles.append(hand.plant.angle_rad[fingers_joints].copy())
+            held_angles.append(hand.plant.angle_rad[finger_joints].copy())
     outcome = move.outcome
     assert outcome is not None and outcome.summary().startswith(f"{scene.gesture}: grasped in "), outcome
     # The proximal joint stands still against the ball; the distal one too, unless the tip slid along
