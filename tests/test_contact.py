@@ -127,6 +127,27 @@ def test_an_object_waiting_for_room_is_placed_once_the_hand_opens_and_then_stops
     assert min(clearance_m) >= 0.0
 
 
+def test_a_waiting_object_is_placed_at_the_first_step_that_leaves_it_room(kinematics, hand_model):
+    """Between checks the hand only has to move as far as the overlap left, yet the object is
+    placed at the very step where no segment overlaps it any more."""
+    rest = hand_model.rest_angle_rad
+    tip = kinematics.fingertip_pads(rest)[0][FINGERS.index("thumb")]
+    ball = SceneObject("ball", "sphere", np.full(3, 0.01), tip, np.eye(3), 0.01, 0.8, placed_when_clear=True)
+    waiting, always_there = (
+        HandContact(kinematics, (ball,)),
+        HandContact(kinematics, (dataclasses.replace(ball, placed_when_clear=False),)),
+    )
+    opened = rest.copy()
+    opened[[joint_index("thumb_proximal"), joint_index("thumb_distal")]] = np.deg2rad([0.0, -15.0])
+    path = rest + np.linspace(0.0, 1.0, 400)[:, None] * (opened - rest)
+    first_clear = int(np.argmax(always_there.clearance_m(path).min(axis=(1, 2)) >= 0.0))
+    placed = []
+    for angle in path:
+        waiting.place_waiting(angle)
+        placed.append(bool(waiting.placed[0]))
+    assert first_clear > 0 and placed.index(True) == first_clear
+
+
 def test_an_object_waiting_for_room_may_not_overlap_the_palm_base(kinematics, hand_model):
     """The palm base never moves: an object inside it would wait for ever, so it is refused; one
     inside a resting finger is not (the finger can move out of its way)."""

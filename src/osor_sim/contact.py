@@ -179,6 +179,10 @@ class HandContact:
                 reach[j] = line_m[int(JOINT_CHILD_IMU[j])] + max(below, default=0.0)
         self._reach_m = reach + self.radius_m
         self._margin_m = -np.inf  # clearance left since the last computed one (none yet)
+        # How far the hand must still move before a waiting object can be clear of it, and the
+        # angles that was known at (none yet).
+        self._overlap_left_m = 0.0
+        self._overlap_angle_rad = np.zeros(NUM_JOINTS)
         self._free = np.zeros(NUM_JOINTS, dtype=bool)
         self.stopped = self._free
         self._push_sign = np.zeros(NUM_JOINTS)  # the direction each stopped joint was stepping in
@@ -191,12 +195,20 @@ class HandContact:
         return not self.placed.all()
 
     def place_waiting(self, angle_rad: np.ndarray) -> None:
-        """Put each waiting object no segment overlaps at ``angle_rad`` in place."""
+        """Put each waiting object no segment overlaps at ``angle_rad`` in place. A segment moves no
+        farther than the joints' steps times their reach, so while the hand has not moved as far as
+        the least overlap left, nothing is computed."""
+        self._overlap_left_m -= float(np.abs(angle_rad - self._overlap_angle_rad) @ self._reach_m)
+        self._overlap_angle_rad = angle_rad.copy()
+        if self._overlap_left_m > 0.0:
+            return
         distance = self._geometry(angle_rad, placed_only=False)[3]
-        room = ~self.placed & (self._segment_clearance(distance).min(axis=0) >= 0.0)
+        clearance = self._segment_clearance(distance).min(axis=0)  # (objects,)
+        room = ~self.placed & (clearance >= 0.0)
         if room.any():
             self.placed |= room
             self._margin_m = -np.inf  # the clearance to the new object is not known yet
+        self._overlap_left_m = -float(clearance[~self.placed].max()) if self.waiting else 0.0
 
     def check_clear(self, angle_rad: np.ndarray) -> None:
         """Refuse objects placed from the start that overlap the hand at ``angle_rad`` (its rest): a
