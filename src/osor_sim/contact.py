@@ -87,9 +87,9 @@ SLIDING_M = 0.5 * TOUCHING_M
 #: 2 mm for newtons on a 9 mm TPU segment).
 CONTACT_TORSION_M = 1e-3
 #: The share of an object's weight that may stay unbalanced where the hand holds it (the balance
-#: is solved iteratively). Of its weight alone: a light object pressed hard is held only where
-#: its weight, not the presses, is balanced.
-BALANCE_TOLERANCE = 1e-3
+#: is solved iteratively; the contact model is coarser than this). Of its weight alone: a light
+#: object pressed hard is held only where its weight, not the presses, is balanced.
+BALANCE_TOLERANCE = 1e-2
 #: Probes along each skeleton line where a sliding finger's contact point is sought.
 _SKELETON_PROBES = 17
 #: Largest change of a joint angle in one step of a slide (a longer Newton step is shortened).
