@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from tests.simhand import SimulatedHand, run_sweep
+from tests.simhand import SimulatedHand, follow_move, run_sweep
 
 from osor_actuator import load_hand_model, load_hysteresis
 from osor_actuator.calibration import calibration_of
@@ -98,11 +98,7 @@ def run_print(seed: int, closed: bool, hold_s: float, *, library, model, kinemat
         )
         end_s = hand.now_s + hold_s
         while hand.now_s < end_s:
-            hand.run(PERIOD_S)
-            sample = hand.samples[-1]  # the newest, as the node uses it
-            hysteresis.update(sample.pressure_pa)  # as the node does with each pressure message
-            command = move.step(hand.now_s, sample.angle_rad, sample.velocity_rad_s, sample.pressure_pa)
-            hand.command(command)
+            command = follow_move(hand, move, hysteresis, PERIOD_S)
         error = np.rad2deg(hand.samples[-1].angle_rad - plan.target_rad)[plan.active]
         outcome = move.outcome
         settle = outcome.elapsed_s if outcome is not None and outcome.reached else None
@@ -114,7 +110,6 @@ def run_print(seed: int, closed: bool, hold_s: float, *, library, model, kinemat
         if error.size:
             rms, worst = float(np.sqrt(np.nanmean(error**2))), float(np.nanmax(np.abs(error)))
             results[name] = (rms, worst, settle, apart_mm)
-        del hand.samples[:-1]  # the newest stays: a hand at rest streams at the idle rate, not every period
     return results
 
 

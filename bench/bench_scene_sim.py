@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from tests.simhand import SimulatedHand
+from tests.simhand import SimulatedHand, follow_move
 
 from osor_actuator import load_hand_model, load_hysteresis
 from osor_config.scenes import load_scene
@@ -99,11 +99,7 @@ def held_check(scene_name: str, repeats: int) -> tuple[float, bool]:
         closed_loop=ClosedLoopSettings(), settle=SettleSettings(), hysteresis=hysteresis,
     )  # fmt: skip
     while move.outcome is None:
-        hand.run(GESTURE_PERIOD_S)
-        sample = hand.samples[-1]
-        hysteresis.update(sample.pressure_pa)
-        hand.command(move.step(hand.now_s, sample.angle_rad, sample.velocity_rad_s, sample.pressure_pa))
-        hand.samples.clear()
+        follow_move(hand, move, hysteresis, GESTURE_PERIOD_S)
     best = np.inf
     for _ in range(repeats):
         start = time.process_time()

@@ -16,11 +16,13 @@ from collections.abc import Callable
 
 import numpy as np
 
+from osor_actuator.hysteresis import PlayHysteresis
 from osor_actuator.sweep import ActuatorSweep
 from osor_driver.core import DriverCore, DriverSettings, HandSample, LinkState, StepResult
 from osor_driver.link import LinkError
 from osor_driver.runner import DriverRunner
 from osor_estimator import JointFrames
+from osor_gestures.motion import GestureMove
 from osor_kinematics import HandKinematics
 from osor_sim.faults import FaultSettings
 from osor_sim.firmware import ControllerFirmware, build_firmware
@@ -269,3 +271,18 @@ def run_sweep(hand: SimulatedHand, sweep: ActuatorSweep, period_s: float = 0.02)
         del hand.samples[:-1]
     hand.command(0.0)
     return np.array(pressure), np.array(angle)
+
+
+def follow_move(
+    hand: SimulatedHand, move: GestureMove, hysteresis: PlayHysteresis, period_s: float = 0.02
+) -> np.ndarray:
+    """One period of the gesture node: serve ``period_s``, then hand the newest sample to the
+    hysteresis compensation and to ``move``, as the node does with each message, and command what
+    the move answers (returned). Only that newest sample is kept."""
+    hand.run(period_s)
+    sample = hand.samples[-1]
+    hysteresis.update(sample.pressure_pa)
+    command = move.step(hand.now_s, sample.angle_rad, sample.velocity_rad_s, sample.pressure_pa)
+    hand.command(command)
+    del hand.samples[:-1]
+    return command

@@ -23,7 +23,7 @@ from osor_gestures.planner import plan_gesture, with_joints_vented
 from osor_msgs_py.layout import IMU_NAMES, JOINT_NAMES, joint_index
 from osor_sim.settings import load_sim_settings
 
-from .simhand import SimulatedHand
+from .simhand import SimulatedHand, follow_move
 
 PERIOD_S = 0.02  # the gesture node's command period
 HOLD_S = 30.0  # paper Sec. V: each finger held the sphere for over 30 s
@@ -48,14 +48,6 @@ def _move(hand: SimulatedHand, plan, hysteresis) -> GestureMove:
     )  # fmt: skip
 
 
-def _step(hand: SimulatedHand, move: GestureMove, hysteresis) -> None:
-    hand.run(PERIOD_S)
-    sample = hand.samples[-1]
-    hysteresis.update(sample.pressure_pa)
-    hand.command(move.step(hand.now_s, sample.angle_rad, sample.velocity_rad_s, sample.pressure_pa))
-    del hand.samples[:-1]
-
-
 @pytest.mark.parametrize("scene_name", sorted(SCENES))
 def test_each_single_finger_closes_on_its_ball_and_presses_it_steadily_for_thirty_seconds(
     scene_name, library, kinematics, hand_model
@@ -72,12 +64,12 @@ def test_each_single_finger_closes_on_its_ball_and_presses_it_steadily_for_thirt
         opening = _move(hand, with_joints_vented(plan_gesture(library["open"], hand_model), inactive), hysteresis)
         while not hand.plant.contacts().placed[0]:
             assert hand.now_s < 4.0, "the open hand left no room for the ball"
-            _step(hand, opening, hysteresis)
+            follow_move(hand, opening, hysteresis, PERIOD_S)
         assert not hand.plant.contacts().held[0]  # against the open hand's palm it would fall: the finger carries it
     move = _move(hand, with_joints_vented(plan_gesture(library[scene.gesture], hand_model), inactive), hysteresis)
     start_s, held_angles = hand.now_s, []
     for period in range(round((3.0 + HOLD_S) / PERIOD_S)):
-        _step(hand, move, hysteresis)
+        follow_move(hand, move, hysteresis, PERIOD_S)
         if hand.now_s - start_s > 3.0 and period % 50 == 0:  # once a second through the hold
             contacts = hand.plant.contacts()
             assert contacts.touching[IMU_NAMES.index(f"{finger}_distal"), 0], hand.now_s - start_s

@@ -105,11 +105,6 @@ class AxisTilts:
         """(12, 4) each joint's tilts (rad): parent about x, parent about z, child about x, child about z."""
         return self._state[:, :4]
 
-    @property
-    def tilt_std_rad(self) -> np.ndarray:
-        """(12, 4) 1 sigma of each tilt (rad), in the order of ``tilt_rad``."""
-        return np.sqrt(np.diagonal(self._cov, axis1=1, axis2=2)[:, :4])
-
     def frames(self) -> np.ndarray:
         """(24, 3, 3) the configured frames turned by the tilts, which they are built with from now on."""
         self._applied_offset[:, :4] = self.tilt_rad
