@@ -100,6 +100,13 @@ def test_inverted_limits_are_found_before_anything_starts(config):
             "imu_positions_mm:",
             "imu_position_mm: missing (the file has 'imu_positions_mm'",
         ),
+        # A key from a folder exported when the mounting was geometry: where it belongs now.
+        (
+            "kinematics.yaml",
+            "segment_radius_mm:",
+            "palm_base_yaw_pitch_roll_deg: [0.0, 0.0, 0.0]\nsegment_radius_mm:",
+            "palm_base_yaw_pitch_roll_deg: does not belong in this file; it is sim.yaml's mounting_yaw_pitch_roll_deg",
+        ),
     ],
 )
 def test_an_unknown_key_in_a_configuration_file_is_an_error(config, file, old, new, message):

@@ -94,11 +94,14 @@ class ConfigNode:
         self._children.append(child)
         return child
 
-    def check_unknown_keys(self, also_known: Iterable[str] = ()) -> None:
+    def check_unknown_keys(self, also_known: Iterable[str] = (), elsewhere: Mapping[str, str] | None = None) -> None:
         """Refuse any key of this node (and of the nodes read from it) that was never looked up;
-        ``also_known``: keys of this node that another reader handles."""
+        ``also_known``: keys of this node that another reader handles; ``elsewhere``: keys that
+        belong in another file, and where (a configuration folder written for another version)."""
         known = self._looked_up | set(also_known)
         for key in self._data:
+            if elsewhere and key in elsewhere and key not in known:
+                raise self.error(str(key), f"does not belong in this file; it is {elsewhere[key]}")
             if key not in known:
                 match = difflib.get_close_matches(str(key), sorted(map(str, known)), n=1, cutoff=0.6)
                 hint = f"did you mean {match[0]!r}?" if match else f"valid: {', '.join(sorted(map(str, known)))}"

@@ -147,5 +147,7 @@ def load_hand_kinematics(directory: Path | None = None) -> HandKinematics:
     mounting = from_yaw_pitch_roll(np.deg2rad(per_name("imu_mounting_yaw_pitch_roll_deg", IMU_NAMES, "IMU")))
     fingertip_m = per_name("fingertip_mm", FINGERS, "finger") * 1e-3
     radius_m = config.number("segment_radius_mm", low=1.0, high=30.0) * 1e-3
-    config.check_unknown_keys()
+    config.check_unknown_keys(
+        elsewhere={"palm_base_yaw_pitch_roll_deg": "sim.yaml's mounting_yaw_pitch_roll_deg (the simulated hand's)"}
+    )
     return HandKinematics(attach, np.eye(3), origin_m, imu_position_m, mounting, fingertip_m, radius_m)
