@@ -260,3 +260,13 @@ sequences:
       - {gesture: medium_wrap, hold_s: 3.0, transition_s: 1.0}
       - {gesture: open, hold_s: 0.5}
       - relax
+  carry_ball_middle:
+    description: open for a 60 mm ball put against the palm, then curl the middle finger under it
+    steps:
+      - {gesture: open, hold_s: 0.5}
+      - hook_ball_middle
+  carry_ball_index:
+    description: open for a 60 mm ball put against the palm, then curl the index finger under it
+    steps:
+      - {gesture: open, hold_s: 0.5}
+      - hook_ball_index

@@ -232,6 +232,17 @@ def test_sequences_name_known_gestures_and_run_step_by_step(library):
     success, summary = run.summary()
     assert not success and summary.startswith("pick_and_place: 4 steps, 3 reached; medium_wrap: not reached")
 
+    carry = SequenceRun(library.sequences["carry_ball_middle"])
+    for held in ((), ("middle_proximal", "middle_distal")):  # open, then the hook grasps the ball
+        carry.settled(MoveOutcome(carry.step.gesture, True, 1.0, "middle_distal", 0.2, 0.1, (), held), time_s)
+        carry.next_due(time_s + carry.step.hold_s)
+    assert carry.finished
+    assert carry.summary() == (
+        True,
+        "carry_ball_middle: 2 steps, 2 reached; "
+        "hook_ball_middle: grasped, held by contact: middle_proximal, middle_distal",
+    )
+
 
 def test_the_gallery_draws_every_gesture(tmp_path: Path, library, hand_model, kinematics):
     from osor_cli.gallery import plot_gallery

@@ -5,7 +5,7 @@ Held palm down, a single finger pushes the paper's 60 mm ball with nothing oppos
 check (``Contacts.held``) says it would not carry the ball, and that is never taken for a grasp; a
 40 mm ball the middle finger presses against the palm is carried throughout. Hanging fingers down,
 the hand opens, the 60 mm ball is put against its palm, and the middle or the index finger curls
-under it: carried throughout."""
+under it (the scene's sequence): carried throughout."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ import pytest
 from osor_actuator import load_hysteresis
 from osor_config.scenes import load_scene
 from osor_gestures.closed_loop import ClosedLoopSettings
-from osor_gestures.library import load_gesture_library
+from osor_gestures.library import SequenceStep, load_gesture_library
 from osor_gestures.motion import GestureMove, SettleSettings
 from osor_gestures.planner import plan_gesture, with_joints_vented
 from osor_msgs_py.layout import IMU_NAMES, JOINT_NAMES, joint_index
@@ -60,13 +60,21 @@ def test_each_single_finger_closes_on_its_ball_and_presses_it_steadily_for_thirt
     hand.run(1.0)
     inactive = tuple(j for j in range(len(JOINT_NAMES)) if j not in scene.active_joints)
     hysteresis = load_hysteresis()
-    if not hand.plant.contacts().placed[0]:  # the ball waits for the hand to open
-        opening = _move(hand, with_joints_vented(plan_gesture(library["open"], hand_model), inactive), hysteresis)
-        while not hand.plant.contacts().placed[0]:
-            assert hand.now_s < 4.0, "the open hand left no room for the ball"
-            follow_move(hand, opening, hysteresis, PERIOD_S)
-        assert not hand.plant.contacts().held[0]  # against the open hand's palm it would fall: the finger carries it
-    move = _move(hand, with_joints_vented(plan_gesture(library[scene.gesture], hand_model), inactive), hysteresis)
+    sequence = library.sequences.get(scene.gesture)
+    steps = sequence.steps if sequence else (SequenceStep(scene.gesture, 0.0),)
+    for step in steps[:-1]:  # a sequence: each step settles and is held, as the gesture node runs it
+        before = _move(hand, with_joints_vented(plan_gesture(library[step.gesture], hand_model), inactive), hysteresis)
+        while before.outcome is None:
+            follow_move(hand, before, hysteresis, PERIOD_S)
+        for _ in range(round(step.hold_s / PERIOD_S)):
+            follow_move(hand, before, hysteresis, PERIOD_S)
+        assert before.outcome.reached, before.outcome
+    contacts = hand.plant.contacts()
+    assert contacts.placed[0], "the hand left no room for the ball"
+    if len(steps) > 1:  # against the open hand's palm the ball would fall: the finger carries it
+        assert not contacts.held[0]
+    last = steps[-1].gesture
+    move = _move(hand, with_joints_vented(plan_gesture(library[last], hand_model), inactive), hysteresis)
     start_s, held_angles = hand.now_s, []
     for period in range(round((3.0 + HOLD_S) / PERIOD_S)):
         follow_move(hand, move, hysteresis, PERIOD_S)
@@ -77,7 +85,7 @@ def test_each_single_finger_closes_on_its_ball_and_presses_it_steadily_for_thirt
             assert contacts.held[0] == carried, hand.now_s - start_s
             held_angles.append(hand.plant.angle_rad[finger_joints].copy())
     outcome = move.outcome
-    assert outcome is not None and outcome.summary().startswith(f"{scene.gesture}: grasped in "), outcome
+    assert outcome is not None and outcome.summary().startswith(f"{last}: grasped in "), outcome
     # The proximal joint stands still against the ball; the distal one too, unless the tip slid along
     # the ball until the distal joint reached its target.
     assert f"{finger}_proximal" in outcome.held and set(outcome.held) <= {f"{finger}_proximal", f"{finger}_distal"}

@@ -100,8 +100,10 @@ def test_a_scene_s_overrides_are_checked_as_the_files_they_override(config, tmp_
     with pytest.raises(ConfigError, match=r"imu_rate_hzz.*did you mean 'imu_rate_hz'"):
         check_configuration(params, ["driver"], simulated=True, scene=load_scene("typo"))
     (config / "scenes" / "gesture.yaml").write_text("description: x\ngesture: pinch_tisue\n")
-    with pytest.raises(ConfigError, match=r"scene gesture: gesture 'pinch_tisue' is not in gestures\.yaml"):
+    with pytest.raises(ConfigError, match=r"scene gesture: 'pinch_tisue' is no gesture or sequence of gestures\.yaml"):
         check_configuration(None, ["gestures"], simulated=False, scene=load_scene("gesture"))
+    (config / "scenes" / "sequence.yaml").write_text("description: x\ngesture: counting\n")
+    check_configuration(None, ["gestures"], simulated=False, scene=load_scene("sequence"))
 
 
 def test_a_scene_records_what_it_asks_and_its_node_sections_are_checked(config, tmp_path):

@@ -1,9 +1,9 @@
 # The same for the index finger (Sec. V, Fig. 10a): the hand hangs fingers down (tilted 15 deg), opens,
 # the 60 mm ball is put against the palm, and the index finger curls under it (`hook_ball_index`):
-# carried.
-description: the hand hanging fingers down; the index finger carries a 60 mm ball against the palm (open, then hook_ball_index)
+# carried. The sequence `carry_ball_index` does both in one call.
+description: the hand hanging fingers down; the index finger carries a 60 mm ball against the palm (the sequence carry_ball_index)
 joints: all
-gesture: hook_ball_index
+gesture: carry_ball_index
 sim:
   mounting_yaw_pitch_roll_deg: [0.0, 75.0, 0.0]
   contact:

@@ -116,8 +116,9 @@ def check_configuration(
     load_hysteresis()
     if GESTURES_NODE in nodes:
         library = load_gesture_library(model=model, kinematics=kinematics)
-        if scene is not None and scene.gesture is not None and scene.gesture not in library.names:
-            raise ConfigError(f"scene {scene.name}: gesture {scene.gesture!r} is not in gestures.yaml")
+        known = {*library.names, *library.sequences}
+        if scene is not None and scene.gesture is not None and scene.gesture not in known:
+            raise ConfigError(f"scene {scene.name}: {scene.gesture!r} is no gesture or sequence of gestures.yaml")
         gesture_values = with_defaults(GESTURE_PARAMETERS, parameters.get(GESTURES_NODE, {}))
         try:
             joint_indices(gesture_values["inactive_joints"])

@@ -4,7 +4,7 @@ A scene is ``<config>/scenes/<name>.yaml``::
 
     description: two-finger pinch between thumb and index   # required, one line
     joints: [index_proximal, index_distal, thumb_proximal, thumb_distal]   # or "all" (the default)
-    gesture: pinch_tissue     # optional: the gesture the scene is for
+    gesture: pinch_tissue     # optional: the gesture or sequence the scene is for
     driver: {imu_rate_hz: 0}  # optional, also gestures, recorder, demo: that node's ros__parameters
                               # over nodes.yaml's (recorder: {topics: [...]} records what the scene asks)
     sim: {seed: 3}            # optional: sim.yaml's keys, over sim.yaml's (nested mappings merge)

@@ -43,9 +43,13 @@ class SequenceRun:
         return self.step
 
     def summary(self) -> tuple[bool, str]:
-        """(every step reached, e.g. 'counting: 10 steps, 9 reached; not reached: number_8 (...)')."""
+        """(every step reached, e.g. 'counting: 10 steps, 9 reached; not reached: number_8 (...)');
+        a last step that grasped says what holds: the hand is left holding it."""
         missed = [outcome for outcome in self.outcomes if not outcome.reached]
         text = f"{self.sequence.name}: {len(self.outcomes)} steps, {len(self.outcomes) - len(missed)} reached"
         if missed:
             text += "; " + "; ".join(outcome.summary() for outcome in missed)
+        last = self.outcomes[-1] if self.outcomes else None
+        if last is not None and last.reached and last.held:
+            text += f"; {last.gesture}: grasped, held by contact: {', '.join(last.held)}"
         return not missed and len(self.outcomes) == len(self.sequence.steps), text
