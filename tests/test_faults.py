@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -162,6 +164,9 @@ def test_a_controller_reset_is_detected_and_the_session_restored_without_a_false
     hand.command(COMMAND_PA)
     assert hand.run(3.0, lambda h: h.core.counters.reconnects == 1 and h.core.state is LinkState.CONNECTED)
     assert any("no session" in line for line in hand.log.messages("error"))
+    link = link_report(hand.core, "", False, 0.0, _latency()).values
+    assert re.fullmatch(r"[A-Z_]+ #\d+: NO_SESSION", link["last_nack"]), link["last_nack"]
+    assert int(link["frames_sent"]) > 0 and int(link["bytes_received"]) > int(link["frames_ok"]) > 0
     assert hand.core.counters.frames_lost < 10  # the controller's sequence restarted: not tens of thousands lost
     assert hand.run(3.0, lambda h: np.abs(h.samples[-1].pressure_pa).max() < 3e3)  # vented by the handshake
     angles = np.array([s.angle_rad for s in hand.samples])

@@ -14,7 +14,7 @@ from enum import IntEnum
 import numpy as np
 
 from osor_msgs_py.layout import CHAMBER_NAMES, IMU_NAMES, JOINT_NAMES
-from osor_protocol.messages import StatusFlag
+from osor_protocol.messages import MsgType, Nack, StatusFlag
 
 from .core import DriverCore, LinkState
 from .guard import SETTLED_PA
@@ -69,6 +69,17 @@ def _names(names: tuple[str, ...], mask: np.ndarray) -> str:
     return ", ".join(names[i] for i in np.flatnonzero(mask))
 
 
+def _nack_text(nack: Nack | None) -> str:
+    """e.g. 'SETPOINTS #41: NO_SESSION'; 'none' before the controller has rejected anything."""
+    if nack is None:
+        return "none"
+    try:
+        kind = MsgType(nack.rejected_type).name
+    except ValueError:
+        kind = f"type 0x{nack.rejected_type:02x}"
+    return f"{kind} #{nack.rejected_seq}: {nack.reason.name}"
+
+
 def link_report(core: DriverCore, port: str, low_latency: bool, rate_hz: float, latency: LatencyWindow) -> Report:
     decoder, counters, status = core.decoder_stats, core.counters, core.last_status
     if core.state is not LinkState.CONNECTED:
@@ -84,7 +95,9 @@ def link_report(core: DriverCore, port: str, low_latency: bool, rate_hz: float, 
         "state": core.state.value,
         "stale": str(core.stale),
         "telemetry_rate_hz": f"{rate_hz:.1f}",
+        "bytes_received": str(decoder.bytes_received),
         "frames_ok": str(decoder.frames_ok),
+        "frames_sent": str(counters.frames_sent),
         "crc_errors": str(decoder.crc_errors),
         "framing_errors": str(decoder.framing_errors + decoder.oversize_dropped),
         "frames_lost": str(counters.frames_lost),
@@ -92,6 +105,7 @@ def link_report(core: DriverCore, port: str, low_latency: bool, rate_hz: float, 
         "clock_resyncs": str(counters.clock_resyncs),
         "message_errors": str(counters.message_errors),
         "nacks": str(counters.nacks),
+        "last_nack": _nack_text(core.last_nack),
         "link_losses": str(counters.link_losses),
         "reconnects": str(counters.reconnects),
         "controller_rx_crc_errors": str(status.rx_crc_errors) if status else "unknown",

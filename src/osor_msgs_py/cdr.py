@@ -133,7 +133,7 @@ class ImuCdr:
         self._stamp = writer.stamp()
         writer.string(frame_id)
         self._orientation = writer.doubles(np.zeros(4))  # x, y, z, w
-        self._orientation_covariance = writer.doubles(np.zeros(9))
+        writer.doubles(np.zeros(9))  # orientation covariance: its first entry is written with the orientation
         self._angular_velocity = writer.doubles(np.zeros(3))
         writer.doubles(np.zeros(9))
         self._linear_acceleration = writer.doubles(np.zeros(3))
