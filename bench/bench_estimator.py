@@ -13,7 +13,7 @@ Errors exclude the first second (every method converging). Costs are per tick fo
 including angle extraction. Prints Markdown for docs/BENCHMARKS.md.
 
     .venv/bin/python bench/bench_estimator.py [--seconds 60] [--seeds 1 2 3]
-        [--sections compare noise gyro targets pareto hour]
+        [--sections compare noise gyro targets biases pareto hour]
 """
 
 from __future__ import annotations
@@ -323,13 +323,13 @@ def noisy_mems(rate: float) -> dict[str, float]:
 
 
 def target_run(
-    seed: int, rate: float, seconds: float, dropped: float, mounting_deg: float = 0.0
+    seed: int, rate: float, seconds: float, dropped: float, mounting_deg: float = 0.0, **imu_changes: float
 ) -> tuple[Run, EstimatorSettings, np.ndarray]:
     """A run of a noisy MEMS hand with no rest calibration: 0.1 deg/s/sqrt(Hz) gyro noise density,
-    0.5 deg/s gyro bias, 0.02 g accelerometer noise, 5 mg accelerometer bias, and the chips
-    ``mounting_deg`` (1 sigma per axis) off the mountings both the filter and the anchor are told;
-    also the chips' true mountings (13, 3, 3)."""
-    imu = noisy_mems(rate)
+    0.5 deg/s gyro bias, 0.02 g accelerometer noise, 5 mg accelerometer bias (``imu_changes``:
+    ``ImuSettings`` values instead), and the chips ``mounting_deg`` (1 sigma per axis) off the
+    mountings both the filter and the anchor are told; also the chips' true mountings (13, 3, 3)."""
+    imu = noisy_mems(rate) | imu_changes
     run = make_run(
         seed, rate, seconds, drop_probability=dropped, mounting_error_std_rad=float(np.deg2rad(mounting_deg)), **imu
     )
@@ -379,6 +379,29 @@ def targets(args: argparse.Namespace, best: dict[str, object]) -> None:
     print()
 
 
+def biases(args: argparse.Namespace, best: dict[str, object]) -> None:
+    """The noisy MEMS hand at 200 Hz with larger and smaller sensor biases than its own: gyro
+    biases (the hinge filter learns them online from its default prior; imufusion is told them by
+    its rest calibration), then accelerometer biases (which the filter learns only if asked)."""
+    gain, seconds = best.get("imufusion", 0.5), args.seconds
+    columns = "hinge RMS deg | hinge max deg | imufusion RMS deg | imufusion max deg"
+    print("### Gyro biases (200 Hz, seeds 4-9, the noisy MEMS hand otherwise)\n")
+    print(
+        f"| gyro bias, constant part, 1 sigma per axis (0.1 deg/s drifting on top) | {columns} |\n|---|---|---|---|---|"
+    )
+    for bias_dps in (0.0, 0.5, 1.0, 2.0):
+        spans = _target_spans(gain, 200.0, seconds, 0.0, imu={"gyro_bias_std_rad_s": float(np.deg2rad(bias_dps))})
+        print(f"| {bias_dps} deg/s | {spans} |")
+    print("\n### Accelerometer biases (200 Hz, seeds 4-9, the noisy MEMS hand otherwise)\n")
+    print(f"| accelerometer bias, 1 sigma per axis | hinge filter | {columns} |\n|---|---|---|---|---|---|")
+    for bias_mg in (0.0, 2.0, 5.0):
+        imu = {"accel_bias_std_m_s2": bias_mg * 1e-3 * G}
+        learnt = {"accel_bias_std_m_s2": 0.05}
+        for label, changes in (("defaults", {}), ("biases learnt (`accel_bias_std_m_s2` 0.05)", learnt)):
+            print(f"| {bias_mg:.0f} mg | {label} | {_target_spans(gain, 200.0, seconds, 0.0, imu=imu, **changes)} |")
+    print()
+
+
 def _target_spans(
     gain: float,
     rate: float,
@@ -387,13 +410,15 @@ def _target_spans(
     mounting_deg: float = 0.0,
     *,
     true_tilts: bool = False,
+    imu: dict[str, float] | None = None,
     **changes: float,
 ) -> str:
     """Each error's range over the target seeds, hinge filter (its settings with ``changes``, on
-    frames with the chips' true tilts if ``true_tilts``) then imufusion, as table cells."""
+    frames with the chips' true tilts if ``true_tilts``) then imufusion, as table cells; ``imu``:
+    the IMUs' specification changed so (``target_run``)."""
     rows = []
     for seed in TARGET_SEEDS:
-        run, settings, mounting = target_run(seed, rate, seconds, dropped, mounting_deg)
+        run, settings, mounting = target_run(seed, rate, seconds, dropped, mounting_deg, **(imu or {}))
         settings = dataclasses.replace(settings, **changes)
         frames = true_tilts_frames(mounting) if true_tilts else None
         ours = errors(run, run_hinge(run, settings, frames=frames)[0])
@@ -472,7 +497,7 @@ def hour(args: argparse.Namespace) -> None:
     print()
 
 
-SECTIONS = ("compare", "noise", "gyro", "targets", "pareto", "hour")
+SECTIONS = ("compare", "noise", "gyro", "targets", "biases", "pareto", "hour")
 
 
 def main() -> None:
@@ -486,7 +511,7 @@ def main() -> None:
     parser.add_argument("--sections", nargs="+", choices=SECTIONS, default=list(SECTIONS))
     args = parser.parse_args()
     print(f"Machine: {platform.machine()}, Python {platform.python_version()}, numpy {np.__version__}\n")
-    best = sweep_anchors(args) if {"compare", "noise", "gyro", "targets"} & set(args.sections) else {}
+    best = sweep_anchors(args) if {"compare", "noise", "gyro", "targets", "biases"} & set(args.sections) else {}
     if "compare" in args.sections:
         compare(args, best)
     if "noise" in args.sections:
@@ -495,6 +520,8 @@ def main() -> None:
         gyro_noise(args, best)
     if "targets" in args.sections:
         targets(args, best)
+    if "biases" in args.sections:
+        biases(args, best)
     if "pareto" in args.sections:
         pareto(args)
     if "hour" in args.sections:

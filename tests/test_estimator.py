@@ -38,11 +38,13 @@ def _new_filter(kinematics, hand_model, settings: EstimatorSettings = TOLD) -> H
     return HingeFilter(JointFrames.from_kinematics(kinematics), settings, hand_model.rest_angle_rad)
 
 
-@pytest.mark.parametrize("seed", [4, 5])
-def test_tracks_fast_motion_and_a_turning_wrist_within_the_targets(kinematics, hand_model, seed):
-    """The estimator's targets (0.7 deg RMS, 3 deg max) with no rest calibration, after 1 s to converge."""
+@pytest.mark.parametrize(("seed", "gyro_bias_deg_s"), [(4, 0.5), (5, 0.5), (6, 2.0)])
+def test_tracks_fast_motion_and_a_turning_wrist_within_the_targets(kinematics, hand_model, seed, gyro_bias_deg_s):
+    """The estimator's targets (0.7 deg RMS, 3 deg max) with no rest calibration, after 1 s to
+    converge, up to the noise sweep's largest gyro bias."""
     rate = 200.0
-    chunk = _scenario(kinematics, hand_model, seed, rate).chunk(int(20 * rate))
+    scenario = _scenario(kinematics, hand_model, seed, rate, gyro_bias_std_rad_s=np.deg2rad(gyro_bias_deg_s))
+    chunk = scenario.chunk(int(20 * rate))
     error = np.rad2deg(_track(_new_filter(kinematics, hand_model), chunk) - chunk.angle_rad)[int(rate) :]
     assert np.sqrt(np.mean(error**2)) < 0.7
     assert np.abs(error).max() < 3.0
@@ -170,9 +172,17 @@ def test_dropped_samples_and_jittered_timestamps_are_survived(kinematics, hand_m
     assert np.abs(error).max() < 5.0
 
 
-def test_learns_each_joint_rate_bias_online(kinematics, hand_model):
+@pytest.mark.parametrize("gyro_bias_deg_s", [0.5, 2.0])  # the benchmark's, and the noise sweep's largest
+def test_learns_each_joint_rate_bias_online(kinematics, hand_model, gyro_bias_deg_s):
     rate = 200.0
-    scenario = _scenario(kinematics, hand_model, 7, rate, gyro_bias_drift_std_rad_s=0.0)
+    scenario = _scenario(
+        kinematics,
+        hand_model,
+        7,
+        rate,
+        gyro_bias_std_rad_s=np.deg2rad(gyro_bias_deg_s),
+        gyro_bias_drift_std_rad_s=0.0,
+    )
     estimator = _new_filter(kinematics, hand_model)
     _track(estimator, scenario.chunk(int(30 * rate)))
     frames = JointFrames.from_kinematics(kinematics)
