@@ -2,6 +2,7 @@
 
 osor up         start the graph (simulated hand by default) and run it
 osor sim        run only the simulated hand on a pseudo-terminal
+osor scenes     list the scenes, or describe one
 osor replay     republish a recording with its timing
 osor info       summarise an MCAP recording
 osor recover    rebuild a complete, indexed MCAP file from one cut short
