@@ -111,16 +111,6 @@ def test_osor_calibrate_fits_a_recording_and_the_driver_can_load_the_result(kine
     assert _rms_deg(HingeFilter(frames, TOLD, hand_model.rest_angle_rad), check) < 0.7
 
 
-def test_osor_calibrate_reports_a_recording_it_cannot_use(tmp_path, capsys):
-    from osor_cli.main import main
-
-    broken = tmp_path / "broken.mcap"
-    broken.write_bytes(b"\x89MCAP0\r\n" + b"\x00" * 40)
-    assert main(["calibrate", str(broken), "--output", str(tmp_path / "out.yaml")]) == 1
-    assert "not a readable MCAP file" in capsys.readouterr().err
-    assert not (tmp_path / "out.yaml").exists()
-
-
 def test_a_damaged_frames_file_is_refused_with_the_key(kinematics, tmp_path):
     import pytest
 

@@ -12,7 +12,8 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from osor_record.msgdefs import MessageDefinitionError, message_definition, type_hash
-from osor_record.summary import RecordingReadError, summarize
+from osor_record.scan import RecordingReadError
+from osor_record.summary import summarize
 from osor_record.writer import QosSpec, RecordingError, Ros2McapWriter
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)

@@ -25,6 +25,7 @@ from osor_record.recording import (
     wanted,
 )
 from osor_record.recover import recover
+from osor_record.scan import RecordingReadError
 from osor_record.summary import summarize
 from osor_record.writer import QosSpec, RecordingError
 
@@ -216,7 +217,7 @@ def test_a_file_cut_anywhere_recovers_every_complete_chunk(session, tmp_path: Pa
         truncated.write_bytes(data[:cut])
         target = tmp_path / "recovered.mcap"
         if cut < 8:  # not even the magic
-            with pytest.raises(RecordingError, match="not an MCAP file"):
+            with pytest.raises(RecordingReadError, match="not an MCAP file"):
                 recover(truncated, target, overwrite=True)
             assert not target.exists()
             continue
@@ -243,3 +244,22 @@ def test_recovery_stops_at_a_damaged_chunk_and_refuses_to_destroy_anything(sessi
     with pytest.raises(RecordingError, match=r"cannot read .*missing\.mcap"):
         recover(tmp_path / "missing.mcap", tmp_path / "other.mcap")
     assert not (tmp_path / "other.mcap").exists()
+
+
+@pytest.mark.parametrize(
+    "content", [b"not an mcap file at all" * 10, b"\x89MCAP0\r\n", b"\x89MCAP0\r\n" + b"\x00" * 40, b""]
+)
+@pytest.mark.parametrize(
+    "command",
+    [["info"], ["analyze"], ["estimate", "-o", "out.csv"], ["recover", "-o", "out.mcap"],
+     ["calibrate", "--output", "out.yaml"], ["replay"]],
+)  # fmt: skip
+def test_each_command_reading_a_recording_says_a_file_is_not_mcap(tmp_path, capsys, monkeypatch, command, content):
+    from osor_cli.main import main
+
+    garbage = tmp_path / "garbage.mcap"
+    garbage.write_bytes(content)
+    monkeypatch.chdir(tmp_path)
+    assert main([command[0], str(garbage), *command[1:]]) != 0
+    assert "garbage.mcap: not an MCAP file" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["garbage.mcap"]  # nothing written

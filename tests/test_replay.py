@@ -28,7 +28,7 @@ from osor_record.replay import (
     replay_qos,
     replay_topics,
 )
-from osor_record.summary import RecordingReadError
+from osor_record.scan import RecordingReadError
 from osor_record.writer import QosSpec, qos_yaml
 
 from .domains import REPLAY, worker_domain

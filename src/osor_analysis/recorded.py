@@ -23,7 +23,7 @@ from osor_msgs_py.names import (
 )
 from osor_record.channels import ChannelMessages, Progress, read_channels
 from osor_record.decode import DecodeError, decode_arrays, decode_imus, decode_joint_states
-from osor_record.summary import RecordingReadError
+from osor_record.scan import RecordingReadError
 
 
 @dataclass(frozen=True)

@@ -148,7 +148,8 @@ def _table(headers: list[str], rows: list[list[object]]) -> list[str]:
 
 def to_text(analysis: Analysis) -> str:
     data = to_json(analysis)
-    lines = [f"{data['file']} (counts from its {data['counts_from']})"]
+    source = "its summary section" if data["counts_from"] == "summary section" else data["counts_from"]
+    lines = [f"{data['file']} (counts from {source})"]
     if data["topics"]:
         lines += ["", "topics"]
         lines += _table(

@@ -31,8 +31,8 @@ from osor_estimator import JointFrames
 from osor_estimator.calibration import calibrate
 from osor_estimator.frames_file import save_joint_frames
 from osor_kinematics import load_hand_kinematics
-from osor_record.imu_series import read_imu_series
-from osor_record.summary import RecordingReadError
+from osor_msgs_py.names import IMU_TOPICS, qualified
+from osor_record.scan import RecordingReadError
 
 #: Fewer motion samples than this cannot constrain 12 axis pairs.
 MIN_MOTION_SAMPLES = 200
@@ -42,7 +42,8 @@ RECORDED_PERIOD_S = 0.02
 
 def run_calibrate(recording: Path, output: Path, rest_seconds: float, namespace: str) -> int:
     try:
-        series = read_imu_series(recording, namespace)
+        imu_topics = tuple(qualified(topic, namespace) for topic in IMU_TOPICS)
+        series = read_recorded_hand(recording, namespace, pressures=False, imu_topics=imu_topics).imu
     except RecordingReadError as error:
         print(f"osor calibrate: {error}", file=sys.stderr)
         return 1

@@ -69,7 +69,7 @@ def add_commands(commands: argparse._SubParsersAction, namespace_type) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from osor_record.summary import RecordingReadError
+    from osor_record.scan import RecordingReadError
     from osor_record.writer import RecordingError
 
     command = {"info": _info, "recover": _recover, "analyze": _analyze, "estimate": _estimate}[args.command]

@@ -63,7 +63,7 @@ def add_command(commands: argparse._SubParsersAction) -> None:
 
 def run_replay(args: argparse.Namespace) -> int:
     from osor_record.replay import ReplaySettings, recording_files, replay_topics
-    from osor_record.summary import RecordingReadError
+    from osor_record.scan import RecordingReadError
 
     try:
         settings = ReplaySettings(

@@ -26,8 +26,7 @@ import numpy as np
 import zstandard
 from mcap.records import Channel, Message, Schema
 
-from .scan import BROKEN_INPUT, RecordScan
-from .summary import RecordingReadError
+from .scan import BROKEN_INPUT, RecordingReadError, RecordScan
 from .summary_section import readable_summary
 
 _RECORD_HEADER = 9  # opcode u8 + length u64
@@ -68,7 +67,7 @@ def read_channels(path: Path, topics: Iterable[str], progress: Progress | None =
             if summary is not None and summary.chunk_indexes and _indexed(summary):
                 return _by_index(stream, summary, wanted, progress)
             stream.seek(0)
-            return _by_scan(stream, path.stat().st_size, wanted, progress)
+            return _by_scan(stream, path, wanted, progress)
     except OSError as error:
         raise RecordingReadError(f"{path}: cannot read: {error.strerror}") from None
     except BROKEN_INPUT as error:
@@ -172,13 +171,14 @@ def _gather(records: np.ndarray, entries: np.ndarray, collector: _Collector) -> 
         collector.add(times, [blob[a : a + n] for a, n in zip(first.tolist(), data_lengths.tolist(), strict=True)])
 
 
-def _by_scan(stream, size: int, wanted: set[str] | None, progress: Progress | None) -> dict[str, ChannelMessages]:
+def _by_scan(stream, path: Path, wanted: set[str] | None, progress: Progress | None) -> dict[str, ChannelMessages]:
     """Every complete record, for files with no summary section (or no message indexes); ``wanted``
     None takes every topic."""
     schemas: dict[int, str] = {}
     channels: dict[int, Channel] = {}
     found: dict[int, tuple[list[int], list[bytes]]] = {}
-    for record in RecordScan(stream, size):
+    scan = RecordScan(stream, path)
+    for record in scan:
         if isinstance(record, Message):
             if record.channel_id in found:
                 times, payloads = found[record.channel_id]
@@ -190,7 +190,7 @@ def _by_scan(stream, size: int, wanted: set[str] | None, progress: Progress | No
         elif isinstance(record, Schema):
             schemas[record.id] = record.name
     if progress is not None:
-        progress(size)
+        progress(scan.size)
     result = {}
     for cid, channel in channels.items():
         times, payloads = found[cid]
@@ -217,7 +217,7 @@ def read_log_times(path: Path) -> dict[str, np.ndarray]:
             summary = readable_summary(stream, path)
             if summary is None or not summary.chunk_indexes or not _indexed(summary):
                 stream.seek(0)
-                found = _by_scan(stream, path.stat().st_size, None, None)
+                found = _by_scan(stream, path, None, None)
                 return {topic: messages.log_time_ns for topic, messages in found.items()}
             times: dict[int, list[np.ndarray]] = {cid: [] for cid in summary.channels}
             for index in summary.chunk_indexes:

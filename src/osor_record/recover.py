@@ -37,14 +37,13 @@ def recover(source: Path, target: Path, *, overwrite: bool = False) -> RecoveryR
     if target.resolve() == source.resolve():
         raise RecordingError(f"{target}: recovering into the file being recovered would destroy it")
     try:
-        size = source.stat().st_size
         input_stream = source.open("rb")
     except OSError as error:
         raise RecordingError(f"cannot read {source}: {error.strerror}") from None
     partial = target.with_name(f".{target.name}.partial")  # renamed to target once complete
     try:
         with input_stream, partial.open("wb") as output_stream:
-            report = _copy(input_stream, output_stream, size)
+            report = _copy(input_stream, output_stream, source)
         partial.replace(target)
     except OSError as error:
         raise RecordingError(f"cannot write {target}: {error.strerror}") from None
@@ -53,10 +52,10 @@ def recover(source: Path, target: Path, *, overwrite: bool = False) -> RecoveryR
     return report
 
 
-def _copy(input_stream, output_stream, size: int) -> RecoveryReport:
+def _copy(input_stream, output_stream, source: Path) -> RecoveryReport:
     """Record by record; each input chunk becomes an output chunk, so a file whose chunks hold one
     topic each (this recorder's) keeps them so, and its readers' speed."""
-    scan = RecordScan(input_stream, size)
+    scan = RecordScan(input_stream, source)
     copy = _Copy(output_stream)
     chunks = 0
     for record in scan:
@@ -64,10 +63,8 @@ def _copy(input_stream, output_stream, size: int) -> RecoveryReport:
             copy.writer.flush()  # the chunk before this record's: closed as it was in the input
         chunks = scan.chunks
         copy.add(record)
-    if copy.writer is None:
-        raise RecordingError(f"not an MCAP file: {scan.stopped}")
-    copy.writer.finish()
-    return RecoveryReport(copy.messages, scan.chunks, scan.complete, scan.stopped, scan.bytes_read, size)
+    copy.writer.finish()  # a scan without a header record raises
+    return RecoveryReport(copy.messages, scan.chunks, scan.complete, scan.stopped, scan.bytes_read, scan.size)
 
 
 class _Copy:

@@ -26,8 +26,7 @@ import yaml
 from mcap.reader import make_reader
 from mcap.records import Channel, Message, Schema
 
-from .scan import RecordScan
-from .summary import RecordingReadError
+from .scan import RecordingReadError, RecordScan
 from .summary_section import readable_summary
 from .writer import QosSpec
 
@@ -172,7 +171,7 @@ def _channels(path: Path) -> list[tuple[Channel, str, int]]:
     schemas: dict[int, str] = {}
     channels = []
     with path.open("rb") as stream:
-        for record in RecordScan(stream, path.stat().st_size):
+        for record in RecordScan(stream, path):
             if isinstance(record, Schema):
                 schemas[record.id] = record.name
             elif isinstance(record, Channel):
@@ -191,15 +190,15 @@ def messages(files: list[Path], topics: set[str], start_ns: int | None) -> Itera
                     yield message.log_time, channel.topic, message.data
                 continue
             stream.seek(0)
-            yield from _scanned(stream, path.stat().st_size, topics, start_ns)
+            yield from _scanned(stream, path, topics, start_ns)
 
 
-def _scanned(stream, size: int, topics: set[str], start_ns: int | None) -> Iterator[tuple[int, str, bytes]]:
+def _scanned(stream, path: Path, topics: set[str], start_ns: int | None) -> Iterator[tuple[int, str, bytes]]:
     """The messages of a file without a summary, in log-time order: each one is held until the
     file has reached REORDER_WINDOW_NS past it, which no chunk written later can precede."""
     names: dict[int, str] = {}
     waiting: list[tuple[int, int, str, bytes]] = []  # a heap: (log time, file order, topic, data)
-    for order, record in enumerate(RecordScan(stream, size)):
+    for order, record in enumerate(RecordScan(stream, path)):
         if isinstance(record, Channel):
             names[record.id] = record.topic
         elif (

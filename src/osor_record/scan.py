@@ -3,7 +3,8 @@
 A killed recorder, a power cut or a full disk leaves a file with no summary section and no footer,
 and maybe a chunk cut in half. Reading it record by record, chunks checked by their CRC and broken
 up into their records, gives everything up to the first record that does not make sense; the scan
-says where and why it stopped. ``osor recover`` and ``osor info`` use it for such files.
+says where and why it stopped. ``osor recover`` and ``osor info`` use it for such files. A file
+that does not even begin as MCAP (its magic and header record) is an error, not an empty recording.
 """
 
 from __future__ import annotations
@@ -11,11 +12,12 @@ from __future__ import annotations
 import struct
 import zlib
 from collections.abc import Iterator
+from pathlib import Path
 from typing import BinaryIO
 
 import zstandard
 from mcap.exceptions import EndOfFile, McapError
-from mcap.records import Chunk, Footer, McapRecord
+from mcap.records import Chunk, Footer, Header, McapRecord
 from mcap.stream_reader import StreamReader, breakup_chunk
 
 #: What reading cut-off or damaged input raises: the record layer, struct, the decompressors (lz4
@@ -23,15 +25,23 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 BROKEN_INPUT = (McapError, struct.error, ValueError, EOFError, zlib.error, zstandard.ZstdError, RuntimeError)
 
 
+class RecordingReadError(Exception):
+    """A file that is not a readable MCAP recording (not a RuntimeError: that is what a corrupt
+    lz4 frame raises, among the BROKEN_INPUT a reader turns into this)."""
+
+
 class RecordScan:
-    """Iterates over the records of ``stream`` (``size`` bytes long), a chunk's records all or none.
+    """Iterates over the records of ``stream`` (the file at ``path``, open for reading from its
+    start), a chunk's records all or none; raises RecordingReadError for a file that is not MCAP.
 
-    After the iteration: ``chunks`` read whole, ``complete`` (the footer was reached: nothing lost),
-    ``stopped`` (why reading ended), ``bytes_read`` (the end of the last complete record)."""
+    ``size``: the file's length. After the iteration: ``chunks`` read whole, ``complete`` (the
+    footer was reached: nothing lost), ``stopped`` (why reading ended), ``bytes_read`` (the end of
+    the last complete record)."""
 
-    def __init__(self, stream: BinaryIO, size: int) -> None:
+    def __init__(self, stream: BinaryIO, path: Path) -> None:
         self._stream = stream
-        self._size = size
+        self._path = path
+        self.size = path.stat().st_size
         self.chunks = 0
         self.complete = False
         self.stopped = ""
@@ -40,8 +50,9 @@ class RecordScan:
     def __iter__(self) -> Iterator[McapRecord]:
         # A length field past the end of the file is damage, not a record to allocate memory for.
         records = iter(
-            StreamReader(self._stream, emit_chunks=True, validate_crcs=True, record_size_limit=self._size).records
+            StreamReader(self._stream, emit_chunks=True, validate_crcs=True, record_size_limit=self.size).records
         )
+        header = False
         while True:
             try:  # only reading is guarded: a broken record ends the scan, a caller's bug does not hide
                 record = next(records)
@@ -52,6 +63,8 @@ class RecordScan:
                 self.stopped = self._why(error)
                 break
             self.bytes_read = self._stream.tell()
+            if isinstance(record, Header):
+                header = True
             if inner is not None:
                 self.chunks += 1
                 yield from inner
@@ -59,16 +72,18 @@ class RecordScan:
                 self.complete = True
             else:
                 yield record
+        if not header:
+            raise RecordingReadError(f"{self._path}: not an MCAP file: {self.stopped}")
         if self.complete:
             self.stopped = "the end of the file"
         elif not self.stopped:
             self.stopped = "the end of the data, with no footer"
 
     def _why(self, error: Exception) -> str:
-        if isinstance(error, EndOfFile) and self.bytes_read == self._size:
+        if isinstance(error, EndOfFile) and self.bytes_read == self.size:
             return "the file ends after a complete record, with no summary or footer (its writer never finished)"
         if isinstance(error, EndOfFile):
-            return f"a record cut off at the end of the file ({self._size - self.bytes_read} bytes of it)"
+            return f"a record cut off at the end of the file ({self.size - self.bytes_read} bytes of it)"
         return (
             f"a broken record ({type(error).__name__}: {error})"
             if str(error)

@@ -12,14 +12,10 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-from mcap.records import Channel, Header, Message, Schema
+from mcap.records import Channel, Message, Schema
 
-from .scan import BROKEN_INPUT, RecordScan
+from .scan import BROKEN_INPUT, RecordingReadError, RecordScan
 from .summary_section import summary_section
-
-
-class RecordingReadError(RuntimeError):
-    """A file that is not a readable MCAP recording."""
 
 
 @dataclass(frozen=True)
@@ -66,8 +62,8 @@ def summarize(path: Path) -> RecordingSummary:
         pass  # no summary section to be found: scan the records
     with path.open("rb") as stream:
         size = path.stat().st_size
-        scan = RecordScan(stream, size)
-        topics = _by_scan(path, scan)
+        scan = RecordScan(stream, path)
+        topics = _by_scan(scan)
     stopped = "" if scan.complete else f"stopped at byte {scan.bytes_read} of {size}: {scan.stopped}"
     return RecordingSummary(topics, False, stopped)
 
@@ -88,11 +84,10 @@ def _from_summary(summary) -> list[TopicSummary]:
     return sorted(rows, key=lambda row: row.topic)
 
 
-def _by_scan(path: Path, scan: RecordScan) -> list[TopicSummary]:
+def _by_scan(scan: RecordScan) -> list[TopicSummary]:
     schemas: dict[int, str] = {}
     channels: dict[int, tuple[str, str]] = {}  # id -> topic, type
     seen: dict[int, list[int]] = {}  # channel id -> count, first, last log time
-    header = False
     for record in scan:
         if isinstance(record, Message):
             entry = seen.setdefault(record.channel_id, [0, record.log_time, record.log_time])
@@ -103,10 +98,6 @@ def _by_scan(path: Path, scan: RecordScan) -> list[TopicSummary]:
             channels[record.id] = (record.topic, schemas.get(record.schema_id, "?"))
         elif isinstance(record, Schema):
             schemas[record.id] = record.name
-        elif isinstance(record, Header):
-            header = True
-    if not header:
-        raise RecordingReadError(f"{path}: not an MCAP file: {scan.stopped}")
     rows = [TopicSummary(*channels[channel_id], *entry) for channel_id, entry in seen.items() if channel_id in channels]
     return sorted(rows, key=lambda row: row.topic)
 

@@ -17,6 +17,9 @@ from mcap.summary import Summary
 from .scan import BROKEN_INPUT
 
 _PARSED_LIMIT = 4  # files whose summaries are kept
+#: No file shorter than this has a footer to find a summary from: the leading and trailing magic
+#: (8 bytes each) and the footer record (opcode, length, two offsets, a CRC: 29 bytes).
+_MIN_FOOTED_BYTES = 8 + 29 + 8
 _parsed: dict[tuple[str, int, int], Summary | None] = {}
 
 
@@ -24,6 +27,8 @@ def summary_section(stream: BinaryIO, path: Path) -> Summary | None:
     """The summary of ``stream`` (``path``, open for reading); None if it has none. Raises what
     mcap's reader raises on a damaged file."""
     status = os.fstat(stream.fileno())
+    if status.st_size < _MIN_FOOTED_BYTES:
+        return None  # seeking to where its footer would start would fail
     key = (str(path.resolve()), status.st_size, status.st_mtime_ns)
     if key not in _parsed:
         summary = make_reader(stream).get_summary()
