@@ -50,3 +50,14 @@ def test_plot_writes_a_png(tmp_path):
 def test_bad_arguments_are_explained(capsys, args, message):
     assert main(args) == 2
     assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "args",
+    [["model", "--plot"], ["gestures", "--gallery"], ["calibrate", "run.mcap", "--output"],
+     ["calibrate", "--actuators", "--output"]],
+)  # fmt: skip
+def test_an_output_in_a_missing_folder_is_refused_before_the_work(tmp_path, capsys, args):
+    missing = tmp_path / "no_such_folder" / "out.png"
+    assert main([*args, str(missing)]) == 1
+    assert f"cannot write {missing}: no folder {missing.parent}" in capsys.readouterr().err

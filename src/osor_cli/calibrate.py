@@ -16,7 +16,6 @@ measured curves with the fitted and the nominal model.
 from __future__ import annotations
 
 import datetime
-import os
 import sys
 from pathlib import Path
 
@@ -34,6 +33,8 @@ from osor_kinematics import load_hand_kinematics
 from osor_msgs_py.names import IMU_TOPICS, qualified
 from osor_record.scan import RecordingReadError
 
+from .outputs import unwritable
+
 #: Fewer motion samples than this cannot constrain 12 axis pairs.
 MIN_MOTION_SAMPLES = 200
 #: A recorded sweep is read at this sample period (the live sweep's command period).
@@ -41,6 +42,9 @@ RECORDED_PERIOD_S = 0.02
 
 
 def run_calibrate(recording: Path, output: Path, rest_seconds: float, namespace: str) -> int:
+    if problem := unwritable(output):
+        print(f"osor calibrate: cannot write {output}: {problem}", file=sys.stderr)
+        return 1
     try:
         imu_topics = tuple(qualified(topic, namespace) for topic in IMU_TOPICS)
         series = read_recorded_hand(recording, namespace, pressures=False, imu_topics=imu_topics).imu
@@ -74,7 +78,7 @@ def run_calibrate_actuators(
 ) -> int:
     """Sweep the running graph (or read ``recording``), fit, write ``output`` (and ``plot``)."""
     for path in (output, plot):
-        if path is not None and (problem := _unwritable(path)):
+        if path is not None and (problem := unwritable(path)):
             print(f"osor calibrate: cannot write {path}: {problem}", file=sys.stderr)
             return 1
     try:
@@ -113,18 +117,6 @@ def run_calibrate_actuators(
         )
         print(f"wrote {plot}")
     return 0
-
-
-def _unwritable(path: Path) -> str:
-    """Why ``path`` cannot be written ("" if it can): found out before a sweep, not after it."""
-    folder = path.parent
-    if path.is_dir():
-        return "it is a folder"
-    if not folder.is_dir():
-        return f"no folder {folder}"
-    if not os.access(folder, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
-        return "not writable"
-    return ""
 
 
 def _sweep_live(namespace: str, sweep: ActuatorSweep) -> tuple[np.ndarray, np.ndarray, str]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +12,8 @@ from osor_actuator import load_hand_model
 from osor_gestures.library import GestureLibrary, load_gesture_library
 from osor_kinematics import load_hand_kinematics
 from osor_msgs_py.layout import JOINT_NAMES
+
+from .outputs import unwritable
 
 
 def gestures_document(library: GestureLibrary) -> dict:
@@ -35,6 +38,9 @@ def gestures_document(library: GestureLibrary) -> dict:
 def run_gestures(as_json: bool, gallery: Path | None = None) -> int:
     model, kinematics = load_hand_model(), load_hand_kinematics()
     library = load_gesture_library(model=model, kinematics=kinematics)
+    if gallery is not None and (problem := unwritable(gallery)):
+        print(f"osor gestures: cannot write {gallery}: {problem}", file=sys.stderr)
+        return 1
     if gallery is not None:
         from .gallery import plot_gallery
 

@@ -19,6 +19,8 @@ from osor_actuator.curves import chambers_of, finger_of, sweep
 from osor_config import ConfigError
 from osor_msgs_py.layout import DEFAULT_MAX_PRESSURE_PA, DEFAULT_MIN_PRESSURE_PA, JOINT_NAMES, joint_index
 
+from .outputs import unwritable
+
 
 def parse_range_kpa(text: str) -> np.ndarray:
     """'LOW:HIGH:STEP' in kPa -> pressures in Pa (inclusive of HIGH when it falls on a step)."""
@@ -106,6 +108,9 @@ def run_model(joint: str | None, pressures: str, angles: str | None, as_json: bo
     if joint is not None and joint not in JOINT_NAMES:
         print(f"osor model: unknown joint {joint!r}; valid: {', '.join(JOINT_NAMES)}", file=sys.stderr)
         return 2
+    if plot is not None and (problem := unwritable(plot)):
+        print(f"osor model: cannot write {plot}: {problem}", file=sys.stderr)
+        return 1
     model = load_hand_model()
     if plot is not None:
         from .model_plot import plot_curves
