@@ -69,11 +69,11 @@ def test_the_ball_scene_closes_a_finger_on_the_ball_and_reports_the_grasp(domain
 
             assert spin_until(executor, grasp_reported, 5.0), reports[-1:]
 
-            def resting() -> bool:  # the controller streams at its idle rate: the hand is at rest
+            def resting() -> bool:  # the controller says it streams at its idle rate: the hand is at rest
                 values = {v.key: v.value for v in links[-1].values} if links else {}
-                return float(values.get("telemetry_rate_hz", "inf")) < 20.0
+                return values.get("controller_idle") == "True"
 
-            assert spin_until(executor, resting, 10.0), links[-1:]
+            assert spin_until(executor, resting, 20.0), links[-1:]
     finally:
         os.killpg(process.pid, signal.SIGINT)
         output, _ = process.communicate(timeout=30)

@@ -8,6 +8,7 @@ from osor_config import ConfigError
 from osor_config.parameters import with_defaults
 from osor_driver.core import DriverSettings
 from osor_driver.decimation import RateGate
+from osor_driver.diagnostics import LatencyWindow, link_report
 from osor_driver.parameters import DRIVER_PARAMETERS, settings_from_parameters
 from osor_protocol.messages import (
     Heartbeat,
@@ -153,12 +154,18 @@ def test_the_driver_publishes_an_idle_hand_as_measured_and_a_command_at_the_full
     assert all(s.joint_valid.all() for s in idle)
     assert np.abs(idle[-1].angle_rad - hand.plant.angle_rad).max() < LIVE_ANGLE_TOLERANCE_RAD
     assert not hand.log.messages("warning") and not hand.log.messages("error")
+    assert _link(hand)["controller_idle"] == "True"
     hand.samples.clear()
     hand.command(40e3)
     hand.run(0.1)
     times_s = np.array([s.device_time_s for s in hand.samples])
     assert len(times_s) >= 19 and np.diff(times_s).max() < 0.006  # every fifth frame of 1 kHz again
     assert not any(StatusFlag.IDLE in s.status for s in hand.samples)
+    assert _link(hand)["controller_idle"] == "False"
+
+
+def _link(hand: SimulatedHand) -> dict[str, str]:
+    return link_report(hand.core, "", False, 0.0, LatencyWindow()).values
 
 
 @pytest.mark.parametrize("idle_hz", [DriverSettings().idle_telemetry_rate_hz, 5])

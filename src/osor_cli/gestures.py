@@ -36,11 +36,11 @@ def gestures_document(library: GestureLibrary) -> dict:
 
 
 def run_gestures(as_json: bool, gallery: Path | None = None) -> int:
-    model, kinematics = load_hand_model(), load_hand_kinematics()
-    library = load_gesture_library(model=model, kinematics=kinematics)
     if gallery is not None and (problem := unwritable(gallery)):
         print(f"osor gestures: cannot write {gallery}: {problem}", file=sys.stderr)
         return 1
+    model, kinematics = load_hand_model(), load_hand_kinematics()
+    library = load_gesture_library(model=model, kinematics=kinematics)
     if gallery is not None:
         from .gallery import plot_gallery
 

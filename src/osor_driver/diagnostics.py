@@ -95,6 +95,9 @@ def link_report(core: DriverCore, port: str, low_latency: bool, rate_hz: float, 
         "state": core.state.value,
         "stale": str(core.stale),
         "telemetry_rate_hz": f"{rate_hz:.1f}",
+        # The controller's own word that the hand is at rest and it streams at the idle rate (a
+        # rate measured low may also be frames lost or a controller starved of CPU).
+        "controller_idle": str(bool(core.last_sample.status & StatusFlag.IDLE)) if core.last_sample else "unknown",
         "bytes_received": str(decoder.bytes_received),
         "frames_ok": str(decoder.frames_ok),
         "frames_sent": str(counters.frames_sent),
