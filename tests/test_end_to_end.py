@@ -85,6 +85,36 @@ def test_the_ball_scene_closes_a_finger_on_the_ball_and_reports_the_grasp(domain
     assert "osor-sim: stopped; watchdog trips 0," in output, output
 
 
+def test_a_hook_scene_carries_its_ball_with_one_sequence_call(domain, monkeypatch):
+    """The scene's sequence as one call: the hand opens, the ball is put against the palm, the
+    finger curls under it; the answer names what holds it, and the simulated hand, once at rest,
+    says the finger carries it."""
+    process = osor("up", "--scene", "hook_ball_middle", "--duration", "60", domain=domain)
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    try:
+        with user_node("e2e_carry") as (executor, node):
+            links: list[DiagnosticStatus] = []
+
+            def keep(array: DiagnosticArray) -> None:
+                links.extend(status for status in array.status if status.name.endswith(": link"))
+
+            node.create_subscription(DiagnosticArray, "/diagnostics", keep, 10)
+            reply = call_gesture(executor, node, "carry_ball_middle", 30.0)
+            assert reply.success, reply.message
+            assert "hook_ball_middle: grasped, held by contact: middle_proximal" in reply.message, reply.message
+
+            def resting() -> bool:
+                values = {v.key: v.value for v in links[-1].values} if links else {}
+                return values.get("controller_idle") == "True"
+
+            assert spin_until(executor, resting, 20.0), links[-1:]
+    finally:
+        os.killpg(process.pid, signal.SIGINT)
+        output, _ = process.communicate(timeout=30)
+    assert process.returncode == 0, output
+    assert re.search(r"osor-sim: ball: carried \(palm_base, (middle_proximal, )?middle_distal touching", output), output
+
+
 def test_a_separate_process_reads_joint_states_and_calls_gestures(tmp_path, domain, monkeypatch, hand_model):
     """... and a Ctrl-C vents the pressurised hand, recorded, before the recording is finalised."""
     recording = tmp_path / "up.mcap"
