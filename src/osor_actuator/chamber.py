@@ -263,11 +263,17 @@ class ChamberBank:
         return energy, slope
 
     def _unit_elastic_curvature_at_rest(self) -> np.ndarray:
-        """d^2 U_el,u / dphi^2 at 0 (opening side), by central differences of the analytic slope."""
+        """d^2 U_el,u / dphi^2 at 0 (opening side), by central differences of the analytic slope;
+        a degenerate geometry, whose creases cannot fold at rest, is refused here by name."""
         h = np.full(self.size, _FD_STEP)
-        up = self._unit_elastic(h, self._kinematics(h), with_energy=False)[1]
-        down = self._unit_elastic(-h, self._kinematics(-h), with_energy=False)[1]
-        return (up - down) / (2 * _FD_STEP)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            up = self._unit_elastic(h, self._kinematics(h), with_energy=False)[1]
+            down = self._unit_elastic(-h, self._kinematics(-h), with_energy=False)[1]
+            curvature = (up - down) / (2 * _FD_STEP)
+        broken = ~np.isfinite(curvature)
+        if broken.any():
+            raise self._not_finite(int(np.flatnonzero(broken)[0]))
+        return curvature
 
     # ---- segment level --------------------------------------------------------------------------------
 
@@ -359,21 +365,22 @@ class ChamberBank:
         found = cached_arrays("chamber_bracket", inputs, self._find_bracket)
         return found["low"], found["high"]
 
+    def _not_finite(self, chamber: int) -> ModelDomainError:
+        return ModelDomainError(
+            f"chamber {chamber}: the model is not finite over its angle range (a degenerate geometry, "
+            f"e.g. Z walls that barely fold: (b2 - a2) / 2 = {self.g.dz[chamber] * 1e3:.4g} mm)"
+        )
+
     def _find_bracket(self) -> dict[str, np.ndarray]:
         m = self.g.m
         low = 2 * m * self.g.phi_low
         high = np.minimum(2 * m * self.g.phi_flat * (1 - 1e-9), self.stop_high + STOP_MARGIN_RAD)
         fraction = np.linspace(0.0, 1.0, MONOTONICITY_GRID_POINTS)[:, None]
         beta = low + (high - low) * fraction
-        with np.errstate(invalid="ignore", divide="ignore"):
-            pressure = self._unbounded_pressure(beta)
+        pressure = self._unbounded_pressure(beta)
         broken = ~np.isfinite(pressure).all(axis=0)
         if broken.any():
-            chamber = int(np.flatnonzero(broken)[0])
-            raise ModelDomainError(
-                f"chamber {chamber}: the model is not finite over its angle range (a degenerate geometry, "
-                f"e.g. Z walls that barely fold: (b2 - a2) / 2 = {self.g.dz[chamber] * 1e3:.4g} mm)"
-            )
+            raise self._not_finite(int(np.flatnonzero(broken)[0]))
         falls = np.diff(pressure, axis=0) <= 0.0  # between grid points k and k + 1
         opening, closing = falls & (beta[:-1] >= 0.0), falls & (beta[1:] <= 0.0)
         columns, last = np.arange(self.size), MONOTONICITY_GRID_POINTS - 1
@@ -410,9 +417,11 @@ class ChamberBank:
         return above
 
     def _unbounded_pressure(self, beta: np.ndarray) -> np.ndarray:
-        """P(beta) = U'(beta) / V'(beta) without the bracket (for finding the bracket)."""
-        volume_slope, energy_slope = self.slopes(beta)
-        return energy_slope / volume_slope
+        """P(beta) = U'(beta) / V'(beta) without the bracket (for finding the bracket): not finite
+        where a degenerate geometry's creases cannot fold, which the search checks for itself."""
+        with np.errstate(invalid="ignore", divide="ignore"):
+            volume_slope, energy_slope = self.slopes(beta)
+            return energy_slope / volume_slope
 
     def solve(
         self, pressure_pa: np.ndarray, moment_nm: np.ndarray | float = 0.0, xtol_rad: float = 1e-12
