@@ -43,6 +43,27 @@ def domain() -> int:
     return worker_domain(END_TO_END)
 
 
+def _statuses(node, suffix: str) -> list[DiagnosticStatus]:
+    """The /diagnostics statuses whose name ends in ``suffix``, kept as they arrive."""
+    kept: list[DiagnosticStatus] = []
+
+    def keep(array: DiagnosticArray) -> None:
+        kept.extend(status for status in array.status if status.name.endswith(suffix))
+
+    node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, keep, 10)
+    return kept
+
+
+def _latest(statuses: list[DiagnosticStatus]) -> dict[str, str]:
+    return {v.key: v.value for v in statuses[-1].values} if statuses else {}
+
+
+def _wait_until_idle(executor, links: list[DiagnosticStatus]) -> None:
+    """Until the controller says it streams at its idle rate (the hand is at rest): its own IDLE
+    bit, not a measured rate, which frames a starved simulated hand never sent lower too."""
+    assert spin_until(executor, lambda: _latest(links).get("controller_idle") == "True", 20.0), links[-1:]
+
+
 def test_the_ball_scene_closes_a_finger_on_the_ball_and_reports_the_grasp(domain, monkeypatch):
     """Across processes: the scene's ball in the simulated hand, its vented joints in the gesture
     node's plans, the stall on the ball in the answer and on /diagnostics, and what the simulated
@@ -51,29 +72,17 @@ def test_the_ball_scene_closes_a_finger_on_the_ball_and_reports_the_grasp(domain
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     try:
         with user_node("e2e_grasp") as (executor, node):
-            reports: list[DiagnosticStatus] = []
-            links: list[DiagnosticStatus] = []
-
-            def keep(array: DiagnosticArray) -> None:
-                reports.extend(status for status in array.status if status.name.endswith("gestures: gesture"))
-                links.extend(status for status in array.status if status.name.endswith(": link"))
-
-            node.create_subscription(DiagnosticArray, "/diagnostics", keep, 10)
+            reports, links = _statuses(node, "gestures: gesture"), _statuses(node, ": link")
             reply = call_gesture(executor, node, "fist", 30.0)
             assert reply.success and reply.message.startswith("fist: grasped in "), reply.message
             assert "held by contact: middle_proximal" in reply.message
 
             def grasp_reported() -> bool:
-                values = {v.key: v.value for v in reports[-1].values} if reports else {}
+                values = _latest(reports)
                 return values.get("state") == "grasped" and "middle_proximal" in values.get("held_by_contact", "")
 
             assert spin_until(executor, grasp_reported, 5.0), reports[-1:]
-
-            def resting() -> bool:  # the controller says it streams at its idle rate: the hand is at rest
-                values = {v.key: v.value for v in links[-1].values} if links else {}
-                return values.get("controller_idle") == "True"
-
-            assert spin_until(executor, resting, 20.0), links[-1:]
+            _wait_until_idle(executor, links)
     finally:
         os.killpg(process.pid, signal.SIGINT)
         output, _ = process.communicate(timeout=30)
@@ -93,21 +102,11 @@ def test_a_hook_scene_carries_its_ball_with_one_sequence_call(domain, monkeypatc
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     try:
         with user_node("e2e_carry") as (executor, node):
-            links: list[DiagnosticStatus] = []
-
-            def keep(array: DiagnosticArray) -> None:
-                links.extend(status for status in array.status if status.name.endswith(": link"))
-
-            node.create_subscription(DiagnosticArray, "/diagnostics", keep, 10)
+            links = _statuses(node, ": link")
             reply = call_gesture(executor, node, "carry_ball_middle", 30.0)
             assert reply.success, reply.message
             assert "hook_ball_middle: grasped, held by contact: middle_proximal" in reply.message, reply.message
-
-            def resting() -> bool:
-                values = {v.key: v.value for v in links[-1].values} if links else {}
-                return values.get("controller_idle") == "True"
-
-            assert spin_until(executor, resting, 20.0), links[-1:]
+            _wait_until_idle(executor, links)
     finally:
         os.killpg(process.pid, signal.SIGINT)
         output, _ = process.communicate(timeout=30)
