@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import contextlib
+import re
 import shutil
 import subprocess
 import sys
@@ -69,4 +70,6 @@ def test_a_short_coverage_guided_run_finds_no_crash_or_hang(target, tmp_path):
         check=False, capture_output=True, text=True, timeout=300, cwd=tmp_path,
     )  # fmt: skip
     assert result.returncode == 0, result.stderr[-2000:]
-    assert "Done 3000 runs" in result.stderr
+    # libFuzzer checks -runs between executions, so it can report a run or two past it.
+    done = re.search(r"^Done (\d+) runs", result.stderr, re.MULTILINE)
+    assert done is not None and int(done.group(1)) >= 3000, result.stderr[-2000:]
