@@ -48,11 +48,11 @@ class PressurePlan:
     slope_pa_per_rad: np.ndarray  # (12 chambers, 12 joints): d pressure / d angle at the plan
 
     def summary(self) -> str:
-        """What the plan sets, e.g. 'number_8: 8 chambers pressurised, 4 under vacuum'."""
+        """What the plan sets, e.g. 'pinch_tissue: 4 chambers pressurised, 1 chamber under vacuum'."""
         pressurised = int(np.count_nonzero(self.pressure_pa > VENTED_BELOW_PA))
         vacuum = int(np.count_nonzero(self.pressure_pa < -VENTED_BELOW_PA))
         parts = [
-            f"{count} chambers {what}"
+            f"{count} chamber{'' if count == 1 else 's'} {what}"
             for count, what in ((pressurised, "pressurised"), (vacuum, "under vacuum"))
             if count
         ]
