@@ -270,3 +270,8 @@ sequences:
     steps:
       - {gesture: open, hold_s: 0.5}
       - hook_ball_index
+  pick_tissue:
+    description: open for a tissue put between thumb and index, then pinch it
+    steps:
+      - {gesture: open, hold_s: 0.5}
+      - pinch_tissue

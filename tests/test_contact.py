@@ -244,8 +244,10 @@ def test_an_object_inside_the_resting_hand_is_refused_naming_both(kinematics):
 @pytest.mark.parametrize(
     ("entry", "problem"),
     [
-        ({"shape": "cone"}, "shape: 'cone' is not one of sphere, cylinder, box"),
+        ({"shape": "cone"}, "shape: 'cone' is not one of sphere, cylinder, box, sheet"),
         ({"shape": "box", "size_mm": [10, 0, 5]}, "size_mm: sizes must be positive"),
+        ({"shape": "sheet", "size_mm": [40, 40, 0.1]}, "size_mm: expected 2 numbers"),
+        ({"shape": "sheet", "size_mm": [40, 40], "thickness_mm": 5}, "thickness_mm"),
         ({"shape": "sphere", "diameter_mm": 60}, "position_mm: missing"),
         ({"shape": "cylinder", "diameter_mm": 85, "position_mm": [0, 0, -60]}, "length_mm: missing"),
         (

@@ -110,6 +110,21 @@ def test_two_contacts_resist_a_turn_about_the_line_through_them_only_with_torsio
     assert (high <= 1e-6) if held else (high > 1e-3), (low, high)
 
 
+@pytest.mark.parametrize(
+    ("offset_m", "torque", "held"), [(0.0, True, True), (0.002, True, False), (0.002, False, True)]
+)
+def test_a_sheet_squeezed_off_line_is_held_only_if_limp(offset_m, torque, held):
+    """A 0.1 mm sheet of 0.01 N, hanging in its plane, squeezed from both faces (up to 3 N): the
+    squeeze friction needs, at points 2 mm apart, turns a rigid sheet with a couple that friction,
+    0.05 mm from its middle, cannot balance; a limp one bends between them, and the forces alone
+    balance."""
+    point = np.array([[0.0, 0.0, 5e-5], [offset_m, 0.0, -5e-5]])
+    normal = [[0.0, 0.0, -1.0], [0.0, 0.0, 1.0]]
+    contacts = _contacts(point, normal, [3.0, 3.0], 0.8, [False, False], torsion_m=1e-3)
+    low, high = unbalanced_load(contacts, np.array([0.01, 0.0, 0.0]), 1e-6, torque=torque)
+    assert (high <= 1e-6) if held else (low > 1e-3), (low, high)
+
+
 GOLDEN_ANGLE_RAD = np.pi * (3.0 - np.sqrt(5.0))  # a Fibonacci lattice's turn from point to point
 #: Directions on the unit sphere of a soft contact's (tangential force, moment / torsion_m) space,
 #: and their covering radius (rad): the cone's polyhedral bounds are cut through these.

@@ -41,7 +41,8 @@ force and torque: each actuated contact pushing with at most its normal force (a
 gives way from pushes less) and any tangential force and moment about its normal within friction (a
 soft pad's, ``CONTACT_TORSION_M``), and the palm base, rigid, pushing back along any direction of
 its friction cone (``statics.unbalanced_load``). Two fingers pushing an object the same way hold
-nothing, whatever friction times their force adds up to.
+nothing, whatever friction times their force adds up to. A limp sheet (``SceneObject.drapes``)
+hangs from its contacts, so only their forces need to balance its weight.
 """
 
 from __future__ import annotations
@@ -544,7 +545,9 @@ class HandContact:
                 contact_m[on] - scene_object.position_m, -normal[on], normal_n[on],
                 np.full(count, scene_object.friction), reacting[on], np.full(count, CONTACT_TORSION_M),
             )  # fmt: skip
-            _, unbalanced[number] = unbalanced_load(on_object, self._gravity_unit * weight_n, tolerance_n)
+            _, unbalanced[number] = unbalanced_load(
+                on_object, self._gravity_unit * weight_n, tolerance_n, torque=not scene_object.drapes
+            )
             held[number] = unbalanced[number] <= tolerance_n
         return Contacts(force, touching, self.stopped.copy(), unbalanced, held, self.placed.copy())
 

@@ -1,10 +1,11 @@
-"""Rigid objects a scene puts in front of the simulated hand: spheres, capped cylinders and boxes.
+"""Objects a scene puts in front of the simulated hand: spheres, capped cylinders, boxes and sheets.
 
 Each object is fixed in the palm base frame (``kinematics.yaml``: x along the middle finger, z out
 of the back of the hand, so objects to grasp sit at negative z), from the start or from when the
 hand leaves room for it (``placed_when_clear``). What the contact model needs of it is its signed
-distance: metres from a point to its surface, negative inside. A thin sheet, such as the paper's
-tissue, is a box a fraction of a millimetre thick.
+distance: metres from a point to its surface, negative inside. A sheet, such as the paper's tissue,
+is a box a fraction of a millimetre thick that is limp: it bends where it is held and hangs from its
+contacts, so holding it takes no moment (``drapes``); the other shapes are rigid.
 """
 
 from __future__ import annotations
@@ -16,14 +17,15 @@ import numpy as np
 from osor_config import ConfigNode
 from osor_kinematics.rotations import from_yaw_pitch_roll
 
-SHAPES = ("sphere", "cylinder", "box")
+SHAPES = ("sphere", "cylinder", "box", "sheet")
 
 
 @dataclass(frozen=True, eq=False)
 class SceneObject:
     """One object: ``half_extent_m`` is (r, r, r) for a sphere, (r, r, half length) for a cylinder
-    along its own z, and the half sizes for a box; the pose is the object frame in the palm base's.
-    Objects compare by identity (their fields are arrays)."""
+    along its own z, and the half sizes for a box or a sheet (its thickness along its own z); the
+    pose is the object frame in the palm base's. Objects compare by identity (their fields are
+    arrays)."""
 
     name: str
     shape: str
@@ -33,6 +35,12 @@ class SceneObject:
     mass_kg: float
     friction: float
     placed_when_clear: bool = False  # not there until no segment overlaps it (osor_sim.contact)
+
+    @property
+    def drapes(self) -> bool:
+        """Whether it is limp (a sheet): it bends between its contacts and hangs from them, so it
+        is held where their forces balance its weight, with no moment to resist."""
+        return self.shape == "sheet"
 
     def signed_distance_m(self, points_m: np.ndarray) -> np.ndarray:
         """Distance of each point (..., 3), palm base frame, to the surface; negative inside."""
@@ -73,6 +81,12 @@ def _load_object(item: ConfigNode, number: int) -> SceneObject:
         if min(size_mm) <= 0.0:
             raise item.error("size_mm", f"sizes must be positive, got {size_mm}")
         half = np.array(size_mm) * 0.5e-3
+    elif shape == "sheet":
+        size_mm = item.numbers("size_mm", length=2)
+        if min(size_mm) <= 0.0:
+            raise item.error("size_mm", f"sizes must be positive, got {size_mm}")
+        thickness_mm = item.number("thickness_mm", low=0.01, high=2.0)
+        half = np.array([*size_mm, thickness_mm]) * 0.5e-3
     else:
         radius = item.number("diameter_mm", low=1.0, high=500.0) * 0.5e-3
         length = item.number("length_mm", low=1.0, high=1000.0) * 1e-3 if shape == "cylinder" else 2 * radius

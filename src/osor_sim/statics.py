@@ -92,13 +92,16 @@ class ObjectContacts:
         return float(np.where(self.reacting, 0.0, self.normal_n * np.minimum(slope, 0.0)).sum())
 
 
-def unbalanced_load(contacts: ObjectContacts, load_n: np.ndarray, tolerance_n: float) -> tuple[float, float]:
+def unbalanced_load(
+    contacts: ObjectContacts, load_n: np.ndarray, tolerance_n: float, *, torque: bool = True
+) -> tuple[float, float]:
     """Bounds (low, high; N) on the smallest wrench ``contacts`` leave on an object under ``load_n``
     (its weight, acting where the contacts' points are measured from) when friction does its best:
     whether the contacts can hold it is whether that is 0.
 
     The wrench is the force and the torque (over the contacts' largest lever, so both are in N)
-    that no choice of their loads cancels. Accelerated projected gradient on the loads, stopped
+    that no choice of their loads cancels; the force alone without ``torque`` (a limp object, which
+    turns until its load hangs below its contacts). Accelerated projected gradient on the loads, stopped
     once ``high <= tolerance_n`` (held), once ``low > tolerance_n`` (not held, certified by the
     dual bound along the residual), once ``high`` has stalled above it (``BALANCE_STALL``: a
     reacting contact's unbounded force can leave no dual bound), or after
@@ -110,9 +113,9 @@ def unbalanced_load(contacts: ObjectContacts, load_n: np.ndarray, tolerance_n: f
         return size, size
     point = contacts.point_m
     scale_m = max(float(np.sqrt((point * point).sum(axis=-1)).max()), 1e-6)
-    lever = point / scale_m
+    lever = point / scale_m if torque else np.zeros_like(point)
     # The torque (over scale_m) of one newton of a contact's fourth load, its moment over torsion_m.
-    spin = (contacts.torsion_m / scale_m)[:, None] * contacts.normal
+    spin = (contacts.torsion_m / scale_m)[:, None] * contacts.normal * torque
     # 1 / a bound on |A|^2, A: the contacts' loads -> the wrench on the object.
     step = 1.0 / (count + float((lever * lever).sum() + (spin * spin).sum()))
 
