@@ -193,6 +193,40 @@ def test_osor_gestures_json_lists_every_gesture_with_its_targets(capsys, library
     assert fist["targets_deg"]["index_proximal"] == pytest.approx(80.0)
     assert listed["relax"]["targets_deg"]["index_proximal"] is None
     assert set(fist["targets_deg"]) == set(JOINT_NAMES)
+    sequences = {entry["name"]: entry for entry in document["sequences"]}
+    assert list(sequences) == list(library.sequences)
+    assert sequences["pick_tissue"]["steps"] == [
+        {"gesture": "open", "hold_s": 0.5, "transition_s": None},
+        {"gesture": "pinch_tissue", "hold_s": 0.5, "transition_s": None},
+    ]
+
+
+def test_osor_gestures_lists_sequences_and_describes_a_gesture_or_a_sequence(capsys, library, hand_model):
+    from osor_cli.main import main
+
+    assert main(["gestures"]) == 0
+    rows = [line.split()[:2] for line in capsys.readouterr().out.splitlines()]
+    assert [name for name, _ in rows] == [*library.names, *library.sequences]
+    assert dict(rows)["pick_tissue"] == "sequence"
+
+    assert main(["gestures", "fist"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == f"fist (basic): {library['fist'].description}"
+    planned = plan_gesture(library["fist"], hand_model).pressure_pa / 1e3
+    table = {line.split()[0]: line.split()[1:] for line in lines[2 : 2 + len(JOINT_NAMES)]}
+    assert list(table) == list(JOINT_NAMES)
+    assert table["index_proximal"] == ["80.0", f"{planned[joint_index('index_proximal')]:.1f}"]
+
+    assert main(["gestures", "relax"]) == 0
+    resting = capsys.readouterr().out.splitlines()[2 : 2 + len(JOINT_NAMES)]
+    assert all(line.split()[1:] == ["rests", "0.0"] for line in resting), resting
+    assert main(["gestures", "pick_and_place"]) == 0
+    steps = capsys.readouterr().out.splitlines()[1:]
+    assert len(steps) == len(library.sequences["pick_and_place"].steps)
+    assert steps[1].startswith("2. ") and "moved in 1 s, held 3 s once settled" in " ".join(steps)
+
+    assert main(["gestures", "pinch_tisue"]) == 1
+    assert "unknown gesture or sequence 'pinch_tisue'; did you mean 'pinch_tissue'?" in capsys.readouterr().err
 
 
 def test_osor_gestures_names_a_bad_file(tmp_path: Path, capsys, monkeypatch):

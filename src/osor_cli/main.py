@@ -10,7 +10,7 @@ osor analyze    pressure-angle curves, step responses, tracking and re-estimatio
 osor estimate   the joint angles again, offline, from a recording's IMU topics
 osor calibrate  fit the joints' hinge axes and zero offsets, or (--actuators) the actuators
 osor model      pressure-angle curves of the AOB model
-osor gestures   the gesture library: names, kinds, descriptions, targets
+osor gestures   the gesture library: names, kinds, descriptions; one gesture's targets
 osor config     export the default configuration to edit
 """
 
@@ -191,9 +191,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--namespace", type=_namespace, default=DEFAULT_NAMESPACE, help="the graph's namespace (recorded or running)"
     )
 
-    gestures = commands.add_parser("gestures", help="list the gesture library (names, kinds, descriptions)")
-    gestures.add_argument("--json", action="store_true", help="print every gesture's joint targets as JSON")
-    gestures.add_argument("--gallery", type=Path, metavar="PNG", help="draw every gesture's pose into a PNG")
+    gestures = commands.add_parser(
+        "gestures", help="list the gesture library (names, kinds, descriptions), or describe one gesture or sequence"
+    )
+    shown = gestures.add_mutually_exclusive_group()
+    shown.add_argument("name", nargs="?", help="a gesture (targets, planned pressures) or a sequence (its steps)")
+    shown.add_argument("--json", action="store_true", help="print every gesture's targets and sequence's steps as JSON")
+    shown.add_argument("--gallery", type=Path, metavar="PNG", help="draw every gesture's pose into a PNG")
 
     model = commands.add_parser("model", help="pressure-angle curves and inverse values of the AOB model")
     model.add_argument("--joint", help="pressurise only this joint's chamber (default: all chambers together)")
@@ -231,7 +235,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "gestures":
             from .gestures import run_gestures
 
-            return run_gestures(args.json, args.gallery)
+            return run_gestures(args.json, args.gallery, args.name)
         if args.command == "calibrate":
             from .calibrate import run_calibrate, run_calibrate_actuators
 
