@@ -354,7 +354,7 @@ class HandContact:
         if grips is None:
             self._held_grips = (angle_rad.copy(), self.stopped.copy(), None, None)
             return angle_rad
-        pairs, obj = grips
+        pairs, obj, _ = grips
         levers, clearance, _ = self._pair_levers((world, origin, points), pairs, obj)
         normal_n, tangential_n = _balance(levers, held_moment_nm(poses)[:, pairs])  # (3, F) each
         self._held_grips = (angle_rad.copy(), self.stopped.copy(), grips, tuple(lever[:1] for lever in levers))
@@ -403,16 +403,18 @@ class HandContact:
         world, origin, points, distance = geometry
         grips = self._grips(distance)
         if grips is None:
-            return _Grips(np.zeros((0, 2), dtype=int), np.zeros(0, dtype=int), *np.zeros((2, 0)), *np.zeros((2, 0, 3)))
-        pairs, obj = grips
+            empty = np.zeros(0, dtype=int)
+            return _Grips(np.zeros((0, 2), dtype=int), empty, empty, *np.zeros((2, 0)), *np.zeros((2, 0, 3)))
+        pairs, obj, segment = grips
         levers, _, (contact_m, normal) = self._pair_levers((world[None], origin[None], points[None]), pairs, obj)
         normal_n, tangential_n = _balance(levers, held_moment_nm[None, pairs])
-        return _Grips(pairs, obj, normal_n[0], tangential_n[0], contact_m[0], normal[0])
+        return _Grips(pairs, obj, segment, normal_n[0], tangential_n[0], contact_m[0], normal[0])
 
-    def _grips(self, distance: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    def _grips(self, distance: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """The fingers held at one contact by both joints, from the sample points' distances to the
-        objects: (pairs (F, 2) proximal and distal joint, object (F,)), or None. A finger touching
-        at a second point too is held at two, which its two moments cannot resolve: not a grip."""
+        objects: (pairs (F, 2) proximal and distal joint, object (F,), the segment touching it (F,)),
+        or None. A finger touching at a second point too is held at two, which its two moments
+        cannot resolve: not a grip."""
         pairs = self._finger_pairs[self.stopped[self._finger_pairs].all(axis=1)]
         if not len(pairs):
             return None
@@ -422,7 +424,7 @@ class HandContact:
         same = (obj[0::2] == obj[1::2]) & (point[0::2] == point[1::2]) & (points_touching <= 1)
         if not same.any():
             return None
-        return pairs[same], obj[0::2][same]
+        return pairs[same], obj[0::2][same], self._owner[point[0::2][same]]
 
     def _nearest(self, distance: np.ndarray, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Each of ``joints``' contact: the object and the sample point of its subtree nearest it."""
@@ -508,6 +510,9 @@ class HandContact:
         grips = self._finger_loads((world, origin, points, distance), held_moment_nm)
         determinate = np.isfinite(grips.normal_n)
         gripped[grips.pairs[determinate].ravel()] = True
+        # A grip's contact is its skeleton's nearest point, which may lie between samples that clear
+        # a round object by more than TOUCHING_M.
+        touching[grips.segment[determinate], grips.obj[determinate]] = True
         # A balance that needs the object to pull (N < 0) holds nothing there.
         parts = [
             (grips.obj[determinate], grips.contact_m[determinate], grips.normal[determinate],
@@ -571,10 +576,12 @@ class HandContact:
 @dataclass(frozen=True)
 class _Grips:
     """The fingers held at one point by both joints: (proximal, distal) joint pairs (F, 2), each
-    one's object, normal and tangential force (F,), and contact point and outward normal (F, 3)."""
+    one's object, the segment touching it, normal and tangential force (F,), and contact point and
+    outward normal (F, 3)."""
 
     pairs: np.ndarray
     obj: np.ndarray
+    segment: np.ndarray
     normal_n: np.ndarray
     tangential_n: np.ndarray
     contact_m: np.ndarray
