@@ -225,6 +225,18 @@ gestures:
     kind: grasp
     description: the index finger curled under a 60 mm ball against the palm, the others straight out of its way
     fingers: {pinky: extended, ring: extended, middle: extended, index: curled, thumb: extended}
+  hook_ball_ring:
+    kind: grasp
+    description: the ring finger curled under a 60 mm ball against the palm, the others straight out of its way
+    fingers: {pinky: extended, ring: curled, middle: extended, index: extended, thumb: extended}
+  hook_ball_pinky:
+    kind: grasp
+    description: the pinky curled under a 60 mm ball against the palm, the others straight out of its way
+    fingers: {pinky: curled, ring: extended, middle: extended, index: extended, thumb: extended}
+  hook_ball_thumb:
+    kind: grasp
+    description: the thumb folded under a 60 mm ball against the palm, the fingers straight out of its way
+    fingers: {pinky: extended, ring: extended, middle: extended, index: extended, thumb: thumb_across}
   hook_index:
     kind: grasp
     description: single-finger hook (a bag's handle) on the index finger, the others closed
@@ -270,6 +282,21 @@ sequences:
     steps:
       - {gesture: open, hold_s: 0.5}
       - hook_ball_index
+  carry_ball_ring:
+    description: open for a 60 mm ball put against the palm, then curl the ring finger under it
+    steps:
+      - {gesture: open, hold_s: 0.5}
+      - hook_ball_ring
+  carry_ball_pinky:
+    description: open for a 60 mm ball put against the palm, then curl the pinky under it
+    steps:
+      - {gesture: open, hold_s: 0.5}
+      - hook_ball_pinky
+  carry_ball_thumb:
+    description: open for a 60 mm ball put against the palm, then fold the thumb under it
+    steps:
+      - {gesture: open, hold_s: 0.5}
+      - hook_ball_thumb
   pick_tissue:
     description: open for a tissue put between thumb and index, then pinch it
     steps:

@@ -5,8 +5,9 @@ Held palm down, a single finger pushes the paper's 60 mm ball with nothing oppos
 check (``Contacts.held``) says it would not carry the ball, and that is never taken for a grasp; a
 40 mm ball the middle finger presses against the palm is carried throughout. Hanging fingers down,
 the hand opens, the 60 mm ball is put against its palm, and the middle or the index finger curls
-under it (the scene's sequence): carried throughout. Thumb and index pinch a limp tissue put
-between them, which only the two together hold."""
+under it (the scene's sequence): carried throughout; turned on its side, so that the ball would roll
+off the palm, the ring finger, the pinky or the thumb in front of it carries it likewise. Thumb and
+index pinch a limp tissue put between them, which only the two together hold."""
 
 from __future__ import annotations
 
@@ -39,7 +40,8 @@ def library():
 #: opposes the finger).
 SCENES = {"ball": ("middle", False), "ball_thumb": ("thumb", False), "ball_index": ("index", False),
           "ball_ring": ("ring", False), "ball_pinky": ("pinky", False), "ball_palm": ("middle", True),
-          "hook_ball_middle": ("middle", True), "hook_ball_index": ("index", True)}  # fmt: skip
+          "hook_ball_middle": ("middle", True), "hook_ball_index": ("index", True), "hook_ball_ring": ("ring", True),
+          "hook_ball_pinky": ("pinky", True), "hook_ball_thumb": ("thumb", True)}  # fmt: skip
 
 
 class _SceneRun:
