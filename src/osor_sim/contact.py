@@ -1,4 +1,4 @@
-"""The hand's segments against a scene's rigid objects: joints stop where a segment meets an object.
+"""The hand's segments against a scene's fixed objects: joints stop where a segment meets an object.
 
 Geometry. Each of the 13 segments is a swept sphere of radius ``kinematics.segment_radius_m`` around the
 lines from its hinge to its children's hinges (or its fingertip), sampled at a few points, in the
