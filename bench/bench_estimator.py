@@ -328,13 +328,23 @@ def target_run(
     """A run of a noisy MEMS hand with no rest calibration: 0.1 deg/s/sqrt(Hz) gyro noise density,
     0.5 deg/s gyro bias, 0.02 g accelerometer noise, 5 mg accelerometer bias (``imu_changes``:
     ``ImuSettings`` values instead), and the chips ``mounting_deg`` (1 sigma per axis) off the
-    mountings both the filter and the anchor are told; also the chips' true mountings (13, 3, 3)."""
+    mountings both the filter and the anchor are told; the filter is told the gyros' noise and
+    bias; also the chips' true mountings (13, 3, 3)."""
     imu = noisy_mems(rate) | imu_changes
     run = make_run(
         seed, rate, seconds, drop_probability=dropped, mounting_error_std_rad=float(np.deg2rad(mounting_deg)), **imu
     )
     told = dataclasses.replace(run, mounting=KINEMATICS.imu_mounting)  # what the anchor's angles are taken with
-    return told, hinge_settings(gyro_noise_rad_s=imu["gyro_noise_rad_s"]), run.mounting
+    settings = hinge_settings(gyro_noise_rad_s=imu["gyro_noise_rad_s"], initial_bias_std_rad_s=joint_rate_bias_std(imu))
+    return told, settings, run.mounting
+
+
+def joint_rate_bias_std(imu_changes: dict[str, float]) -> float:
+    """The prior on a joint-rate bias from chips of BENCHMARK_IMU with ``imu_changes``, as a user
+    would take it from the data sheet: a joint's bias is the difference of two chips' components,
+    each with the constant and the drifting part of the bias."""
+    imu = dataclasses.replace(BENCHMARK_IMU, **imu_changes)
+    return float(np.sqrt(2.0 * (imu.gyro_bias_std_rad_s**2 + imu.gyro_bias_drift_std_rad_s**2)))
 
 
 def true_tilts_frames(mounting: np.ndarray) -> JointFrames:
@@ -381,8 +391,9 @@ def targets(args: argparse.Namespace, best: dict[str, object]) -> None:
 
 def biases(args: argparse.Namespace, best: dict[str, object]) -> None:
     """The noisy MEMS hand at 200 Hz with larger and smaller sensor biases than its own: gyro
-    biases (the hinge filter learns them online from its default prior; imufusion is told them by
-    its rest calibration), then accelerometer biases (which the filter learns only if asked)."""
+    biases (the hinge filter learns them online from a prior told their size; imufusion is told
+    them by its rest calibration), then accelerometer biases (which the filter learns only if
+    asked)."""
     gain, seconds = best.get("imufusion", 0.5), args.seconds
     columns = "hinge RMS deg | hinge max deg | imufusion RMS deg | imufusion max deg"
     print("### Gyro biases (200 Hz, seeds 4-9, the noisy MEMS hand otherwise)\n")
