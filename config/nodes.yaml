@@ -33,7 +33,7 @@ driver:
       gyro_noise_rad_s: 0.005        # tell it the IMUs' noise (here: the simulated hand's, sim.yaml)
       accel_noise_m_s2: 0.05
       bias_drift_rad_s_per_sqrt_s: 0.0002
-      initial_bias_std_rad_s: 0.03
+      initial_bias_std_rad_s: 0.03   # sqrt(2) x the gyros' zero-rate offset (1 sigma per axis); wider than the simulated hand's
       initial_angle_std_rad: 2.0
       dynamic_noise_gain: 1.0
       gate_sigma: 5.0
