@@ -100,11 +100,11 @@ def unbalanced_load(
     whether the contacts can hold it is whether that is 0.
 
     The wrench is the force and the torque (over the contacts' largest lever, so both are in N)
-    that no choice of their loads cancels; the force alone without ``torque`` (a limp object, which
-    turns until its load hangs below its contacts). Accelerated projected gradient on the loads, stopped
-    once ``high <= tolerance_n`` (held), once ``low > tolerance_n`` (not held, certified by the
-    dual bound along the residual), once ``high`` has stalled above it (``BALANCE_STALL``: a
-    reacting contact's unbounded force can leave no dual bound), or after
+    that no choice of their loads cancels; without ``torque``, the force alone (a limp object,
+    which turns until its load hangs below its contacts). Accelerated projected gradient on the
+    loads, stopped once ``high <= tolerance_n`` (held), once ``low > tolerance_n`` (not held,
+    certified by the dual bound along the residual), once ``high`` has stalled above it
+    (``BALANCE_STALL``: a reacting contact's unbounded force can leave no dual bound), or after
     ``BALANCE_ITERATIONS``."""
     load = np.concatenate([load_n, np.zeros(3)])
     count = len(contacts.point_m)
@@ -113,9 +113,11 @@ def unbalanced_load(
         return size, size
     point = contacts.point_m
     scale_m = max(float(np.sqrt((point * point).sum(axis=-1)).max()), 1e-6)
-    lever = point / scale_m if torque else np.zeros_like(point)
+    lever = point / scale_m
     # The torque (over scale_m) of one newton of a contact's fourth load, its moment over torsion_m.
-    spin = (contacts.torsion_m / scale_m)[:, None] * contacts.normal * torque
+    spin = (contacts.torsion_m / scale_m)[:, None] * contacts.normal
+    if not torque:  # no torque to balance: no load turns the object
+        lever, spin = np.zeros_like(lever), np.zeros_like(spin)
     # 1 / a bound on |A|^2, A: the contacts' loads -> the wrench on the object.
     step = 1.0 / (count + float((lever * lever).sum() + (spin * spin).sum()))
 
