@@ -114,6 +114,10 @@ def test_each_single_finger_closes_on_its_ball_and_presses_it_steadily_for_thirt
     assert f"{finger}_proximal" in outcome.held and set(outcome.held) <= {f"{finger}_proximal", f"{finger}_distal"}
     assert np.ptp(np.rad2deg(held_angles), axis=0).max() < 0.5  # still on the ball, not slipping or pressing on
     assert 0.5 < hand.plant.contacts().force_n[0] < 12.0
+    if carried:  # the finger's press is what carries it: without it the palm lets the ball go
+        moments = hand.plant.held_moments_nm()
+        moments[finger_joints] = 0.0
+        assert not hand.plant.contact.contacts(hand.plant.angle_rad, moments).held[0]
 
 
 def test_thumb_and_index_pinch_a_tissue_that_neither_holds_alone(library, kinematics, hand_model):
