@@ -110,6 +110,21 @@ def test_two_contacts_resist_a_turn_about_the_line_through_them_only_with_torsio
     assert (high <= 1e-6) if held else (high > 1e-3), (low, high)
 
 
+def test_contacts_at_one_point_along_one_normal_count_as_one():
+    """Two pads at one point push as one with their caps' sum (1.02 N: held, as in the squeeze
+    test). A 0.2 kg ball a thumb pad (1.73 N) holds against the palm, which four palm lines touch
+    at one point, is not held: by about 0.05 N, which the bounds bracket; counted four times, the
+    rigid contact slowed the balance until it stopped with 0.66 N as its upper bound."""
+    halves = _contacts(SIDES[[0, 0, 1]], INWARD[[0, 0, 1]], [0.51, 0.51, 3.0], 0.5, [False] * 3)
+    assert _unbalanced(halves)[1] <= 1e-6
+    pad, palm = np.array([-0.99, -0.076, -0.122]), np.array([-0.128, 0.128, -0.983])
+    point = np.array([[29.7, 2.3, 3.7]] + [[3.8, -3.8, 29.5]] * 4) * 1e-3
+    normal = np.array([pad / np.linalg.norm(pad)] + [palm / np.linalg.norm(palm)] * 4)
+    contacts = _contacts(point, normal, [1.73, 0.0, 0.0, 0.0, 0.0], 0.8, [False] + [True] * 4, torsion_m=1e-3)
+    low, high = unbalanced_load(contacts, np.array([1.906, 0.11, 0.448]), 0.0196)
+    assert 0.0196 < low <= high < 0.08, (low, high)
+
+
 @pytest.mark.parametrize(
     ("offset_m", "torque", "held"), [(0.0, True, True), (0.002, True, False), (0.002, False, True)]
 )

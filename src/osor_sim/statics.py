@@ -107,6 +107,7 @@ def unbalanced_load(
     (``BALANCE_STALL``: a reacting contact's unbounded force can leave no dual bound), or after
     ``BALANCE_ITERATIONS``."""
     load = np.concatenate([load_n, np.zeros(3)])
+    contacts = _merged(contacts)
     count = len(contacts.point_m)
     if not count:
         size = float(np.linalg.norm(load))
@@ -155,6 +156,33 @@ def unbalanced_load(
         momentum = loads + ((t - 1.0) / t_next) * (loads - previous)
         previous, t = loads, t_next
     return low, high
+
+
+#: Contacts whose points and normals agree to this (m, and as unit vectors) are one contact.
+_SAME_CONTACT = 1e-9
+
+
+def _merged(contacts: ObjectContacts) -> ObjectContacts:
+    """One contact for each set at one point along one normal, of one friction, lever and kind:
+    their cones add up to that cone with the sum of their caps. Duplicates (palm lines that meet
+    the object where they meet each other) otherwise only slow the balance down, which can then
+    stop at a loose upper bound: the unbalanced load it reports."""
+    key = np.column_stack(
+        [
+            np.round(contacts.point_m / _SAME_CONTACT),
+            np.round(contacts.normal / _SAME_CONTACT),
+            contacts.friction,
+            contacts.torsion_m,
+            contacts.reacting,
+        ]
+    )
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    if len(first) == len(key):
+        return contacts
+    return ObjectContacts(
+        contacts.point_m[first], contacts.normal[first], np.bincount(inverse.ravel(), weights=contacts.normal_n),
+        contacts.friction[first], contacts.reacting[first], contacts.torsion_m[first],
+    )  # fmt: skip
 
 
 def solve_2x2(
