@@ -114,6 +114,15 @@ def read_recorded_hand(
     return RecordedHand(path, start_ns, angle, stamps, pressure, setpoint, frames)
 
 
+def read_recorded_imus(path: Path, namespace: str) -> ImuFrames:
+    """Every frame of the recording's 13 IMU topics under ``namespace`` (for re-estimating the
+    angles or calibrating the frames from them)."""
+    imu_topics = tuple(qualified(topic, namespace) for topic in IMU_TOPICS)
+    frames = read_recorded_hand(path, namespace, pressures=False, imu_topics=imu_topics).imu
+    assert frames is not None  # asked for IMU topics, a RecordedHand has IMU frames
+    return frames
+
+
 def _joint_angles(channel: ChannelMessages | None, start_ns: int) -> tuple[Series, np.ndarray]:
     if channel is None or len(channel) == 0:
         return _empty(), np.zeros(0, np.int64)

@@ -25,12 +25,11 @@ from osor_actuator import load_hand_model, load_hysteresis
 from osor_actuator.calibration import save_actuator_calibration
 from osor_actuator.fit import CalibrationError, compared_samples, fit_actuators, predicted_angles
 from osor_actuator.sweep import ActuatorSweep, SweepError, last_sweep_span
-from osor_analysis.recorded import read_recorded_hand
+from osor_analysis.recorded import read_recorded_hand, read_recorded_imus
 from osor_estimator import JointFrames
 from osor_estimator.calibration import calibrate
 from osor_estimator.frames_file import save_joint_frames
 from osor_kinematics import load_hand_kinematics
-from osor_msgs_py.names import IMU_TOPICS, qualified
 from osor_record.scan import RecordingReadError
 
 from .outputs import unwritable
@@ -46,8 +45,7 @@ def run_calibrate(recording: Path, output: Path, rest_seconds: float, namespace:
         print(f"osor calibrate: cannot write {output}: {problem}", file=sys.stderr)
         return 1
     try:
-        imu_topics = tuple(qualified(topic, namespace) for topic in IMU_TOPICS)
-        series = read_recorded_hand(recording, namespace, pressures=False, imu_topics=imu_topics).imu
+        series = read_recorded_imus(recording, namespace)
     except RecordingReadError as error:
         print(f"osor calibrate: {error}", file=sys.stderr)
         return 1

@@ -18,7 +18,7 @@ from osor_estimator import EstimatorSettings, JointFrames
 from osor_estimator.offline import OfflineEstimate, estimate_series
 from osor_msgs_py.cdr import JointStateCdr
 from osor_msgs_py.layout import JOINT_NAMES
-from osor_msgs_py.names import IMU_TOPICS, JOINT_STATES_TOPIC, TOPIC_TYPES, qualified
+from osor_msgs_py.names import JOINT_STATES_TOPIC, TOPIC_TYPES, qualified
 from osor_record.recording import Recording, RecordingSettings, check_output
 from osor_record.writer import QosSpec, RecordingError
 
@@ -35,15 +35,14 @@ def run_estimate(
     namespace: str,
     overwrite: bool,
 ) -> int:
-    from osor_analysis.recorded import read_recorded_hand
+    from osor_analysis.recorded import read_recorded_imus
 
     if output.suffix not in SUFFIXES:
         print(f"osor estimate: {output}: the output must end in {' or '.join(SUFFIXES)}", file=sys.stderr)
         return 2
     check_output(output, overwrite)
-    imu_topics = tuple(qualified(topic, namespace) for topic in IMU_TOPICS)
-    imu = read_recorded_hand(recording, namespace, pressures=False, imu_topics=imu_topics).imu
-    if imu is None or imu.stamp_ns.size < 2:
+    imu = read_recorded_imus(recording, namespace)
+    if imu.stamp_ns.size < 2:
         where = qualified("imu", namespace)
         print(f"osor estimate: {recording} holds no {where}/* frames to estimate from", file=sys.stderr)
         return 1
