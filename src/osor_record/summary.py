@@ -61,10 +61,9 @@ def summarize(path: Path) -> RecordingSummary:
     except BROKEN_INPUT:
         pass  # no summary section to be found: scan the records
     with path.open("rb") as stream:
-        size = path.stat().st_size
         scan = RecordScan(stream, path)
         topics = _by_scan(scan)
-    stopped = "" if scan.complete else f"stopped at byte {scan.bytes_read} of {size}: {scan.stopped}"
+    stopped = "" if scan.complete else f"stopped at byte {scan.bytes_read} of {scan.size}: {scan.stopped}"
     return RecordingSummary(topics, False, stopped)
 
 

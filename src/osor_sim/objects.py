@@ -76,17 +76,13 @@ def _load_object(item: ConfigNode, number: int) -> SceneObject:
     shape = item.string("shape")
     if shape not in SHAPES:
         raise item.error("shape", f"{shape!r} is not one of {', '.join(SHAPES)}")
-    if shape == "box":
-        size_mm = item.numbers("size_mm", length=3)
+    if shape in ("box", "sheet"):
+        size_mm = item.numbers("size_mm", length=3 if shape == "box" else 2)
         if min(size_mm) <= 0.0:
             raise item.error("size_mm", f"sizes must be positive, got {size_mm}")
+        if shape == "sheet":
+            size_mm.append(item.number("thickness_mm", low=0.01, high=2.0))
         half = np.array(size_mm) * 0.5e-3
-    elif shape == "sheet":
-        size_mm = item.numbers("size_mm", length=2)
-        if min(size_mm) <= 0.0:
-            raise item.error("size_mm", f"sizes must be positive, got {size_mm}")
-        thickness_mm = item.number("thickness_mm", low=0.01, high=2.0)
-        half = np.array([*size_mm, thickness_mm]) * 0.5e-3
     else:
         radius = item.number("diameter_mm", low=1.0, high=500.0) * 0.5e-3
         length = item.number("length_mm", low=1.0, high=1000.0) * 1e-3 if shape == "cylinder" else 2 * radius
